@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.25)
+project(vkvol VERSION 0.1.0 LANGUAGES CXX)
+
+option(VKVOL_WERROR "Treat compiler warnings as errors" OFF)
+option(VKVOL_BUILD_TESTS "Build the C++ unit tests" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(Vulkan REQUIRED)
+find_package(glslang CONFIG REQUIRED)
+find_package(SPIRV-Tools CONFIG REQUIRED)
+find_package(spirv_cross_core CONFIG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+# OpenImageIO's CMake config needs OpenCV's headers on Debian 12; its pkg-config file does not.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+
+add_library(vkvol_warnings INTERFACE)
+target_compile_options(vkvol_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                                                -Wno-sign-conversion)
+if(VKVOL_WERROR)
+  target_compile_options(vkvol_warnings INTERFACE -Werror)
+endif()
+
+if(VKVOL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+
+add_subdirectory(shaders)
+add_subdirectory(runner)

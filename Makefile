@@ -1,0 +1,42 @@
+# The two commands of the README: `make demo` and `make test`. Both install what is missing
+# (scripts/setup.sh), build with CMake, and are quick when nothing changed.
+BUILD ?= build
+VENV  := .venv
+PY    := $(VENV)/bin/python
+RUNNER := $(BUILD)/runner/vkvol-runner
+
+.PHONY: all setup build demo test test-cpp test-python lint format clean
+
+all: build
+
+setup:
+	@scripts/setup.sh
+
+$(BUILD)/build.ninja:
+	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVKVOL_WERROR=ON
+
+build: setup $(BUILD)/build.ninja
+	@cmake --build $(BUILD)
+
+demo: build
+	$(VENV)/bin/vkvol render scenes/fireball.toml --out out/demo
+
+test: build lint
+	ctest --test-dir $(BUILD) --output-on-failure
+	$(PY) -m pytest -m "not slow"
+
+test-slow: build
+	$(PY) -m pytest -m slow
+
+lint: setup
+	$(VENV)/bin/ruff check pipeline service tests
+	$(VENV)/bin/ruff format --check pipeline service tests
+	clang-format --dry-run -Werror $$(git ls-files 'runner/*.cpp' 'runner/*.hpp' 'shaders/include/*.h')
+
+format: setup
+	$(VENV)/bin/ruff format pipeline service tests
+	$(VENV)/bin/ruff check --fix pipeline service tests
+	clang-format -i $$(git ls-files 'runner/*.cpp' 'runner/*.hpp' 'shaders/include/*.h')
+
+clean:
+	rm -rf $(BUILD) out

@@ -1,0 +1,67 @@
+// The backend-neutral engine interface (Amber's Engine): the job loop compiles, creates pipelines,
+// uploads ramps and renders through these calls and knows nothing of Vulkan.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "image_io.hpp"
+#include "reflection.hpp"
+#include "result.hpp"
+#include "shader_compiler.hpp"
+#include "vkvol_interface.h"
+
+namespace vkvol {
+
+struct DeviceInfo {
+  std::uint32_t index = 0;
+  std::string name;
+  std::string type;  // "cpu", "discrete-gpu", "integrated-gpu", "virtual-gpu", "other"
+  std::string driver_name;
+  std::string driver_info;
+  std::string api_version;
+  std::uint32_t vendor_id = 0;
+  std::uint32_t device_id = 0;
+};
+
+struct RenderRequest {
+  std::uint32_t width = 0;
+  std::uint32_t height = 0;
+  gpu::MarchPush push{};
+  gpu::CameraUniform camera{};
+  std::string lut;  // name of an uploaded ramp; required by modules that sample one
+};
+
+struct RenderResult {
+  ImageRGBA image;
+  double gpu_ms = 0;           // GPU timestamps around the dispatch
+  std::uint64_t samples = 0;   // volume-function evaluations
+};
+
+using PipelineHandle = std::uint32_t;
+
+struct EngineOptions {
+  std::string device_selector;  // empty: lavapipe if present, else the first device
+  bool validation = false;
+};
+
+class Engine {
+ public:
+  virtual ~Engine() = default;
+  virtual const DeviceInfo& device() const = 0;
+  virtual Result<PipelineHandle> create_pipeline(const CompiledShader& shader,
+                                                 const Reflection& reflection,
+                                                 const std::string& debug_name) = 0;
+  virtual Status upload_lut(const std::string& name, std::span<const std::array<float, 4>> lut) = 0;
+  virtual Result<RenderResult> render(PipelineHandle pipeline, const RenderRequest& request) = 0;
+  virtual std::uint32_t validation_messages() const = 0;
+};
+
+Result<std::unique_ptr<Engine>> create_vulkan_engine(const EngineOptions& options);
+Result<std::vector<DeviceInfo>> list_vulkan_devices();
+
+}  // namespace vkvol

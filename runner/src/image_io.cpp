@@ -1,0 +1,135 @@
+#include "image_io.hpp"
+
+#include <fstream>
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfDoubleAttribute.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <unistd.h>
+
+namespace vkvol {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temporary_name(const fs::path& path) {
+  return path.parent_path() /
+         ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()));
+}
+
+Status commit(const fs::path& temporary, const fs::path& path) {
+  std::error_code error;
+  fs::rename(temporary, path, error);
+  if (error) {
+    fs::remove(temporary, error);
+    return input_error(path.string() + ": cannot write: " + error.message());
+  }
+  return ok_status();
+}
+
+void flatten_into(const nlohmann::json& value, const std::string& prefix,
+                  std::vector<std::pair<std::string, nlohmann::json>>& out) {
+  if (value.is_object()) {
+    for (const auto& [key, member] : value.items()) {
+      flatten_into(member, prefix.empty() ? key : prefix + "." + key, out);
+    }
+  } else {
+    out.emplace_back(prefix, value);
+  }
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, nlohmann::json>> flatten_params(const nlohmann::json& params) {
+  std::vector<std::pair<std::string, nlohmann::json>> out;
+  flatten_into(params, "", out);
+  return out;
+}
+
+Status write_text_atomically(const fs::path& path, const std::string& text) {
+  fs::path temporary = temporary_name(path);
+  {
+    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
+    file << text;
+    file.flush();
+    if (!file) {
+      std::error_code error;
+      fs::remove(temporary, error);
+      return input_error(path.string() + ": cannot write");
+    }
+  }
+  return commit(temporary, path);
+}
+
+Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string& shader_hash,
+                 const nlohmann::json& params) {
+  fs::path temporary = temporary_name(path);
+  try {
+    Imf::Header header(static_cast<int>(image.width), static_cast<int>(image.height));
+    header.compression() = Imf::ZIP_COMPRESSION;
+    for (const char* channel : {"R", "G", "B", "A"}) {
+      header.channels().insert(channel, Imf::Channel(Imf::FLOAT));
+    }
+    header.insert("vkvol:shader_hash", Imf::StringAttribute(shader_hash));
+    header.insert("vkvol:params", Imf::StringAttribute(params.dump()));
+    for (const auto& [key, value] : flatten_params(params)) {
+      const std::string name = "vkvol:param:" + key;
+      if (value.is_number_integer() || value.is_boolean()) {
+        header.insert(name, Imf::IntAttribute(value.is_boolean() ? int(value.get<bool>())
+                                                                  : value.get<int>()));
+      } else if (value.is_number()) {
+        header.insert(name, Imf::DoubleAttribute(value.get<double>()));
+      } else if (value.is_string()) {
+        header.insert(name, Imf::StringAttribute(value.get<std::string>()));
+      } else {
+        header.insert(name, Imf::StringAttribute(value.dump()));
+      }
+    }
+    {
+      Imf::OutputFile file(temporary.c_str(), header);
+      Imf::FrameBuffer frame;
+      const size_t pixel_stride = 4 * sizeof(float);
+      const size_t row_stride = pixel_stride * image.width;
+      const char* base = reinterpret_cast<const char*>(image.pixels.data());
+      const char* names[] = {"R", "G", "B", "A"};
+      for (int c = 0; c < 4; ++c) {
+        frame.insert(names[c], Imf::Slice(Imf::FLOAT, const_cast<char*>(base + c * sizeof(float)),
+                                          pixel_stride, row_stride));
+      }
+      file.setFrameBuffer(frame);
+      file.writePixels(static_cast<int>(image.height));
+    }
+  } catch (const std::exception& e) {
+    std::error_code error;
+    fs::remove(temporary, error);
+    return input_error(path.string() + ": cannot write EXR: " + e.what());
+  }
+  return commit(temporary, path);
+}
+
+Status write_png_preview(const fs::path& path, const ImageRGBA& image) {
+  namespace oiio = OIIO;
+  fs::path temporary = temporary_name(path);
+  oiio::ImageSpec spec(static_cast<int>(image.width), static_cast<int>(image.height), 4,
+                       oiio::TypeDesc::FLOAT);
+  spec.alpha_channel = 3;
+  oiio::ImageBuf linear(spec, const_cast<float*>(image.pixels.data()));
+  // PNG stores straight alpha, so divide the premultiplied colour by alpha before encoding.
+  oiio::ImageBuf straight = oiio::ImageBufAlgo::unpremult(linear);
+  oiio::ImageBuf srgb = oiio::ImageBufAlgo::colorconvert(straight, "linear", "sRGB", false);
+  if (srgb.has_error() || !srgb.write(temporary.string(), oiio::TypeDesc::UINT8, "png")) {
+    std::error_code error;
+    fs::remove(temporary, error);
+    return input_error(path.string() + ": cannot write PNG: " + srgb.geterror());
+  }
+  return commit(temporary, path);
+}
+
+}  // namespace vkvol

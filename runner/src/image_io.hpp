@@ -1,0 +1,34 @@
+// Writing the rendered images: EXR (OpenEXR, 32-bit float RGBA, linear, premultiplied, with the
+// parameters in the header) and a PNG preview (OpenImageIO, 8-bit sRGB, straight alpha). Every
+// file is written under a temporary name and renamed, so no reader sees half a file.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "result.hpp"
+
+namespace vkvol {
+
+struct ImageRGBA {
+  std::uint32_t width = 0;
+  std::uint32_t height = 0;
+  std::vector<float> pixels;  // RGBA, row-major, top row first
+};
+
+Status write_exr(const std::filesystem::path& path, const ImageRGBA& image,
+                 const std::string& shader_hash, const nlohmann::json& params);
+
+Status write_png_preview(const std::filesystem::path& path, const ImageRGBA& image);
+
+// Writes text to path through a temporary file and a rename.
+Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
+
+// Flattens nested objects to dotted keys: {"a": {"b": 1}} -> {"a.b": 1}; arrays stay whole.
+std::vector<std::pair<std::string, nlohmann::json>> flatten_params(const nlohmann::json& params);
+
+}  // namespace vkvol

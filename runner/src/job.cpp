@@ -1,0 +1,309 @@
+#include "job.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+namespace vkvol {
+
+namespace {
+
+using nlohmann::json;
+
+// Thrown inside the parser only, and turned into an Error at its edge.
+struct JobError {
+  std::string message;
+};
+
+[[noreturn]] void fail(const std::string& path, const std::string& what) {
+  throw JobError{path + ": " + what};
+}
+
+std::string describe(const json& value) {
+  std::string text = value.dump();
+  return text.size() > 60 ? text.substr(0, 57) + "..." : text;
+}
+
+void check_keys(const json& object, const std::string& path,
+                std::initializer_list<std::string_view> allowed) {
+  if (!object.is_object()) fail(path, "expected an object, got " + describe(object));
+  for (const auto& [key, value] : object.items()) {
+    bool known = false;
+    for (std::string_view name : allowed) known = known || key == name;
+    if (!known) {
+      std::string expected;
+      for (std::string_view name : allowed) {
+        expected += (expected.empty() ? "" : ", ") + std::string(name);
+      }
+      fail(path + "." + key, "unknown key (expected one of: " + expected + ")");
+    }
+  }
+}
+
+const json* find(const json& object, const char* key) {
+  auto it = object.find(key);
+  return it == object.end() ? nullptr : &*it;
+}
+
+const json& require(const json& object, const std::string& path, const char* key) {
+  const json* value = find(object, key);
+  if (value == nullptr) fail(path + "." + key, "missing");
+  return *value;
+}
+
+double number(const json& value, const std::string& path) {
+  if (!value.is_number()) fail(path, "expected a number, got " + describe(value));
+  double x = value.get<double>();
+  if (!std::isfinite(x)) fail(path, "must be finite");
+  return x;
+}
+
+double number_in(const json& value, const std::string& path, double lo, double hi) {
+  double x = number(value, path);
+  if (x < lo || x > hi) {
+    std::ostringstream text;
+    text << "= " << describe(value) << ": must be in [" << lo << ", " << hi << "]";
+    fail(path, text.str());
+  }
+  return x;
+}
+
+std::int64_t integer_in(const json& value, const std::string& path, std::int64_t lo,
+                        std::int64_t hi) {
+  if (!value.is_number_integer()) fail(path, "expected an integer, got " + describe(value));
+  auto x = value.get<std::int64_t>();
+  if (x < lo || x > hi) {
+    fail(path, "= " + describe(value) + ": must be in [" + std::to_string(lo) + ", " +
+                   std::to_string(hi) + "]");
+  }
+  return x;
+}
+
+std::string string(const json& value, const std::string& path) {
+  if (!value.is_string()) fail(path, "expected a string, got " + describe(value));
+  return value.get<std::string>();
+}
+
+template <std::size_t N>
+std::array<double, N> vec(const json& value, const std::string& path) {
+  if (!value.is_array() || value.size() != N) {
+    fail(path, "expected an array of " + std::to_string(N) + " numbers, got " + describe(value));
+  }
+  std::array<double, N> out{};
+  for (std::size_t i = 0; i < N; ++i) {
+    out[i] = number(value[i], path + "[" + std::to_string(i) + "]");
+  }
+  return out;
+}
+
+std::filesystem::path resolve(const std::filesystem::path& base, const std::string& text) {
+  std::filesystem::path path(text);
+  return path.is_absolute() ? path : base / path;
+}
+
+bool valid_name(const std::string& name) {
+  if (name.empty() || name.size() > 200 || name.front() == '.') return false;
+  for (char c : name) {
+    bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+              c == '.' || c == '_' || c == '-';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+bool valid_identifier(const std::string& name) {
+  if (name.empty() || (name[0] >= '0' && name[0] <= '9')) return false;
+  for (char c : name) {
+    bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+              c == '_';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+ShaderSpec parse_shader(const json& j, const std::string& path,
+                        const std::filesystem::path& base) {
+  check_keys(j, path, {"source", "include_dirs", "defines"});
+  ShaderSpec shader;
+  shader.source = resolve(base, string(require(j, path, "source"), path + ".source"));
+  if (!std::filesystem::is_regular_file(shader.source)) {
+    fail(path + ".source", "shader file not found: " + shader.source.string());
+  }
+  if (const json* dirs = find(j, "include_dirs")) {
+    if (!dirs->is_array()) fail(path + ".include_dirs", "expected an array of strings");
+    for (std::size_t i = 0; i < dirs->size(); ++i) {
+      std::string where = path + ".include_dirs[" + std::to_string(i) + "]";
+      auto dir = resolve(base, string((*dirs)[i], where));
+      if (!std::filesystem::is_directory(dir)) fail(where, "folder not found: " + dir.string());
+      shader.include_dirs.push_back(dir);
+    }
+  }
+  if (const json* defines = find(j, "defines")) {
+    if (!defines->is_object()) fail(path + ".defines", "expected an object of strings");
+    for (const auto& [name, value] : defines->items()) {
+      std::string where = path + ".defines." + name;
+      if (!valid_identifier(name)) fail(where, "not a valid preprocessor name");
+      std::string text = string(value, where);
+      if (text.find_first_of("\r\n") != std::string::npos) fail(where, "contains a line break");
+      shader.defines[name] = text;
+    }
+  }
+  return shader;
+}
+
+CameraSpec parse_camera(const json& j, const std::string& path) {
+  check_keys(j, path, {"eye", "target", "up", "fov_y_deg"});
+  CameraSpec camera;
+  camera.eye = vec<3>(require(j, path, "eye"), path + ".eye");
+  camera.target = vec<3>(require(j, path, "target"), path + ".target");
+  if (const json* up = find(j, "up")) camera.up = vec<3>(*up, path + ".up");
+  camera.fov_y_deg = number(require(j, path, "fov_y_deg"), path + ".fov_y_deg");
+  if (!(camera.fov_y_deg > 0 && camera.fov_y_deg < 180)) {
+    fail(path + ".fov_y_deg", "= " + describe(j["fov_y_deg"]) + ": must be in (0, 180)");
+  }
+  return camera;
+}
+
+VolumeSpec parse_volume(const json& j, const std::string& path) {
+  check_keys(j, path,
+             {"bounds_min", "bounds_max", "density", "color", "lut", "noise_freq", "noise_amp",
+              "distance_scale", "octaves", "time", "time_scale"});
+  VolumeSpec volume;
+  volume.bounds_min = vec<3>(require(j, path, "bounds_min"), path + ".bounds_min");
+  volume.bounds_max = vec<3>(require(j, path, "bounds_max"), path + ".bounds_max");
+  for (int axis = 0; axis < 3; ++axis) {
+    if (!(volume.bounds_min[axis] < volume.bounds_max[axis])) {
+      fail(path + ".bounds_max", "must be greater than bounds_min on every axis");
+    }
+  }
+  constexpr double kMax = std::numeric_limits<float>::max();
+  volume.density = number_in(require(j, path, "density"), path + ".density", 0, kMax);
+  if (const json* v = find(j, "color")) volume.color = vec<3>(*v, path + ".color");
+  if (const json* v = find(j, "lut")) volume.lut = string(*v, path + ".lut");
+  if (const json* v = find(j, "noise_freq")) volume.noise_freq = number(*v, path + ".noise_freq");
+  if (const json* v = find(j, "noise_amp")) volume.noise_amp = number(*v, path + ".noise_amp");
+  if (const json* v = find(j, "distance_scale")) {
+    volume.distance_scale = number(*v, path + ".distance_scale");
+  }
+  if (const json* v = find(j, "octaves")) {
+    volume.octaves = static_cast<int>(integer_in(*v, path + ".octaves", 1, 8));
+  }
+  if (const json* v = find(j, "time")) volume.time = number(*v, path + ".time");
+  if (const json* v = find(j, "time_scale")) volume.time_scale = vec<3>(*v, path + ".time_scale");
+  return volume;
+}
+
+RenderSpec parse_render(const json& j, const std::string& path) {
+  check_keys(j, path, {"steps", "mode", "background"});
+  RenderSpec render;
+  render.steps =
+      static_cast<std::uint32_t>(integer_in(require(j, path, "steps"), path + ".steps", 1, 1000000));
+  if (const json* v = find(j, "mode")) {
+    std::string mode = string(*v, path + ".mode");
+    if (mode == "absorption") {
+      render.mode = RenderMode::kAbsorption;
+    } else if (mode == "emission-absorption") {
+      render.mode = RenderMode::kEmissionAbsorption;
+    } else {
+      fail(path + ".mode", "= " + describe(*v) + ": expected \"absorption\" or "
+                                                 "\"emission-absorption\"");
+    }
+  }
+  if (const json* v = find(j, "background")) render.background = vec<4>(*v, path + ".background");
+  return render;
+}
+
+std::vector<RGBA32F> parse_lut(const json& j, const std::string& path) {
+  if (!j.is_array() || j.size() < 2 || j.size() > 65536) {
+    fail(path, "expected an array of 2 to 65536 RGBA entries");
+  }
+  std::vector<RGBA32F> lut;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    auto rgba = vec<4>(j[i], path + "[" + std::to_string(i) + "]");
+    lut.push_back({static_cast<float>(rgba[0]), static_cast<float>(rgba[1]),
+                   static_cast<float>(rgba[2]), static_cast<float>(rgba[3])});
+  }
+  return lut;
+}
+
+Job parse_root(const json& root, const std::filesystem::path& base) {
+  check_keys(root, "job", {"version", "luts", "images"});
+  if (integer_in(require(root, "job", "version"), "job.version", 1, 1) != 1) fail("job", "?");
+  Job job;
+  if (const json* luts = find(root, "luts")) {
+    if (!luts->is_object()) fail("luts", "expected an object");
+    for (const auto& [name, value] : luts->items()) {
+      job.luts[name] = parse_lut(value, "luts." + name);
+    }
+  }
+  const json& images = require(root, "job", "images");
+  if (!images.is_array() || images.empty()) fail("images", "expected a non-empty array");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    std::string path = "images[" + std::to_string(i) + "]";
+    const json& j = images[i];
+    check_keys(j, path,
+               {"name", "shader", "width", "height", "camera", "volume", "render", "params"});
+    ImageJob image;
+    image.name = string(require(j, path, "name"), path + ".name");
+    if (!valid_name(image.name)) {
+      fail(path + ".name", "= " + describe(j["name"]) +
+                               ": use letters, digits, '.', '_' and '-' (not first '.')");
+    }
+    if (!names.insert(image.name).second) fail(path + ".name", "duplicate name " + image.name);
+    image.shader = parse_shader(require(j, path, "shader"), path + ".shader", base);
+    image.width = static_cast<std::uint32_t>(
+        integer_in(require(j, path, "width"), path + ".width", 1, 16384));
+    image.height = static_cast<std::uint32_t>(
+        integer_in(require(j, path, "height"), path + ".height", 1, 16384));
+    image.camera = parse_camera(require(j, path, "camera"), path + ".camera");
+    image.volume = parse_volume(require(j, path, "volume"), path + ".volume");
+    image.render = parse_render(require(j, path, "render"), path + ".render");
+    if (const json* params = find(j, "params")) {
+      if (!params->is_object()) fail(path + ".params", "expected an object");
+      image.params = *params;
+    }
+    if (!image.volume.lut.empty() && !job.luts.contains(image.volume.lut)) {
+      fail(path + ".volume.lut", "no ramp named \"" + image.volume.lut + "\" in luts");
+    }
+    job.images.push_back(std::move(image));
+  }
+  return job;
+}
+
+}  // namespace
+
+std::string ShaderSpec::key() const {
+  std::string key = source.string();
+  for (const auto& dir : include_dirs) key += "\n-I" + dir.string();
+  for (const auto& [name, value] : defines) key += "\n-D" + name + "=" + value;
+  return key;
+}
+
+Result<Job> parse_job(std::string_view text, const std::filesystem::path& base_dir) {
+  json root;
+  try {
+    root = json::parse(text);
+  } catch (const json::parse_error& e) {
+    return input_error(std::string("invalid JSON: ") + e.what());
+  }
+  try {
+    return parse_root(root, base_dir);
+  } catch (const JobError& e) {
+    return input_error(e.message);
+  }
+}
+
+Result<Job> load_job(const std::filesystem::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return input_error(path.string() + ": cannot read the job file");
+  std::stringstream text;
+  text << file.rdbuf();
+  Result<Job> job = parse_job(text.str(), std::filesystem::absolute(path).parent_path());
+  if (!job) return input_error(path.string() + ": " + job.error().message);
+  return job;
+}
+
+}  // namespace vkvol

@@ -1,0 +1,81 @@
+// The job file written by the pipeline (docs/job-format.md), parsed strictly: unknown keys, wrong
+// types and out-of-range values are errors that name their JSON path. No Vulkan here.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "result.hpp"
+
+namespace vkvol {
+
+using Vec3 = std::array<double, 3>;
+using Vec4 = std::array<double, 4>;
+using RGBA32F = std::array<float, 4>;
+
+struct ShaderSpec {
+  std::filesystem::path source;
+  std::vector<std::filesystem::path> include_dirs;
+  std::map<std::string, std::string> defines;
+
+  // Identifies the permutation: two images with equal keys share one compiled module.
+  std::string key() const;
+};
+
+struct CameraSpec {
+  Vec3 eye{};
+  Vec3 target{};
+  Vec3 up{0, 1, 0};
+  double fov_y_deg = 45;
+};
+
+struct VolumeSpec {
+  Vec3 bounds_min{};
+  Vec3 bounds_max{};
+  double density = 0;
+  Vec3 color{1, 1, 1};
+  std::string lut;
+  double noise_freq = 2.0;
+  double noise_amp = 0.5;
+  double distance_scale = 1.0;
+  int octaves = 4;
+  double time = 0;
+  Vec3 time_scale{0, 0, 0};
+};
+
+enum class RenderMode : std::uint32_t { kAbsorption = 0, kEmissionAbsorption = 1 };
+
+struct RenderSpec {
+  std::uint32_t steps = 0;
+  RenderMode mode = RenderMode::kEmissionAbsorption;
+  Vec4 background{1, 1, 1, 1};
+};
+
+struct ImageJob {
+  std::string name;
+  ShaderSpec shader;
+  std::uint32_t width = 0;
+  std::uint32_t height = 0;
+  CameraSpec camera;
+  VolumeSpec volume;
+  RenderSpec render;
+  nlohmann::json params = nlohmann::json::object();
+};
+
+struct Job {
+  std::map<std::string, std::vector<RGBA32F>> luts;
+  std::vector<ImageJob> images;
+};
+
+// Relative paths in the job resolve against base_dir (the job file's folder).
+Result<Job> parse_job(std::string_view text, const std::filesystem::path& base_dir);
+Result<Job> load_job(const std::filesystem::path& path);
+
+}  // namespace vkvol

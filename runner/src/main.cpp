@@ -1,0 +1,118 @@
+// vkvol-runner: the headless Vulkan runner. `render` runs a job file written by the pipeline,
+// `compile` checks one shader (glslang, spirv-val, interface), `devices` lists Vulkan devices.
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "engine.hpp"
+#include "interface.hpp"
+#include "reflection.hpp"
+#include "run_job.hpp"
+#include "shader_compiler.hpp"
+
+namespace {
+
+int report(const vkvol::Error& error) {
+  std::fprintf(stderr, "vkvol-runner: error: %s\n", error.message.c_str());
+  return static_cast<int>(error.kind);
+}
+
+int list_devices(bool as_json) {
+  auto devices = vkvol::list_vulkan_devices();
+  if (!devices) return report(devices.error());
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& d : devices.value()) {
+    if (as_json) {
+      out.push_back({{"index", d.index},
+                     {"name", d.name},
+                     {"type", d.type},
+                     {"driver_name", d.driver_name},
+                     {"driver_info", d.driver_info},
+                     {"api_version", d.api_version}});
+    } else {
+      std::printf("%u: %s (%s, %s, Vulkan %s)\n", d.index, d.name.c_str(), d.type.c_str(),
+                  d.driver_info.c_str(), d.api_version.c_str());
+    }
+  }
+  if (as_json) std::printf("%s\n", out.dump(2).c_str());
+  if (devices.value().empty()) {
+    return report(vkvol::vulkan_error("no Vulkan device; for lavapipe install mesa-vulkan-drivers"));
+  }
+  return 0;
+}
+
+int compile_one(const std::string& source, const std::vector<std::string>& includes,
+                const std::vector<std::string>& defines, const std::string& output) {
+  vkvol::ShaderSpec spec;
+  spec.source = source;
+  for (const auto& dir : includes) spec.include_dirs.emplace_back(dir);
+  for (const auto& define : defines) {
+    auto eq = define.find('=');
+    spec.defines[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
+  }
+  auto compiled = vkvol::compile_shader(spec);
+  if (!compiled) return report(compiled.error());
+  auto reflection = vkvol::reflect_spirv(compiled.value().spirv);
+  if (!reflection) return report(reflection.error());
+  if (auto ok = vkvol::check_interface(reflection.value(), source); !ok) return report(ok.error());
+  if (!output.empty()) {
+    const auto& words = compiled.value().spirv;
+    std::string bytes(reinterpret_cast<const char*>(words.data()), words.size() * 4);
+    if (auto ok = vkvol::write_text_atomically(output, bytes); !ok) return report(ok.error());
+  }
+  std::printf("%s\n", nlohmann::json({{"source", source},
+                                      {"shader", compiled.value().hash},
+                                      {"words", compiled.value().spirv.size()}})
+                          .dump()
+                          .c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"vkvol-runner: renders GLSL volume shaders headless with Vulkan"};
+  app.set_version_flag("--version", "vkvol-runner " VKVOL_VERSION);
+  app.require_subcommand(1);
+
+  auto* devices = app.add_subcommand("devices", "List the Vulkan devices");
+  bool devices_json = false;
+  devices->add_flag("--json", devices_json, "Print JSON");
+
+  auto* render = app.add_subcommand("render", "Render a job file");
+  vkvol::RenderOptions options;
+  render->add_option("job", options.job_path, "job.json written by the pipeline")->required();
+  render->add_option("--out", options.out_dir, "Output folder")->required();
+  render->add_option("--device", options.engine.device_selector,
+                     "Device index or name substring (default: lavapipe)");
+  render->add_flag("--validation", options.engine.validation,
+                   "Enable the Khronos validation layer and fail on any message");
+
+  auto* compile = app.add_subcommand("compile", "Compile, validate and check one shader");
+  std::string source, output;
+  std::vector<std::string> includes, defines;
+  compile->add_option("source", source, "GLSL file (name.comp.glsl)")->required();
+  compile->add_option("-I", includes, "Include folder");
+  compile->add_option("-D", defines, "NAME=VALUE definition");
+  compile->add_option("-o", output, "Write the SPIR-V here");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int code = app.exit(e);
+    return code == 0 ? 0 : static_cast<int>(vkvol::ErrorKind::kUsage);
+  }
+
+  try {
+    if (*devices) return list_devices(devices_json);
+    if (*compile) return compile_one(source, includes, defines, output);
+    if (auto ok = vkvol::run_render(options, vkvol::create_vulkan_engine); !ok) return report(ok.error());
+    return 0;
+  } catch (const std::exception& e) {
+    return report({vkvol::ErrorKind::kVulkan, std::string("unexpected failure: ") + e.what()});
+  }
+}

@@ -1,0 +1,210 @@
+#include "run_job.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "camera.hpp"
+#include "interface.hpp"
+#include "reflection.hpp"
+#include "shader_compiler.hpp"
+
+namespace vkvol {
+
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+void emit(const json& event) {
+  std::string line = event.dump();
+  std::fwrite(line.data(), 1, line.size(), stdout);
+  std::fputc('\n', stdout);
+  std::fflush(stdout);
+}
+
+gpu::vec4 to_vec4(const Vec3& v, double w) {
+  return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]),
+          static_cast<float>(w)};
+}
+
+double since_ms(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+struct Permutation {
+  CompiledShader shader;
+  Reflection reflection;
+  PipelineHandle pipeline = 0;
+};
+
+json device_json(const DeviceInfo& device) {
+  return {{"index", device.index},         {"name", device.name},
+          {"type", device.type},           {"driver_name", device.driver_name},
+          {"driver_info", device.driver_info}, {"api_version", device.api_version},
+          {"vendor_id", device.vendor_id}, {"device_id", device.device_id}};
+}
+
+}  // namespace
+
+Result<RenderRequest> make_render_request(const ImageJob& image) {
+  auto basis = make_camera_basis(image.camera, image.width, image.height);
+  if (!basis) return input_error(image.name + ": " + basis.error().message);
+  const CameraBasis& b = basis.value();
+  const VolumeSpec& v = image.volume;
+  RenderRequest request;
+  request.width = image.width;
+  request.height = image.height;
+  request.lut = v.lut;
+  request.camera = {to_vec4(b.eye, 1), to_vec4(b.forward, 0), to_vec4(b.right, 0),
+                    to_vec4(b.up, 0)};
+  gpu::MarchPush& push = request.push;
+  push.bounds_min = to_vec4(v.bounds_min, v.density);
+  push.bounds_max = to_vec4(v.bounds_max, 0);
+  const Vec4& bg = image.render.background;
+  push.background = {static_cast<float>(bg[0]), static_cast<float>(bg[1]),
+                     static_cast<float>(bg[2]), static_cast<float>(bg[3])};
+  push.color = to_vec4(v.color, 0);
+  push.noise = {static_cast<float>(v.noise_freq), static_cast<float>(v.noise_amp),
+                static_cast<float>(v.distance_scale), static_cast<float>(v.octaves)};
+  // time * time_scale grows without bound; wrapped by the noise period in fp64 it stays exact
+  // enough in fp32 for any time (DESIGN.md: wrap coordinates so large times stay precise).
+  Vec3 offset{};
+  for (int axis = 0; axis < 3; ++axis) {
+    double wrapped = std::fmod(v.time * v.time_scale[axis], double(gpu::kNoisePeriod));
+    offset[axis] = wrapped < 0 ? wrapped + gpu::kNoisePeriod : wrapped;
+  }
+  push.noise_offset = to_vec4(offset, 0);
+  push.steps = image.render.steps;
+  push.mode = static_cast<gpu::uint>(image.render.mode);
+  push.width = image.width;
+  push.height = image.height;
+  return request;
+}
+
+Status run_render(const RenderOptions& options, const EngineFactory& make_engine) {
+  const auto started = std::chrono::steady_clock::now();
+  auto loaded = load_job(options.job_path);
+  if (!loaded) return loaded.error();
+  const Job& job = loaded.value();
+
+  // Everything that can be checked without a device is checked before any output is written.
+  std::vector<RenderRequest> requests;
+  for (const ImageJob& image : job.images) {
+    auto request = make_render_request(image);
+    if (!request) return request.error();
+    requests.push_back(std::move(request).value());
+  }
+  std::map<std::string, Permutation> permutations;
+  for (const ImageJob& image : job.images) {
+    const std::string key = image.shader.key();
+    if (permutations.contains(key)) continue;
+    const auto compile_start = std::chrono::steady_clock::now();
+    auto compiled = compile_shader(image.shader);
+    if (!compiled) return compiled.error();
+    auto reflection = reflect_spirv(compiled.value().spirv);
+    if (!reflection) return reflection.error();
+    const std::string module_name = image.shader.source.filename().string();
+    if (Status ok = check_interface(reflection.value(), module_name); !ok) return ok.error();
+    emit({{"event", "compiled"},
+          {"shader", compiled.value().hash},
+          {"source", image.shader.source.string()},
+          {"defines", image.shader.defines},
+          {"ms", since_ms(compile_start)}});
+    permutations.emplace(key, Permutation{std::move(compiled).value(),
+                                          std::move(reflection).value(), 0});
+  }
+
+  auto engine_result = make_engine(options.engine);
+  if (!engine_result) return engine_result.error();
+  Engine& engine = *engine_result.value();
+  emit({{"event", "start"},
+        {"images", job.images.size()},
+        {"device", engine.device().name},
+        {"driver", engine.device().driver_info}});
+
+  for (auto& [key, permutation] : permutations) {
+    std::string name = "vkvol." + fs::path(key.substr(0, key.find('\n'))).stem().string() + "." +
+                       permutation.shader.hash;
+    auto pipeline = engine.create_pipeline(permutation.shader, permutation.reflection, name);
+    if (!pipeline) return pipeline.error();
+    permutation.pipeline = pipeline.value();
+  }
+  for (const auto& [name, lut] : job.luts) {
+    if (Status ok = engine.upload_lut(name, lut); !ok) return ok.error();
+  }
+
+  std::error_code dir_error;
+  fs::create_directories(options.out_dir, dir_error);
+  if (dir_error) {
+    return input_error(options.out_dir.string() + ": cannot create: " + dir_error.message());
+  }
+
+  json images = json::array();
+  for (std::size_t i = 0; i < job.images.size(); ++i) {
+    const ImageJob& image = job.images[i];
+    const Permutation& permutation = permutations.at(image.shader.key());
+    auto rendered = engine.render(permutation.pipeline, requests[i]);
+    if (!rendered) {
+      return Error{rendered.error().kind, "images[" + std::to_string(i) + "] (" + image.name +
+                                              "): " + rendered.error().message};
+    }
+    const RenderResult& result = rendered.value();
+    const std::string exr = image.name + ".exr";
+    const std::string png = image.name + ".png";
+    if (Status ok = write_exr(options.out_dir / exr, result.image, permutation.shader.hash,
+                              image.params);
+        !ok) {
+      return ok.error();
+    }
+    if (Status ok = write_png_preview(options.out_dir / png, result.image); !ok) return ok.error();
+    const double samples_per_second =
+        result.gpu_ms > 0 ? static_cast<double>(result.samples) / (result.gpu_ms * 1e-3) : 0.0;
+    json entry = {{"name", image.name},
+                  {"exr", exr},
+                  {"png", png},
+                  {"width", image.width},
+                  {"height", image.height},
+                  {"gpu_ms", result.gpu_ms},
+                  {"samples", result.samples},
+                  {"samples_per_second", samples_per_second},
+                  {"shader_hash", permutation.shader.hash},
+                  {"params", image.params}};
+    images.push_back(entry);
+    emit({{"event", "image"},
+          {"index", i},
+          {"images", job.images.size()},
+          {"name", image.name},
+          {"gpu_ms", result.gpu_ms},
+          {"samples", result.samples},
+          {"exr", exr},
+          {"png", png}});
+  }
+
+  const std::uint32_t messages = engine.validation_messages();
+  json manifest = {{"version", 1},
+                   {"runner", "vkvol-runner " VKVOL_VERSION},
+                   {"device", device_json(engine.device())},
+                   {"validation", {{"enabled", options.engine.validation}, {"messages", messages}}},
+                   {"wall_ms", since_ms(started)},
+                   {"images", images}};
+  const fs::path manifest_path = options.out_dir / "manifest.json";
+  if (Status ok = write_text_atomically(manifest_path, manifest.dump(2) + "\n"); !ok) {
+    return ok.error();
+  }
+  emit({{"event", "done"},
+        {"manifest", manifest_path.string()},
+        {"validation_messages", messages},
+        {"wall_ms", since_ms(started)}});
+  if (messages > 0) {
+    return Error{ErrorKind::kValidation,
+                 std::to_string(messages) + " validation message(s); see above"};
+  }
+  return ok_status();
+}
+
+}  // namespace vkvol

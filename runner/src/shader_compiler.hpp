@@ -1,0 +1,27 @@
+// GLSL to SPIR-V in process with glslang (includes, defines, file:line errors), then SPIRV-Tools
+// validation of the module.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "job.hpp"
+#include "result.hpp"
+
+namespace vkvol {
+
+struct CompiledShader {
+  std::vector<std::uint32_t> spirv;
+  std::string hash;                          // FNV-1a-64 of the SPIR-V words, hex
+  std::vector<std::filesystem::path> files;  // the source and every file it included
+};
+
+// Compiles and validates. Errors name the file and line with glslang's or spirv-val's message.
+Result<CompiledShader> compile_shader(const ShaderSpec& spec);
+
+// SPIRV-Tools validation for the Vulkan 1.2 environment.
+Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string& module_name);
+
+}  // namespace vkvol

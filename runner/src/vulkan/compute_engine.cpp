@@ -1,0 +1,453 @@
+// The Vulkan engine: compute pipelines built from reflected layouts, a storage-image target read
+// back through a host-visible buffer (Sascha Willems' renderheadless shape), GPU timestamps
+// around each dispatch, and 1D ramp textures.
+#include <cstring>
+#include <map>
+#include <optional>
+
+#include "vulkan/context.hpp"
+
+namespace vkvol::vulkan {
+
+namespace {
+
+constexpr vk::Format kOutputFormat = vk::Format::eR32G32B32A32Sfloat;
+constexpr vk::Format kLutFormat = vk::Format::eR32G32B32A32Sfloat;
+
+struct HostBuffer {
+  vk::raii::Buffer buffer{nullptr};
+  vk::raii::DeviceMemory memory{nullptr};
+  void* mapped = nullptr;
+  vk::DeviceSize size = 0;
+  bool coherent = false;
+};
+
+struct DeviceImage {
+  vk::raii::Image image{nullptr};
+  vk::raii::DeviceMemory memory{nullptr};
+  vk::raii::ImageView view{nullptr};
+  std::uint32_t width = 0;
+  std::uint32_t height = 0;
+};
+
+struct ComputePipeline {
+  vk::raii::DescriptorSetLayout set_layout{nullptr};
+  vk::raii::PipelineLayout layout{nullptr};
+  vk::raii::Pipeline pipeline{nullptr};
+  vk::raii::DescriptorPool pool{nullptr};
+  vk::raii::DescriptorSet set{nullptr};
+  Reflection reflection;
+  std::string name;
+};
+
+vk::DescriptorType descriptor_type(DescriptorKind kind) {
+  switch (kind) {
+    case DescriptorKind::kStorageImage:
+      return vk::DescriptorType::eStorageImage;
+    case DescriptorKind::kUniformBuffer:
+      return vk::DescriptorType::eUniformBuffer;
+    case DescriptorKind::kCombinedImageSampler:
+      return vk::DescriptorType::eCombinedImageSampler;
+    case DescriptorKind::kStorageBuffer:
+      return vk::DescriptorType::eStorageBuffer;
+  }
+  VKVOL_ASSERT(false);
+  return {};
+}
+
+class VulkanEngine final : public Engine {
+ public:
+  explicit VulkanEngine(std::unique_ptr<Context> context) : ctx_(std::move(context)) {}
+
+  Status initialize() {
+    auto& device = ctx_->device;
+    auto output_features = ctx_->physical.getFormatProperties(kOutputFormat).optimalTilingFeatures;
+    if (!(output_features & vk::FormatFeatureFlagBits::eStorageImage)) {
+      return vulkan_error(ctx_->info.name +
+                          ": format R32G32B32A32_SFLOAT does not support storage images");
+    }
+    auto lut_features = ctx_->physical.getFormatProperties(kLutFormat).optimalTilingFeatures;
+    if (!(lut_features & vk::FormatFeatureFlagBits::eSampledImageFilterLinear)) {
+      return vulkan_error(ctx_->info.name +
+                          ": format R32G32B32A32_SFLOAT does not support linear filtering");
+    }
+    command_pool_ = vk::raii::CommandPool(
+        device, vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer,
+                                          ctx_->queue_family));
+    vk::raii::CommandBuffers buffers(
+        device, vk::CommandBufferAllocateInfo(*command_pool_, vk::CommandBufferLevel::ePrimary, 1));
+    command_buffer_ = std::move(buffers.front());
+    ctx_->set_name(command_buffer_, "vkvol.commands");
+    fence_ = vk::raii::Fence(device, vk::FenceCreateInfo());
+    queries_ = vk::raii::QueryPool(device,
+                                   vk::QueryPoolCreateInfo({}, vk::QueryType::eTimestamp, 2));
+    ctx_->set_name(queries_, "vkvol.timestamps");
+    lut_sampler_ = vk::raii::Sampler(
+        device, vk::SamplerCreateInfo()
+                    .setMagFilter(vk::Filter::eLinear)
+                    .setMinFilter(vk::Filter::eLinear)
+                    .setMipmapMode(vk::SamplerMipmapMode::eNearest)
+                    .setAddressModeU(vk::SamplerAddressMode::eClampToEdge)
+                    .setAddressModeV(vk::SamplerAddressMode::eClampToEdge)
+                    .setAddressModeW(vk::SamplerAddressMode::eClampToEdge)
+                    .setMaxLod(0.0f));
+    ctx_->set_name(lut_sampler_, "vkvol.lut_sampler");
+    camera_ = make_host_buffer(sizeof(gpu::CameraUniform), vk::BufferUsageFlagBits::eUniformBuffer,
+                               "vkvol.camera");
+    return ok_status();
+  }
+
+  const DeviceInfo& device() const override { return ctx_->info; }
+
+  std::uint32_t validation_messages() const override { return ctx_->validation_messages.load(); }
+
+  Result<PipelineHandle> create_pipeline(const CompiledShader& shader, const Reflection& reflection,
+                                         const std::string& debug_name) override {
+    try {
+      auto& device = ctx_->device;
+      ComputePipeline p;
+      p.reflection = reflection;
+      p.name = debug_name;
+      std::vector<vk::DescriptorSetLayoutBinding> bindings;
+      std::vector<vk::DescriptorPoolSize> sizes;
+      for (const BindingInfo& b : reflection.bindings) {
+        bindings.emplace_back(b.binding, descriptor_type(b.kind), 1,
+                              vk::ShaderStageFlagBits::eCompute);
+        sizes.emplace_back(descriptor_type(b.kind), 1);
+      }
+      p.set_layout = vk::raii::DescriptorSetLayout(device, {{}, bindings});
+      ctx_->set_name(p.set_layout, debug_name + ".set_layout");
+      vk::PushConstantRange push(vk::ShaderStageFlagBits::eCompute, 0,
+                                 reflection.push_constant_size);
+      vk::DescriptorSetLayout set_layout = *p.set_layout;
+      p.layout = vk::raii::PipelineLayout(device, {{}, set_layout, push});
+      ctx_->set_name(p.layout, debug_name + ".layout");
+      vk::raii::ShaderModule module(
+          device, vk::ShaderModuleCreateInfo({}, shader.spirv.size() * sizeof(std::uint32_t),
+                                             shader.spirv.data()));
+      ctx_->set_name(module, debug_name);
+      vk::PipelineShaderStageCreateInfo stage({}, vk::ShaderStageFlagBits::eCompute, *module,
+                                              "main");
+      p.pipeline = vk::raii::Pipeline(device, nullptr,
+                                      vk::ComputePipelineCreateInfo({}, stage, *p.layout));
+      ctx_->set_name(p.pipeline, debug_name);
+      p.pool = vk::raii::DescriptorPool(
+          device, {vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet, 1, sizes});
+      vk::raii::DescriptorSets sets(device, {*p.pool, set_layout});
+      p.set = std::move(sets.front());
+      ctx_->set_name(p.set, debug_name + ".set");
+      pipelines_.push_back(std::move(p));
+      return static_cast<PipelineHandle>(pipelines_.size() - 1);
+    } catch (const std::exception& e) {
+      return vulkan_error(debug_name + ": cannot create the compute pipeline: " + e.what());
+    }
+  }
+
+  Status upload_lut(const std::string& name, std::span<const std::array<float, 4>> lut) override {
+    try {
+      const auto width = static_cast<std::uint32_t>(lut.size());
+      if (width > ctx_->physical.getProperties().limits.maxImageDimension1D) {
+        return vulkan_error("luts." + name + ": more entries than the device's 1D image limit");
+      }
+      DeviceImage texture = make_image(vk::ImageType::e1D, vk::ImageViewType::e1D, kLutFormat,
+                                       width, 1,
+                                       vk::ImageUsageFlagBits::eSampled |
+                                           vk::ImageUsageFlagBits::eTransferDst,
+                                       "vkvol.lut." + name);
+      HostBuffer staging = make_host_buffer(lut.size_bytes(), vk::BufferUsageFlagBits::eTransferSrc,
+                                            "vkvol.lut_staging");
+      std::memcpy(staging.mapped, lut.data(), lut.size_bytes());
+      flush(staging);
+
+      auto& cmd = command_buffer_;
+      cmd.reset();
+      cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+      image_barrier(*texture.image, vk::ImageLayout::eUndefined,
+                    vk::ImageLayout::eTransferDstOptimal, {}, vk::AccessFlagBits::eTransferWrite,
+                    vk::PipelineStageFlagBits::eTopOfPipe, vk::PipelineStageFlagBits::eTransfer);
+      vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
+                                 {width, 1, 1});
+      cmd.copyBufferToImage(*staging.buffer, *texture.image, vk::ImageLayout::eTransferDstOptimal,
+                            region);
+      image_barrier(*texture.image, vk::ImageLayout::eTransferDstOptimal,
+                    vk::ImageLayout::eShaderReadOnlyOptimal, vk::AccessFlagBits::eTransferWrite,
+                    vk::AccessFlagBits::eShaderRead, vk::PipelineStageFlagBits::eTransfer,
+                    vk::PipelineStageFlagBits::eComputeShader);
+      cmd.end();
+      submit_and_wait();
+      luts_.insert_or_assign(name, std::move(texture));
+      return ok_status();
+    } catch (const std::exception& e) {
+      return vulkan_error("luts." + name + ": cannot upload: " + e.what());
+    }
+  }
+
+  Result<RenderResult> render(PipelineHandle handle, const RenderRequest& request) override {
+    VKVOL_ASSERT(handle < pipelines_.size());
+    ComputePipeline& p = pipelines_[handle];
+    const DeviceImage* lut = nullptr;
+    if (p.reflection.find_binding(0, VKVOL_BINDING_LUT) != nullptr) {
+      auto it = luts_.find(request.lut);
+      if (it == luts_.end()) {
+        return input_error(p.name + " samples a colour ramp, but the image names none "
+                                    "(volume.lut)");
+      }
+      lut = &it->second;
+    }
+    try {
+      const std::uint32_t groups_x =
+          (request.width + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
+      const std::uint32_t groups_y =
+          (request.height + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
+      prepare_targets(request.width, request.height, groups_x * groups_y);
+      std::memcpy(camera_.mapped, &request.camera, sizeof request.camera);
+      flush(camera_);
+      write_descriptors(p, lut);
+      record_dispatch(p, request, groups_x, groups_y);
+      submit_and_wait();
+      return read_back(request);
+    } catch (const std::exception& e) {
+      return vulkan_error(p.name + ": render failed: " + e.what());
+    }
+  }
+
+ private:
+  std::uint32_t memory_type(std::uint32_t type_bits, vk::MemoryPropertyFlags required,
+                            vk::MemoryPropertyFlags preferred = {}) const {
+    auto properties = ctx_->physical.getMemoryProperties();
+    std::optional<std::uint32_t> fallback;
+    for (std::uint32_t i = 0; i < properties.memoryTypeCount; ++i) {
+      auto flags = properties.memoryTypes[i].propertyFlags;
+      if (!(type_bits & (1u << i)) || (flags & required) != required) continue;
+      if ((flags & preferred) == preferred) return i;
+      if (!fallback) fallback = i;
+    }
+    if (!fallback) throw std::runtime_error("no suitable memory type");
+    return *fallback;
+  }
+
+  HostBuffer make_host_buffer(vk::DeviceSize size, vk::BufferUsageFlags usage,
+                              const std::string& name) {
+    auto& device = ctx_->device;
+    HostBuffer b;
+    b.size = size;
+    b.buffer = vk::raii::Buffer(device, vk::BufferCreateInfo({}, size, usage));
+    ctx_->set_name(b.buffer, name);
+    auto requirements = b.buffer.getMemoryRequirements();
+    std::uint32_t type = memory_type(
+        requirements.memoryTypeBits, vk::MemoryPropertyFlagBits::eHostVisible,
+        vk::MemoryPropertyFlagBits::eHostCoherent | vk::MemoryPropertyFlagBits::eHostCached);
+    b.memory = vk::raii::DeviceMemory(device, vk::MemoryAllocateInfo(requirements.size, type));
+    b.buffer.bindMemory(*b.memory, 0);
+    b.coherent = static_cast<bool>(ctx_->physical.getMemoryProperties().memoryTypes[type].propertyFlags &
+                                   vk::MemoryPropertyFlagBits::eHostCoherent);
+    b.mapped = b.memory.mapMemory(0, VK_WHOLE_SIZE);
+    return b;
+  }
+
+  void flush(const HostBuffer& b) const {
+    if (!b.coherent) ctx_->device.flushMappedMemoryRanges(vk::MappedMemoryRange(*b.memory, 0, VK_WHOLE_SIZE));
+  }
+
+  void invalidate(const HostBuffer& b) const {
+    if (!b.coherent) {
+      ctx_->device.invalidateMappedMemoryRanges(vk::MappedMemoryRange(*b.memory, 0, VK_WHOLE_SIZE));
+    }
+  }
+
+  DeviceImage make_image(vk::ImageType type, vk::ImageViewType view_type, vk::Format format,
+                         std::uint32_t width, std::uint32_t height, vk::ImageUsageFlags usage,
+                         const std::string& name) {
+    auto& device = ctx_->device;
+    DeviceImage img;
+    img.width = width;
+    img.height = height;
+    img.image = vk::raii::Image(device, vk::ImageCreateInfo({}, type, format, {width, height, 1}, 1,
+                                                            1, vk::SampleCountFlagBits::e1,
+                                                            vk::ImageTiling::eOptimal, usage));
+    ctx_->set_name(img.image, name);
+    auto requirements = img.image.getMemoryRequirements();
+    img.memory = vk::raii::DeviceMemory(
+        device,
+        vk::MemoryAllocateInfo(requirements.size,
+                               memory_type(requirements.memoryTypeBits, {},
+                                           vk::MemoryPropertyFlagBits::eDeviceLocal)));
+    img.image.bindMemory(*img.memory, 0);
+    img.view = vk::raii::ImageView(
+        device, vk::ImageViewCreateInfo({}, *img.image, view_type, format, {},
+                                        {vk::ImageAspectFlagBits::eColor, 0, 1, 0, 1}));
+    ctx_->set_name(img.view, name + ".view");
+    return img;
+  }
+
+  void prepare_targets(std::uint32_t width, std::uint32_t height, std::uint32_t groups) {
+    if (!output_ || output_->width != width || output_->height != height) {
+      output_.reset();
+      readback_.reset();
+      output_ = make_image(vk::ImageType::e2D, vk::ImageViewType::e2D, kOutputFormat, width,
+                           height,
+                           vk::ImageUsageFlagBits::eStorage | vk::ImageUsageFlagBits::eTransferSrc,
+                           "vkvol.output");
+      readback_ = make_host_buffer(vk::DeviceSize(width) * height * 4 * sizeof(float),
+                                   vk::BufferUsageFlagBits::eTransferDst, "vkvol.readback");
+    }
+    const vk::DeviceSize stats_size = vk::DeviceSize(groups) * sizeof(std::uint32_t);
+    if (!stats_ || stats_->size != stats_size) {
+      stats_.reset();
+      stats_ = make_host_buffer(stats_size,
+                                vk::BufferUsageFlagBits::eStorageBuffer |
+                                    vk::BufferUsageFlagBits::eTransferDst,
+                                "vkvol.stats");
+    }
+  }
+
+  void write_descriptors(ComputePipeline& p, const DeviceImage* lut) {
+    vk::DescriptorImageInfo output_info({}, *output_->view, vk::ImageLayout::eGeneral);
+    vk::DescriptorBufferInfo camera_info(*camera_.buffer, 0, sizeof(gpu::CameraUniform));
+    vk::DescriptorBufferInfo stats_info(*stats_->buffer, 0, VK_WHOLE_SIZE);
+    std::optional<vk::DescriptorImageInfo> lut_info;
+    if (lut != nullptr) {
+      lut_info.emplace(*lut_sampler_, *lut->view, vk::ImageLayout::eShaderReadOnlyOptimal);
+    }
+    std::vector<vk::WriteDescriptorSet> writes;
+    for (const BindingInfo& b : p.reflection.bindings) {
+      vk::WriteDescriptorSet write(*p.set, b.binding, 0, 1, descriptor_type(b.kind));
+      switch (b.binding) {
+        case VKVOL_BINDING_OUTPUT:
+          write.setPImageInfo(&output_info);
+          break;
+        case VKVOL_BINDING_CAMERA:
+          write.setPBufferInfo(&camera_info);
+          break;
+        case VKVOL_BINDING_LUT:
+          write.setPImageInfo(&*lut_info);
+          break;
+        case VKVOL_BINDING_STATS:
+          write.setPBufferInfo(&stats_info);
+          break;
+        default:
+          VKVOL_ASSERT(false);  // check_interface admits only these bindings
+      }
+      writes.push_back(write);
+    }
+    ctx_->device.updateDescriptorSets(writes, {});
+  }
+
+  void image_barrier(vk::Image image, vk::ImageLayout from, vk::ImageLayout to,
+                     vk::AccessFlags src_access, vk::AccessFlags dst_access,
+                     vk::PipelineStageFlags src_stage, vk::PipelineStageFlags dst_stage) {
+    vk::ImageMemoryBarrier barrier(src_access, dst_access, from, to, VK_QUEUE_FAMILY_IGNORED,
+                                   VK_QUEUE_FAMILY_IGNORED, image,
+                                   {vk::ImageAspectFlagBits::eColor, 0, 1, 0, 1});
+    command_buffer_.pipelineBarrier(src_stage, dst_stage, {}, {}, {}, barrier);
+  }
+
+  void record_dispatch(ComputePipeline& p, const RenderRequest& request, std::uint32_t groups_x,
+                       std::uint32_t groups_y) {
+    using Stage = vk::PipelineStageFlagBits;
+    using Access = vk::AccessFlagBits;
+    auto& cmd = command_buffer_;
+    cmd.reset();
+    cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+    cmd.resetQueryPool(*queries_, 0, 2);
+    image_barrier(*output_->image, vk::ImageLayout::eUndefined, vk::ImageLayout::eGeneral, {},
+                  Access::eShaderWrite, Stage::eTopOfPipe, Stage::eComputeShader);
+    cmd.fillBuffer(*stats_->buffer, 0, VK_WHOLE_SIZE, 0);
+    vk::BufferMemoryBarrier stats_ready(Access::eTransferWrite,
+                                        Access::eShaderWrite | Access::eShaderRead,
+                                        VK_QUEUE_FAMILY_IGNORED, VK_QUEUE_FAMILY_IGNORED,
+                                        *stats_->buffer, 0, VK_WHOLE_SIZE);
+    cmd.pipelineBarrier(Stage::eTransfer, Stage::eComputeShader, {}, {}, stats_ready, {});
+    cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
+    cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
+    cmd.pushConstants<gpu::MarchPush>(*p.layout, vk::ShaderStageFlagBits::eCompute, 0,
+                                      request.push);
+    cmd.writeTimestamp(Stage::eTopOfPipe, *queries_, 0);
+    cmd.dispatch(groups_x, groups_y, 1);
+    cmd.writeTimestamp(Stage::eBottomOfPipe, *queries_, 1);
+    image_barrier(*output_->image, vk::ImageLayout::eGeneral, vk::ImageLayout::eTransferSrcOptimal,
+                  Access::eShaderWrite, Access::eTransferRead, Stage::eComputeShader,
+                  Stage::eTransfer);
+    vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
+                               {request.width, request.height, 1});
+    cmd.copyImageToBuffer(*output_->image, vk::ImageLayout::eTransferSrcOptimal,
+                          *readback_->buffer, region);
+    std::array<vk::BufferMemoryBarrier, 2> to_host{
+        vk::BufferMemoryBarrier(Access::eTransferWrite, Access::eHostRead,
+                                VK_QUEUE_FAMILY_IGNORED, VK_QUEUE_FAMILY_IGNORED,
+                                *readback_->buffer, 0, VK_WHOLE_SIZE),
+        vk::BufferMemoryBarrier(Access::eShaderWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
+                                VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE)};
+    cmd.pipelineBarrier(Stage::eTransfer | Stage::eComputeShader, Stage::eHost, {}, {}, to_host,
+                        {});
+    cmd.end();
+  }
+
+  void submit_and_wait() {
+    vk::CommandBuffer cmd = *command_buffer_;
+    ctx_->queue.submit(vk::SubmitInfo({}, {}, cmd), *fence_);
+    if (ctx_->device.waitForFences(*fence_, VK_TRUE, UINT64_MAX) != vk::Result::eSuccess) {
+      throw std::runtime_error("waiting for the GPU failed");
+    }
+    ctx_->device.resetFences(*fence_);
+  }
+
+  RenderResult read_back(const RenderRequest& request) {
+    RenderResult result;
+    auto [status, stamps] = queries_.getResults<std::uint64_t>(
+        0, 2, 2 * sizeof(std::uint64_t), sizeof(std::uint64_t),
+        vk::QueryResultFlagBits::e64 | vk::QueryResultFlagBits::eWait);
+    if (status != vk::Result::eSuccess) throw std::runtime_error("timestamp query failed");
+    const std::uint64_t mask = ctx_->timestamp_valid_bits >= 64
+                                   ? ~0ull
+                                   : (1ull << ctx_->timestamp_valid_bits) - 1;
+    const std::uint64_t ticks = (stamps[1] - stamps[0]) & mask;
+    result.gpu_ms = static_cast<double>(ticks) * ctx_->timestamp_period_ns * 1e-6;
+
+    invalidate(*readback_);
+    invalidate(*stats_);
+    result.image.width = request.width;
+    result.image.height = request.height;
+    result.image.pixels.resize(std::size_t(request.width) * request.height * 4);
+    std::memcpy(result.image.pixels.data(), readback_->mapped,
+                result.image.pixels.size() * sizeof(float));
+    const auto* per_group = static_cast<const std::uint32_t*>(stats_->mapped);
+    for (vk::DeviceSize i = 0; i < stats_->size / sizeof(std::uint32_t); ++i) {
+      result.samples += per_group[i];
+    }
+    return result;
+  }
+
+  std::unique_ptr<Context> ctx_;
+  vk::raii::CommandPool command_pool_{nullptr};
+  vk::raii::CommandBuffer command_buffer_{nullptr};
+  vk::raii::Fence fence_{nullptr};
+  vk::raii::QueryPool queries_{nullptr};
+  vk::raii::Sampler lut_sampler_{nullptr};
+  HostBuffer camera_;
+  std::optional<DeviceImage> output_;
+  std::optional<HostBuffer> readback_;
+  std::optional<HostBuffer> stats_;
+  std::map<std::string, DeviceImage> luts_;
+  std::vector<ComputePipeline> pipelines_;
+};
+
+}  // namespace
+
+}  // namespace vkvol::vulkan
+
+namespace vkvol {
+
+Result<std::unique_ptr<Engine>> create_vulkan_engine(const EngineOptions& options) {
+  try {
+    auto context = vulkan::create_context(options);
+    if (!context) return context.error();
+    auto engine = std::make_unique<vulkan::VulkanEngine>(std::move(context).value());
+    if (Status ready = engine->initialize(); !ready) return ready.error();
+    return std::unique_ptr<Engine>(std::move(engine));
+  } catch (const std::exception& e) {
+    return vulkan_error(std::string("Vulkan set-up failed: ") + e.what());
+  }
+}
+
+}  // namespace vkvol

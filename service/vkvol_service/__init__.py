@@ -1,0 +1,1 @@
+"""The vkvol HTTP render-job service (FastAPI + Dramatiq). Only the package exists so far."""

@@ -1,0 +1,68 @@
+// The interface between the host (C++) and the shaders (GLSL): binding numbers, enums, and the
+// layouts of the push constants and uniforms. Read by both languages (nvpro's host_device.h
+// pattern); runner/src/interface.hpp static_asserts the C++ layout and the runner checks the
+// SPIR-V reflection of every module against it, so the two can never drift apart silently.
+#ifndef VKVOL_INTERFACE_H
+#define VKVOL_INTERFACE_H
+
+#ifdef __cplusplus
+#include <cstdint>
+namespace vkvol::gpu {
+using uint = std::uint32_t;
+struct alignas(16) vec4 {
+  float x, y, z, w;
+};
+#define VKVOL_CONST inline constexpr
+#else
+#define VKVOL_CONST const
+#endif
+
+// Volume kinds, chosen at compile time with -DVKVOL_VOLUME_KIND=...
+#define VKVOL_VOLUME_HOMOGENEOUS_BOX 1
+#define VKVOL_VOLUME_FIREBALL 2
+
+// render.mode
+VKVOL_CONST uint kModeAbsorption = 0u;
+VKVOL_CONST uint kModeEmissionAbsorption = 1u;
+
+// Descriptor set 0.
+#define VKVOL_BINDING_OUTPUT 0  // rgba32f storage image, premultiplied linear RGBA
+#define VKVOL_BINDING_CAMERA 1  // uniform buffer CameraUniform
+#define VKVOL_BINDING_LUT 2     // sampler1D colour ramp (only modules that use it)
+#define VKVOL_BINDING_STATS 3   // storage buffer: samples taken, one uint per workgroup
+
+#define VKVOL_WORKGROUP_SIZE 8
+
+// Noise lattice period: noise coordinates may be wrapped by this without changing the noise,
+// which keeps large times precise (the host wraps time * time_scale in fp64).
+VKVOL_CONST float kNoisePeriod = 256.0;
+
+// Push constants: everything a sweep may change between images without a recompile.
+struct MarchPush {
+  vec4 bounds_min;    // xyz: box minimum; w: density (extinction coefficient per world unit)
+  vec4 bounds_max;    // xyz: box maximum; w: unused
+  vec4 background;    // rgba behind the volume (absorption mode)
+  vec4 color;         // rgb: emitted colour of the homogeneous box; w: unused
+  vec4 noise;         // x: frequency, y: amplitude, z: distance scale, w: octaves
+  vec4 noise_offset;  // xyz: time * time_scale wrapped to [0, kNoisePeriod); w: unused
+  uint steps;         // samples per ray
+  uint mode;          // kModeAbsorption or kModeEmissionAbsorption
+  uint width;
+  uint height;
+};
+
+// The pinhole camera: the ray through image coordinates (u, v) in [0, 1]^2, v down, is
+// normalize(forward + (2u - 1) * right + (1 - 2v) * up), starting at eye. right and up are
+// already scaled by tan(fov_y / 2) * aspect and tan(fov_y / 2).
+struct CameraUniform {
+  vec4 eye;
+  vec4 forward;
+  vec4 right;
+  vec4 up;
+};
+
+#ifdef __cplusplus
+}  // namespace vkvol::gpu
+#endif
+#undef VKVOL_CONST
+#endif  // VKVOL_INTERFACE_H

@@ -1,0 +1,21 @@
+// The talk's procedural fireball: the distance from the centre, perturbed by turbulence, indexes
+// a 1D gradient texture that gives colour and opacity (Green, "Volume Rendering for Games",
+// "Fireball Code"). Opacity becomes extinction through the density scale.
+#ifndef VKVOL_VOLUME_GLSL
+#define VKVOL_VOLUME_GLSL
+
+#include "noise.glsl"
+
+layout(binding = VKVOL_BINDING_LUT) uniform sampler1D gradient_lut;
+
+VolumeSample vkvol_volume(vec3 position) {
+  vec3 centre = 0.5 * (pc.bounds_min.xyz + pc.bounds_max.xyz);
+  vec3 half_extent = 0.5 * (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  vec3 p = (position - centre) / half_extent;  // the box becomes [-1, 1]^3
+  float distance = length(p);
+  distance += vkvol_turbulence(p * pc.noise.x, pc.noise_offset.xyz, int(pc.noise.w)) * pc.noise.y;
+  vec4 c = texture(gradient_lut, distance * pc.noise.z);
+  return VolumeSample(pc.bounds_min.w * c.a, c.rgb);
+}
+
+#endif
