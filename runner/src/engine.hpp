@@ -38,8 +38,8 @@ struct RenderRequest {
 
 struct RenderResult {
   ImageRGBA image;
-  double gpu_ms = 0;           // GPU timestamps around the dispatch
-  std::uint64_t samples = 0;   // volume-function evaluations
+  double gpu_ms = 0;          // GPU timestamps around the dispatch
+  std::uint64_t samples = 0;  // volume-function evaluations
 };
 
 using PipelineHandle = std::uint32_t;

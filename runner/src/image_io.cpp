@@ -83,7 +83,7 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
       const std::string name = "vkvol:param:" + key;
       if (value.is_number_integer() || value.is_boolean()) {
         header.insert(name, Imf::IntAttribute(value.is_boolean() ? int(value.get<bool>())
-                                                                  : value.get<int>()));
+                                                                 : value.get<int>()));
       } else if (value.is_number()) {
         header.insert(name, Imf::DoubleAttribute(value.get<double>()));
       } else if (value.is_string()) {

@@ -33,6 +33,7 @@ constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_CAMERA, DescriptorKind::kUniformBuffer, sizeof(gpu::CameraUniform)},
     {VKVOL_BINDING_LUT, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_STATS, DescriptorKind::kStorageBuffer, 0},
+    {VKVOL_BINDING_NOISE, DescriptorKind::kStorageBuffer, 256 * sizeof(std::int32_t)},
 };
 
 }  // namespace
@@ -50,8 +51,8 @@ Status check_interface(const Reflection& reflection, const std::string& module_n
     for (const PushMember& member : reflection.push_members) {
       if (member.name == expected.name) found = &member;
     }
-    if (found == nullptr) return fail(std::string("push constant member ") + expected.name +
-                                      " is missing");
+    if (found == nullptr)
+      return fail(std::string("push constant member ") + expected.name + " is missing");
     if (found->offset != expected.offset) {
       return fail(std::string("push constant member ") + expected.name + " is at offset " +
                   std::to_string(found->offset) + ", expected " + std::to_string(expected.offset));

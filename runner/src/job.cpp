@@ -116,15 +116,14 @@ bool valid_name(const std::string& name) {
 bool valid_identifier(const std::string& name) {
   if (name.empty() || (name[0] >= '0' && name[0] <= '9')) return false;
   for (char c : name) {
-    bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-              c == '_';
+    bool ok =
+        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
     if (!ok) return false;
   }
   return true;
 }
 
-ShaderSpec parse_shader(const json& j, const std::string& path,
-                        const std::filesystem::path& base) {
+ShaderSpec parse_shader(const json& j, const std::string& path, const std::filesystem::path& base) {
   check_keys(j, path, {"source", "include_dirs", "defines"});
   ShaderSpec shader;
   shader.source = resolve(base, string(require(j, path, "source"), path + ".source"));
@@ -198,8 +197,8 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
 RenderSpec parse_render(const json& j, const std::string& path) {
   check_keys(j, path, {"steps", "mode", "background"});
   RenderSpec render;
-  render.steps =
-      static_cast<std::uint32_t>(integer_in(require(j, path, "steps"), path + ".steps", 1, 1000000));
+  render.steps = static_cast<std::uint32_t>(
+      integer_in(require(j, path, "steps"), path + ".steps", 1, 1000000));
   if (const json* v = find(j, "mode")) {
     std::string mode = string(*v, path + ".mode");
     if (mode == "absorption") {
@@ -207,8 +206,9 @@ RenderSpec parse_render(const json& j, const std::string& path) {
     } else if (mode == "emission-absorption") {
       render.mode = RenderMode::kEmissionAbsorption;
     } else {
-      fail(path + ".mode", "= " + describe(*v) + ": expected \"absorption\" or "
-                                                 "\"emission-absorption\"");
+      fail(path + ".mode", "= " + describe(*v) +
+                               ": expected \"absorption\" or "
+                               "\"emission-absorption\"");
     }
   }
   if (const json* v = find(j, "background")) render.background = vec<4>(*v, path + ".background");
@@ -249,8 +249,8 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     ImageJob image;
     image.name = string(require(j, path, "name"), path + ".name");
     if (!valid_name(image.name)) {
-      fail(path + ".name", "= " + describe(j["name"]) +
-                               ": use letters, digits, '.', '_' and '-' (not first '.')");
+      fail(path + ".name",
+           "= " + describe(j["name"]) + ": use letters, digits, '.', '_' and '-' (not first '.')");
     }
     if (!names.insert(image.name).second) fail(path + ".name", "duplicate name " + image.name);
     image.shader = parse_shader(require(j, path, "shader"), path + ".shader", base);

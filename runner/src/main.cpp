@@ -40,7 +40,8 @@ int list_devices(bool as_json) {
   }
   if (as_json) std::printf("%s\n", out.dump(2).c_str());
   if (devices.value().empty()) {
-    return report(vkvol::vulkan_error("no Vulkan device; for lavapipe install mesa-vulkan-drivers"));
+    return report(
+        vkvol::vulkan_error("no Vulkan device; for lavapipe install mesa-vulkan-drivers"));
   }
   return 0;
 }
@@ -110,7 +111,8 @@ int main(int argc, char** argv) {
   try {
     if (*devices) return list_devices(devices_json);
     if (*compile) return compile_one(source, includes, defines, output);
-    if (auto ok = vkvol::run_render(options, vkvol::create_vulkan_engine); !ok) return report(ok.error());
+    if (auto ok = vkvol::run_render(options, vkvol::create_vulkan_engine); !ok)
+      return report(ok.error());
     return 0;
   } catch (const std::exception& e) {
     return report({vkvol::ErrorKind::kVulkan, std::string("unexpected failure: ") + e.what()});

@@ -8,13 +8,13 @@
 #include <utility>
 #include <variant>
 
-#define VKVOL_ASSERT(expr)                                                                    \
-  do {                                                                                        \
-    if (!(expr)) {                                                                            \
-      std::fprintf(stderr, "vkvol-runner: internal error: %s:%d: assertion failed: %s\n",     \
-                   __FILE__, __LINE__, #expr);                                                \
-      std::abort();                                                                           \
-    }                                                                                         \
+#define VKVOL_ASSERT(expr)                                                                \
+  do {                                                                                    \
+    if (!(expr)) {                                                                        \
+      std::fprintf(stderr, "vkvol-runner: internal error: %s:%d: assertion failed: %s\n", \
+                   __FILE__, __LINE__, #expr);                                            \
+      std::abort();                                                                       \
+    }                                                                                     \
   } while (false)
 
 namespace vkvol {
@@ -38,7 +38,7 @@ inline Error vulkan_error(std::string message) { return {ErrorKind::kVulkan, std
 template <class T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : state_(std::move(value)) {}    // NOLINT: implicit by design
+  Result(T value) : state_(std::move(value)) {}      // NOLINT: implicit by design
   Result(Error error) : state_(std::move(error)) {}  // NOLINT: implicit by design
 
   bool ok() const { return state_.index() == 0; }

@@ -43,10 +43,14 @@ struct Permutation {
 };
 
 json device_json(const DeviceInfo& device) {
-  return {{"index", device.index},         {"name", device.name},
-          {"type", device.type},           {"driver_name", device.driver_name},
-          {"driver_info", device.driver_info}, {"api_version", device.api_version},
-          {"vendor_id", device.vendor_id}, {"device_id", device.device_id}};
+  return {{"index", device.index},
+          {"name", device.name},
+          {"type", device.type},
+          {"driver_name", device.driver_name},
+          {"driver_info", device.driver_info},
+          {"api_version", device.api_version},
+          {"vendor_id", device.vendor_id},
+          {"device_id", device.device_id}};
 }
 
 }  // namespace
@@ -115,8 +119,8 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
           {"source", image.shader.source.string()},
           {"defines", image.shader.defines},
           {"ms", since_ms(compile_start)}});
-    permutations.emplace(key, Permutation{std::move(compiled).value(),
-                                          std::move(reflection).value(), 0});
+    permutations.emplace(
+        key, Permutation{std::move(compiled).value(), std::move(reflection).value(), 0});
   }
 
   auto engine_result = make_engine(options.engine);
@@ -156,8 +160,8 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     const RenderResult& result = rendered.value();
     const std::string exr = image.name + ".exr";
     const std::string png = image.name + ".png";
-    if (Status ok = write_exr(options.out_dir / exr, result.image, permutation.shader.hash,
-                              image.params);
+    if (Status ok =
+            write_exr(options.out_dir / exr, result.image, permutation.shader.hash, image.params);
         !ok) {
       return ok.error();
     }

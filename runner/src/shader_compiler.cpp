@@ -136,8 +136,9 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec) {
   const std::string source_name = spec.source.lexically_normal().string();
   EShLanguage stage{};
   if (!stage_from_name(spec.source, stage)) {
-    return input_error(source_name + ": cannot tell the shader stage from the name (use "
-                                     "name.comp.glsl, name.vert.glsl or name.frag.glsl)");
+    return input_error(source_name +
+                       ": cannot tell the shader stage from the name (use "
+                       "name.comp.glsl, name.vert.glsl or name.frag.glsl)");
   }
   std::string text;
   if (!read_file(spec.source, text)) return input_error(source_name + ": cannot read the shader");

@@ -30,6 +30,8 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_BINDING_CAMERA 1  // uniform buffer CameraUniform
 #define VKVOL_BINDING_LUT 2     // sampler1D colour ramp (only modules that use it)
 #define VKVOL_BINDING_STATS 3   // storage buffer: samples taken, one uint per workgroup
+#define VKVOL_BINDING_NOISE \
+  4  // storage buffer: Perlin's permutation, int[256] (modules with noise)
 
 #define VKVOL_WORKGROUP_SIZE 8
 

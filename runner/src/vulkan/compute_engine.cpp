@@ -5,6 +5,7 @@
 #include <map>
 #include <optional>
 
+#include "perlin_permutation.h"
 #include "vulkan/context.hpp"
 
 namespace vkvol::vulkan {
@@ -79,21 +80,26 @@ class VulkanEngine final : public Engine {
     command_buffer_ = std::move(buffers.front());
     ctx_->set_name(command_buffer_, "vkvol.commands");
     fence_ = vk::raii::Fence(device, vk::FenceCreateInfo());
-    queries_ = vk::raii::QueryPool(device,
-                                   vk::QueryPoolCreateInfo({}, vk::QueryType::eTimestamp, 2));
+    queries_ =
+        vk::raii::QueryPool(device, vk::QueryPoolCreateInfo({}, vk::QueryType::eTimestamp, 2));
     ctx_->set_name(queries_, "vkvol.timestamps");
-    lut_sampler_ = vk::raii::Sampler(
-        device, vk::SamplerCreateInfo()
-                    .setMagFilter(vk::Filter::eLinear)
-                    .setMinFilter(vk::Filter::eLinear)
-                    .setMipmapMode(vk::SamplerMipmapMode::eNearest)
-                    .setAddressModeU(vk::SamplerAddressMode::eClampToEdge)
-                    .setAddressModeV(vk::SamplerAddressMode::eClampToEdge)
-                    .setAddressModeW(vk::SamplerAddressMode::eClampToEdge)
-                    .setMaxLod(0.0f));
+    lut_sampler_ =
+        vk::raii::Sampler(device, vk::SamplerCreateInfo()
+                                      .setMagFilter(vk::Filter::eLinear)
+                                      .setMinFilter(vk::Filter::eLinear)
+                                      .setMipmapMode(vk::SamplerMipmapMode::eNearest)
+                                      .setAddressModeU(vk::SamplerAddressMode::eClampToEdge)
+                                      .setAddressModeV(vk::SamplerAddressMode::eClampToEdge)
+                                      .setAddressModeW(vk::SamplerAddressMode::eClampToEdge)
+                                      .setMaxLod(0.0f));
     ctx_->set_name(lut_sampler_, "vkvol.lut_sampler");
     camera_ = make_host_buffer(sizeof(gpu::CameraUniform), vk::BufferUsageFlagBits::eUniformBuffer,
                                "vkvol.camera");
+    static constexpr std::int32_t kPermutation[256] = {VKVOL_PERLIN_PERMUTATION};
+    noise_ = make_host_buffer(sizeof kPermutation, vk::BufferUsageFlagBits::eStorageBuffer,
+                              "vkvol.noise_permutation");
+    std::memcpy(noise_.mapped, kPermutation, sizeof kPermutation);
+    flush(noise_);
     return ok_status();
   }
 
@@ -128,8 +134,8 @@ class VulkanEngine final : public Engine {
       ctx_->set_name(module, debug_name);
       vk::PipelineShaderStageCreateInfo stage({}, vk::ShaderStageFlagBits::eCompute, *module,
                                               "main");
-      p.pipeline = vk::raii::Pipeline(device, nullptr,
-                                      vk::ComputePipelineCreateInfo({}, stage, *p.layout));
+      p.pipeline =
+          vk::raii::Pipeline(device, nullptr, vk::ComputePipelineCreateInfo({}, stage, *p.layout));
       ctx_->set_name(p.pipeline, debug_name);
       p.pool = vk::raii::DescriptorPool(
           device, {vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet, 1, sizes});
@@ -149,11 +155,10 @@ class VulkanEngine final : public Engine {
       if (width > ctx_->physical.getProperties().limits.maxImageDimension1D) {
         return vulkan_error("luts." + name + ": more entries than the device's 1D image limit");
       }
-      DeviceImage texture = make_image(vk::ImageType::e1D, vk::ImageViewType::e1D, kLutFormat,
-                                       width, 1,
-                                       vk::ImageUsageFlagBits::eSampled |
-                                           vk::ImageUsageFlagBits::eTransferDst,
-                                       "vkvol.lut." + name);
+      DeviceImage texture =
+          make_image(vk::ImageType::e1D, vk::ImageViewType::e1D, kLutFormat, width, 1,
+                     vk::ImageUsageFlagBits::eSampled | vk::ImageUsageFlagBits::eTransferDst,
+                     "vkvol.lut." + name);
       HostBuffer staging = make_host_buffer(lut.size_bytes(), vk::BufferUsageFlagBits::eTransferSrc,
                                             "vkvol.lut_staging");
       std::memcpy(staging.mapped, lut.data(), lut.size_bytes());
@@ -189,8 +194,9 @@ class VulkanEngine final : public Engine {
     if (p.reflection.find_binding(0, VKVOL_BINDING_LUT) != nullptr) {
       auto it = luts_.find(request.lut);
       if (it == luts_.end()) {
-        return input_error(p.name + " samples a colour ramp, but the image names none "
-                                    "(volume.lut)");
+        return input_error(p.name +
+                           " samples a colour ramp, but the image names none "
+                           "(volume.lut)");
       }
       lut = &it->second;
     }
@@ -239,14 +245,16 @@ class VulkanEngine final : public Engine {
         vk::MemoryPropertyFlagBits::eHostCoherent | vk::MemoryPropertyFlagBits::eHostCached);
     b.memory = vk::raii::DeviceMemory(device, vk::MemoryAllocateInfo(requirements.size, type));
     b.buffer.bindMemory(*b.memory, 0);
-    b.coherent = static_cast<bool>(ctx_->physical.getMemoryProperties().memoryTypes[type].propertyFlags &
-                                   vk::MemoryPropertyFlagBits::eHostCoherent);
+    b.coherent =
+        static_cast<bool>(ctx_->physical.getMemoryProperties().memoryTypes[type].propertyFlags &
+                          vk::MemoryPropertyFlagBits::eHostCoherent);
     b.mapped = b.memory.mapMemory(0, VK_WHOLE_SIZE);
     return b;
   }
 
   void flush(const HostBuffer& b) const {
-    if (!b.coherent) ctx_->device.flushMappedMemoryRanges(vk::MappedMemoryRange(*b.memory, 0, VK_WHOLE_SIZE));
+    if (!b.coherent)
+      ctx_->device.flushMappedMemoryRanges(vk::MappedMemoryRange(*b.memory, 0, VK_WHOLE_SIZE));
   }
 
   void invalidate(const HostBuffer& b) const {
@@ -262,16 +270,15 @@ class VulkanEngine final : public Engine {
     DeviceImage img;
     img.width = width;
     img.height = height;
-    img.image = vk::raii::Image(device, vk::ImageCreateInfo({}, type, format, {width, height, 1}, 1,
-                                                            1, vk::SampleCountFlagBits::e1,
-                                                            vk::ImageTiling::eOptimal, usage));
+    img.image = vk::raii::Image(
+        device, vk::ImageCreateInfo({}, type, format, {width, height, 1}, 1, 1,
+                                    vk::SampleCountFlagBits::e1, vk::ImageTiling::eOptimal, usage));
     ctx_->set_name(img.image, name);
     auto requirements = img.image.getMemoryRequirements();
     img.memory = vk::raii::DeviceMemory(
-        device,
-        vk::MemoryAllocateInfo(requirements.size,
-                               memory_type(requirements.memoryTypeBits, {},
-                                           vk::MemoryPropertyFlagBits::eDeviceLocal)));
+        device, vk::MemoryAllocateInfo(requirements.size,
+                                       memory_type(requirements.memoryTypeBits, {},
+                                                   vk::MemoryPropertyFlagBits::eDeviceLocal)));
     img.image.bindMemory(*img.memory, 0);
     img.view = vk::raii::ImageView(
         device, vk::ImageViewCreateInfo({}, *img.image, view_type, format, {},
@@ -284,8 +291,7 @@ class VulkanEngine final : public Engine {
     if (!output_ || output_->width != width || output_->height != height) {
       output_.reset();
       readback_.reset();
-      output_ = make_image(vk::ImageType::e2D, vk::ImageViewType::e2D, kOutputFormat, width,
-                           height,
+      output_ = make_image(vk::ImageType::e2D, vk::ImageViewType::e2D, kOutputFormat, width, height,
                            vk::ImageUsageFlagBits::eStorage | vk::ImageUsageFlagBits::eTransferSrc,
                            "vkvol.output");
       readback_ = make_host_buffer(vk::DeviceSize(width) * height * 4 * sizeof(float),
@@ -294,10 +300,10 @@ class VulkanEngine final : public Engine {
     const vk::DeviceSize stats_size = vk::DeviceSize(groups) * sizeof(std::uint32_t);
     if (!stats_ || stats_->size != stats_size) {
       stats_.reset();
-      stats_ = make_host_buffer(stats_size,
-                                vk::BufferUsageFlagBits::eStorageBuffer |
-                                    vk::BufferUsageFlagBits::eTransferDst,
-                                "vkvol.stats");
+      stats_ = make_host_buffer(
+          stats_size,
+          vk::BufferUsageFlagBits::eStorageBuffer | vk::BufferUsageFlagBits::eTransferDst,
+          "vkvol.stats");
     }
   }
 
@@ -305,6 +311,7 @@ class VulkanEngine final : public Engine {
     vk::DescriptorImageInfo output_info({}, *output_->view, vk::ImageLayout::eGeneral);
     vk::DescriptorBufferInfo camera_info(*camera_.buffer, 0, sizeof(gpu::CameraUniform));
     vk::DescriptorBufferInfo stats_info(*stats_->buffer, 0, VK_WHOLE_SIZE);
+    vk::DescriptorBufferInfo noise_info(*noise_.buffer, 0, VK_WHOLE_SIZE);
     std::optional<vk::DescriptorImageInfo> lut_info;
     if (lut != nullptr) {
       lut_info.emplace(*lut_sampler_, *lut->view, vk::ImageLayout::eShaderReadOnlyOptimal);
@@ -324,6 +331,9 @@ class VulkanEngine final : public Engine {
           break;
         case VKVOL_BINDING_STATS:
           write.setPBufferInfo(&stats_info);
+          break;
+        case VKVOL_BINDING_NOISE:
+          write.setPBufferInfo(&noise_info);
           break;
         default:
           VKVOL_ASSERT(false);  // check_interface admits only these bindings
@@ -353,10 +363,9 @@ class VulkanEngine final : public Engine {
     image_barrier(*output_->image, vk::ImageLayout::eUndefined, vk::ImageLayout::eGeneral, {},
                   Access::eShaderWrite, Stage::eTopOfPipe, Stage::eComputeShader);
     cmd.fillBuffer(*stats_->buffer, 0, VK_WHOLE_SIZE, 0);
-    vk::BufferMemoryBarrier stats_ready(Access::eTransferWrite,
-                                        Access::eShaderWrite | Access::eShaderRead,
-                                        VK_QUEUE_FAMILY_IGNORED, VK_QUEUE_FAMILY_IGNORED,
-                                        *stats_->buffer, 0, VK_WHOLE_SIZE);
+    vk::BufferMemoryBarrier stats_ready(
+        Access::eTransferWrite, Access::eShaderWrite | Access::eShaderRead, VK_QUEUE_FAMILY_IGNORED,
+        VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE);
     cmd.pipelineBarrier(Stage::eTransfer, Stage::eComputeShader, {}, {}, stats_ready, {});
     cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
     cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
@@ -370,12 +379,11 @@ class VulkanEngine final : public Engine {
                   Stage::eTransfer);
     vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
                                {request.width, request.height, 1});
-    cmd.copyImageToBuffer(*output_->image, vk::ImageLayout::eTransferSrcOptimal,
-                          *readback_->buffer, region);
+    cmd.copyImageToBuffer(*output_->image, vk::ImageLayout::eTransferSrcOptimal, *readback_->buffer,
+                          region);
     std::array<vk::BufferMemoryBarrier, 2> to_host{
-        vk::BufferMemoryBarrier(Access::eTransferWrite, Access::eHostRead,
-                                VK_QUEUE_FAMILY_IGNORED, VK_QUEUE_FAMILY_IGNORED,
-                                *readback_->buffer, 0, VK_WHOLE_SIZE),
+        vk::BufferMemoryBarrier(Access::eTransferWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
+                                VK_QUEUE_FAMILY_IGNORED, *readback_->buffer, 0, VK_WHOLE_SIZE),
         vk::BufferMemoryBarrier(Access::eShaderWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
                                 VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE)};
     cmd.pipelineBarrier(Stage::eTransfer | Stage::eComputeShader, Stage::eHost, {}, {}, to_host,
@@ -398,9 +406,8 @@ class VulkanEngine final : public Engine {
         0, 2, 2 * sizeof(std::uint64_t), sizeof(std::uint64_t),
         vk::QueryResultFlagBits::e64 | vk::QueryResultFlagBits::eWait);
     if (status != vk::Result::eSuccess) throw std::runtime_error("timestamp query failed");
-    const std::uint64_t mask = ctx_->timestamp_valid_bits >= 64
-                                   ? ~0ull
-                                   : (1ull << ctx_->timestamp_valid_bits) - 1;
+    const std::uint64_t mask =
+        ctx_->timestamp_valid_bits >= 64 ? ~0ull : (1ull << ctx_->timestamp_valid_bits) - 1;
     const std::uint64_t ticks = (stamps[1] - stamps[0]) & mask;
     result.gpu_ms = static_cast<double>(ticks) * ctx_->timestamp_period_ns * 1e-6;
 
@@ -425,6 +432,7 @@ class VulkanEngine final : public Engine {
   vk::raii::QueryPool queries_{nullptr};
   vk::raii::Sampler lut_sampler_{nullptr};
   HostBuffer camera_;
+  HostBuffer noise_;
   std::optional<DeviceImage> output_;
   std::optional<HostBuffer> readback_;
   std::optional<HostBuffer> stats_;

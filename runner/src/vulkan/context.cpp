@@ -11,9 +11,9 @@ namespace {
 
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 
-VKAPI_ATTR VkBool32 VKAPI_CALL on_validation_message(
-    VkDebugUtilsMessageSeverityFlagBitsEXT, VkDebugUtilsMessageTypeFlagsEXT,
-    const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
+VKAPI_ATTR VkBool32 VKAPI_CALL
+on_validation_message(VkDebugUtilsMessageSeverityFlagBitsEXT, VkDebugUtilsMessageTypeFlagsEXT,
+                      const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
   auto* count = static_cast<std::atomic<std::uint32_t>*>(user);
   count->fetch_add(1);
   std::fprintf(stderr, "vkvol-runner: validation: %s\n", data->pMessage);
@@ -97,7 +97,8 @@ DeviceInfo describe_device(const vk::raii::PhysicalDevice& physical, std::uint32
   info.device_id = properties.deviceID;
   if (properties.apiVersion >= VK_API_VERSION_1_2) {
     auto chain =
-        physical.getProperties2<vk::PhysicalDeviceProperties2, vk::PhysicalDeviceDriverProperties>();
+        physical
+            .getProperties2<vk::PhysicalDeviceProperties2, vk::PhysicalDeviceDriverProperties>();
     const auto& driver = chain.get<vk::PhysicalDeviceDriverProperties>();
     info.driver_name = driver.driverName.data();
     info.driver_info = driver.driverInfo.data();
@@ -120,7 +121,8 @@ Result<std::unique_ptr<Context>> create_context(const EngineOptions& options) {
     return vulkan_error("no Vulkan device found; for lavapipe install mesa-vulkan-drivers");
   }
   std::vector<DeviceInfo> infos;
-  for (std::uint32_t i = 0; i < devices.size(); ++i) infos.push_back(describe_device(devices[i], i));
+  for (std::uint32_t i = 0; i < devices.size(); ++i)
+    infos.push_back(describe_device(devices[i], i));
 
   std::optional<std::uint32_t> chosen;
   const std::string& selector = options.device_selector;
@@ -144,8 +146,8 @@ Result<std::unique_ptr<Context>> create_context(const EngineOptions& options) {
     for (const DeviceInfo& info : infos) {
       available += (available.empty() ? "" : ", ") + std::to_string(info.index) + ": " + info.name;
     }
-    return vulkan_error("--device " + selector + ": no such Vulkan device (available: " +
-                        available + ")");
+    return vulkan_error("--device " + selector +
+                        ": no such Vulkan device (available: " + available + ")");
   }
   context->physical = std::move(devices[*chosen]);
   context->info = infos[*chosen];
