@@ -14,6 +14,9 @@ debian_packages=(
   nlohmann-json3-dev libcli11-dev libgtest-dev
   python3 python3-venv
 )
+# Extra packages some callers need on top (the tests use it to check the non-root message).
+read -r -a extra <<<"${VKVOL_SETUP_EXTRA_PACKAGES:-}"
+debian_packages+=("${extra[@]}")
 
 missing=()
 for pkg in "${debian_packages[@]}"; do

@@ -114,15 +114,23 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
   return commit(temporary, path);
 }
 
-Status write_png_preview(const fs::path& path, const ImageRGBA& image) {
+Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMeaning alpha) {
   namespace oiio = OIIO;
   fs::path temporary = temporary_name(path);
   oiio::ImageSpec spec(static_cast<int>(image.width), static_cast<int>(image.height), 4,
                        oiio::TypeDesc::FLOAT);
   spec.alpha_channel = 3;
   oiio::ImageBuf linear(spec, const_cast<float*>(image.pixels.data()));
-  // PNG stores straight alpha, so divide the premultiplied colour by alpha before encoding.
-  oiio::ImageBuf straight = oiio::ImageBufAlgo::unpremult(linear);
+  oiio::ImageBuf straight;
+  if (alpha == AlphaMeaning::kPremultiplied) {
+    // PNG stores straight alpha, so divide the premultiplied colour by alpha before encoding.
+    straight = oiio::ImageBufAlgo::unpremult(linear);
+  } else {
+    // Already composited over the background: keep the colour, make the preview opaque.
+    const float opaque[] = {0.0f, 0.0f, 0.0f, 1.0f};
+    const int channels[] = {0, 1, 2, -1};
+    straight = oiio::ImageBufAlgo::channels(linear, 4, channels, opaque);
+  }
   oiio::ImageBuf srgb = oiio::ImageBufAlgo::colorconvert(straight, "linear", "sRGB", false);
   if (srgb.has_error() || !srgb.write(temporary.string(), oiio::TypeDesc::UINT8, "png")) {
     std::error_code error;

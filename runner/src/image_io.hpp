@@ -23,7 +23,14 @@ struct ImageRGBA {
 Status write_exr(const std::filesystem::path& path, const ImageRGBA& image,
                  const std::string& shader_hash, const nlohmann::json& params);
 
-Status write_png_preview(const std::filesystem::path& path, const ImageRGBA& image);
+// How the RGBA of an image is to be read.
+enum class AlphaMeaning {
+  kPremultiplied,  // emission-absorption: a layer to composite; the PNG gets straight alpha
+  kComposited,     // absorption: rgb already holds T x background; the PNG is opaque
+};
+
+Status write_png_preview(const std::filesystem::path& path, const ImageRGBA& image,
+                         AlphaMeaning alpha);
 
 // Writes text to path through a temporary file and a rename.
 Status write_text_atomically(const std::filesystem::path& path, const std::string& text);

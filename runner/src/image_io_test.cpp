@@ -57,7 +57,7 @@ TEST(ImageIO, ExrKeepsFloatPixelsTopRowFirstAndTheParameters) {
 TEST(ImageIO, PngPreviewIsStraightAlphaSrgb) {
   fs::path dir = fresh_dir("vkvol_png_test");
   ImageRGBA image{1, 1, {0.25f, 0.0f, 0.5f, 0.5f}};  // premultiplied: colour 0.5, 0, 1
-  ASSERT_TRUE(write_png_preview(dir / "a.png", image).ok());
+  ASSERT_TRUE(write_png_preview(dir / "a.png", image, AlphaMeaning::kPremultiplied).ok());
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);  // read the stored values, not premultiplied
   auto input = OIIO::ImageInput::open((dir / "a.png").string(), &config);
@@ -68,6 +68,20 @@ TEST(ImageIO, PngPreviewIsStraightAlphaSrgb) {
   EXPECT_EQ(rgba[1], 0);
   EXPECT_EQ(rgba[2], 255);
   EXPECT_EQ(rgba[3], 128);
+}
+
+TEST(ImageIO, CompositedPngPreviewIsOpaqueAndKeepsTheColour) {
+  fs::path dir = fresh_dir("vkvol_png_composited_test");
+  ImageRGBA image{1, 1, {0.5f, 0.5f, 0.5f, 0.5f}};  // T = 0.5 over a white background
+  ASSERT_TRUE(write_png_preview(dir / "a.png", image, AlphaMeaning::kComposited).ok());
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  auto input = OIIO::ImageInput::open((dir / "a.png").string(), &config);
+  ASSERT_TRUE(input);
+  std::uint8_t rgba[4];
+  ASSERT_TRUE(input->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, rgba));
+  EXPECT_EQ(rgba[0], 188);
+  EXPECT_EQ(rgba[3], 255);
 }
 
 TEST(ImageIO, FailedWritesLeaveNothingBehind) {

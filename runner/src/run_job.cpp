@@ -165,7 +165,12 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
         !ok) {
       return ok.error();
     }
-    if (Status ok = write_png_preview(options.out_dir / png, result.image); !ok) return ok.error();
+    const AlphaMeaning alpha = image.render.mode == RenderMode::kAbsorption
+                                   ? AlphaMeaning::kComposited
+                                   : AlphaMeaning::kPremultiplied;
+    if (Status ok = write_png_preview(options.out_dir / png, result.image, alpha); !ok) {
+      return ok.error();
+    }
     const double samples_per_second =
         result.gpu_ms > 0 ? static_cast<double>(result.samples) / (result.gpu_ms * 1e-3) : 0.0;
     json entry = {{"name", image.name},

@@ -1,0 +1,139 @@
+"""The `vkvol` command line: `vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...]`."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import sys
+import threading
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from types import FrameType
+from typing import Any, TextIO
+
+from . import __version__
+from .job import build_job, write_job
+from .runner import RunnerError, RunnerNotFoundError, images_in, run_render
+from .scene import SceneError, load_scene
+
+__all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
+
+EXIT_SCENE = 2  # the scene (or a --set) is invalid
+EXIT_ENVIRONMENT = 1  # no runner, cannot write the output folder
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="vkvol", description="Render and test Vulkan GLSL volume shaders."
+    )
+    parser.add_argument("--version", action="version", version=f"vkvol {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    render = commands.add_parser(
+        "render",
+        help="render a scene to EXR + PNG + manifest",
+        description="Render SCENE.toml with vkvol-runner into DIR/NAME.exr, DIR/NAME.png and "
+        "DIR/manifest.json, NAME being the scene file's stem.",
+    )
+    render.add_argument("scene", type=Path, metavar="SCENE.toml")
+    render.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    render.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scene value, e.g. --set render.steps=64 (VALUE is TOML; repeatable)",
+    )
+    render.add_argument(
+        "--validation", action="store_true", help="enable the Vulkan validation layers"
+    )
+    render.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
+    return parser
+
+
+def _error(message: str, stream: TextIO) -> None:
+    for line in message.splitlines() or [""]:
+        print(f"vkvol: error: {line}", file=stream)
+
+
+def _report(manifest: dict[str, Any], manifest_path: Path, out_dir: Path, stream: TextIO) -> None:
+    device = manifest.get("device", {})
+    device_name = device.get("name", "unknown device") if isinstance(device, dict) else "?"
+    for image in images_in(manifest):
+        name = image.get("name", "?")
+        gpu_ms = image.get("gpu_ms")
+        timing = f"{gpu_ms:.3f} ms GPU" if isinstance(gpu_ms, int | float) else "no GPU time"
+        size = f"{image.get('width', '?')}x{image.get('height', '?')}"
+        print(f"vkvol: rendered {name} ({size}) in {timing} on {device_name}", file=stream)
+        for label in ("exr", "png"):
+            where = image.get(label)
+            if isinstance(where, str):
+                path = Path(where)
+                print(
+                    f"  {label}:      {path if path.is_absolute() else out_dir / path}", file=stream
+                )
+    print(f"  manifest: {manifest_path}", file=stream)
+
+
+def _render(args: argparse.Namespace) -> int:
+    try:
+        scene = load_scene(args.scene, args.overrides)
+        job = build_job(scene, args.scene.stem)
+    except SceneError as error:
+        _error(str(error), sys.stderr)
+        return EXIT_SCENE
+    try:
+        job_path = write_job(job, args.out)
+    except OSError as error:
+        _error(f"cannot write the job to {args.out}: {error}", sys.stderr)
+        return EXIT_ENVIRONMENT
+    try:
+        result = run_render(job_path, args.out, validation=args.validation, device=args.device)
+    except RunnerNotFoundError as error:
+        _error(str(error), sys.stderr)
+        return EXIT_ENVIRONMENT
+    except RunnerError as error:
+        if error.stderr:
+            sys.stderr.write(error.stderr if error.stderr.endswith("\n") else error.stderr + "\n")
+        _error(str(error), sys.stderr)
+        return error.exit_code
+    if result.stderr:  # warnings of a successful run are still worth seeing
+        sys.stderr.write(result.stderr if result.stderr.endswith("\n") else result.stderr + "\n")
+    _report(result.manifest, result.manifest_path, args.out, sys.stdout)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_request:  # --help, --version, usage errors
+        code = exit_request.code
+        return code if isinstance(code, int) else (0 if code is None else 2)
+    with _exit_on_sigterm():
+        if args.command == "render":
+            return _render(args)
+    parser.error(f"unknown command {args.command}")  # pragma: no cover - argparse checks
+    return 2  # pragma: no cover
+
+
+@contextlib.contextmanager
+def _exit_on_sigterm() -> Iterator[None]:
+    """Turn SIGTERM into SystemExit, so that `finally` blocks stop the runner we started."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum: int, frame: FrameType | None) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,382 @@
+"""The TOML scene schema: what a user writes, checked at the edge before anything else runs.
+
+A scene has four tables, `[camera]`, `[image]`, `[volume]` (a union on `kind`) and `[render]`.
+Every model forbids unknown keys and is strict (no "3" for 3, no true for 1.0), so that a typo or a
+wrong type is an error that names the dotted key, never a silently ignored value.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import tomllib
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+__all__ = [
+    "DEFAULT_FIRE_GRADIENT",
+    "VOLUME_KINDS",
+    "Camera",
+    "Fireball",
+    "HomogeneousBox",
+    "Image",
+    "Render",
+    "Scene",
+    "SceneError",
+    "apply_overrides",
+    "load_scene",
+    "parse_override",
+    "parse_scene",
+]
+
+
+class SceneError(Exception):
+    """A scene that cannot be used; one readable line per problem, each naming the key at fault."""
+
+    def __init__(self, problems: Sequence[str]) -> None:
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
+# ---------------------------------------------------------------------------------------------
+# Field types
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _vector(length: int) -> Callable[[Any], list[float]]:
+    """A validator for a list of exactly `length` finite numbers, with one clear message."""
+
+    def check(value: Any) -> list[float]:
+        if (
+            not isinstance(value, list | tuple)
+            or len(value) != length
+            or not all(_is_number(x) and math.isfinite(x) for x in value)
+        ):
+            raise PydanticCustomError(
+                "vector", "must be a list of {length} finite numbers", {"length": length}
+            )
+        return [float(x) for x in value]
+
+    return check
+
+
+Vec3 = Annotated[list[float], BeforeValidator(_vector(3))]
+Vec4 = Annotated[list[float], BeforeValidator(_vector(4))]
+Stop = Annotated[list[float], BeforeValidator(_vector(5))]
+
+
+def _check_bounds(bounds: list[list[float]]) -> list[list[float]]:
+    low, high = bounds
+    for axis, lo, hi in zip("xyz", low, high, strict=True):
+        if not lo < hi:
+            raise PydanticCustomError(
+                "bounds",
+                "min must be < max on every axis ({axis}: {lo} >= {hi})",
+                {"axis": axis, "lo": lo, "hi": hi},
+            )
+    return bounds
+
+
+Bounds = Annotated[list[Vec3], Field(min_length=2, max_length=2), AfterValidator(_check_bounds)]
+
+
+def _check_gradient(stops: list[list[float]]) -> list[list[float]]:
+    previous = -math.inf
+    for index, (pos, r, g, b, a) in enumerate(stops):
+        if not 0.0 <= pos <= 1.0:
+            raise PydanticCustomError(
+                "gradient",
+                "stop {index}: pos {pos} is outside [0, 1]",
+                {"index": index, "pos": pos},
+            )
+        if not pos > previous:
+            raise PydanticCustomError(
+                "gradient",
+                "stop {index}: pos {pos} does not increase strictly",
+                {"index": index, "pos": pos},
+            )
+        if min(r, g, b) < 0.0:
+            raise PydanticCustomError(
+                "gradient", "stop {index}: rgb must be >= 0 (HDR > 1 is fine)", {"index": index}
+            )
+        if not 0.0 <= a <= 1.0:
+            raise PydanticCustomError(
+                "gradient", "stop {index}: alpha {a} is outside [0, 1]", {"index": index, "a": a}
+            )
+        previous = pos
+    return stops
+
+
+Gradient = Annotated[list[Stop], Field(min_length=2), AfterValidator(_check_gradient)]
+
+# White-yellow core (HDR, rgb > 1), orange, red, dark smoke, then fully transparent from 0.95 on,
+# so that the look-up, which clamps at the end of the ramp, leaks nothing outside the flame.
+# Stops are [pos, r, g, b, a] in linear RGB; alpha is scaled by `density` in the shader.
+DEFAULT_FIRE_GRADIENT: list[list[float]] = [
+    [0.00, 6.00, 5.00, 3.00, 1.00],
+    [0.25, 4.00, 2.20, 0.60, 0.90],
+    [0.45, 2.00, 0.60, 0.08, 0.60],
+    [0.65, 0.60, 0.10, 0.02, 0.35],
+    [0.82, 0.05, 0.04, 0.04, 0.15],
+    [0.95, 0.02, 0.02, 0.02, 0.00],
+    [1.00, 0.02, 0.02, 0.02, 0.00],
+]
+
+
+# ---------------------------------------------------------------------------------------------
+# Models
+
+
+class _Table(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class Camera(_Table):
+    eye: Vec3
+    target: Vec3
+    up: Vec3 = [0.0, 1.0, 0.0]
+    fov_y_deg: Annotated[float, Field(gt=0.0, lt=180.0)]
+
+    @model_validator(mode="after")
+    def _check_basis(self) -> Camera:
+        forward = [t - e for t, e in zip(self.target, self.eye, strict=True)]
+        length = math.sqrt(sum(x * x for x in forward))
+        if length == 0.0:
+            raise PydanticCustomError("camera", "eye and target coincide")
+        up_length = math.sqrt(sum(x * x for x in self.up))
+        ux, uy, uz = self.up
+        fx, fy, fz = forward
+        cross = (fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux)
+        # |f x up| / (|f| |up|) is the sine of the angle between them; 1e-6 rad is "parallel".
+        if up_length == 0.0 or math.sqrt(sum(c * c for c in cross)) <= 1e-6 * length * up_length:
+            raise PydanticCustomError("camera", "up is parallel to the view direction")
+        return self
+
+
+class Image(_Table):
+    width: Annotated[int, Field(ge=1, le=16384)]
+    height: Annotated[int, Field(ge=1, le=16384)]
+
+
+class HomogeneousBox(_Table):
+    kind: Literal["homogeneous-box"]
+    bounds: Bounds
+    density: Annotated[float, Field(ge=0.0)]
+    color: Vec3 = [1.0, 1.0, 1.0]
+
+
+class Fireball(_Table):
+    kind: Literal["fireball"]
+    bounds: Bounds
+    density: Annotated[float, Field(ge=0.0)]
+    noise_freq: float = 2.0
+    noise_amp: float = 0.5
+    distance_scale: float = 1.0
+    octaves: Annotated[int, Field(ge=1, le=8)] = 4
+    time: float = 0.0
+    time_scale: Vec3 = [0.0, 0.7, 0.0]
+    gradient: Gradient = Field(default_factory=lambda: [list(s) for s in DEFAULT_FIRE_GRADIENT])
+
+
+Volume = Annotated[HomogeneousBox | Fireball, Field(discriminator="kind")]
+VOLUME_KINDS: tuple[str, ...] = ("homogeneous-box", "fireball")
+
+
+class Render(_Table):
+    steps: Annotated[int, Field(ge=1, le=1_000_000)] = 128
+    mode: Literal["absorption", "emission-absorption"] = "emission-absorption"
+    background: Vec4 = [1.0, 1.0, 1.0, 1.0]
+
+
+class Scene(_Table):
+    camera: Camera
+    image: Image
+    volume: Volume
+    render: Render = Field(default_factory=Render)
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading, overrides and error messages
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """`volume.density=2.5` -> (["volume", "density"], 2.5).
+
+    The value is read as a TOML value (numbers, booleans, strings in quotes, arrays); anything
+    that is not one is taken as a plain string, so `render.mode=absorption` works unquoted.
+    """
+    key, sep, raw = text.partition("=")
+    path = key.strip().split(".")
+    if not sep or not all(part.strip() for part in path):
+        raise SceneError([f"--set {text}: expected KEY=VALUE with a dotted KEY, e.g. steps=64"])
+    path = [part.strip() for part in path]
+    raw = raw.strip()
+    try:
+        parsed = tomllib.loads(f"v = {raw}")
+    except tomllib.TOMLDecodeError:
+        return path, raw
+    if list(parsed) != ["v"]:
+        return path, raw
+    return path, parsed["v"]
+
+
+def apply_overrides(raw: dict[str, Any], overrides: Iterable[str]) -> list[str]:
+    """Apply `--set` overrides to the raw TOML dict in place; returns the dotted keys set."""
+    keys = []
+    for text in overrides:
+        path, value = parse_override(text)
+        table = raw
+        for depth, part in enumerate(path[:-1]):
+            child = table.setdefault(part, {})
+            if not isinstance(child, dict):
+                where = ".".join(path[: depth + 1])
+                raise SceneError([f"--set {text}: {where} is not a table"])
+            table = child
+        table[path[-1]] = value
+        keys.append(".".join(path))
+    return keys
+
+
+def _format_value(value: Any) -> str:
+    """A value the way it would be written in TOML, for error messages."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_format_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{k} = {_format_value(v)}" for k, v in value.items()) + "}"
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _dotted(loc: tuple[int | str, ...]) -> str:
+    """('volume', 'fireball', 'gradient', 2) -> 'volume.gradient[2]'."""
+    parts = list(loc)
+    # A discriminated union puts the tag into the location; the user never wrote it.
+    if len(parts) >= 2 and parts[0] == "volume" and parts[1] in VOLUME_KINDS:
+        del parts[1]
+    text = ""
+    for part in parts:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else str(part)
+    return text
+
+
+def _describe(error: Mapping[str, Any]) -> tuple[str, bool]:
+    """A short message for one pydantic error, and whether to show the offending value."""
+    kind = error["type"]
+    ctx = error.get("ctx", {})
+    simple: dict[str, str] = {
+        "extra_forbidden": "unknown key",
+        "missing": "missing (required)",
+        "int_type": "must be an integer",
+        "float_type": "must be a number",
+        "string_type": "must be a string",
+        "finite_number": "must be a finite number",
+        "list_type": "must be an array",
+        "model_type": "must be a table",
+        "model_attributes_type": "must be a table",
+        "dict_type": "must be a table",
+    }
+    if kind in simple:
+        return simple[kind], kind not in ("extra_forbidden", "missing")
+    comparisons = {
+        "greater_than_equal": (">=", "ge"),
+        "greater_than": (">", "gt"),
+        "less_than_equal": ("<=", "le"),
+        "less_than": ("<", "lt"),
+    }
+    if kind in comparisons:
+        op, name = comparisons[kind]
+        limit = ctx[name]
+        if isinstance(limit, float) and limit.is_integer():
+            limit = int(limit)
+        return f"must be {op} {limit}", True
+    if kind == "literal_error":
+        return f"must be {ctx['expected']}".replace("'", '"'), True
+    if kind == "too_short":
+        return f"needs at least {ctx['min_length']} items, has {ctx['actual_length']}", True
+    if kind == "too_long":
+        return f"takes at most {ctx['max_length']} items, has {ctx['actual_length']}", True
+    if kind == "union_tag_not_found":
+        return f"missing key kind (one of {', '.join(map(json.dumps, VOLUME_KINDS))})", False
+    if kind == "union_tag_invalid":
+        return f"unknown kind; must be one of {', '.join(map(json.dumps, VOLUME_KINDS))}", False
+    return str(error["msg"]), True
+
+
+def _overlaps(key: str, other: str) -> bool:
+    """Whether one dotted key is the other or lies inside it ("camera" and "camera.eye")."""
+    short, long = sorted((key, other), key=len)
+    return long == short or long.startswith((short + ".", short + "["))
+
+
+def _format_errors(error: ValidationError, origin: str, overridden: Sequence[str]) -> list[str]:
+    problems = []
+    for item in error.errors(include_url=False):
+        key = _dotted(item["loc"])
+        message, show_value = _describe(item)
+        if item["type"] == "union_tag_invalid":
+            key, value = f"{key}.kind", item["input"].get("kind")
+            head = f"{key} = {_format_value(value)}"
+        elif show_value and not isinstance(item["input"], Mapping):
+            head = (
+                f"{key} = {_format_value(item['input'])}" if key else _format_value(item["input"])
+            )
+        else:
+            head = key
+        line = f"{origin}: {head}: {message}" if head else f"{origin}: {message}"
+        if any(_overlaps(key, k) for k in overridden):
+            line += " (from --set)"
+        problems.append(line)
+    return problems
+
+
+def parse_scene(
+    raw: Mapping[str, Any], origin: str = "<scene>", overrides: Iterable[str] = ()
+) -> Scene:
+    """Validate a raw TOML dict (after applying `overrides`); errors name `origin` and the key."""
+    data = copy.deepcopy(dict(raw))  # overrides never change the caller's dict
+    try:
+        overridden = apply_overrides(data, overrides)
+    except SceneError as error:
+        raise SceneError([f"{origin}: {p}" for p in error.problems]) from None
+    try:
+        return Scene.model_validate(data)
+    except ValidationError as error:
+        raise SceneError(_format_errors(error, origin, overridden)) from None
+
+
+def load_scene(path: str | Path, overrides: Iterable[str] = ()) -> Scene:
+    """Read and validate a TOML scene file; every failure is a SceneError naming the file."""
+    origin = str(path)
+    try:
+        with open(path, "rb") as file:
+            raw = tomllib.load(file)
+    except OSError as error:
+        raise SceneError([f"{origin}: cannot read: {error.strerror or error}"]) from None
+    except tomllib.TOMLDecodeError as error:
+        raise SceneError([f"{origin}: invalid TOML: {error}"]) from None
+    except UnicodeDecodeError as error:
+        raise SceneError([f"{origin}: invalid TOML: not UTF-8 ({error.reason})"]) from None
+    return parse_scene(raw, origin, overrides)
