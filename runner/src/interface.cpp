@@ -33,7 +33,7 @@ constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_CAMERA, DescriptorKind::kUniformBuffer, sizeof(gpu::CameraUniform)},
     {VKVOL_BINDING_LUT, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_STATS, DescriptorKind::kStorageBuffer, 0},
-    {VKVOL_BINDING_NOISE, DescriptorKind::kStorageBuffer, 256 * sizeof(std::int32_t)},
+    {VKVOL_BINDING_NOISE, DescriptorKind::kUniformBuffer, 256 * sizeof(std::int32_t)},
 };
 
 }  // namespace

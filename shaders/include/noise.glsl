@@ -5,15 +5,16 @@
 #ifndef VKVOL_NOISE_GLSL
 #define VKVOL_NOISE_GLSL
 
-// The permutation table lives in a storage buffer filled by the host from
-// perlin_permutation.h: a constant array indexed per call is copied into scratch memory on some
-// drivers (lavapipe: two orders of magnitude slower), a buffer is not.
-layout(binding = VKVOL_BINDING_NOISE, std430) readonly buffer NoisePermutation {
-  int kPerlinPermutation[256];
+// The permutation table lives in a uniform buffer filled by the host from perlin_permutation.h.
+// Measured on lavapipe (256x256 fireball, 128 steps): a constant array indexed per call is copied
+// to scratch memory and ran over 100x slower; a storage buffer took ~500 ms, this ~250 ms.
+layout(binding = VKVOL_BINDING_NOISE, std140) uniform NoisePermutation {
+  ivec4 kPerlinPermutation4[64];
 };
 
 int vkvol_perm(int i) {
-  return kPerlinPermutation[i & 255];
+  int j = i & 255;
+  return kPerlinPermutation4[j >> 2][j & 3];
 }
 
 float vkvol_fade(float t) {

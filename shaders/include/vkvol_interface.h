@@ -26,12 +26,16 @@ VKVOL_CONST uint kModeAbsorption = 0u;
 VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 
 // Descriptor set 0.
-#define VKVOL_BINDING_OUTPUT 0  // rgba32f storage image, premultiplied linear RGBA
-#define VKVOL_BINDING_CAMERA 1  // uniform buffer CameraUniform
-#define VKVOL_BINDING_LUT 2     // sampler1D colour ramp (only modules that use it)
-#define VKVOL_BINDING_STATS 3   // storage buffer: samples taken, one uint per workgroup
-#define VKVOL_BINDING_NOISE \
-  4  // storage buffer: Perlin's permutation, int[256] (modules with noise)
+// 0: rgba32f storage image, premultiplied linear RGBA
+// 1: uniform buffer CameraUniform
+// 2: sampler1D colour ramp (only modules that use one)
+// 3: storage buffer, samples taken, one uint per workgroup
+// 4: uniform buffer, Perlin's permutation as ivec4[64] (only modules with noise)
+#define VKVOL_BINDING_OUTPUT 0
+#define VKVOL_BINDING_CAMERA 1
+#define VKVOL_BINDING_LUT 2
+#define VKVOL_BINDING_STATS 3
+#define VKVOL_BINDING_NOISE 4
 
 #define VKVOL_WORKGROUP_SIZE 8
 

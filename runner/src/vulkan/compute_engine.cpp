@@ -96,7 +96,7 @@ class VulkanEngine final : public Engine {
     camera_ = make_host_buffer(sizeof(gpu::CameraUniform), vk::BufferUsageFlagBits::eUniformBuffer,
                                "vkvol.camera");
     static constexpr std::int32_t kPermutation[256] = {VKVOL_PERLIN_PERMUTATION};
-    noise_ = make_host_buffer(sizeof kPermutation, vk::BufferUsageFlagBits::eStorageBuffer,
+    noise_ = make_host_buffer(sizeof kPermutation, vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.noise_permutation");
     std::memcpy(noise_.mapped, kPermutation, sizeof kPermutation);
     flush(noise_);
