@@ -101,3 +101,15 @@ def test_setup_as_non_root_prints_the_install_command(tmp_path: Path) -> None:
     assert done.returncode == 1
     assert "these Debian packages are missing: vkvol-no-such-package" in done.stderr
     assert "sudo apt-get update && sudo apt-get install -y vkvol-no-such-package" in done.stderr
+
+
+def test_no_vulkan_driver_is_a_clear_error(runner: Path, tmp_path: Path) -> None:
+    no_driver = {"VK_ICD_FILENAMES": str(tmp_path / "no-such-icd.json")}
+    rendered = run(runner, "render", box_job(tmp_path), "--out", tmp_path / "out", env=no_driver)
+    assert rendered.returncode == 3
+    assert "no Vulkan driver" in rendered.stderr
+    assert "mesa-vulkan-drivers" in rendered.stderr
+    assert not (tmp_path / "out").exists()
+    listed = run(runner, "devices", env=no_driver)
+    assert listed.returncode == 3
+    assert "cannot list Vulkan devices" in listed.stderr
