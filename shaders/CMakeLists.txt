@@ -5,9 +5,13 @@
 set(VKVOL_SHADER_OUT ${CMAKE_BINARY_DIR}/shaders)
 file(MAKE_DIRECTORY ${VKVOL_SHADER_OUT})
 
+# name|source|stage|defines separated by commas. Besides the plain permutations, one with every
+# front-to-back feature on and one classic, so that no feature's code can rot unbuilt.
 set(permutations
     "march.homogeneous_box|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=1"
-    "march.fireball|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2")
+    "march.fireball|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2"
+    "march.fireball.all_features|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2,VKVOL_STEP_BY_LENGTH=1,VKVOL_FEATURE_JITTER=1,VKVOL_FEATURE_EARLY_EXIT=1,VKVOL_FEATURE_LIGHTING=1,VKVOL_FEATURE_SHADOWS=1"
+    "march.fireball.classic|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2,VKVOL_COMPOSITING_CLASSIC=1,VKVOL_FEATURE_OPACITY_CORRECTION=1,VKVOL_CLASSIC_FP16=1")
 
 set(spv_files)
 foreach(entry IN LISTS permutations)
@@ -15,11 +19,13 @@ foreach(entry IN LISTS permutations)
   list(GET fields 0 name)
   list(GET fields 1 source)
   list(GET fields 2 stage)
-  list(GET fields 3 define)
+  list(GET fields 3 define_list)
+  string(REPLACE "," ";" defines "${define_list}")
+  list(TRANSFORM defines PREPEND "-D")
   set(spv ${VKVOL_SHADER_OUT}/${name}.spv)
   add_custom_command(
     OUTPUT ${spv}
-    COMMAND ${GLSLANG_VALIDATOR} -V --target-env vulkan1.2 --quiet -S ${stage} -D${define}
+    COMMAND ${GLSLANG_VALIDATOR} -V --target-env vulkan1.2 --quiet -S ${stage} ${defines}
             -I${CMAKE_CURRENT_SOURCE_DIR}/include -I${CMAKE_CURRENT_SOURCE_DIR}
             --depfile ${spv}.d -o ${spv} ${CMAKE_CURRENT_SOURCE_DIR}/${source}
     DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${source}

@@ -32,7 +32,7 @@ struct RenderRequest {
   std::uint32_t width = 0;
   std::uint32_t height = 0;
   gpu::MarchPush push{};
-  gpu::CameraUniform camera{};
+  gpu::FrameUniform frame{};
   std::string lut;  // name of an uploaded ramp; required by modules that sample one
 };
 

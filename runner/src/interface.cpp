@@ -18,7 +18,8 @@ constexpr ExpectedMember kPushMembers[] = {
     VKVOL_MEMBER(bounds_min), VKVOL_MEMBER(bounds_max), VKVOL_MEMBER(background),
     VKVOL_MEMBER(color),      VKVOL_MEMBER(noise),      VKVOL_MEMBER(noise_offset),
     VKVOL_MEMBER(steps),      VKVOL_MEMBER(mode),       VKVOL_MEMBER(width),
-    VKVOL_MEMBER(height),
+    VKVOL_MEMBER(height),     VKVOL_MEMBER(seed),       VKVOL_MEMBER(shadow_steps),
+    VKVOL_MEMBER(reserved0),  VKVOL_MEMBER(reserved1),
 };
 #undef VKVOL_MEMBER
 
@@ -30,7 +31,7 @@ struct ExpectedBinding {
 
 constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_OUTPUT, DescriptorKind::kStorageImage, 0},
-    {VKVOL_BINDING_CAMERA, DescriptorKind::kUniformBuffer, sizeof(gpu::CameraUniform)},
+    {VKVOL_BINDING_CAMERA, DescriptorKind::kUniformBuffer, sizeof(gpu::FrameUniform)},
     {VKVOL_BINDING_LUT, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_STATS, DescriptorKind::kStorageBuffer, 0},
     {VKVOL_BINDING_NOISE, DescriptorKind::kUniformBuffer, 256 * sizeof(std::int32_t)},

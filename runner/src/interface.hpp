@@ -21,9 +21,13 @@ static_assert(offsetof(gpu::MarchPush, steps) == 96);
 static_assert(offsetof(gpu::MarchPush, mode) == 100);
 static_assert(offsetof(gpu::MarchPush, width) == 104);
 static_assert(offsetof(gpu::MarchPush, height) == 108);
-static_assert(sizeof(gpu::MarchPush) == 112);
+static_assert(offsetof(gpu::MarchPush, seed) == 112);
+static_assert(offsetof(gpu::MarchPush, shadow_steps) == 116);
+static_assert(sizeof(gpu::MarchPush) == 128);
 static_assert(sizeof(gpu::MarchPush) <= 128, "Vulkan guarantees only 128 bytes of push constants");
-static_assert(sizeof(gpu::CameraUniform) == 64);
+static_assert(offsetof(gpu::FrameUniform, light_direction) == 64);
+static_assert(offsetof(gpu::FrameUniform, user_params) == 96);
+static_assert(sizeof(gpu::FrameUniform) == 128);
 
 // Fails, naming the member or binding, when the module's push constants or descriptor bindings
 // differ from the interface header.

@@ -124,7 +124,7 @@ bool valid_identifier(const std::string& name) {
 }
 
 ShaderSpec parse_shader(const json& j, const std::string& path, const std::filesystem::path& base) {
-  check_keys(j, path, {"source", "include_dirs", "defines"});
+  check_keys(j, path, {"source", "include_dirs", "defines", "include_map"});
   ShaderSpec shader;
   shader.source = resolve(base, string(require(j, path, "source"), path + ".source"));
   if (!std::filesystem::is_regular_file(shader.source)) {
@@ -137,6 +137,15 @@ ShaderSpec parse_shader(const json& j, const std::string& path, const std::files
       auto dir = resolve(base, string((*dirs)[i], where));
       if (!std::filesystem::is_directory(dir)) fail(where, "folder not found: " + dir.string());
       shader.include_dirs.push_back(dir);
+    }
+  }
+  if (const json* map = find(j, "include_map")) {
+    if (!map->is_object()) fail(path + ".include_map", "expected an object of paths");
+    for (const auto& [name, value] : map->items()) {
+      std::string where = path + ".include_map." + name;
+      auto file = resolve(base, string(value, where));
+      if (!std::filesystem::is_regular_file(file)) fail(where, "file not found: " + file.string());
+      shader.include_map[name] = file;
     }
   }
   if (const json* defines = find(j, "defines")) {
@@ -168,7 +177,7 @@ CameraSpec parse_camera(const json& j, const std::string& path) {
 VolumeSpec parse_volume(const json& j, const std::string& path) {
   check_keys(j, path,
              {"bounds_min", "bounds_max", "density", "color", "lut", "noise_freq", "noise_amp",
-              "distance_scale", "octaves", "time", "time_scale"});
+              "distance_scale", "octaves", "time", "time_scale", "params"});
   VolumeSpec volume;
   volume.bounds_min = vec<3>(require(j, path, "bounds_min"), path + ".bounds_min");
   volume.bounds_max = vec<3>(require(j, path, "bounds_max"), path + ".bounds_max");
@@ -191,11 +200,19 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
   }
   if (const json* v = find(j, "time")) volume.time = number(*v, path + ".time");
   if (const json* v = find(j, "time_scale")) volume.time_scale = vec<3>(*v, path + ".time_scale");
+  if (const json* v = find(j, "params")) {
+    if (!v->is_array() || v->size() > 8) fail(path + ".params", "expected up to 8 numbers");
+    for (std::size_t i = 0; i < v->size(); ++i) {
+      volume.params.push_back(number((*v)[i], path + ".params[" + std::to_string(i) + "]"));
+    }
+  }
   return volume;
 }
 
 RenderSpec parse_render(const json& j, const std::string& path) {
-  check_keys(j, path, {"steps", "mode", "background"});
+  check_keys(
+      j, path,
+      {"steps", "mode", "background", "step_length", "early_exit", "seed", "reference_step"});
   RenderSpec render;
   render.steps = static_cast<std::uint32_t>(
       integer_in(require(j, path, "steps"), path + ".steps", 1, 1000000));
@@ -212,7 +229,36 @@ RenderSpec parse_render(const json& j, const std::string& path) {
     }
   }
   if (const json* v = find(j, "background")) render.background = vec<4>(*v, path + ".background");
+  constexpr double kMax = std::numeric_limits<float>::max();
+  if (const json* v = find(j, "step_length")) {
+    render.step_length = number_in(*v, path + ".step_length", 1e-7, kMax);
+  }
+  if (const json* v = find(j, "early_exit")) {
+    render.early_exit = number_in(*v, path + ".early_exit", 1e-6, 1);
+  }
+  if (const json* v = find(j, "seed")) {
+    render.seed = static_cast<std::uint32_t>(integer_in(*v, path + ".seed", 0, 0xffffffffll));
+  }
+  if (const json* v = find(j, "reference_step")) {
+    render.reference_step = number_in(*v, path + ".reference_step", 1e-7, kMax);
+  }
   return render;
+}
+
+LightingSpec parse_lighting(const json& j, const std::string& path) {
+  check_keys(j, path, {"direction", "color", "ambient", "albedo", "shadow_steps"});
+  LightingSpec lighting;
+  lighting.direction = vec<3>(require(j, path, "direction"), path + ".direction");
+  const Vec3& d = lighting.direction;
+  if (!(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > 0)) fail(path + ".direction", "must not be zero");
+  if (const json* v = find(j, "color")) lighting.color = vec<3>(*v, path + ".color");
+  if (const json* v = find(j, "ambient")) lighting.ambient = number(*v, path + ".ambient");
+  if (const json* v = find(j, "albedo")) lighting.albedo = number(*v, path + ".albedo");
+  if (const json* v = find(j, "shadow_steps")) {
+    lighting.shadow_steps =
+        static_cast<std::uint32_t>(integer_in(*v, path + ".shadow_steps", 0, 4096));
+  }
+  return lighting;
 }
 
 std::vector<RGBA32F> parse_lut(const json& j, const std::string& path) {
@@ -244,8 +290,9 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
   for (std::size_t i = 0; i < images.size(); ++i) {
     std::string path = "images[" + std::to_string(i) + "]";
     const json& j = images[i];
-    check_keys(j, path,
-               {"name", "shader", "width", "height", "camera", "volume", "render", "params"});
+    check_keys(
+        j, path,
+        {"name", "shader", "width", "height", "camera", "volume", "render", "lighting", "params"});
     ImageJob image;
     image.name = string(require(j, path, "name"), path + ".name");
     if (!valid_name(image.name)) {
@@ -261,6 +308,9 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     image.camera = parse_camera(require(j, path, "camera"), path + ".camera");
     image.volume = parse_volume(require(j, path, "volume"), path + ".volume");
     image.render = parse_render(require(j, path, "render"), path + ".render");
+    if (const json* lighting = find(j, "lighting")) {
+      image.lighting = parse_lighting(*lighting, path + ".lighting");
+    }
     if (const json* params = find(j, "params")) {
       if (!params->is_object()) fail(path + ".params", "expected an object");
       image.params = *params;
@@ -279,6 +329,7 @@ std::string ShaderSpec::key() const {
   std::string key = source.string();
   for (const auto& dir : include_dirs) key += "\n-I" + dir.string();
   for (const auto& [name, value] : defines) key += "\n-D" + name + "=" + value;
+  for (const auto& [name, file] : include_map) key += "\n-M" + name + "=" + file.string();
   return key;
 }
 

@@ -24,6 +24,8 @@ struct ShaderSpec {
   std::filesystem::path source;
   std::vector<std::filesystem::path> include_dirs;
   std::map<std::string, std::string> defines;
+  // Virtual include names mapped to files: #include "name" opens the file (user functions).
+  std::map<std::string, std::filesystem::path> include_map;
 
   // Identifies the permutation: two images with equal keys share one compiled module.
   std::string key() const;
@@ -48,6 +50,7 @@ struct VolumeSpec {
   int octaves = 4;
   double time = 0;
   Vec3 time_scale{0, 0, 0};
+  std::vector<double> params;  // up to 8 numbers for a user volume function
 };
 
 enum class RenderMode : std::uint32_t { kAbsorption = 0, kEmissionAbsorption = 1 };
@@ -56,6 +59,18 @@ struct RenderSpec {
   std::uint32_t steps = 0;
   RenderMode mode = RenderMode::kEmissionAbsorption;
   Vec4 background{1, 1, 1, 1};
+  double step_length = 0.01;     // VKVOL_STEP_BY_LENGTH
+  double early_exit = 1.0;       // VKVOL_FEATURE_EARLY_EXIT: opacity at which a ray stops
+  std::uint32_t seed = 0;        // VKVOL_FEATURE_JITTER
+  double reference_step = 0.01;  // classic compositing: the step of a sample's opacity
+};
+
+struct LightingSpec {
+  Vec3 direction{0, 1, 0};  // towards the light
+  Vec3 color{1, 1, 1};
+  double ambient = 0;
+  double albedo = 1;
+  std::uint32_t shadow_steps = 0;
 };
 
 struct ImageJob {
@@ -66,6 +81,7 @@ struct ImageJob {
   CameraSpec camera;
   VolumeSpec volume;
   RenderSpec render;
+  LightingSpec lighting;
   nlohmann::json params = nlohmann::json::object();
 };
 

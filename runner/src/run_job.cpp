@@ -64,15 +64,32 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.width = image.width;
   request.height = image.height;
   request.lut = v.lut;
-  request.camera = {to_vec4(b.eye, 1), to_vec4(b.forward, 0), to_vec4(b.right, 0),
-                    to_vec4(b.up, 0)};
+  const RenderSpec& r = image.render;
+  const LightingSpec& l = image.lighting;
+  gpu::FrameUniform& frame = request.frame;
+  frame.eye = to_vec4(b.eye, 1);
+  frame.forward = to_vec4(b.forward, 0);
+  frame.right = to_vec4(b.right, 0);
+  frame.up = to_vec4(b.up, 0);
+  const double light_length =
+      std::sqrt(l.direction[0] * l.direction[0] + l.direction[1] * l.direction[1] +
+                l.direction[2] * l.direction[2]);
+  frame.light_direction = to_vec4(
+      {l.direction[0] / light_length, l.direction[1] / light_length, l.direction[2] / light_length},
+      l.ambient);
+  frame.light_color = to_vec4(l.color, l.albedo);
+  for (std::size_t i = 0; i < v.params.size() && i < 8; ++i) {
+    gpu::vec4& slot = frame.user_params[i / 4];
+    float* components[] = {&slot.x, &slot.y, &slot.z, &slot.w};
+    *components[i % 4] = static_cast<float>(v.params[i]);
+  }
   gpu::MarchPush& push = request.push;
   push.bounds_min = to_vec4(v.bounds_min, v.density);
-  push.bounds_max = to_vec4(v.bounds_max, 0);
+  push.bounds_max = to_vec4(v.bounds_max, r.step_length);
   const Vec4& bg = image.render.background;
   push.background = {static_cast<float>(bg[0]), static_cast<float>(bg[1]),
                      static_cast<float>(bg[2]), static_cast<float>(bg[3])};
-  push.color = to_vec4(v.color, 0);
+  push.color = to_vec4(v.color, r.early_exit);
   push.noise = {static_cast<float>(v.noise_freq), static_cast<float>(v.noise_amp),
                 static_cast<float>(v.distance_scale), static_cast<float>(v.octaves)};
   // time * time_scale grows without bound; wrapped by the noise period in fp64 it stays exact
@@ -82,11 +99,13 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
     double wrapped = std::fmod(v.time * v.time_scale[axis], double(gpu::kNoisePeriod));
     offset[axis] = wrapped < 0 ? wrapped + gpu::kNoisePeriod : wrapped;
   }
-  push.noise_offset = to_vec4(offset, 0);
-  push.steps = image.render.steps;
-  push.mode = static_cast<gpu::uint>(image.render.mode);
+  push.noise_offset = to_vec4(offset, r.reference_step);
+  push.steps = r.steps;
+  push.mode = static_cast<gpu::uint>(r.mode);
   push.width = image.width;
   push.height = image.height;
+  push.seed = r.seed;
+  push.shadow_steps = l.shadow_steps;
   return request;
 }
 

@@ -1,6 +1,7 @@
 #include "shader_compiler.hpp"
 
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -51,16 +52,22 @@ bool stage_from_name(const fs::path& path, EShLanguage& stage) {
 // every file it opened.
 class Includer : public glslang::TShader::Includer {
  public:
-  explicit Includer(const std::vector<fs::path>& include_dirs) : include_dirs_(include_dirs) {}
+  Includer(const std::vector<fs::path>& include_dirs,
+           const std::map<std::string, fs::path>& include_map)
+      : include_dirs_(include_dirs), include_map_(include_map) {}
 
   IncludeResult* includeLocal(const char* header_name, const char* includer_name,
                               size_t depth) override {
+    if (include_map_.contains(header_name)) return includeSystem(header_name, includer_name, depth);
     fs::path includer(includer_name);
     if (auto* found = try_open(includer.parent_path() / header_name)) return found;
     return includeSystem(header_name, includer_name, depth);
   }
 
   IncludeResult* includeSystem(const char* header_name, const char*, size_t) override {
+    if (auto mapped = include_map_.find(header_name); mapped != include_map_.end()) {
+      return try_open(mapped->second);
+    }
     for (const fs::path& dir : include_dirs_) {
       if (auto* found = try_open(dir / header_name)) return found;
     }
@@ -91,6 +98,7 @@ class Includer : public glslang::TShader::Includer {
   }
 
   std::vector<fs::path> include_dirs_;
+  std::map<std::string, fs::path> include_map_;
 };
 
 // glslang's log lines read "ERROR: file:line: message"; keep the errors, drop the summary.
@@ -157,7 +165,7 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec) {
   shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
   const auto messages = static_cast<EShMessages>(EShMsgSpvRules | EShMsgVulkanRules);
 
-  Includer includer(spec.include_dirs);
+  Includer includer(spec.include_dirs, spec.include_map);
   if (!shader.parse(GetDefaultResources(), 460, false, messages, includer)) {
     return input_error("shader compile failed: " + errors_from_log(shader.getInfoLog()));
   }

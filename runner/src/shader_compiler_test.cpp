@@ -16,7 +16,8 @@ const fs::path kShaders = VKVOL_SOURCE_DIR "/shaders";
 ShaderSpec march(const char* kind) {
   return {kShaders / "techniques/march.comp.glsl",
           {kShaders / "include", kShaders},
-          {{"VKVOL_VOLUME_KIND", kind}}};
+          {{"VKVOL_VOLUME_KIND", kind}},
+          {}};
 }
 
 fs::path write_temp(const std::string& name, const std::string& text) {
@@ -64,7 +65,7 @@ TEST(ShaderCompiler, SyntaxErrorsNameFileAndLine) {
                                "  float x = 1.0\n"
                                "  x += 2.0;\n"
                                "}\n");
-  auto compiled = compile_shader({source, {}, {}});
+  auto compiled = compile_shader({source, {}, {}, {}});
   ASSERT_FALSE(compiled.ok());
   EXPECT_EQ(compiled.error().kind, ErrorKind::kInput);
   EXPECT_NE(compiled.error().message.find(source.string() + ":5:"), std::string::npos)
@@ -79,7 +80,7 @@ TEST(ShaderCompiler, ErrorsInsideIncludesNameTheIncludedFile) {
                                "#include \"bad_include.glsl\"\n"
                                "layout(local_size_x = 1) in;\n"
                                "void main() { f(); }\n");
-  auto compiled = compile_shader({source, {}, {}});
+  auto compiled = compile_shader({source, {}, {}, {}});
   ASSERT_FALSE(compiled.ok());
   EXPECT_NE(compiled.error().message.find("bad_include.glsl:2:"), std::string::npos)
       << compiled.error().message;
@@ -92,7 +93,7 @@ TEST(ShaderCompiler, MissingIncludesAreNamed) {
                                "#include \"no_such_header.glsl\"\n"
                                "layout(local_size_x = 1) in;\n"
                                "void main() {}\n");
-  auto compiled = compile_shader({source, {}, {}});
+  auto compiled = compile_shader({source, {}, {}, {}});
   ASSERT_FALSE(compiled.ok());
   EXPECT_NE(compiled.error().message.find("no_such_header.glsl"), std::string::npos)
       << compiled.error().message;
@@ -102,23 +103,25 @@ TEST(ShaderCompiler, MissingIncludesAreNamed) {
 
 TEST(ShaderCompiler, UnknownStagesAreRejected) {
   fs::path source = write_temp("shader.glsl", "#version 460\nvoid main() {}\n");
-  auto compiled = compile_shader({source, {}, {}});
+  auto compiled = compile_shader({source, {}, {}, {}});
   ASSERT_FALSE(compiled.ok());
   EXPECT_NE(compiled.error().message.find("shader stage"), std::string::npos);
 }
 
 TEST(Interface, DriftInThePushConstantLayoutIsNamed) {
   // MarchPush with `steps` and `mode` swapped: same size, different layout.
-  fs::path source = write_temp("drift.comp.glsl",
-                               "#version 460\n"
-                               "layout(local_size_x = 8, local_size_y = 8) in;\n"
-                               "struct MarchPush { vec4 bounds_min; vec4 bounds_max;\n"
-                               "  vec4 background; vec4 color; vec4 noise; vec4 noise_offset;\n"
-                               "  uint mode; uint steps; uint width; uint height; };\n"
-                               "layout(push_constant) uniform PushBlock { MarchPush pc; };\n"
-                               "layout(binding = 0, rgba32f) uniform writeonly image2D img;\n"
-                               "void main() { imageStore(img, ivec2(0), vec4(pc.steps)); }\n");
-  auto compiled = compile_shader({source, {}, {}});
+  fs::path source =
+      write_temp("drift.comp.glsl",
+                 "#version 460\n"
+                 "layout(local_size_x = 8, local_size_y = 8) in;\n"
+                 "struct MarchPush { vec4 bounds_min; vec4 bounds_max;\n"
+                 "  vec4 background; vec4 color; vec4 noise; vec4 noise_offset;\n"
+                 "  uint mode; uint steps; uint width; uint height;\n"
+                 "  uint seed; uint shadow_steps; uint reserved0; uint reserved1; };\n"
+                 "layout(push_constant) uniform PushBlock { MarchPush pc; };\n"
+                 "layout(binding = 0, rgba32f) uniform writeonly image2D img;\n"
+                 "void main() { imageStore(img, ivec2(0), vec4(pc.steps)); }\n");
+  auto compiled = compile_shader({source, {}, {}, {}});
   ASSERT_TRUE(compiled.ok()) << compiled.error().message;
   auto reflection = reflect_spirv(compiled.value().spirv);
   ASSERT_TRUE(reflection.ok());

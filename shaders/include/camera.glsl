@@ -8,7 +8,7 @@ struct Ray {
   vec3 dir;  // unit length
 };
 
-Ray vkvol_camera_ray(CameraUniform camera, uvec2 pixel, uvec2 size) {
+Ray vkvol_camera_ray(FrameUniform camera, uvec2 pixel, uvec2 size) {
   vec2 uv = (vec2(pixel) + 0.5) / vec2(size);
   vec3 dir = camera.forward.xyz + (2.0 * uv.x - 1.0) * camera.right.xyz +
              (1.0 - 2.0 * uv.y) * camera.up.xyz;

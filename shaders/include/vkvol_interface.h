@@ -20,6 +20,7 @@ struct alignas(16) vec4 {
 // Volume kinds, chosen at compile time with -DVKVOL_VOLUME_KIND=...
 #define VKVOL_VOLUME_HOMOGENEOUS_BOX 1
 #define VKVOL_VOLUME_FIREBALL 2
+#define VKVOL_VOLUME_USER 3  // a user function, #include "vkvol_user_volume.glsl"
 
 // render.mode
 VKVOL_CONST uint kModeAbsorption = 0u;
@@ -27,7 +28,7 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 
 // Descriptor set 0.
 // 0: rgba32f storage image, premultiplied linear RGBA
-// 1: uniform buffer CameraUniform
+// 1: uniform buffer FrameUniform
 // 2: sampler1D colour ramp (only modules that use one)
 // 3: storage buffer, samples taken, one uint per workgroup
 // 4: uniform buffer, Perlin's permutation as ivec4[64] (only modules with noise)
@@ -43,28 +44,36 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // which keeps large times precise (the host wraps time * time_scale in fp64).
 VKVOL_CONST float kNoisePeriod = 256.0;
 
-// Push constants: everything a sweep may change between images without a recompile.
+// Push constants: the parameters a sweep changes most, without a recompile (128 bytes, the
+// guaranteed minimum of maxPushConstantsSize).
 struct MarchPush {
   vec4 bounds_min;    // xyz: box minimum; w: density (extinction coefficient per world unit)
-  vec4 bounds_max;    // xyz: box maximum; w: unused
+  vec4 bounds_max;    // xyz: box maximum; w: step length (VKVOL_STEP_BY_LENGTH)
   vec4 background;    // rgba behind the volume (absorption mode)
-  vec4 color;         // rgb: emitted colour of the homogeneous box; w: unused
+  vec4 color;         // rgb: emitted colour (homogeneous box, user); w: early-exit opacity
   vec4 noise;         // x: frequency, y: amplitude, z: distance scale, w: octaves
-  vec4 noise_offset;  // xyz: time * time_scale wrapped to [0, kNoisePeriod); w: unused
-  uint steps;         // samples per ray
+  vec4 noise_offset;  // xyz: time * time_scale wrapped to [0, kNoisePeriod); w: reference step
+  uint steps;         // samples per ray (VKVOL_STEP_BY_LENGTH: the most samples per ray)
   uint mode;          // kModeAbsorption or kModeEmissionAbsorption
   uint width;
   uint height;
+  uint seed;          // jitter seed
+  uint shadow_steps;  // samples per shadow ray
+  uint reserved0;
+  uint reserved1;
 };
 
-// The pinhole camera: the ray through image coordinates (u, v) in [0, 1]^2, v down, is
-// normalize(forward + (2u - 1) * right + (1 - 2v) * up), starting at eye. right and up are
-// already scaled by tan(fov_y / 2) * aspect and tan(fov_y / 2).
-struct CameraUniform {
+// Per-image uniforms. The pinhole camera: the ray through image coordinates (u, v) in [0, 1]^2,
+// v down, is normalize(forward + (2u - 1) * right + (1 - 2v) * up), starting at eye; right and up
+// are already scaled by tan(fov_y / 2) * aspect and tan(fov_y / 2).
+struct FrameUniform {
   vec4 eye;
   vec4 forward;
   vec4 right;
   vec4 up;
+  vec4 light_direction;  // xyz: unit vector towards the light; w: ambient light
+  vec4 light_color;      // rgb: light radiance; w: scattering albedo
+  vec4 user_params[2];   // volume.params of a user volume function
 };
 
 #ifdef __cplusplus

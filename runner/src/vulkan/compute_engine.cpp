@@ -93,8 +93,8 @@ class VulkanEngine final : public Engine {
                                       .setAddressModeW(vk::SamplerAddressMode::eClampToEdge)
                                       .setMaxLod(0.0f));
     ctx_->set_name(lut_sampler_, "vkvol.lut_sampler");
-    camera_ = make_host_buffer(sizeof(gpu::CameraUniform), vk::BufferUsageFlagBits::eUniformBuffer,
-                               "vkvol.camera");
+    frame_ = make_host_buffer(sizeof(gpu::FrameUniform), vk::BufferUsageFlagBits::eUniformBuffer,
+                              "vkvol.frame");
     static constexpr std::int32_t kPermutation[256] = {VKVOL_PERLIN_PERMUTATION};
     noise_ = make_host_buffer(sizeof kPermutation, vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.noise_permutation");
@@ -206,8 +206,8 @@ class VulkanEngine final : public Engine {
       const std::uint32_t groups_y =
           (request.height + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
       prepare_targets(request.width, request.height, groups_x * groups_y);
-      std::memcpy(camera_.mapped, &request.camera, sizeof request.camera);
-      flush(camera_);
+      std::memcpy(frame_.mapped, &request.frame, sizeof request.frame);
+      flush(frame_);
       write_descriptors(p, lut);
       record_dispatch(p, request, groups_x, groups_y);
       submit_and_wait();
@@ -309,7 +309,7 @@ class VulkanEngine final : public Engine {
 
   void write_descriptors(ComputePipeline& p, const DeviceImage* lut) {
     vk::DescriptorImageInfo output_info({}, *output_->view, vk::ImageLayout::eGeneral);
-    vk::DescriptorBufferInfo camera_info(*camera_.buffer, 0, sizeof(gpu::CameraUniform));
+    vk::DescriptorBufferInfo frame_info(*frame_.buffer, 0, sizeof(gpu::FrameUniform));
     vk::DescriptorBufferInfo stats_info(*stats_->buffer, 0, VK_WHOLE_SIZE);
     vk::DescriptorBufferInfo noise_info(*noise_.buffer, 0, VK_WHOLE_SIZE);
     std::optional<vk::DescriptorImageInfo> lut_info;
@@ -324,7 +324,7 @@ class VulkanEngine final : public Engine {
           write.setPImageInfo(&output_info);
           break;
         case VKVOL_BINDING_CAMERA:
-          write.setPBufferInfo(&camera_info);
+          write.setPBufferInfo(&frame_info);
           break;
         case VKVOL_BINDING_LUT:
           write.setPImageInfo(&*lut_info);
@@ -431,7 +431,7 @@ class VulkanEngine final : public Engine {
   vk::raii::Fence fence_{nullptr};
   vk::raii::QueryPool queries_{nullptr};
   vk::raii::Sampler lut_sampler_{nullptr};
-  HostBuffer camera_;
+  HostBuffer frame_;
   HostBuffer noise_;
   std::optional<DeviceImage> output_;
   std::optional<HostBuffer> readback_;

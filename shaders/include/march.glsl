@@ -1,0 +1,177 @@
+// Marching one eye ray through the bounding box, shared by the techniques. Each feature is a
+// define chosen by the pipeline from the scene: a feature left off is not in the module at all.
+//   VKVOL_STEP_BY_LENGTH         fixed world-space step (pc.bounds_max.w), pc.steps is the cap
+//   VKVOL_FEATURE_JITTER         per-pixel start offset from a deterministic hash (pc.seed)
+//   VKVOL_FEATURE_EARLY_EXIT     stop once the opacity reaches pc.color.w
+//   VKVOL_FEATURE_LIGHTING       single scattering of a directional light (frame.light_*)
+//   VKVOL_FEATURE_SHADOWS        a secondary march towards the light (pc.shadow_steps)
+//   VKVOL_COMPOSITING_CLASSIC    the talk's back-to-front loop c = s.a*s + (1 - s.a)*c
+//   VKVOL_FEATURE_OPACITY_CORRECTION  classic: rescale opacity to the actual step length
+//   VKVOL_CLASSIC_FP16           classic: round the accumulator to fp16 after every step (half4)
+#ifndef VKVOL_MARCH_GLSL
+#define VKVOL_MARCH_GLSL
+
+#include "camera.glsl"
+#include "integrate.glsl"
+#include "ray_box.glsl"
+
+#ifndef VKVOL_STEP_BY_LENGTH
+#define VKVOL_STEP_BY_LENGTH 0
+#endif
+#ifndef VKVOL_FEATURE_JITTER
+#define VKVOL_FEATURE_JITTER 0
+#endif
+#ifndef VKVOL_FEATURE_EARLY_EXIT
+#define VKVOL_FEATURE_EARLY_EXIT 0
+#endif
+#ifndef VKVOL_FEATURE_LIGHTING
+#define VKVOL_FEATURE_LIGHTING 0
+#endif
+#ifndef VKVOL_FEATURE_SHADOWS
+#define VKVOL_FEATURE_SHADOWS 0
+#endif
+#ifndef VKVOL_COMPOSITING_CLASSIC
+#define VKVOL_COMPOSITING_CLASSIC 0
+#endif
+#ifndef VKVOL_FEATURE_OPACITY_CORRECTION
+#define VKVOL_FEATURE_OPACITY_CORRECTION 0
+#endif
+#ifndef VKVOL_CLASSIC_FP16
+#define VKVOL_CLASSIC_FP16 0
+#endif
+#if VKVOL_COMPOSITING_CLASSIC && VKVOL_FEATURE_EARLY_EXIT
+#error "the classic loop has no early exit"
+#endif
+
+#if VKVOL_FEATURE_JITTER
+// A start offset in [0, 1) from an integer hash of the pixel and the seed (PCG, Jarzynski and
+// Olano, "Hash Functions for GPU Rendering", JCGT 2020): the same job gives the same image.
+float vkvol_jitter(uvec2 pixel, uint seed) {
+  uint v = pixel.x * 1664525u + pixel.y * 1013904223u + seed * 747796405u + 2891336453u;
+  v = v * 747796405u + 2891336453u;
+  v = ((v >> ((v >> 28u) + 4u)) ^ v) * 277803737u;
+  v = (v >> 22u) ^ v;
+  return float(v >> 8u) * (1.0 / 16777216.0);
+}
+#endif
+
+#if VKVOL_FEATURE_SHADOWS
+// Transmittance from a point inside the box to the light, by pc.shadow_steps midpoint samples.
+float vkvol_light_transmittance(vec3 position, inout uint samples) {
+  vec3 towards_light = frame.light_direction.xyz;
+  float t_near, t_far;
+  if (!vkvol_intersect_box(position, towards_light, pc.bounds_min.xyz, pc.bounds_max.xyz, t_near,
+                           t_far) ||
+      t_far <= t_near) {
+    return 1.0;
+  }
+  float ds = (t_far - t_near) / float(pc.shadow_steps);
+  float optical_depth = 0.0;
+  for (uint k = 0u; k < pc.shadow_steps; ++k) {
+    vec3 p = position + (t_near + (float(k) + 0.5) * ds) * towards_light;
+    optical_depth += vkvol_volume(p).extinction * ds;
+  }
+  samples += pc.shadow_steps;
+  return exp(-optical_depth);
+}
+#endif
+
+// The light a sample sends towards the eye per unit opacity: its emission, plus with lighting
+// the albedo times the ambient and the (shadowed) directional light.
+vec3 vkvol_source(vec3 position, VolumeSample s, inout uint samples) {
+  vec3 source = s.emission;
+#if VKVOL_FEATURE_LIGHTING
+  float light_transmittance = 1.0;
+#if VKVOL_FEATURE_SHADOWS
+  light_transmittance = vkvol_light_transmittance(position, samples);
+#endif
+  source += frame.light_color.w *
+            (vec3(frame.light_direction.w) + frame.light_color.rgb * light_transmittance);
+#endif
+  return source;
+}
+
+#if VKVOL_CLASSIC_FP16
+vec4 vkvol_round_to_half(vec4 c) {
+  return vec4(unpackHalf2x16(packHalf2x16(c.rg)), unpackHalf2x16(packHalf2x16(c.ba)));
+}
+#endif
+
+// Marches the ray through the box; returns the pixel (see render.mode) and counts the volume
+// function's evaluations in `samples`.
+vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
+  samples = 0u;
+  float t_near, t_far;
+  bool hit = vkvol_intersect_box(ray.origin, ray.dir, pc.bounds_min.xyz, pc.bounds_max.xyz,
+                                 t_near, t_far) &&
+             t_far > t_near;
+  float span = hit ? t_far - t_near : 0.0;
+#if VKVOL_STEP_BY_LENGTH
+  float dt = pc.bounds_max.w;
+  float wanted = ceil(span / dt);
+  uint count = hit ? (wanted >= float(pc.steps) ? pc.steps : max(uint(wanted), 1u)) : 0u;
+#else
+  uint count = hit ? pc.steps : 0u;
+  float dt = span / float(pc.steps);
+#endif
+#if VKVOL_FEATURE_JITTER
+  float offset = vkvol_jitter(pixel, pc.seed);
+#else
+  float offset = 0.5;  // interval midpoints
+#endif
+
+#if VKVOL_COMPOSITING_CLASSIC
+  // The talk's RayMarchPS: back to front, each sample's opacity is that of the reference step.
+  float reference_step = pc.noise_offset.w;
+  vec4 c = vec4(0.0);
+  for (uint i = 0u; i < count; ++i) {
+    uint k = count - 1u - i;
+    float t0 = t_near + float(k) * dt;
+    float segment = min(dt, t_far - t0);
+    if (segment <= 0.0) continue;
+    vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
+    VolumeSample s = vkvol_volume(position);
+    ++samples;
+    float alpha = vkvol_one_minus_exp_neg(max(s.extinction, 0.0) * reference_step);
+#if VKVOL_FEATURE_OPACITY_CORRECTION
+    alpha = 1.0 - pow(1.0 - alpha, segment / reference_step);
+#endif
+    vec3 source = alpha > 0.0 ? vkvol_source(position, s, samples) : vec3(0.0);
+    c.rgb = alpha * source + (1.0 - alpha) * c.rgb;  // c = s.a*s + (1 - s.a)*c
+    c.a = alpha + (1.0 - alpha) * c.a;               // the over operator for alpha
+#if VKVOL_CLASSIC_FP16
+    c = vkvol_round_to_half(c);
+#endif
+  }
+  if (pc.mode == kModeAbsorption) {
+    return vec4((1.0 - c.a) * pc.background.rgb, c.a);
+  }
+  return c;
+#else
+  Integrator state = vkvol_integrator_begin();
+  for (uint k = 0u; k < count; ++k) {
+    float t0 = t_near + float(k) * dt;  // from the index, so positions never drift
+#if VKVOL_STEP_BY_LENGTH
+    float segment = min(dt, t_far - t0);
+    if (segment <= 0.0) break;
+#else
+    float segment = dt;
+#endif
+    vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
+    VolumeSample s = vkvol_volume(position);
+    ++samples;
+    if (s.extinction > 0.0) {
+      vkvol_integrate_segment(state, s.extinction, vkvol_source(position, s, samples), segment);
+    }
+#if VKVOL_FEATURE_EARLY_EXIT
+    if (vkvol_opacity(state) >= pc.color.w) break;
+#endif
+  }
+  if (pc.mode == kModeAbsorption) {
+    return vec4(vkvol_transmittance(state) * pc.background.rgb, vkvol_opacity(state));
+  }
+  return vec4(state.radiance, vkvol_opacity(state));
+#endif
+}
+
+#endif  // VKVOL_MARCH_GLSL

@@ -1,0 +1,25 @@
+// The volume-function interface (the talk's VOLUMEFUNC): extinction per world unit and emitted
+// colour at a world-space position inside the bounds, and the choice of volume at compile time.
+#ifndef VKVOL_VOLUME_INTERFACE_GLSL
+#define VKVOL_VOLUME_INTERFACE_GLSL
+
+struct VolumeSample {
+  float extinction;
+  vec3 emission;
+};
+
+#ifndef VKVOL_VOLUME_KIND
+#error "VKVOL_VOLUME_KIND must be defined (see vkvol_interface.h)"
+#endif
+
+#if VKVOL_VOLUME_KIND == VKVOL_VOLUME_HOMOGENEOUS_BOX
+#include "volumes/homogeneous_box.glsl"
+#elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_FIREBALL
+#include "volumes/fireball.glsl"
+#elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_USER
+#include "vkvol_user_volume.glsl"
+#else
+#error "unknown VKVOL_VOLUME_KIND"
+#endif
+
+#endif  // VKVOL_VOLUME_INTERFACE_GLSL
