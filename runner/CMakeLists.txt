@@ -7,7 +7,8 @@ add_library(vkvol_core STATIC
   src/job.cpp
   src/reflection.cpp
   src/run_job.cpp
-  src/shader_compiler.cpp)
+  src/shader_compiler.cpp
+  src/volume_io.cpp)
 target_include_directories(vkvol_core PUBLIC src ${PROJECT_SOURCE_DIR}/shaders/include)
 target_compile_definitions(vkvol_core PUBLIC VKVOL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(vkvol_core

@@ -4,13 +4,21 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
-from support import REPO_ROOT, SCENES
-from vkvol.job import VOLUME_KIND_DEFINES, build_job, repo_root, write_job
+from support import DATA, REPO_ROOT, SCENES
+from vkvol.job import (
+    USER_VOLUME_INCLUDE,
+    VOLUME_KIND_DEFINES,
+    build_job,
+    repo_root,
+    shader_defines,
+    write_job,
+)
 from vkvol.lut import bake_gradient
-from vkvol.scene import VOLUME_KINDS, SceneError, load_scene
+from vkvol.scene import VOLUME_KINDS, SceneError, UserVolume, load_scene, parse_scene
 
 IMAGE_KEYS = {"name", "shader", "width", "height", "camera", "volume", "render", "params"}
 
@@ -63,8 +71,12 @@ def test_homogeneous_box_job() -> None:
         "steps": scene.render.steps,
         "mode": "absorption",
         "background": scene.render.background,
+        "step_length": 0.01,
+        "seed": 0,
+        "reference_step": 0.01,
     }
-    assert image["params"] == scene.model_dump(mode="json")
+    assert image["params"] == scene.model_dump(mode="json", exclude_none=True)
+    assert "lighting" not in image["params"] and "early_exit" not in image["params"]["render"]
 
 
 def test_fireball_job() -> None:
@@ -120,3 +132,170 @@ def test_write_job_leaves_nothing_on_failure(tmp_path: Path) -> None:
 
 def test_every_volume_kind_has_a_define() -> None:
     assert set(VOLUME_KIND_DEFINES) == set(VOLUME_KINDS)
+
+
+# ---------------------------------------------------------------------------------------------
+# Features: defines and continuous parameters (docs/job-format.md, "Features")
+
+
+def scene_raw(kind: str = "homogeneous-box") -> dict[str, Any]:
+    volume: dict[str, Any] = {"kind": kind, "bounds": [[-1, -1, -1], [1, 1, 1]], "density": 2}
+    if kind == "user":
+        volume["source"] = str(DATA / "user_volume_error.glsl")
+    return {
+        "camera": {"eye": [0, 0, 4], "target": [0, 0, 0], "fov_y_deg": 40},
+        "image": {"width": 8, "height": 8},
+        "volume": volume,
+    }
+
+
+def image_of(raw: dict[str, Any], *overrides: str) -> dict[str, Any]:
+    job = build_job(parse_scene(raw, "<test>", overrides), "x", root=REPO_ROOT)
+    (image,) = job["images"]
+    return image
+
+
+def defines_of(*overrides: str, kind: str = "homogeneous-box") -> dict[str, str]:
+    defines = image_of(scene_raw(kind), *overrides)["shader"]["defines"]
+    assert defines == shader_defines(parse_scene(scene_raw(kind), "<test>", overrides))
+    assert all(isinstance(v, str) for v in defines.values())
+    return defines
+
+
+@pytest.mark.parametrize(
+    ("kind", "value"), [("homogeneous-box", "1"), ("fireball", "2"), ("user", "3")]
+)
+def test_volume_kind_define(kind: str, value: str) -> None:
+    assert defines_of(kind=kind) == {"VKVOL_VOLUME_KIND": value}
+
+
+@pytest.mark.parametrize(
+    ("overrides", "extra"),
+    [
+        # Features that are off, written out explicitly: still no define at all.
+        (["render.step_mode=count", "render.jitter=false", "render.compositing=front-to-back",
+          "render.opacity_correction=true", "render.fp16=false"], {}),
+        # Continuous parameters alone never add a define.
+        (["render.step_length=0.5", "render.seed=7", "render.reference_step=0.2"], {}),
+        (["render.step_mode=length"], {"VKVOL_STEP_BY_LENGTH": "1"}),
+        (["render.jitter=true"], {"VKVOL_FEATURE_JITTER": "1"}),
+        (["render.early_exit=0.99"], {"VKVOL_FEATURE_EARLY_EXIT": "1"}),
+        (["render.early_exit=1"], {"VKVOL_FEATURE_EARLY_EXIT": "1"}),
+        (["lighting.direction=[0, 1, 0]"], {"VKVOL_FEATURE_LIGHTING": "1"}),
+        (["lighting.direction=[0, 1, 0]", "lighting.shadow_steps=0"],
+         {"VKVOL_FEATURE_LIGHTING": "1"}),
+        (["lighting.direction=[0, 1, 0]", "lighting.shadow_steps=16"],
+         {"VKVOL_FEATURE_LIGHTING": "1", "VKVOL_FEATURE_SHADOWS": "1"}),
+        (["render.compositing=classic"],
+         {"VKVOL_COMPOSITING_CLASSIC": "1", "VKVOL_FEATURE_OPACITY_CORRECTION": "1"}),
+        (["render.compositing=classic", "render.opacity_correction=false"],
+         {"VKVOL_COMPOSITING_CLASSIC": "1"}),
+        (["render.compositing=classic", "render.fp16=true"],
+         {"VKVOL_COMPOSITING_CLASSIC": "1", "VKVOL_FEATURE_OPACITY_CORRECTION": "1",
+          "VKVOL_CLASSIC_FP16": "1"}),
+        (["render.compositing=classic", "render.fp16=true", "render.opacity_correction=false"],
+         {"VKVOL_COMPOSITING_CLASSIC": "1", "VKVOL_CLASSIC_FP16": "1"}),
+        (["render.step_mode=length", "render.jitter=true", "render.early_exit=0.95",
+          "lighting.direction=[1, 1, 1]", "lighting.shadow_steps=8"],
+         {"VKVOL_STEP_BY_LENGTH": "1", "VKVOL_FEATURE_JITTER": "1",
+          "VKVOL_FEATURE_EARLY_EXIT": "1", "VKVOL_FEATURE_LIGHTING": "1",
+          "VKVOL_FEATURE_SHADOWS": "1"}),
+    ],
+)  # fmt: skip
+def test_feature_defines(overrides: list[str], extra: dict[str, str]) -> None:
+    assert defines_of(*overrides) == {"VKVOL_VOLUME_KIND": "1", **extra}
+
+
+def test_every_feature_at_once_on_a_user_volume() -> None:
+    assert defines_of(
+        "render.step_mode=length", "render.jitter=true", "render.compositing=classic",
+        "render.fp16=true", "lighting.direction=[0, 0, 1]", "lighting.shadow_steps=1",
+        kind="user",
+    ) == {
+        "VKVOL_VOLUME_KIND": "3", "VKVOL_STEP_BY_LENGTH": "1", "VKVOL_FEATURE_JITTER": "1",
+        "VKVOL_FEATURE_LIGHTING": "1", "VKVOL_FEATURE_SHADOWS": "1",
+        "VKVOL_COMPOSITING_CLASSIC": "1", "VKVOL_FEATURE_OPACITY_CORRECTION": "1",
+        "VKVOL_CLASSIC_FP16": "1",
+    }  # fmt: skip
+
+
+def test_render_keys_of_the_features() -> None:
+    image = image_of(
+        scene_raw(), "render.step_mode=length", "render.step_length=0.02", "render.seed=4294967295",
+        "render.early_exit=0.9", "render.reference_step=0.05", "render.jitter=true",
+    )  # fmt: skip
+    assert image["render"] == {
+        "steps": 128,
+        "mode": "emission-absorption",
+        "background": [1.0, 1.0, 1.0, 1.0],
+        "step_length": 0.02,
+        "seed": 4294967295,
+        "reference_step": 0.05,
+        "early_exit": 0.9,
+    }
+    assert isinstance(image["render"]["seed"], int)
+
+
+def test_render_keys_without_the_features() -> None:
+    render = image_of(scene_raw())["render"]
+    assert "early_exit" not in render, "early exit off: no key"
+    assert (render["step_length"], render["seed"], render["reference_step"]) == (0.01, 0, 0.01)
+    # Compile-time choices travel as defines only, never as job keys the runner would reject.
+    classic = image_of(scene_raw(), "render.compositing=classic", "render.fp16=true")["render"]
+    assert set(classic) == {"steps", "mode", "background", "step_length", "seed", "reference_step"}
+
+
+def test_lighting_object() -> None:
+    image = image_of(scene_raw(), "lighting.direction=[0.3, 1, 0.2]", "lighting.ambient=0.1",
+                     "lighting.albedo=0.8", "lighting.shadow_steps=16")  # fmt: skip
+    assert image["lighting"] == {
+        "direction": [0.3, 1.0, 0.2],
+        "color": [1.0, 1.0, 1.0],
+        "ambient": 0.1,
+        "albedo": 0.8,
+        "shadow_steps": 16,
+    }
+    assert isinstance(image["lighting"]["shadow_steps"], int)
+    assert image["params"]["lighting"]["direction"] == [0.3, 1.0, 0.2]
+    assert "lighting" not in image_of(scene_raw())
+
+
+def test_user_volume_job() -> None:
+    scene = load_scene(SCENES / "user-volume.toml")
+    assert isinstance(scene.volume, UserVolume)
+    job = build_job(scene, "user-volume", root=REPO_ROOT)
+    assert set(job) == {"version", "images"}, "no LUT for a user volume"
+    (image,) = job["images"]
+    assert set(image) == IMAGE_KEYS
+    source = SCENES.resolve() / "user" / "soft_sphere.glsl"
+    assert image["shader"] == {
+        "source": str(REPO_ROOT / "shaders" / "techniques" / "march.comp.glsl"),
+        "include_dirs": [str(REPO_ROOT / "shaders" / "include"), str(REPO_ROOT / "shaders")],
+        "defines": {"VKVOL_VOLUME_KIND": "3"},
+        "include_map": {"vkvol_user_volume.glsl": str(source)},
+    }
+    assert USER_VOLUME_INCLUDE == "vkvol_user_volume.glsl"
+    assert image["volume"] == {
+        "bounds_min": scene.volume.bounds[0],
+        "bounds_max": scene.volume.bounds[1],
+        "density": scene.volume.density,
+        "params": scene.volume.params,
+        "color": scene.volume.color,
+    }
+    assert image["params"]["volume"]["source"] == str(source)
+    text = json.dumps(job, allow_nan=False)
+    assert json.loads(text) == job
+
+
+def test_user_volume_job_defaults_and_full_params() -> None:
+    volume = image_of(scene_raw("user"))["volume"]
+    assert (volume["params"], volume["color"]) == ([], [1.0, 1.0, 1.0])
+    params = [0.5, 1, 2, 3, 4, 5, 6, 7]
+    volume = image_of(scene_raw("user"), f"volume.params={params}")["volume"]
+    assert volume["params"] == [float(x) for x in params]
+
+
+def test_include_map_only_for_user_volumes() -> None:
+    for name in ("fireball", "homogeneous-box"):
+        shader = build_job(load_scene(SCENES / f"{name}.toml"), name)["images"][0]["shader"]
+        assert "include_map" not in shader

@@ -3,18 +3,21 @@
 from __future__ import annotations
 
 import copy
+import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from support import SCENES
+from support import DATA, SCENES
 from vkvol.lut import LUT_SIZE, bake_gradient
 from vkvol.scene import (
     DEFAULT_FIRE_GRADIENT,
     Fireball,
     HomogeneousBox,
+    Lighting,
     SceneError,
+    UserVolume,
     apply_overrides,
     load_scene,
     parse_override,
@@ -41,6 +44,17 @@ def fireball_raw() -> dict[str, Any]:
     raw = box_raw()
     raw["volume"] = {"kind": "fireball", "bounds": [[-1, -1, -1], [1, 1, 1]], "density": 8}
     del raw["render"]
+    return raw
+
+
+def user_raw(source: str | Path = DATA / "user_volume_error.glsl") -> dict[str, Any]:
+    raw = box_raw()
+    raw["volume"] = {
+        "kind": "user",
+        "bounds": [[-1, -1, -1], [1, 1, 1]],
+        "density": 2,
+        "source": str(source),
+    }
     return raw
 
 
@@ -266,7 +280,7 @@ def test_unknown_volume_kind() -> None:
     raw["volume"]["kind"] = "cloud"
     assert only_problem(raw) == (
         f'{ORIGIN}: volume.kind = "cloud": unknown kind; must be one of "homogeneous-box", '
-        '"fireball"'
+        '"fireball", "user"'
     )
 
 
@@ -323,6 +337,388 @@ def test_up_need_not_be_orthogonal() -> None:
     raw = box_raw()
     raw["camera"]["up"] = [0.3, 1, 0.5]
     parse_scene(raw)
+
+
+# ---------------------------------------------------------------------------------------------
+# [render] features: technique, stepping, jitter, early exit, compositing
+
+
+def test_render_feature_defaults() -> None:
+    render = parse_scene(box_raw()).render
+    assert render.technique == "compute"
+    assert render.step_mode == "count"
+    assert render.step_length == 0.01
+    assert render.jitter is False
+    assert render.seed == 0
+    assert render.early_exit is None, "early exit is off unless set"
+    assert render.compositing == "front-to-back"
+    assert render.opacity_correction is True
+    assert render.fp16 is False
+    assert render.reference_step == 0.01
+    assert parse_scene(box_raw()).lighting is None
+
+
+def test_render_features_accepted() -> None:
+    raw = box_raw()
+    raw["render"].update(
+        technique="compute", step_mode="length", step_length=0.05, steps=4096, jitter=True,
+        seed=2**32 - 1, early_exit=1, reference_step=0.02,
+    )  # fmt: skip
+    render = parse_scene(raw).render
+    assert (render.step_mode, render.step_length, render.steps) == ("length", 0.05, 4096)
+    assert (render.jitter, render.seed) == (True, 2**32 - 1)
+    assert render.early_exit == 1.0 and isinstance(render.early_exit, float)
+    assert render.reference_step == 0.02
+
+
+def test_classic_compositing_accepted() -> None:
+    raw = box_raw()
+    raw["render"].update(compositing="classic", opacity_correction=False, fp16=True)
+    render = parse_scene(raw).render
+    assert (render.compositing, render.opacity_correction, render.fp16) == ("classic", False, True)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("technique", "fragment", 'must be "compute"'),
+        ("technique", "slices", 'must be "compute"'),
+        ("step_mode", "fixed", 'must be "count" or "length"'),
+        ("step_length", 0, "must be > 0"),
+        ("step_length", -0.01, "must be > 0"),
+        ("step_length", float("inf"), "must be a finite number"),
+        ("step_length", "0.01", "must be a number"),
+        ("jitter", 1, "must be true or false"),
+        ("jitter", "yes", "must be true or false"),
+        ("seed", -1, "must be >= 0"),
+        ("seed", 2**32, "must be <= 4294967295"),
+        ("seed", 1.0, "must be an integer"),
+        ("early_exit", 0, "must be > 0"),
+        ("early_exit", 1.01, "must be <= 1"),
+        ("early_exit", True, "must be a number"),
+        ("early_exit", float("nan"), "must be a finite number"),
+        ("compositing", "back-to-front", 'must be "front-to-back" or "classic"'),
+        ("opacity_correction", 0, "must be true or false"),
+        ("fp16", "true", "must be true or false"),
+        ("reference_step", 0, "must be > 0"),
+        ("reference_step", -1, "must be > 0"),
+    ],
+)
+def test_bad_render_feature_values(key: str, value: Any, message: str) -> None:
+    raw = box_raw()
+    raw["render"][key] = value
+    line = only_problem(raw)
+    assert line.startswith(f"{ORIGIN}: render.{key} = "), line
+    assert line.endswith(f": {message}"), line
+
+
+@pytest.mark.parametrize(
+    ("settings", "line"),
+    [
+        (
+            {"compositing": "classic", "early_exit": 0.99},
+            'render.early_exit = 0.99: not with compositing = "classic", which has no early exit',
+        ),
+        ({"fp16": True}, 'render.fp16 = true: only with compositing = "classic"'),
+        (
+            {"compositing": "front-to-back", "fp16": True},
+            'render.fp16 = true: only with compositing = "classic"',
+        ),
+        (
+            {"opacity_correction": False},
+            'render.opacity_correction = false: only with compositing = "classic"',
+        ),
+    ],
+)
+def test_render_conflicts_name_the_key(settings: dict[str, Any], line: str) -> None:
+    raw = box_raw()
+    raw["render"].update(settings)
+    assert only_problem(raw) == f"{ORIGIN}: {line}"
+
+
+def test_render_settings_that_do_not_conflict() -> None:
+    raw = box_raw()
+    # The defaults, written out, are fine with front-to-back compositing.
+    raw["render"].update(opacity_correction=True, fp16=False, early_exit=0.5)
+    parse_scene(raw)
+    # step_length and reference_step are harmless without the features that read them.
+    raw["render"].update(step_length=0.2, reference_step=0.3)
+    parse_scene(raw)
+
+
+def test_render_conflicts_are_all_reported() -> None:
+    raw = box_raw()
+    raw["render"].update(early_exit=0.9, fp16=True)
+    lines = problems(raw, "render.compositing=classic", "render.opacity_correction=false")
+    assert lines == [
+        f'{ORIGIN}: render.early_exit = 0.9: not with compositing = "classic", which has no '
+        "early exit"
+    ]
+    lines = problems(raw, "render.opacity_correction=false")
+    assert lines == [
+        f'{ORIGIN}: render.opacity_correction = false: only with compositing = "classic" '
+        "(from --set)",
+        f'{ORIGIN}: render.fp16 = true: only with compositing = "classic"',
+    ]
+
+
+def test_bad_compositing_hides_no_error_of_its_own() -> None:
+    raw = box_raw()
+    raw["render"].update(compositing="clasic", fp16=True)
+    assert only_problem(raw) == (
+        f'{ORIGIN}: render.compositing = "clasic": must be "front-to-back" or "classic"'
+    )
+
+
+def test_conflict_from_set_is_marked() -> None:
+    line = only_problem(box_raw(), "render.fp16=true")
+    assert line == f'{ORIGIN}: render.fp16 = true: only with compositing = "classic" (from --set)'
+
+
+# ---------------------------------------------------------------------------------------------
+# [lighting]
+
+
+def test_lighting_defaults() -> None:
+    raw = box_raw()
+    raw["lighting"] = {"direction": [0, 1, 0]}
+    lighting = parse_scene(raw).lighting
+    assert isinstance(lighting, Lighting)
+    assert lighting.direction == [0.0, 1.0, 0.0]
+    assert lighting.color == [1.0, 1.0, 1.0]
+    assert (lighting.ambient, lighting.albedo, lighting.shadow_steps) == (0.0, 1.0, 0)
+
+
+def test_lighting_accepted() -> None:
+    raw = box_raw()
+    raw["lighting"] = {
+        "direction": [0.3, 1, 0.2], "color": [4, 3.5, 0], "ambient": 0.1, "albedo": 0,
+        "shadow_steps": 4096,
+    }  # fmt: skip
+    lighting = parse_scene(raw).lighting
+    assert lighting is not None
+    assert lighting.color == [4.0, 3.5, 0.0], "HDR light and zero channels are fine"
+    assert (lighting.ambient, lighting.albedo, lighting.shadow_steps) == (0.1, 0.0, 4096)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("direction", [0, 0, 0], "must not be zero (it is a direction)"),
+        ("direction", [0.0, -0.0, 0.0], "must not be zero (it is a direction)"),
+        ("direction", [0, 1], "must be a list of 3 finite numbers"),
+        ("direction", [0, float("inf"), 0], "must be a list of 3 finite numbers"),
+        ("color", [1, -0.5, 1], "every component must be >= 0"),
+        ("color", [1, 1, 1, 1], "must be a list of 3 finite numbers"),
+        ("ambient", -0.1, "must be >= 0"),
+        ("ambient", "0", "must be a number"),
+        ("albedo", -0.1, "must be >= 0"),
+        ("albedo", 1.5, "must be <= 1"),
+        ("shadow_steps", -1, "must be >= 0"),
+        ("shadow_steps", 4097, "must be <= 4096"),
+        ("shadow_steps", 16.0, "must be an integer"),
+    ],
+)
+def test_bad_lighting_values(key: str, value: Any, message: str) -> None:
+    raw = box_raw()
+    raw["lighting"] = {"direction": [0, 1, 0], key: value}
+    line = only_problem(raw)
+    assert line.startswith(f"{ORIGIN}: lighting.{key} = "), line
+    assert line.endswith(f": {message}"), line
+
+
+def test_lighting_needs_a_direction() -> None:
+    raw = box_raw()
+    raw["lighting"] = {"ambient": 0.2}
+    assert only_problem(raw) == f"{ORIGIN}: lighting.direction: missing (required)"
+
+
+def test_lighting_unknown_key_and_not_a_table() -> None:
+    raw = box_raw()
+    raw["lighting"] = {"direction": [0, 1, 0], "shadows": 8}
+    assert only_problem(raw) == f"{ORIGIN}: lighting.shadows: unknown key"
+    raw["lighting"] = [0, 1, 0]
+    assert only_problem(raw) == f"{ORIGIN}: lighting = [0, 1, 0]: must be a table"
+
+
+def test_lighting_from_set() -> None:
+    scene = parse_scene(box_raw(), ORIGIN, ["lighting.direction=[1, 1, 0]"])
+    assert scene.lighting is not None and scene.lighting.direction == [1.0, 1.0, 0.0]
+    line = only_problem(box_raw(), "lighting.shadow_steps=8")
+    assert line == f"{ORIGIN}: lighting.direction: missing (required)"
+
+
+# ---------------------------------------------------------------------------------------------
+# The user volume kind
+
+
+def test_shipped_user_volume_scene_loads() -> None:
+    scene = load_scene(SCENES / "user-volume.toml")
+    volume = scene.volume
+    assert isinstance(volume, UserVolume)
+    assert volume.source == (SCENES / "user" / "soft_sphere.glsl").resolve()
+    assert volume.source.is_absolute() and volume.source.is_file()
+    assert len(volume.params) >= 1 and volume.params[0] > 0, "params[0] is the sphere's size"
+    text = volume.source.read_text()
+    assert "VolumeSample vkvol_volume(vec3 position)" in text
+    assert text.startswith("//"), "the file says what it is"
+
+
+def test_user_volume_defaults() -> None:
+    volume = parse_scene(user_raw()).volume
+    assert isinstance(volume, UserVolume)
+    assert volume.params == []
+    assert volume.color == [1.0, 1.0, 1.0]
+    assert volume.source == (DATA / "user_volume_error.glsl").resolve()
+
+
+def test_user_volume_accepted() -> None:
+    raw = user_raw()
+    raw["volume"].update(params=[1, 2.5, -3, 0, 0, 0, 0, 1e-3], color=[0.2, 0.4, 8])
+    volume = parse_scene(raw).volume
+    assert isinstance(volume, UserVolume)
+    assert volume.params == [1.0, 2.5, -3.0, 0.0, 0.0, 0.0, 0.0, 1e-3]
+    assert all(isinstance(x, float) for x in volume.params)
+    assert volume.color == [0.2, 0.4, 8.0]
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("density", -1, "must be >= 0"),
+        ("params", [0] * 9, "takes at most 8 items, has 9"),
+        ("params", 0.5, "must be an array"),
+        ("color", [1, 1], "must be a list of 3 finite numbers"),
+        ("source", 3, "must be a string"),
+        ("source", ["a.glsl"], "must be a string"),
+    ],
+)
+def test_bad_user_volume_values(key: str, value: Any, message: str) -> None:
+    raw = user_raw()
+    raw["volume"][key] = value
+    line = only_problem(raw)
+    assert line.startswith(f"{ORIGIN}: volume.{key} = "), line
+    assert line.endswith(f": {message}"), line
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        (float("nan"), "must be a finite number"),
+        (True, "must be a number"),
+        ("1", "must be a number"),
+    ],
+)
+def test_bad_user_param_names_its_index(value: Any, message: str) -> None:
+    raw = user_raw()
+    raw["volume"]["params"] = [1.0, value]
+    line = only_problem(raw)
+    assert line.startswith(f"{ORIGIN}: volume.params[1] = "), line
+    assert line.endswith(f": {message}"), line
+
+
+def test_user_volume_needs_a_source() -> None:
+    raw = user_raw()
+    del raw["volume"]["source"]
+    assert only_problem(raw) == f"{ORIGIN}: volume.source: missing (required)"
+
+
+def test_user_volume_rejects_keys_of_other_kinds() -> None:
+    raw = user_raw()
+    raw["volume"]["noise_freq"] = 2.0
+    assert only_problem(raw) == f"{ORIGIN}: volume.noise_freq: unknown key"
+
+
+def test_missing_source_names_key_and_path(tmp_path: Path) -> None:
+    raw = user_raw("user/absent.glsl")
+    with pytest.raises(SceneError) as caught:
+        parse_scene(raw, ORIGIN, base_dir=tmp_path)
+    expected = tmp_path.resolve() / "user" / "absent.glsl"
+    assert caught.value.problems == [
+        f'{ORIGIN}: volume.source = "user/absent.glsl": file not found: {expected}'
+    ]
+
+
+def test_source_that_is_a_folder(tmp_path: Path) -> None:
+    (tmp_path / "shaders").mkdir()
+    with pytest.raises(SceneError) as caught:
+        parse_scene(user_raw("shaders"), ORIGIN, base_dir=tmp_path)
+    assert caught.value.problems == [
+        f'{ORIGIN}: volume.source = "shaders": not a file: {tmp_path.resolve() / "shaders"}'
+    ]
+
+
+def test_source_with_a_nul_is_an_error_not_a_crash() -> None:
+    line = only_problem(user_raw("a\0b.glsl"))
+    assert line.startswith(f"{ORIGIN}: volume.source = "), line
+    assert "cannot use this path" in line
+
+
+def test_relative_source_is_relative_to_the_scene_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    folder = tmp_path / "scenes"
+    (folder / "fx").mkdir(parents=True)
+    (folder / "fx" / "smoke.glsl").write_text("// smoke\n")
+    (tmp_path / "elsewhere").mkdir()
+    scene_path = folder / "smoke.toml"
+    scene_path.write_text(
+        (SCENES / "user-volume.toml").read_text().replace("user/soft_sphere.glsl", "fx/smoke.glsl")
+    )
+    monkeypatch.chdir(tmp_path / "elsewhere")  # not the scene's folder
+    for path in (scene_path, Path("../scenes/smoke.toml")):
+        volume = load_scene(path).volume
+        assert isinstance(volume, UserVolume)
+        assert volume.source == (folder / "fx" / "smoke.glsl").resolve()
+        assert volume.source.is_absolute()
+    # A --set path is relative to the scene file's folder too.
+    (folder / "fx" / "fire.glsl").write_text("// fire\n")
+    volume = load_scene(scene_path, ['volume.source="fx/fire.glsl"']).volume
+    assert isinstance(volume, UserVolume)
+    assert volume.source == (folder / "fx" / "fire.glsl").resolve()
+    with pytest.raises(SceneError) as caught:
+        load_scene(scene_path, ["volume.source=nope.glsl"])
+    assert str(caught.value) == (
+        f'{scene_path}: volume.source = "nope.glsl": file not found: '
+        f"{folder.resolve() / 'nope.glsl'} (from --set)"
+    )
+
+
+def test_relative_source_without_a_file_is_relative_to_the_working_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "v.glsl").write_text("// v\n")
+    monkeypatch.chdir(tmp_path)
+    volume = parse_scene(user_raw("v.glsl")).volume
+    assert isinstance(volume, UserVolume)
+    assert volume.source == (tmp_path / "v.glsl").resolve()
+
+
+def test_absolute_source_is_kept() -> None:
+    source = (DATA / "user_volume_error.glsl").resolve()
+    volume = parse_scene(user_raw(source), ORIGIN, base_dir="/nonexistent").volume
+    assert isinstance(volume, UserVolume)
+    assert volume.source == source
+
+
+def test_user_scene_dump_is_json_with_the_absolute_source() -> None:
+    raw = user_raw()
+    raw["volume"]["params"] = [0.25, 2]
+    dumped = parse_scene(raw).model_dump(mode="json")
+    assert json.loads(json.dumps(dumped, allow_nan=False)) == dumped
+    assert dumped["volume"]["source"] == str((DATA / "user_volume_error.glsl").resolve())
+    assert dumped["volume"]["params"] == [0.25, 2.0]
+    # The dump validates again, to the same scene: the path is absolute now.
+    assert parse_scene(dumped, ORIGIN, base_dir="/nonexistent") == parse_scene(raw)
+
+
+def test_override_switches_to_user_kind() -> None:
+    source = DATA / "user_volume_error.glsl"
+    scene = parse_scene(
+        box_raw(), ORIGIN, ["volume.kind=user", f"volume.source={json.dumps(str(source))}"]
+    )
+    assert isinstance(scene.volume, UserVolume)
+    assert scene.volume.color == [1.0, 1.0, 1.0]
 
 
 # ---------------------------------------------------------------------------------------------

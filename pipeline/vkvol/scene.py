@@ -1,8 +1,10 @@
 """The TOML scene schema: what a user writes, checked at the edge before anything else runs.
 
-A scene has four tables, `[camera]`, `[image]`, `[volume]` (a union on `kind`) and `[render]`.
-Every model forbids unknown keys and is strict (no "3" for 3, no true for 1.0), so that a typo or a
-wrong type is an error that names the dotted key, never a silently ignored value.
+A scene has the tables `[camera]`, `[image]`, `[volume]` (a union on `kind`), `[render]` and an
+optional `[lighting]`. Every model forbids unknown keys and is strict (no "3" for 3, no true for
+1.0), so that a typo or a wrong type is an error that names the dotted key, never a silently
+ignored value. A user volume's `source` is resolved against the scene file's folder and must exist;
+the validated scene holds its absolute path.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    ValidationInfo,
+    field_validator,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
@@ -33,9 +37,11 @@ __all__ = [
     "Fireball",
     "HomogeneousBox",
     "Image",
+    "Lighting",
     "Render",
     "Scene",
     "SceneError",
+    "UserVolume",
     "apply_overrides",
     "load_scene",
     "parse_override",
@@ -79,6 +85,47 @@ def _vector(length: int) -> Callable[[Any], list[float]]:
 Vec3 = Annotated[list[float], BeforeValidator(_vector(3))]
 Vec4 = Annotated[list[float], BeforeValidator(_vector(4))]
 Stop = Annotated[list[float], BeforeValidator(_vector(5))]
+
+
+def _check_non_negative(vector: list[float]) -> list[float]:
+    if min(vector) < 0.0:
+        raise PydanticCustomError("vector", "every component must be >= 0")
+    return vector
+
+
+def _check_not_zero(vector: list[float]) -> list[float]:
+    if not any(vector):
+        raise PydanticCustomError("vector", "must not be zero (it is a direction)")
+    return vector
+
+
+Colour = Annotated[Vec3, AfterValidator(_check_non_negative)]
+Direction = Annotated[Vec3, AfterValidator(_check_not_zero)]
+
+
+def _resolve_source(value: Any, info: ValidationInfo) -> Path:
+    """A user file: relative to the scene file's folder (`base_dir` in the validation context,
+    else the working directory), made absolute, and required to be an existing file."""
+    if not isinstance(value, str | Path):
+        raise PydanticCustomError("string_type", "must be a string")
+    context = info.context if isinstance(info.context, Mapping) else {}
+    base = Path(context.get("base_dir") or Path.cwd())
+    try:
+        path = Path(value)
+        path = (path if path.is_absolute() else base / path).resolve()
+        exists, is_file = path.exists(), path.is_file()
+    except (OSError, ValueError) as error:  # a NUL in the name, a path too long, ...
+        raise PydanticCustomError(
+            "source", "cannot use this path: {error}", {"error": str(error)}
+        ) from None
+    if not exists:
+        raise PydanticCustomError("source", "file not found: {path}", {"path": str(path)})
+    if not is_file:
+        raise PydanticCustomError("source", "not a file: {path}", {"path": str(path)})
+    return path
+
+
+SourceFile = Annotated[Path, BeforeValidator(_resolve_source)]
 
 
 def _check_bounds(bounds: list[list[float]]) -> list[list[float]]:
@@ -194,14 +241,72 @@ class Fireball(_Table):
     gradient: Gradient = Field(default_factory=lambda: [list(s) for s in DEFAULT_FIRE_GRADIENT])
 
 
-Volume = Annotated[HomogeneousBox | Fireball, Field(discriminator="kind")]
-VOLUME_KINDS: tuple[str, ...] = ("homogeneous-box", "fireball")
+class UserVolume(_Table):
+    """A volume function in a GLSL file of the user's: `VolumeSample vkvol_volume(vec3 position)`,
+    with `pc` (MarchPush) and `frame` (FrameUniform, `params` in `frame.user_params`) in scope."""
+
+    kind: Literal["user"]
+    bounds: Bounds
+    density: Annotated[float, Field(ge=0.0)]
+    source: SourceFile
+    params: Annotated[list[float], Field(max_length=8)] = []
+    color: Vec3 = [1.0, 1.0, 1.0]
+
+
+Volume = Annotated[HomogeneousBox | Fireball | UserVolume, Field(discriminator="kind")]
+VOLUME_KINDS: tuple[str, ...] = ("homogeneous-box", "fireball", "user")
+
+_ONLY_CLASSIC = 'only with compositing = "classic"'
 
 
 class Render(_Table):
     steps: Annotated[int, Field(ge=1, le=1_000_000)] = 128
     mode: Literal["absorption", "emission-absorption"] = "emission-absorption"
     background: Vec4 = [1.0, 1.0, 1.0, 1.0]
+    technique: Literal["compute"] = "compute"
+    # "count": `steps` samples at the midpoints of equal intervals of the chord (the talk's fixed
+    # step count); "length": a fixed world-space step `step_length`, `steps` caps the samples.
+    step_mode: Literal["count", "length"] = "count"
+    step_length: Annotated[float, Field(gt=0.0)] = 0.01
+    jitter: bool = False
+    seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 0
+    # Declared before the keys that depend on it: their validators read it from `info.data`.
+    compositing: Literal["front-to-back", "classic"] = "front-to-back"
+    early_exit: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
+    opacity_correction: bool = True
+    fp16: bool = False
+    reference_step: Annotated[float, Field(gt=0.0)] = 0.01
+
+    @field_validator("early_exit")
+    @classmethod
+    def _early_exit_not_classic(cls, value: float | None, info: ValidationInfo) -> float | None:
+        if value is not None and info.data.get("compositing") == "classic":
+            raise PydanticCustomError(
+                "conflict", 'not with compositing = "classic", which has no early exit'
+            )
+        return value
+
+    @field_validator("opacity_correction")
+    @classmethod
+    def _correction_only_classic(cls, value: bool, info: ValidationInfo) -> bool:
+        if not value and info.data.get("compositing", "classic") != "classic":
+            raise PydanticCustomError("conflict", _ONLY_CLASSIC)
+        return value
+
+    @field_validator("fp16")
+    @classmethod
+    def _fp16_only_classic(cls, value: bool, info: ValidationInfo) -> bool:
+        if value and info.data.get("compositing", "classic") != "classic":
+            raise PydanticCustomError("conflict", _ONLY_CLASSIC)
+        return value
+
+
+class Lighting(_Table):
+    direction: Direction  # towards the light; the runner normalises it
+    color: Colour = [1.0, 1.0, 1.0]
+    ambient: Annotated[float, Field(ge=0.0)] = 0.0
+    albedo: Annotated[float, Field(ge=0.0, le=1.0)] = 1.0
+    shadow_steps: Annotated[int, Field(ge=0, le=4096)] = 0
 
 
 class Scene(_Table):
@@ -209,6 +314,7 @@ class Scene(_Table):
     image: Image
     volume: Volume
     render: Render = Field(default_factory=Render)
+    lighting: Lighting | None = None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -292,6 +398,7 @@ def _describe(error: Mapping[str, Any]) -> tuple[str, bool]:
         "int_type": "must be an integer",
         "float_type": "must be a number",
         "string_type": "must be a string",
+        "bool_type": "must be true or false",
         "finite_number": "must be a finite number",
         "list_type": "must be an array",
         "model_type": "must be a table",
@@ -353,22 +460,33 @@ def _format_errors(error: ValidationError, origin: str, overridden: Sequence[str
 
 
 def parse_scene(
-    raw: Mapping[str, Any], origin: str = "<scene>", overrides: Iterable[str] = ()
+    raw: Mapping[str, Any],
+    origin: str = "<scene>",
+    overrides: Iterable[str] = (),
+    base_dir: str | Path | None = None,
 ) -> Scene:
-    """Validate a raw TOML dict (after applying `overrides`); errors name `origin` and the key."""
+    """Validate a raw TOML dict (after applying `overrides`); errors name `origin` and the key.
+
+    Relative file paths in the scene (`volume.source`) are resolved against `base_dir`, the scene
+    file's folder; without one, against the working directory.
+    """
     data = copy.deepcopy(dict(raw))  # overrides never change the caller's dict
     try:
         overridden = apply_overrides(data, overrides)
     except SceneError as error:
         raise SceneError([f"{origin}: {p}" for p in error.problems]) from None
+    base = Path.cwd() if base_dir is None else Path(base_dir).absolute()
     try:
-        return Scene.model_validate(data)
+        return Scene.model_validate(data, context={"base_dir": base})
     except ValidationError as error:
         raise SceneError(_format_errors(error, origin, overridden)) from None
 
 
 def load_scene(path: str | Path, overrides: Iterable[str] = ()) -> Scene:
-    """Read and validate a TOML scene file; every failure is a SceneError naming the file."""
+    """Read and validate a TOML scene file; every failure is a SceneError naming the file.
+
+    Relative paths in it, `--set` ones included, are relative to the file's folder.
+    """
     origin = str(path)
     try:
         with open(path, "rb") as file:
@@ -379,4 +497,4 @@ def load_scene(path: str | Path, overrides: Iterable[str] = ()) -> Scene:
         raise SceneError([f"{origin}: invalid TOML: {error}"]) from None
     except UnicodeDecodeError as error:
         raise SceneError([f"{origin}: invalid TOML: not UTF-8 ({error.reason})"]) from None
-    return parse_scene(raw, origin, overrides)
+    return parse_scene(raw, origin, overrides, base_dir=Path(path).absolute().parent)

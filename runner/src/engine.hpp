@@ -14,6 +14,7 @@
 #include "result.hpp"
 #include "shader_compiler.hpp"
 #include "vkvol_interface.h"
+#include "volume_io.hpp"
 
 namespace vkvol {
 
@@ -33,7 +34,8 @@ struct RenderRequest {
   std::uint32_t height = 0;
   gpu::MarchPush push{};
   gpu::FrameUniform frame{};
-  std::string lut;  // name of an uploaded ramp; required by modules that sample one
+  std::string lut;      // name of an uploaded ramp; required by modules that sample one
+  std::string texture;  // name of an uploaded volume; required by modules that sample one
 };
 
 struct RenderResult {
@@ -57,6 +59,7 @@ class Engine {
                                                  const Reflection& reflection,
                                                  const std::string& debug_name) = 0;
   virtual Status upload_lut(const std::string& name, std::span<const std::array<float, 4>> lut) = 0;
+  virtual Status upload_volume(const std::string& name, const VolumeData& volume) = 0;
   virtual Result<RenderResult> render(PipelineHandle pipeline, const RenderRequest& request) = 0;
   virtual std::uint32_t validation_messages() const = 0;
 };

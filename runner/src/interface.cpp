@@ -35,6 +35,7 @@ constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_LUT, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_STATS, DescriptorKind::kStorageBuffer, 0},
     {VKVOL_BINDING_NOISE, DescriptorKind::kUniformBuffer, 256 * sizeof(std::int32_t)},
+    {VKVOL_BINDING_VOLUME, DescriptorKind::kCombinedImageSampler, 0},
 };
 
 }  // namespace

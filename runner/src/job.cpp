@@ -1,5 +1,6 @@
 #include "job.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -57,6 +58,12 @@ double number(const json& value, const std::string& path) {
   if (!value.is_number()) fail(path, "expected a number, got " + describe(value));
   double x = value.get<double>();
   if (!std::isfinite(x)) fail(path, "must be finite");
+  return x;
+}
+
+double positive(const json& value, const std::string& path) {
+  double x = number(value, path);
+  if (!(x > 0)) fail(path, "= " + describe(value) + ": must be > 0");
   return x;
 }
 
@@ -177,7 +184,7 @@ CameraSpec parse_camera(const json& j, const std::string& path) {
 VolumeSpec parse_volume(const json& j, const std::string& path) {
   check_keys(j, path,
              {"bounds_min", "bounds_max", "density", "color", "lut", "noise_freq", "noise_amp",
-              "distance_scale", "octaves", "time", "time_scale", "params"});
+              "distance_scale", "octaves", "time", "time_scale", "params", "texture"});
   VolumeSpec volume;
   volume.bounds_min = vec<3>(require(j, path, "bounds_min"), path + ".bounds_min");
   volume.bounds_max = vec<3>(require(j, path, "bounds_max"), path + ".bounds_max");
@@ -190,6 +197,7 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
   volume.density = number_in(require(j, path, "density"), path + ".density", 0, kMax);
   if (const json* v = find(j, "color")) volume.color = vec<3>(*v, path + ".color");
   if (const json* v = find(j, "lut")) volume.lut = string(*v, path + ".lut");
+  if (const json* v = find(j, "texture")) volume.texture = string(*v, path + ".texture");
   if (const json* v = find(j, "noise_freq")) volume.noise_freq = number(*v, path + ".noise_freq");
   if (const json* v = find(j, "noise_amp")) volume.noise_amp = number(*v, path + ".noise_amp");
   if (const json* v = find(j, "distance_scale")) {
@@ -229,18 +237,18 @@ RenderSpec parse_render(const json& j, const std::string& path) {
     }
   }
   if (const json* v = find(j, "background")) render.background = vec<4>(*v, path + ".background");
-  constexpr double kMax = std::numeric_limits<float>::max();
   if (const json* v = find(j, "step_length")) {
-    render.step_length = number_in(*v, path + ".step_length", 1e-7, kMax);
+    render.step_length = positive(*v, path + ".step_length");
   }
   if (const json* v = find(j, "early_exit")) {
-    render.early_exit = number_in(*v, path + ".early_exit", 1e-6, 1);
+    render.early_exit = positive(*v, path + ".early_exit");
+    if (render.early_exit > 1) fail(path + ".early_exit", "must be in (0, 1]");
   }
   if (const json* v = find(j, "seed")) {
     render.seed = static_cast<std::uint32_t>(integer_in(*v, path + ".seed", 0, 0xffffffffll));
   }
   if (const json* v = find(j, "reference_step")) {
-    render.reference_step = number_in(*v, path + ".reference_step", 1e-7, kMax);
+    render.reference_step = positive(*v, path + ".reference_step");
   }
   return render;
 }
@@ -274,14 +282,63 @@ std::vector<RGBA32F> parse_lut(const json& j, const std::string& path) {
   return lut;
 }
 
+TextureSpec parse_texture(const json& j, const std::string& path,
+                          const std::filesystem::path& base) {
+  check_keys(j, path, {"path", "dims", "type"});
+  TextureSpec texture;
+  texture.path = resolve(base, string(require(j, path, "path"), path + ".path"));
+  if (!std::filesystem::is_regular_file(texture.path)) {
+    fail(path + ".path", "volume file not found: " + texture.path.string());
+  }
+  std::string extension = texture.path.extension().string();
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  texture.raw = extension == ".raw";
+  if (!texture.raw && extension != ".vdb" && extension != ".tif" && extension != ".tiff") {
+    fail(path + ".path",
+         "expected a .raw, .vdb, .tif or .tiff file, got " + texture.path.filename().string());
+  }
+  const json* dims = find(j, "dims");
+  const json* type = find(j, "type");
+  if (!texture.raw) {
+    if (dims != nullptr || type != nullptr) {
+      fail(path, "dims and type are only for .raw files; the file gives its own");
+    }
+    return texture;
+  }
+  if (dims == nullptr) fail(path + ".dims", "missing (a .raw file needs its dimensions)");
+  if (!dims->is_array() || dims->size() != 3) fail(path + ".dims", "expected [x, y, z]");
+  for (std::size_t i = 0; i < 3; ++i) {
+    texture.dims[i] = static_cast<std::uint32_t>(
+        integer_in((*dims)[i], path + ".dims[" + std::to_string(i) + "]", 1, 4096));
+  }
+  if (type == nullptr) fail(path + ".type", "missing (u8, u16 or f32)");
+  std::string name = string(*type, path + ".type");
+  if (name == "u8") {
+    texture.type = VoxelType::kU8;
+  } else if (name == "u16") {
+    texture.type = VoxelType::kU16;
+  } else if (name == "f32") {
+    texture.type = VoxelType::kF32;
+  } else {
+    fail(path + ".type", "= " + describe(*type) + ": expected \"u8\", \"u16\" or \"f32\"");
+  }
+  return texture;
+}
+
 Job parse_root(const json& root, const std::filesystem::path& base) {
-  check_keys(root, "job", {"version", "luts", "images"});
+  check_keys(root, "job", {"version", "luts", "textures", "images"});
   if (integer_in(require(root, "job", "version"), "job.version", 1, 1) != 1) fail("job", "?");
   Job job;
   if (const json* luts = find(root, "luts")) {
     if (!luts->is_object()) fail("luts", "expected an object");
     for (const auto& [name, value] : luts->items()) {
       job.luts[name] = parse_lut(value, "luts." + name);
+    }
+  }
+  if (const json* textures = find(root, "textures")) {
+    if (!textures->is_object()) fail("textures", "expected an object");
+    for (const auto& [name, value] : textures->items()) {
+      job.textures[name] = parse_texture(value, "textures." + name, base);
     }
   }
   const json& images = require(root, "job", "images");
@@ -315,6 +372,10 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
       if (!params->is_object()) fail(path + ".params", "expected an object");
       image.params = *params;
     }
+    if (!image.volume.texture.empty() && !job.textures.contains(image.volume.texture)) {
+      fail(path + ".volume.texture",
+           "no volume named \"" + image.volume.texture + "\" in textures");
+    }
     if (!image.volume.lut.empty() && !job.luts.contains(image.volume.lut)) {
       fail(path + ".volume.lut", "no ramp named \"" + image.volume.lut + "\" in luts");
     }
@@ -324,6 +385,15 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
 }
 
 }  // namespace
+
+Result<TextureSpec> parse_texture_spec(const json& entry, const std::string& path,
+                                       const std::filesystem::path& base_dir) {
+  try {
+    return parse_texture(entry, path, base_dir);
+  } catch (const JobError& e) {
+    return input_error(e.message);
+  }
+}
 
 std::string ShaderSpec::key() const {
   std::string key = source.string();

@@ -31,6 +31,17 @@ struct ShaderSpec {
   std::string key() const;
 };
 
+enum class VoxelType { kU8, kU16, kF32 };
+
+// A static volume file. Raw files need their dimensions and voxel type; OpenVDB (.vdb) and TIFF
+// (.tif, .tiff) files say their own.
+struct TextureSpec {
+  std::filesystem::path path;
+  bool raw = false;
+  std::array<std::uint32_t, 3> dims{};
+  VoxelType type = VoxelType::kF32;
+};
+
 struct CameraSpec {
   Vec3 eye{};
   Vec3 target{};
@@ -44,6 +55,7 @@ struct VolumeSpec {
   double density = 0;
   Vec3 color{1, 1, 1};
   std::string lut;
+  std::string texture;  // name of a job texture (the 3D-texture volume)
   double noise_freq = 2.0;
   double noise_amp = 0.5;
   double distance_scale = 1.0;
@@ -87,8 +99,13 @@ struct ImageJob {
 
 struct Job {
   std::map<std::string, std::vector<RGBA32F>> luts;
+  std::map<std::string, TextureSpec> textures;
   std::vector<ImageJob> images;
 };
+
+// One entry of the job's `textures` (path, and dims and type for .raw files), checked.
+Result<TextureSpec> parse_texture_spec(const nlohmann::json& entry, const std::string& path,
+                                       const std::filesystem::path& base_dir);
 
 // Relative paths in the job resolve against base_dir (the job file's folder).
 Result<Job> parse_job(std::string_view text, const std::filesystem::path& base_dir);

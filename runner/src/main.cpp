@@ -13,6 +13,7 @@
 #include "reflection.hpp"
 #include "run_job.hpp"
 #include "shader_compiler.hpp"
+#include "volume_io.hpp"
 
 namespace {
 
@@ -73,6 +74,25 @@ int compile_one(const std::string& source, const std::vector<std::string>& inclu
   return 0;
 }
 
+int volume_info(const std::string& path, const std::vector<std::uint32_t>& dims,
+                const std::string& type) {
+  nlohmann::json spec = {{"path", path}};
+  if (!dims.empty()) spec["dims"] = dims;
+  if (!type.empty()) spec["type"] = type;
+  auto texture = vkvol::parse_texture_spec(spec, "textures.volume", ".");
+  if (!texture) return report(texture.error());
+  auto volume = vkvol::load_volume(texture.value());
+  if (!volume) return report(volume.error());
+  const auto& v = volume.value();
+  nlohmann::json out = {{"path", path},
+                        {"dims", v.dims},
+                        {"description", v.description},
+                        {"bytes_per_voxel", v.bytes_per_voxel()}};
+  if (v.world_bounds) out["world_bounds"] = *v.world_bounds;
+  std::printf("%s\n", out.dump().c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -101,6 +121,13 @@ int main(int argc, char** argv) {
   compile->add_option("-D", defines, "NAME=VALUE definition");
   compile->add_option("-o", output, "Write the SPIR-V here");
 
+  auto* info = app.add_subcommand("volume-info", "Print a volume file's dimensions and bounds");
+  std::string info_path, info_type;
+  std::vector<std::uint32_t> info_dims;
+  info->add_option("path", info_path, "A .vdb, .tif or .raw file")->required();
+  info->add_option("--dims", info_dims, "Dimensions of a .raw file")->expected(3);
+  info->add_option("--type", info_type, "Voxel type of a .raw file: u8, u16 or f32");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -111,6 +138,7 @@ int main(int argc, char** argv) {
   try {
     if (*devices) return list_devices(devices_json);
     if (*compile) return compile_one(source, includes, defines, output);
+    if (*info) return volume_info(info_path, info_dims, info_type);
     if (auto ok = vkvol::run_render(options, vkvol::create_vulkan_engine); !ok)
       return report(ok.error());
     return 0;

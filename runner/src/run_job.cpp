@@ -11,6 +11,7 @@
 #include "interface.hpp"
 #include "reflection.hpp"
 #include "shader_compiler.hpp"
+#include "volume_io.hpp"
 
 namespace vkvol {
 
@@ -64,6 +65,7 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.width = image.width;
   request.height = image.height;
   request.lut = v.lut;
+  request.texture = v.texture;
   const RenderSpec& r = image.render;
   const LightingSpec& l = image.lighting;
   gpu::FrameUniform& frame = request.frame;
@@ -122,6 +124,12 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     if (!request) return request.error();
     requests.push_back(std::move(request).value());
   }
+  std::map<std::string, VolumeData> volumes;
+  for (const auto& [name, texture] : job.textures) {
+    auto volume = load_volume(texture);
+    if (!volume) return input_error("textures." + name + ": " + volume.error().message);
+    volumes.emplace(name, std::move(volume).value());
+  }
   std::map<std::string, Permutation> permutations;
   for (const ImageJob& image : job.images) {
     const std::string key = image.shader.key();
@@ -159,6 +167,11 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
   }
   for (const auto& [name, lut] : job.luts) {
     if (Status ok = engine.upload_lut(name, lut); !ok) return ok.error();
+  }
+  for (const auto& [name, volume] : volumes) {
+    if (Status ok = engine.upload_volume(name, volume); !ok) {
+      return Error{ok.error().kind, "textures." + name + ": " + ok.error().message};
+    }
   }
 
   std::error_code dir_error;

@@ -20,7 +20,8 @@ struct alignas(16) vec4 {
 // Volume kinds, chosen at compile time with -DVKVOL_VOLUME_KIND=...
 #define VKVOL_VOLUME_HOMOGENEOUS_BOX 1
 #define VKVOL_VOLUME_FIREBALL 2
-#define VKVOL_VOLUME_USER 3  // a user function, #include "vkvol_user_volume.glsl"
+#define VKVOL_VOLUME_USER 3     // a user function, #include "vkvol_user_volume.glsl"
+#define VKVOL_VOLUME_TEXTURE 4  // a static 3D texture
 
 // render.mode
 VKVOL_CONST uint kModeAbsorption = 0u;
@@ -32,11 +33,13 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // 2: sampler1D colour ramp (only modules that use one)
 // 3: storage buffer, samples taken, one uint per workgroup
 // 4: uniform buffer, Perlin's permutation as ivec4[64] (only modules with noise)
+// 5: sampler3D, a static volume (only the texture kind)
 #define VKVOL_BINDING_OUTPUT 0
 #define VKVOL_BINDING_CAMERA 1
 #define VKVOL_BINDING_LUT 2
 #define VKVOL_BINDING_STATS 3
 #define VKVOL_BINDING_NOISE 4
+#define VKVOL_BINDING_VOLUME 5
 
 #define VKVOL_WORKGROUP_SIZE 8
 

@@ -16,6 +16,8 @@ struct VolumeSample {
 #include "volumes/homogeneous_box.glsl"
 #elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_FIREBALL
 #include "volumes/fireball.glsl"
+#elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_TEXTURE
+#include "volumes/texture.glsl"
 #elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_USER
 #include "vkvol_user_volume.glsl"
 #else

@@ -83,7 +83,7 @@ class VulkanEngine final : public Engine {
     queries_ =
         vk::raii::QueryPool(device, vk::QueryPoolCreateInfo({}, vk::QueryType::eTimestamp, 2));
     ctx_->set_name(queries_, "vkvol.timestamps");
-    lut_sampler_ =
+    linear_sampler_ =
         vk::raii::Sampler(device, vk::SamplerCreateInfo()
                                       .setMagFilter(vk::Filter::eLinear)
                                       .setMinFilter(vk::Filter::eLinear)
@@ -92,7 +92,7 @@ class VulkanEngine final : public Engine {
                                       .setAddressModeV(vk::SamplerAddressMode::eClampToEdge)
                                       .setAddressModeW(vk::SamplerAddressMode::eClampToEdge)
                                       .setMaxLod(0.0f));
-    ctx_->set_name(lut_sampler_, "vkvol.lut_sampler");
+    ctx_->set_name(linear_sampler_, "vkvol.linear_clamp_sampler");
     frame_ = make_host_buffer(sizeof(gpu::FrameUniform), vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.frame");
     static constexpr std::int32_t kPermutation[256] = {VKVOL_PERLIN_PERMUTATION};
@@ -187,6 +187,53 @@ class VulkanEngine final : public Engine {
     }
   }
 
+  Status upload_volume(const std::string& name, const VolumeData& volume) override {
+    try {
+      vk::Format format = volume.type == VoxelType::kU8    ? vk::Format::eR8Unorm
+                          : volume.type == VoxelType::kU16 ? vk::Format::eR16Unorm
+                                                           : vk::Format::eR32Sfloat;
+      auto features = ctx_->physical.getFormatProperties(format).optimalTilingFeatures;
+      if (!(features & vk::FormatFeatureFlagBits::eSampledImageFilterLinear)) {
+        return vulkan_error(ctx_->info.name + ": format " + vk::to_string(format) +
+                            " does not support linear filtering of 3D textures");
+      }
+      const auto limit = ctx_->physical.getProperties().limits.maxImageDimension3D;
+      const auto& d = volume.dims;
+      if (d[0] > limit || d[1] > limit || d[2] > limit) {
+        return vulkan_error("the volume exceeds the device's 3D image limit of " +
+                            std::to_string(limit));
+      }
+      DeviceImage texture =
+          make_image(vk::ImageType::e3D, vk::ImageViewType::e3D, format, d[0], d[1],
+                     vk::ImageUsageFlagBits::eSampled | vk::ImageUsageFlagBits::eTransferDst,
+                     "vkvol.volume." + name, d[2]);
+      HostBuffer staging = make_host_buffer(
+          volume.voxels.size(), vk::BufferUsageFlagBits::eTransferSrc, "vkvol.volume_staging");
+      std::memcpy(staging.mapped, volume.voxels.data(), volume.voxels.size());
+      flush(staging);
+      auto& cmd = command_buffer_;
+      cmd.reset();
+      cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+      image_barrier(*texture.image, vk::ImageLayout::eUndefined,
+                    vk::ImageLayout::eTransferDstOptimal, {}, vk::AccessFlagBits::eTransferWrite,
+                    vk::PipelineStageFlagBits::eTopOfPipe, vk::PipelineStageFlagBits::eTransfer);
+      vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
+                                 {d[0], d[1], d[2]});
+      cmd.copyBufferToImage(*staging.buffer, *texture.image, vk::ImageLayout::eTransferDstOptimal,
+                            region);
+      image_barrier(*texture.image, vk::ImageLayout::eTransferDstOptimal,
+                    vk::ImageLayout::eShaderReadOnlyOptimal, vk::AccessFlagBits::eTransferWrite,
+                    vk::AccessFlagBits::eShaderRead, vk::PipelineStageFlagBits::eTransfer,
+                    vk::PipelineStageFlagBits::eComputeShader);
+      cmd.end();
+      submit_and_wait();
+      volumes_.insert_or_assign(name, std::move(texture));
+      return ok_status();
+    } catch (const std::exception& e) {
+      return vulkan_error(std::string("cannot upload: ") + e.what());
+    }
+  }
+
   Result<RenderResult> render(PipelineHandle handle, const RenderRequest& request) override {
     VKVOL_ASSERT(handle < pipelines_.size());
     ComputePipeline& p = pipelines_[handle];
@@ -200,6 +247,16 @@ class VulkanEngine final : public Engine {
       }
       lut = &it->second;
     }
+    const DeviceImage* volume = nullptr;
+    if (p.reflection.find_binding(0, VKVOL_BINDING_VOLUME) != nullptr) {
+      auto it = volumes_.find(request.texture);
+      if (it == volumes_.end()) {
+        return input_error(p.name +
+                           " samples a 3D texture, but the image names none "
+                           "(volume.texture)");
+      }
+      volume = &it->second;
+    }
     try {
       const std::uint32_t groups_x =
           (request.width + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
@@ -208,7 +265,7 @@ class VulkanEngine final : public Engine {
       prepare_targets(request.width, request.height, groups_x * groups_y);
       std::memcpy(frame_.mapped, &request.frame, sizeof request.frame);
       flush(frame_);
-      write_descriptors(p, lut);
+      write_descriptors(p, lut, volume);
       record_dispatch(p, request, groups_x, groups_y);
       submit_and_wait();
       return read_back(request);
@@ -265,13 +322,13 @@ class VulkanEngine final : public Engine {
 
   DeviceImage make_image(vk::ImageType type, vk::ImageViewType view_type, vk::Format format,
                          std::uint32_t width, std::uint32_t height, vk::ImageUsageFlags usage,
-                         const std::string& name) {
+                         const std::string& name, std::uint32_t depth = 1) {
     auto& device = ctx_->device;
     DeviceImage img;
     img.width = width;
     img.height = height;
     img.image = vk::raii::Image(
-        device, vk::ImageCreateInfo({}, type, format, {width, height, 1}, 1, 1,
+        device, vk::ImageCreateInfo({}, type, format, {width, height, depth}, 1, 1,
                                     vk::SampleCountFlagBits::e1, vk::ImageTiling::eOptimal, usage));
     ctx_->set_name(img.image, name);
     auto requirements = img.image.getMemoryRequirements();
@@ -307,14 +364,18 @@ class VulkanEngine final : public Engine {
     }
   }
 
-  void write_descriptors(ComputePipeline& p, const DeviceImage* lut) {
+  void write_descriptors(ComputePipeline& p, const DeviceImage* lut, const DeviceImage* volume) {
     vk::DescriptorImageInfo output_info({}, *output_->view, vk::ImageLayout::eGeneral);
     vk::DescriptorBufferInfo frame_info(*frame_.buffer, 0, sizeof(gpu::FrameUniform));
     vk::DescriptorBufferInfo stats_info(*stats_->buffer, 0, VK_WHOLE_SIZE);
     vk::DescriptorBufferInfo noise_info(*noise_.buffer, 0, VK_WHOLE_SIZE);
     std::optional<vk::DescriptorImageInfo> lut_info;
     if (lut != nullptr) {
-      lut_info.emplace(*lut_sampler_, *lut->view, vk::ImageLayout::eShaderReadOnlyOptimal);
+      lut_info.emplace(*linear_sampler_, *lut->view, vk::ImageLayout::eShaderReadOnlyOptimal);
+    }
+    std::optional<vk::DescriptorImageInfo> volume_info;
+    if (volume != nullptr) {
+      volume_info.emplace(*linear_sampler_, *volume->view, vk::ImageLayout::eShaderReadOnlyOptimal);
     }
     std::vector<vk::WriteDescriptorSet> writes;
     for (const BindingInfo& b : p.reflection.bindings) {
@@ -331,6 +392,9 @@ class VulkanEngine final : public Engine {
           break;
         case VKVOL_BINDING_STATS:
           write.setPBufferInfo(&stats_info);
+          break;
+        case VKVOL_BINDING_VOLUME:
+          write.setPImageInfo(&*volume_info);
           break;
         case VKVOL_BINDING_NOISE:
           write.setPBufferInfo(&noise_info);
@@ -430,13 +494,14 @@ class VulkanEngine final : public Engine {
   vk::raii::CommandBuffer command_buffer_{nullptr};
   vk::raii::Fence fence_{nullptr};
   vk::raii::QueryPool queries_{nullptr};
-  vk::raii::Sampler lut_sampler_{nullptr};
+  vk::raii::Sampler linear_sampler_{nullptr};
   HostBuffer frame_;
   HostBuffer noise_;
   std::optional<DeviceImage> output_;
   std::optional<HostBuffer> readback_;
   std::optional<HostBuffer> stats_;
   std::map<std::string, DeviceImage> luts_;
+  std::map<std::string, DeviceImage> volumes_;
   std::vector<ComputePipeline> pipelines_;
 };
 

@@ -1,0 +1,173 @@
+#include "volume_io.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+#include <OpenImageIO/imageio.h>
+
+namespace vkvol {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::size_t voxel_bytes(VoxelType type) {
+  switch (type) {
+    case VoxelType::kU8:
+      return 1;
+    case VoxelType::kU16:
+      return 2;
+    case VoxelType::kF32:
+      return 4;
+  }
+  return 4;
+}
+
+Result<VolumeData> load_raw(const TextureSpec& spec) {
+  VolumeData volume;
+  volume.dims = spec.dims;
+  volume.type = spec.type;
+  const std::size_t count = std::size_t(spec.dims[0]) * spec.dims[1] * spec.dims[2];
+  const std::size_t expected = count * voxel_bytes(spec.type);
+  std::error_code error;
+  const auto size = fs::file_size(spec.path, error);
+  if (error) return input_error(spec.path.string() + ": cannot read: " + error.message());
+  if (size != expected) {
+    return input_error(spec.path.string() + ": is " + std::to_string(size) + " bytes, but " +
+                       std::to_string(spec.dims[0]) + "x" + std::to_string(spec.dims[1]) + "x" +
+                       std::to_string(spec.dims[2]) + " voxels of " +
+                       std::to_string(voxel_bytes(spec.type)) + " bytes need " +
+                       std::to_string(expected));
+  }
+  volume.voxels.resize(expected);
+  std::ifstream file(spec.path, std::ios::binary);
+  file.read(reinterpret_cast<char*>(volume.voxels.data()), static_cast<std::streamsize>(expected));
+  if (!file) return input_error(spec.path.string() + ": cannot read");
+  if (spec.type == VoxelType::kF32) {
+    for (std::size_t i = 0; i < count; ++i) {
+      float value;
+      std::memcpy(&value, volume.voxels.data() + 4 * i, 4);
+      if (!std::isfinite(value)) {
+        return input_error(spec.path.string() + ": voxel " + std::to_string(i) +
+                           " is not a finite number");
+      }
+    }
+  }
+  volume.description = "raw";
+  return volume;
+}
+
+// Index-space voxel centres sit at integer coordinates, so the voxels [x, x + w) cover
+// [x - 0.5, x + w - 0.5]; OpenVDB's matrix maps row vectors [i j k 1] to world space.
+Result<std::array<Vec3, 2>> vdb_world_bounds(const OIIO::ImageSpec& spec, const fs::path& path) {
+  const OIIO::ParamValue* param = spec.find_attribute("openvdb:indextoworld");
+  if (param == nullptr) return input_error(path.string() + ": no openvdb:indextoworld transform");
+  double m[16];
+  if (!spec.getattribute("openvdb:indextoworld",
+                         OIIO::TypeDesc(OIIO::TypeDesc::DOUBLE, OIIO::TypeDesc::MATRIX44), m)) {
+    return input_error(path.string() + ": cannot read the openvdb:indextoworld transform");
+  }
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 3; ++col) {
+      if (row != col && m[row * 4 + col] != 0.0) {
+        return input_error(path.string() +
+                           ": the grid's transform rotates or shears; only axis-aligned scale "
+                           "and translation are supported");
+      }
+    }
+  }
+  const double origin[3] = {double(spec.x), double(spec.y), double(spec.z)};
+  const double size[3] = {double(spec.width), double(spec.height), double(spec.depth)};
+  std::array<Vec3, 2> bounds{};
+  for (int axis = 0; axis < 3; ++axis) {
+    double scale = m[axis * 4 + axis];
+    double translate = m[12 + axis];
+    double a = (origin[axis] - 0.5) * scale + translate;
+    double b = (origin[axis] + size[axis] - 0.5) * scale + translate;
+    bounds[0][axis] = std::min(a, b);
+    bounds[1][axis] = std::max(a, b);
+  }
+  return bounds;
+}
+
+Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
+  const std::string name = spec.path.string();
+  auto input = OIIO::ImageInput::open(name);
+  if (!input) return input_error(name + ": cannot open: " + OIIO::geterror());
+  const bool is_vdb = input->format_name() == std::string("openvdb");
+
+  // OpenVDB: the grid named "density" if there is one, else the first float grid.
+  int subimage = 0;
+  if (is_vdb) {
+    for (int i = 0; input->seek_subimage(i, 0); ++i) {
+      if (input->spec().get_string_attribute("oiio:subimagename") == "density") {
+        subimage = i;
+        break;
+      }
+    }
+    if (!input->seek_subimage(subimage, 0)) {
+      return input_error(name + ": cannot read grid " + std::to_string(subimage));
+    }
+  }
+  OIIO::ImageSpec spec0 = input->spec();
+  VolumeData volume;
+  volume.type = VoxelType::kF32;
+  const auto width = static_cast<std::uint32_t>(spec0.width);
+  const auto height = static_cast<std::uint32_t>(spec0.height);
+  std::uint32_t depth = static_cast<std::uint32_t>(std::max(spec0.depth, 1));
+  const std::size_t slice = std::size_t(width) * height;
+
+  // A TIFF is 3D either as one volume image (depth > 1) or as a stack of equal pages.
+  int pages = 1;
+  if (!is_vdb && depth == 1) {
+    while (input->seek_subimage(pages, 0)) {
+      const OIIO::ImageSpec& page = input->spec();
+      if (page.width != spec0.width || page.height != spec0.height || page.depth > 1) {
+        return input_error(name + ": page " + std::to_string(pages) +
+                           " differs in size from page 0; a 3D TIFF needs equal pages");
+      }
+      ++pages;
+    }
+    depth = static_cast<std::uint32_t>(pages);
+  }
+  if (depth < 2) return input_error(name + ": is a 2D image, not a volume");
+  volume.dims = {width, height, depth};
+  std::vector<float> voxels(slice * depth);
+  for (int page = 0; page < pages; ++page) {
+    int image = is_vdb ? subimage : page;
+    float* destination = voxels.data() + (pages > 1 ? slice * std::size_t(page) : 0);
+    if (!input->seek_subimage(image, 0) ||
+        !input->read_image(image, 0, 0, 1, OIIO::TypeDesc::FLOAT, destination)) {
+      return input_error(name + ": cannot read: " + input->geterror());
+    }
+  }
+  for (std::size_t i = 0; i < voxels.size(); ++i) {
+    if (!std::isfinite(voxels[i])) {
+      return input_error(name + ": voxel " + std::to_string(i) + " is not a finite number");
+    }
+  }
+  volume.voxels.resize(voxels.size() * sizeof(float));
+  std::memcpy(volume.voxels.data(), voxels.data(), volume.voxels.size());
+  if (is_vdb) {
+    input->seek_subimage(subimage, 0);
+    auto bounds = vdb_world_bounds(input->spec(), spec.path);
+    if (!bounds) return bounds.error();
+    volume.world_bounds = bounds.value();
+    volume.description =
+        "openvdb grid " + std::string(input->spec().get_string_attribute("oiio:subimagename"));
+  } else {
+    volume.description = pages > 1 ? "tiff stack" : "tiff volume";
+  }
+  return volume;
+}
+
+}  // namespace
+
+std::size_t VolumeData::bytes_per_voxel() const { return voxel_bytes(type); }
+
+Result<VolumeData> load_volume(const TextureSpec& spec) {
+  return spec.raw ? load_raw(spec) : load_with_oiio(spec);
+}
+
+}  // namespace vkvol

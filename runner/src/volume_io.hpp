@@ -1,0 +1,32 @@
+// Reading static volumes: OpenVDB float grids and 3D TIFF through OpenImageIO, and raw u8 / u16 /
+// f32 files whose dimensions the job gives. Voxels are stored x fastest, then y, then z.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "job.hpp"
+#include "result.hpp"
+
+namespace vkvol {
+
+struct VolumeData {
+  std::array<std::uint32_t, 3> dims{};
+  VoxelType type = VoxelType::kF32;
+  std::vector<std::byte> voxels;
+  // World-space box covering the voxels (outer faces), when the file says where it lies
+  // (OpenVDB: its index-to-world transform; voxel centres sit at integer index coordinates).
+  std::optional<std::array<Vec3, 2>> world_bounds;
+  std::string description;  // format and grid name, for messages and the manifest
+
+  std::size_t bytes_per_voxel() const;
+};
+
+Result<VolumeData> load_volume(const TextureSpec& spec);
+
+}  // namespace vkvol

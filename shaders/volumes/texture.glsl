@@ -1,0 +1,32 @@
+// A static volume in a 3D texture (the talk's "Ray Marching Static 3D Texture"), sampled with
+// hardware trilinear filtering. Voxel-centre convention: the bounds are the outer faces of the
+// voxel grid, so voxel (i, j, k) of an N^3 grid has its centre at
+// bounds_min + (i + 0.5, j + 0.5, k + 0.5) / N * (bounds_max - bounds_min), which is where
+// normalised texture coordinates put texel centres. Outside the voxel centres the sampler clamps
+// to the edge voxels. Extinction is density times the voxel value (u8 and u16 read as [0, 1]);
+// the emitted colour is pc.color, or with VKVOL_TEXTURE_RAMP the ramp gives colour and the
+// value's opacity scale (a transfer function).
+#ifndef VKVOL_VOLUME_GLSL
+#define VKVOL_VOLUME_GLSL
+
+#ifndef VKVOL_TEXTURE_RAMP
+#define VKVOL_TEXTURE_RAMP 0
+#endif
+
+layout(binding = VKVOL_BINDING_VOLUME) uniform sampler3D volume_texture;
+#if VKVOL_TEXTURE_RAMP
+layout(binding = VKVOL_BINDING_LUT) uniform sampler1D transfer_lut;
+#endif
+
+VolumeSample vkvol_volume(vec3 position) {
+  vec3 uvw = (position - pc.bounds_min.xyz) / (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  float value = texture(volume_texture, uvw).r;
+#if VKVOL_TEXTURE_RAMP
+  vec4 c = texture(transfer_lut, value);
+  return VolumeSample(pc.bounds_min.w * c.a, c.rgb);
+#else
+  return VolumeSample(pc.bounds_min.w * value, pc.color.rgb);
+#endif
+}
+
+#endif

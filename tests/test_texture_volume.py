@@ -1,0 +1,186 @@
+"""Static 3D textures: an OpenVDB fog sphere written by OpenVDB's own Python bindings renders in
+absorption mode within 1e-3 of the sphere's analytic chord-length transmittance; raw files load
+with their dimensions, and bad volume files are named."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import tifffile
+from support import REPO_ROOT, read_exr
+
+SHADERS = REPO_ROOT / "shaders"
+SYSTEM_PYTHON = "/usr/bin/python3"  # python3-openvdb imports under Debian's Python only
+WIDTH = HEIGHT = 96
+EYE = np.array([0.4, 0.9, 3.2])
+FOV_Y_DEG = 45.0
+RADIUS = 0.8
+DENSITY = 1.7
+
+
+def texture_image(name: str, texture: str, bounds: list[list[float]]) -> dict[str, Any]:
+    return {
+        "name": name,
+        "shader": {
+            "source": str(SHADERS / "techniques" / "march.comp.glsl"),
+            "include_dirs": [str(SHADERS / "include"), str(SHADERS)],
+            "defines": {"VKVOL_VOLUME_KIND": "4"},
+        },
+        "width": WIDTH,
+        "height": HEIGHT,
+        "camera": {"eye": EYE.tolist(), "target": [0, 0, 0], "fov_y_deg": FOV_Y_DEG},
+        "volume": {
+            "bounds_min": bounds[0],
+            "bounds_max": bounds[1],
+            "density": DENSITY,
+            "texture": texture,
+        },
+        "render": {"steps": 512, "mode": "absorption"},
+    }
+
+
+def run_runner(runner: Path, *args: object) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [str(runner), *map(str, args)], capture_output=True, text=True, timeout=240
+    )
+
+
+def render_job(runner: Path, tmp_path: Path, job: dict[str, Any]) -> Path:
+    (tmp_path / "job.json").write_text(json.dumps(job))
+    out = tmp_path / "out"
+    done = run_runner(runner, "render", tmp_path / "job.json", "--out", out, "--validation")
+    assert done.returncode == 0, done.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["validation"]["messages"] == 0
+    return out
+
+
+def sphere_reference() -> tuple[np.ndarray, np.ndarray]:
+    """fp64 transmittance through the sharp sphere, and each ray's closest approach to 0."""
+    forward = -EYE / np.linalg.norm(EYE)
+    right = np.cross(forward, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    tan_half = np.tan(np.radians(FOV_Y_DEG) / 2)
+    i, j = np.meshgrid(np.arange(WIDTH), np.arange(HEIGHT))
+    u, v = (i + 0.5) / WIDTH, (j + 0.5) / HEIGHT
+    d = (
+        forward
+        + ((2 * u - 1) * tan_half)[..., None] * right
+        + ((1 - 2 * v) * tan_half)[..., None] * up
+    )
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    along = -(d @ EYE)
+    closest = np.sqrt(np.maximum(EYE @ EYE - along**2, 0.0))
+    chord = 2 * np.sqrt(np.maximum(RADIUS**2 - closest**2, 0.0))
+    return np.exp(-DENSITY * chord), closest
+
+
+def test_openvdb_fog_sphere_matches_the_analytic_chord(runner: Path, tmp_path: Path) -> None:
+    n = 128
+    vdb = tmp_path / "sphere.vdb"
+    writer = REPO_ROOT / "tests" / "tools" / "write_fog_sphere_vdb.py"
+    subprocess.run([SYSTEM_PYTHON, str(writer), str(vdb), str(n), str(RADIUS)], check=True)
+    info = run_runner(runner, "volume-info", vdb)
+    assert info.returncode == 0, info.stderr
+    described = json.loads(info.stdout)
+    assert described["description"] == "openvdb grid density"
+    bounds = described["world_bounds"]
+    # The data window is aligned to OpenVDB's leaf nodes: it covers the sphere, in whole voxels.
+    size = np.subtract(bounds[1], bounds[0])
+    assert np.allclose(size / described["dims"], 2.0 / n)
+    assert np.all(np.array(bounds[0]) < -RADIUS) and np.all(np.array(bounds[1]) > RADIUS)
+    job = {
+        "version": 1,
+        "textures": {"sphere": {"path": str(vdb)}},
+        "images": [texture_image("sphere", "sphere", bounds)],
+    }
+    out = render_job(runner, tmp_path, job)
+    got = read_exr(out / "sphere.exr")[..., 0]
+    expected, closest = sphere_reference()
+    # Allowing for the voxelisation: the surface is a two-voxel smooth ramp sampled on the grid,
+    # so chords near the silhouette, which run a long way through the ramp, differ from the
+    # sharp sphere's. Measured on lavapipe: 7.5e-3 within 2 voxels of the silhouette, 1.4e-3 at
+    # 6 voxels, 7.5e-4 beyond 9.6 voxels (0.15), 2.5e-4 beyond 19 voxels.
+    away = np.abs(closest - RADIUS) > 0.15
+    inside = closest < RADIUS - 0.15
+    assert inside.sum() > 1000
+    error = np.abs(got - expected)[away]
+    assert error.max() < 1e-3, error.max()
+
+
+BOX = [[-0.9, -0.8, -0.7], [0.9, 0.8, 0.7]]
+
+
+def box_transmittance() -> np.ndarray:
+    """fp64 exp(-density * chord) through BOX from the test camera."""
+    lo, hi = np.array(BOX[0]), np.array(BOX[1])
+    forward = -EYE / np.linalg.norm(EYE)
+    right = np.cross(forward, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    t = np.tan(np.radians(FOV_Y_DEG) / 2)
+    i, j = np.meshgrid(np.arange(WIDTH), np.arange(HEIGHT))
+    d = forward + ((2 * (i + 0.5) / WIDTH - 1) * t)[..., None] * right
+    d = d + ((1 - 2 * (j + 0.5) / HEIGHT) * t)[..., None] * up
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    with np.errstate(divide="ignore"):
+        t0, t1 = (lo - EYE) / d, (hi - EYE) / d
+    t_near = np.maximum(np.minimum(t0, t1).max(-1), 0.0)
+    chord = np.maximum(np.maximum(t0, t1).min(-1) - t_near, 0.0)
+    return np.exp(-DENSITY * chord)
+
+
+def render_constant(runner: Path, tmp_path: Path, texture: dict[str, Any]) -> None:
+    """A constant full-scale volume in a box is the homogeneous box: T = exp(-density * chord)."""
+    job = {"version": 1, "textures": {"c": texture}, "images": [texture_image("c", "c", BOX)]}
+    got = read_exr(render_job(runner, tmp_path, job) / "c.exr")[..., 0]
+    expected = box_transmittance()
+    assert (expected < 0.5).sum() > 100
+    assert np.max(np.abs(got - expected) / expected) < 1e-5
+
+
+@pytest.mark.parametrize("voxel_type,dtype", [("u8", np.uint8), ("u16", np.uint16), ("f32", "<f4")])
+def test_raw_volumes_load_with_their_dimensions(
+    runner: Path, tmp_path: Path, voxel_type: str, dtype: Any
+) -> None:
+    dims = (5, 4, 3)
+    full = 1.0 if voxel_type == "f32" else np.iinfo(dtype).max
+    raw = tmp_path / "constant.raw"
+    np.full(dims[::-1], full, dtype=dtype).tofile(raw)  # x fastest
+    render_constant(runner, tmp_path, {"path": str(raw), "dims": list(dims), "type": voxel_type})
+
+
+def test_tiff_stacks_load_as_volumes(runner: Path, tmp_path: Path) -> None:
+    stack = tmp_path / "constant.tif"
+    tifffile.imwrite(stack, np.ones((3, 4, 5), dtype=np.float32), photometric="minisblack")
+    info = run_runner(runner, "volume-info", stack)
+    assert info.returncode == 0, info.stderr
+    assert json.loads(info.stdout)["dims"] == [5, 4, 3]
+    render_constant(runner, tmp_path, {"path": str(stack)})
+
+
+def test_bad_volume_files_are_named(runner: Path, tmp_path: Path) -> None:
+    raw = tmp_path / "short.raw"
+    raw.write_bytes(b"\0" * 10)
+    bad_size = run_runner(runner, "volume-info", raw, "--dims", 2, 2, 2, "--type", "u16")
+    assert bad_size.returncode == 2
+    assert "short.raw: is 10 bytes, but 2x2x2 voxels of 2 bytes need 16" in bad_size.stderr
+    no_dims = run_runner(runner, "volume-info", raw)
+    assert no_dims.returncode == 2
+    assert "textures.volume.dims: missing" in no_dims.stderr
+    flat = tmp_path / "flat.tif"
+    tifffile.imwrite(flat, np.ones((4, 4), dtype=np.float32))
+    not_3d = run_runner(runner, "volume-info", flat)
+    assert not_3d.returncode == 2
+    assert "flat.tif: is a 2D image, not a volume" in not_3d.stderr
+    text = tmp_path / "notes.txt"
+    text.write_text("not a volume")
+    wrong_kind = run_runner(runner, "volume-info", text)
+    assert wrong_kind.returncode == 2
+    assert "expected a .raw, .vdb, .tif or .tiff file, got notes.txt" in wrong_kind.stderr
