@@ -1,6 +1,7 @@
 // vkvol-runner: the headless Vulkan runner. `render` runs a job file written by the pipeline,
 // `compile` checks one shader (glslang, spirv-val, interface), `devices` lists Vulkan devices.
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -74,8 +75,10 @@ int compile_one(const std::string& source, const std::vector<std::string>& inclu
   return 0;
 }
 
+// Prints what a volume file holds; with `output`, also writes its voxels there as raw f32 (x
+// fastest), so that the pipeline can bake from any format the runner reads.
 int volume_info(const std::string& path, const std::vector<std::uint32_t>& dims,
-                const std::string& type) {
+                const std::string& type, const std::string& output) {
   nlohmann::json spec = {{"path", path}};
   if (!dims.empty()) spec["dims"] = dims;
   if (!type.empty()) spec["type"] = type;
@@ -89,6 +92,26 @@ int volume_info(const std::string& path, const std::vector<std::uint32_t>& dims,
                         {"description", v.description},
                         {"bytes_per_voxel", v.bytes_per_voxel()}};
   if (v.world_bounds) out["world_bounds"] = *v.world_bounds;
+  if (!output.empty()) {
+    std::string bytes;
+    const std::size_t count = std::size_t(v.dims[0]) * v.dims[1] * v.dims[2];
+    bytes.resize(count * sizeof(float));
+    for (std::size_t i = 0; i < count; ++i) {
+      float value = 0;
+      if (v.type == vkvol::VoxelType::kF32) {
+        std::memcpy(&value, v.voxels.data() + 4 * i, 4);
+      } else if (v.type == vkvol::VoxelType::kU16) {
+        std::uint16_t raw;
+        std::memcpy(&raw, v.voxels.data() + 2 * i, 2);
+        value = static_cast<float>(raw) / 65535.0f;
+      } else {
+        value = static_cast<float>(std::to_integer<std::uint8_t>(v.voxels[i])) / 255.0f;
+      }
+      std::memcpy(bytes.data() + 4 * i, &value, 4);
+    }
+    if (auto ok = vkvol::write_text_atomically(output, bytes); !ok) return report(ok.error());
+    out["f32"] = output;
+  }
   std::printf("%s\n", out.dump().c_str());
   return 0;
 }
@@ -127,6 +150,8 @@ int main(int argc, char** argv) {
   info->add_option("path", info_path, "A .vdb, .tif or .raw file")->required();
   info->add_option("--dims", info_dims, "Dimensions of a .raw file")->expected(3);
   info->add_option("--type", info_type, "Voxel type of a .raw file: u8, u16 or f32");
+  std::string info_output;
+  info->add_option("--f32", info_output, "Also write the voxels here as raw f32, x fastest");
 
   try {
     app.parse(argc, argv);
@@ -138,7 +163,7 @@ int main(int argc, char** argv) {
   try {
     if (*devices) return list_devices(devices_json);
     if (*compile) return compile_one(source, includes, defines, output);
-    if (*info) return volume_info(info_path, info_dims, info_type);
+    if (*info) return volume_info(info_path, info_dims, info_type, info_output);
     if (auto ok = vkvol::run_render(options, vkvol::create_vulkan_engine); !ok)
       return report(ok.error());
     return 0;
