@@ -8,6 +8,7 @@ add_library(vkvol_core STATIC
   src/reflection.cpp
   src/run_job.cpp
   src/shader_compiler.cpp
+  src/slices.cpp
   src/volume_io.cpp)
 target_include_directories(vkvol_core PUBLIC src ${PROJECT_SOURCE_DIR}/shaders/include)
 target_compile_definitions(vkvol_core PUBLIC VKVOL_VERSION="${PROJECT_VERSION}")
@@ -18,7 +19,7 @@ target_link_libraries(vkvol_core
 
 add_library(vkvol_vulkan STATIC
   src/vulkan/context.cpp
-  src/vulkan/compute_engine.cpp)
+  src/vulkan/engine.cpp)
 target_link_libraries(vkvol_vulkan PUBLIC vkvol_core Vulkan::Vulkan PRIVATE vkvol_warnings)
 
 add_executable(vkvol-runner src/main.cpp)
@@ -31,7 +32,8 @@ if(VKVOL_BUILD_TESTS)
     src/camera_test.cpp
     src/image_io_test.cpp
     src/job_test.cpp
-    src/shader_compiler_test.cpp)
+    src/shader_compiler_test.cpp
+    src/slices_test.cpp)
   target_compile_definitions(vkvol_unit_tests PRIVATE VKVOL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(vkvol_unit_tests PRIVATE vkvol_core GTest::gtest_main OpenEXR::OpenEXR
                                                  PkgConfig::OIIO vkvol_warnings)

@@ -13,6 +13,10 @@ set(permutations
     "march.texture|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4"
     "march.texture.ramp|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_TEXTURE_RAMP=1"
     "march.fireball.all_features|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2,VKVOL_STEP_BY_LENGTH=1,VKVOL_FEATURE_JITTER=1,VKVOL_FEATURE_EARLY_EXIT=1,VKVOL_FEATURE_LIGHTING=1,VKVOL_FEATURE_SHADOWS=1"
+    "box_proxy.vert|techniques/box_proxy.vert.glsl|vert|VKVOL_VOLUME_KIND=2"
+    "box_proxy.frag.fireball|techniques/box_proxy.frag.glsl|frag|VKVOL_VOLUME_KIND=2"
+    "slices.vert|techniques/slices.vert.glsl|vert|VKVOL_VOLUME_KIND=2"
+    "slices.frag.fireball.lit|techniques/slices.frag.glsl|frag|VKVOL_VOLUME_KIND=2,VKVOL_FEATURE_LIGHTING=1,VKVOL_FEATURE_SHADOWS=1"
     "march.fireball.classic|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2,VKVOL_COMPOSITING_CLASSIC=1,VKVOL_FEATURE_OPACITY_CORRECTION=1,VKVOL_CLASSIC_FP16=1")
 
 set(spv_files)

@@ -36,6 +36,7 @@ struct RenderRequest {
   gpu::FrameUniform frame{};
   std::string lut;      // name of an uploaded ramp; required by modules that sample one
   std::string texture;  // name of an uploaded volume; required by modules that sample one
+  std::vector<float> slice_positions;  // the slices technique: triangles, back to front
 };
 
 struct RenderResult {
@@ -46,6 +47,12 @@ struct RenderResult {
 
 using PipelineHandle = std::uint32_t;
 
+// One compiled stage of a pipeline with its reflection.
+struct StageModule {
+  const CompiledShader* shader = nullptr;
+  const Reflection* reflection = nullptr;
+};
+
 struct EngineOptions {
   std::string device_selector;  // empty: lavapipe if present, else the first device
   bool validation = false;
@@ -55,8 +62,8 @@ class Engine {
  public:
   virtual ~Engine() = default;
   virtual const DeviceInfo& device() const = 0;
-  virtual Result<PipelineHandle> create_pipeline(const CompiledShader& shader,
-                                                 const Reflection& reflection,
+  virtual Result<PipelineHandle> create_pipeline(Technique technique,
+                                                 std::span<const StageModule> stages,
                                                  const std::string& debug_name) = 0;
   virtual Status upload_lut(const std::string& name, std::span<const std::array<float, 4>> lut) = 0;
   virtual Status upload_volume(const std::string& name, const VolumeData& volume) = 0;

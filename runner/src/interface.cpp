@@ -44,25 +44,31 @@ Status check_interface(const Reflection& reflection, const std::string& module_n
   auto fail = [&](const std::string& what) {
     return input_error(module_name + ": does not match shaders/include/vkvol_interface.h: " + what);
   };
-  if (reflection.push_constant_size != sizeof(gpu::MarchPush)) {
-    return fail("push constant block is " + std::to_string(reflection.push_constant_size) +
-                " bytes, MarchPush is " + std::to_string(sizeof(gpu::MarchPush)));
-  }
-  for (const ExpectedMember& expected : kPushMembers) {
-    const PushMember* found = nullptr;
-    for (const PushMember& member : reflection.push_members) {
-      if (member.name == expected.name) found = &member;
+  // A stage may leave the push constants out (a vertex stage often does); if it declares them,
+  // they must be MarchPush.
+  if (reflection.push_constant_size != 0) {
+    if (reflection.push_constant_size != sizeof(gpu::MarchPush)) {
+      return fail("push constant block is " + std::to_string(reflection.push_constant_size) +
+                  " bytes, MarchPush is " + std::to_string(sizeof(gpu::MarchPush)));
     }
-    if (found == nullptr)
-      return fail(std::string("push constant member ") + expected.name + " is missing");
-    if (found->offset != expected.offset) {
-      return fail(std::string("push constant member ") + expected.name + " is at offset " +
-                  std::to_string(found->offset) + ", expected " + std::to_string(expected.offset));
+    for (const ExpectedMember& expected : kPushMembers) {
+      const PushMember* found = nullptr;
+      for (const PushMember& member : reflection.push_members) {
+        if (member.name == expected.name) found = &member;
+      }
+      if (found == nullptr) {
+        return fail(std::string("push constant member ") + expected.name + " is missing");
+      }
+      if (found->offset != expected.offset) {
+        return fail(std::string("push constant member ") + expected.name + " is at offset " +
+                    std::to_string(found->offset) + ", expected " +
+                    std::to_string(expected.offset));
+      }
     }
-  }
-  if (reflection.push_members.size() != std::size(kPushMembers)) {
-    return fail("push constant block has " + std::to_string(reflection.push_members.size()) +
-                " members, MarchPush has " + std::to_string(std::size(kPushMembers)));
+    if (reflection.push_members.size() != std::size(kPushMembers)) {
+      return fail("push constant block has " + std::to_string(reflection.push_members.size()) +
+                  " members, MarchPush has " + std::to_string(std::size(kPushMembers)));
+    }
   }
   for (const BindingInfo& binding : reflection.bindings) {
     const ExpectedBinding* expected = nullptr;
@@ -81,14 +87,10 @@ Status check_interface(const Reflection& reflection, const std::string& module_n
                   std::to_string(expected->block_size));
     }
   }
-  if (reflection.local_size[0] != VKVOL_WORKGROUP_SIZE ||
-      reflection.local_size[1] != VKVOL_WORKGROUP_SIZE || reflection.local_size[2] != 1) {
+  if (reflection.compute &&
+      (reflection.local_size[0] != VKVOL_WORKGROUP_SIZE ||
+       reflection.local_size[1] != VKVOL_WORKGROUP_SIZE || reflection.local_size[2] != 1)) {
     return fail("workgroup size is not VKVOL_WORKGROUP_SIZE x VKVOL_WORKGROUP_SIZE x 1");
-  }
-  for (auto required : {VKVOL_BINDING_OUTPUT, VKVOL_BINDING_CAMERA, VKVOL_BINDING_STATS}) {
-    if (reflection.find_binding(0, required) == nullptr) {
-      return fail("binding " + std::to_string(required) + " is missing");
-    }
   }
   return ok_status();
 }

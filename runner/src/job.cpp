@@ -133,9 +133,23 @@ bool valid_identifier(const std::string& name) {
 ShaderSpec parse_shader(const json& j, const std::string& path, const std::filesystem::path& base) {
   check_keys(j, path, {"source", "include_dirs", "defines", "include_map"});
   ShaderSpec shader;
-  shader.source = resolve(base, string(require(j, path, "source"), path + ".source"));
-  if (!std::filesystem::is_regular_file(shader.source)) {
-    fail(path + ".source", "shader file not found: " + shader.source.string());
+  const json& source = require(j, path, "source");
+  std::vector<std::pair<std::string, std::string>> named;  // JSON path, file
+  if (source.is_array()) {
+    if (source.empty()) fail(path + ".source", "expected one or more files");
+    for (std::size_t i = 0; i < source.size(); ++i) {
+      std::string where = path + ".source[" + std::to_string(i) + "]";
+      named.emplace_back(where, string(source[i], where));
+    }
+  } else {
+    named.emplace_back(path + ".source", string(source, path + ".source"));
+  }
+  for (const auto& [where, text] : named) {
+    auto file = resolve(base, text);
+    if (!std::filesystem::is_regular_file(file)) {
+      fail(where, "shader file not found: " + file.string());
+    }
+    shader.sources.push_back(file);
   }
   if (const json* dirs = find(j, "include_dirs")) {
     if (!dirs->is_array()) fail(path + ".include_dirs", "expected an array of strings");
@@ -347,9 +361,9 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
   for (std::size_t i = 0; i < images.size(); ++i) {
     std::string path = "images[" + std::to_string(i) + "]";
     const json& j = images[i];
-    check_keys(
-        j, path,
-        {"name", "shader", "width", "height", "camera", "volume", "render", "lighting", "params"});
+    check_keys(j, path,
+               {"name", "technique", "shader", "width", "height", "camera", "volume", "render",
+                "lighting", "params"});
     ImageJob image;
     image.name = string(require(j, path, "name"), path + ".name");
     if (!valid_name(image.name)) {
@@ -357,6 +371,19 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
            "= " + describe(j["name"]) + ": use letters, digits, '.', '_' and '-' (not first '.')");
     }
     if (!names.insert(image.name).second) fail(path + ".name", "duplicate name " + image.name);
+    if (const json* technique = find(j, "technique")) {
+      std::string name = string(*technique, path + ".technique");
+      if (name == "compute") {
+        image.technique = Technique::kCompute;
+      } else if (name == "fragment") {
+        image.technique = Technique::kFragment;
+      } else if (name == "slices") {
+        image.technique = Technique::kSlices;
+      } else {
+        fail(path + ".technique",
+             "= " + describe(*technique) + ": expected \"compute\", \"fragment\" or \"slices\"");
+      }
+    }
     image.shader = parse_shader(require(j, path, "shader"), path + ".shader", base);
     image.width = static_cast<std::uint32_t>(
         integer_in(require(j, path, "width"), path + ".width", 1, 16384));
@@ -396,7 +423,8 @@ Result<TextureSpec> parse_texture_spec(const json& entry, const std::string& pat
 }
 
 std::string ShaderSpec::key() const {
-  std::string key = source.string();
+  std::string key;
+  for (const auto& source : sources) key += source.string() + "\n";
   for (const auto& dir : include_dirs) key += "\n-I" + dir.string();
   for (const auto& [name, value] : defines) key += "\n-D" + name + "=" + value;
   for (const auto& [name, file] : include_map) key += "\n-M" + name + "=" + file.string();

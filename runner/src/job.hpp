@@ -21,7 +21,9 @@ using Vec4 = std::array<double, 4>;
 using RGBA32F = std::array<float, 4>;
 
 struct ShaderSpec {
-  std::filesystem::path source;
+  // One file per stage, the stage told by the name (name.comp.glsl; name.vert.glsl with
+  // name.frag.glsl for the raster techniques).
+  std::vector<std::filesystem::path> sources;
   std::vector<std::filesystem::path> include_dirs;
   std::map<std::string, std::string> defines;
   // Virtual include names mapped to files: #include "name" opens the file (user functions).
@@ -67,6 +69,10 @@ struct VolumeSpec {
 
 enum class RenderMode : std::uint32_t { kAbsorption = 0, kEmissionAbsorption = 1 };
 
+// How the rays are driven (issue #3): a compute ray marcher, the talk's RayMarchPS on the
+// box's back faces, or view-aligned slices blended back to front.
+enum class Technique { kCompute, kFragment, kSlices };
+
 struct RenderSpec {
   std::uint32_t steps = 0;
   RenderMode mode = RenderMode::kEmissionAbsorption;
@@ -87,6 +93,7 @@ struct LightingSpec {
 
 struct ImageJob {
   std::string name;
+  Technique technique = Technique::kCompute;
   ShaderSpec shader;
   std::uint32_t width = 0;
   std::uint32_t height = 0;

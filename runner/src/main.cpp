@@ -51,13 +51,13 @@ int list_devices(bool as_json) {
 int compile_one(const std::string& source, const std::vector<std::string>& includes,
                 const std::vector<std::string>& defines, const std::string& output) {
   vkvol::ShaderSpec spec;
-  spec.source = source;
+  spec.sources.push_back(source);
   for (const auto& dir : includes) spec.include_dirs.emplace_back(dir);
   for (const auto& define : defines) {
     auto eq = define.find('=');
     spec.defines[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
   }
-  auto compiled = vkvol::compile_shader(spec);
+  auto compiled = vkvol::compile_shader(spec, source);
   if (!compiled) return report(compiled.error());
   auto reflection = vkvol::reflect_spirv(compiled.value().spirv);
   if (!reflection) return report(reflection.error());

@@ -83,6 +83,7 @@ Result<Reflection> reflect_spirv(const std::vector<std::uint32_t>& spirv) {
       if (entry.execution_model == spv::ExecutionModelGLCompute) {
         const auto& ep = compiler.get_entry_point(entry.name, entry.execution_model);
         reflection.local_size = {ep.workgroup_size.x, ep.workgroup_size.y, ep.workgroup_size.z};
+        reflection.compute = true;
       }
     }
     return reflection;

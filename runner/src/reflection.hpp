@@ -34,6 +34,7 @@ struct Reflection {
   std::vector<PushMember> push_members;
   std::vector<BindingInfo> bindings;
   std::array<std::uint32_t, 3> local_size{1, 1, 1};
+  bool compute = false;  // a GLCompute entry point (local_size is meaningful)
 
   const BindingInfo* find_binding(std::uint32_t set, std::uint32_t binding) const;
 };

@@ -1,5 +1,6 @@
 #include "run_job.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -8,9 +9,11 @@
 #include <nlohmann/json.hpp>
 
 #include "camera.hpp"
+#include "hash.hpp"
 #include "interface.hpp"
 #include "reflection.hpp"
 #include "shader_compiler.hpp"
+#include "slices.hpp"
 #include "volume_io.hpp"
 
 namespace vkvol {
@@ -38,10 +41,42 @@ double since_ms(std::chrono::steady_clock::time_point start) {
 }
 
 struct Permutation {
-  CompiledShader shader;
-  Reflection reflection;
+  Technique technique = Technique::kCompute;
+  std::vector<CompiledShader> shaders;  // one per stage
+  std::vector<Reflection> reflections;
+  std::string hash;  // of the stages' SPIR-V
   PipelineHandle pipeline = 0;
 };
+
+const char* technique_name(Technique technique) {
+  switch (technique) {
+    case Technique::kCompute:
+      return "compute";
+    case Technique::kFragment:
+      return "fragment";
+    case Technique::kSlices:
+      return "slices";
+  }
+  return "?";
+}
+
+// The stages a technique needs: a compute shader, or a vertex and a fragment shader.
+Status check_stages(const ImageJob& image, const std::vector<CompiledShader>& shaders,
+                    const std::string& where) {
+  std::vector<ShaderStage> want = image.technique == Technique::kCompute
+                                      ? std::vector{ShaderStage::kCompute}
+                                      : std::vector{ShaderStage::kVertex, ShaderStage::kFragment};
+  std::vector<ShaderStage> have;
+  for (const auto& shader : shaders) have.push_back(shader.stage);
+  std::sort(have.begin(), have.end());
+  if (have != want) {
+    return input_error(where + ": technique " + technique_name(image.technique) + " needs " +
+                       (image.technique == Technique::kCompute
+                            ? "one compute shader (name.comp.glsl)"
+                            : "a vertex and a fragment shader (name.vert.glsl, name.frag.glsl)"));
+  }
+  return ok_status();
+}
 
 json device_json(const DeviceInfo& device) {
   return {{"index", device.index},
@@ -108,6 +143,25 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   push.height = image.height;
   push.seed = r.seed;
   push.shadow_steps = l.shadow_steps;
+
+  if (image.technique != Technique::kCompute) {
+    // Far beyond the box and near enough for a camera next to a face; depth is not tested.
+    const auto [nearest, farthest] = depth_range(b, v.bounds_min, v.bounds_max);
+    (void)nearest;
+    const double far = std::max(farthest, 1e-6) * 2.0;
+    const double near = far * 1e-7;
+    const auto m = view_projection(b, near, far);
+    for (int col = 0; col < 4; ++col) {
+      frame.view_projection.columns[col] = {
+          static_cast<float>(m[col * 4 + 0]), static_cast<float>(m[col * 4 + 1]),
+          static_cast<float>(m[col * 4 + 2]), static_cast<float>(m[col * 4 + 3])};
+    }
+    if (image.technique == Technique::kSlices) {
+      SliceGeometry slices = make_slices(b, v.bounds_min, v.bounds_max, r.steps, near * 10);
+      request.slice_positions = std::move(slices.positions);
+      push.bounds_max.w = static_cast<float>(slices.spacing);  // the slices' step length
+    }
+  }
   return request;
 }
 
@@ -131,23 +185,45 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     volumes.emplace(name, std::move(volume).value());
   }
   std::map<std::string, Permutation> permutations;
-  for (const ImageJob& image : job.images) {
-    const std::string key = image.shader.key();
+  for (std::size_t index = 0; index < job.images.size(); ++index) {
+    const ImageJob& image = job.images[index];
+    const std::string key =
+        std::string(technique_name(image.technique)) + "\n" + image.shader.key();
     if (permutations.contains(key)) continue;
     const auto compile_start = std::chrono::steady_clock::now();
-    auto compiled = compile_shader(image.shader);
-    if (!compiled) return compiled.error();
-    auto reflection = reflect_spirv(compiled.value().spirv);
-    if (!reflection) return reflection.error();
-    const std::string module_name = image.shader.source.filename().string();
-    if (Status ok = check_interface(reflection.value(), module_name); !ok) return ok.error();
+    Permutation permutation;
+    permutation.technique = image.technique;
+    std::string hashes;
+    for (const auto& source : image.shader.sources) {
+      auto compiled = compile_shader(image.shader, source);
+      if (!compiled) return compiled.error();
+      auto reflection = reflect_spirv(compiled.value().spirv);
+      if (!reflection) return reflection.error();
+      const std::string module_name = source.filename().string();
+      if (Status ok = check_interface(reflection.value(), module_name); !ok) return ok.error();
+      hashes += compiled.value().hash;
+      permutation.shaders.push_back(std::move(compiled).value());
+      permutation.reflections.push_back(std::move(reflection).value());
+    }
+    const std::string where = "images[" + std::to_string(index) + "].shader";
+    if (Status ok = check_stages(image, permutation.shaders, where); !ok) return ok.error();
+    if (image.technique == Technique::kCompute &&
+        !permutation.reflections[0].find_binding(0, VKVOL_BINDING_OUTPUT)) {
+      return input_error(where + ": the compute shader writes no output image (binding " +
+                         std::to_string(VKVOL_BINDING_OUTPUT) + ")");
+    }
+    permutation.hash = permutation.shaders.size() == 1
+                           ? permutation.shaders[0].hash
+                           : hex64(fnv1a64(std::as_bytes(std::span(hashes))));
+    json sources = json::array();
+    for (const auto& shader : permutation.shaders) sources.push_back(shader.source.string());
     emit({{"event", "compiled"},
-          {"shader", compiled.value().hash},
-          {"source", image.shader.source.string()},
+          {"shader", permutation.hash},
+          {"technique", technique_name(image.technique)},
+          {"source", sources.size() == 1 ? sources[0] : sources},
           {"defines", image.shader.defines},
           {"ms", since_ms(compile_start)}});
-    permutations.emplace(
-        key, Permutation{std::move(compiled).value(), std::move(reflection).value(), 0});
+    permutations.emplace(key, std::move(permutation));
   }
 
   auto engine_result = make_engine(options.engine);
@@ -159,9 +235,13 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
         {"driver", engine.device().driver_info}});
 
   for (auto& [key, permutation] : permutations) {
-    std::string name = "vkvol." + fs::path(key.substr(0, key.find('\n'))).stem().string() + "." +
-                       permutation.shader.hash;
-    auto pipeline = engine.create_pipeline(permutation.shader, permutation.reflection, name);
+    std::string name =
+        std::string("vkvol.") + technique_name(permutation.technique) + "." + permutation.hash;
+    std::vector<StageModule> stages;
+    for (std::size_t k = 0; k < permutation.shaders.size(); ++k) {
+      stages.push_back({&permutation.shaders[k], &permutation.reflections[k]});
+    }
+    auto pipeline = engine.create_pipeline(permutation.technique, stages, name);
     if (!pipeline) return pipeline.error();
     permutation.pipeline = pipeline.value();
   }
@@ -183,7 +263,8 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
   json images = json::array();
   for (std::size_t i = 0; i < job.images.size(); ++i) {
     const ImageJob& image = job.images[i];
-    const Permutation& permutation = permutations.at(image.shader.key());
+    const Permutation& permutation =
+        permutations.at(std::string(technique_name(image.technique)) + "\n" + image.shader.key());
     auto rendered = engine.render(permutation.pipeline, requests[i]);
     if (!rendered) {
       return Error{rendered.error().kind, "images[" + std::to_string(i) + "] (" + image.name +
@@ -192,8 +273,7 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     const RenderResult& result = rendered.value();
     const std::string exr = image.name + ".exr";
     const std::string png = image.name + ".png";
-    if (Status ok =
-            write_exr(options.out_dir / exr, result.image, permutation.shader.hash, image.params);
+    if (Status ok = write_exr(options.out_dir / exr, result.image, permutation.hash, image.params);
         !ok) {
       return ok.error();
     }
@@ -213,7 +293,7 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
                   {"gpu_ms", result.gpu_ms},
                   {"samples", result.samples},
                   {"samples_per_second", samples_per_second},
-                  {"shader_hash", permutation.shader.hash},
+                  {"shader_hash", permutation.hash},
                   {"params", image.params}};
     images.push_back(entry);
     emit({{"event", "image"},

@@ -33,19 +33,16 @@ bool ends_with(const std::string& text, const std::string& suffix) {
          text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-// The stage comes from the file name: name.stage.glsl (niagara's convention) or name.stage.
-bool stage_from_name(const fs::path& path, EShLanguage& stage) {
-  const std::string name = path.filename().string();
-  static const std::pair<const char*, EShLanguage> kStages[] = {
-      {"comp", EShLangCompute}, {"vert", EShLangVertex}, {"frag", EShLangFragment}};
-  for (const auto& [suffix, language] : kStages) {
-    if (ends_with(name, std::string(".") + suffix + ".glsl") ||
-        ends_with(name, std::string(".") + suffix)) {
-      stage = language;
-      return true;
-    }
+EShLanguage language_of(ShaderStage stage) {
+  switch (stage) {
+    case ShaderStage::kCompute:
+      return EShLangCompute;
+    case ShaderStage::kVertex:
+      return EShLangVertex;
+    case ShaderStage::kFragment:
+      return EShLangFragment;
   }
-  return false;
+  return EShLangCompute;
 }
 
 // Resolves #include "x" against the including file's folder, then the include folders; records
@@ -139,17 +136,43 @@ Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string
   return ok_status();
 }
 
-Result<CompiledShader> compile_shader(const ShaderSpec& spec) {
-  initialize_glslang();
-  const std::string source_name = spec.source.lexically_normal().string();
-  EShLanguage stage{};
-  if (!stage_from_name(spec.source, stage)) {
-    return input_error(source_name +
-                       ": cannot tell the shader stage from the name (use "
-                       "name.comp.glsl, name.vert.glsl or name.frag.glsl)");
+const char* to_string(ShaderStage stage) {
+  switch (stage) {
+    case ShaderStage::kCompute:
+      return "compute";
+    case ShaderStage::kVertex:
+      return "vertex";
+    case ShaderStage::kFragment:
+      return "fragment";
   }
+  return "?";
+}
+
+// The stage comes from the file name: name.stage.glsl (niagara's convention) or name.stage.
+Result<ShaderStage> stage_of(const fs::path& source) {
+  const std::string name = source.filename().string();
+  static const std::pair<const char*, ShaderStage> kStages[] = {{"comp", ShaderStage::kCompute},
+                                                                {"vert", ShaderStage::kVertex},
+                                                                {"frag", ShaderStage::kFragment}};
+  for (const auto& [suffix, stage] : kStages) {
+    if (ends_with(name, std::string(".") + suffix + ".glsl") ||
+        ends_with(name, std::string(".") + suffix)) {
+      return stage;
+    }
+  }
+  return input_error(source.lexically_normal().string() +
+                     ": cannot tell the shader stage from the name (use name.comp.glsl, "
+                     "name.vert.glsl or name.frag.glsl)");
+}
+
+Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& source) {
+  initialize_glslang();
+  const std::string source_name = source.lexically_normal().string();
+  auto stage_result = stage_of(source);
+  if (!stage_result) return stage_result.error();
+  const EShLanguage stage = language_of(stage_result.value());
   std::string text;
-  if (!read_file(spec.source, text)) return input_error(source_name + ": cannot read the shader");
+  if (!read_file(source, text)) return input_error(source_name + ": cannot read the shader");
 
   std::string preamble;
   for (const auto& [name, value] : spec.defines) preamble += "#define " + name + " " + value + "\n";
@@ -177,6 +200,8 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec) {
   }
 
   CompiledShader compiled;
+  compiled.stage = stage_result.value();
+  compiled.source = source.lexically_normal();
   spv::SpvBuildLogger logger;
   glslang::SpvOptions options;
   options.disableOptimizer = false;
@@ -187,7 +212,7 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec) {
   if (Status valid = validate_spirv(compiled.spirv, source_name); !valid) return valid.error();
 
   compiled.hash = hex64(fnv1a64(std::as_bytes(std::span(compiled.spirv))));
-  compiled.files.push_back(spec.source.lexically_normal());
+  compiled.files.push_back(source.lexically_normal());
   compiled.files.insert(compiled.files.end(), includer.files.begin(), includer.files.end());
   return compiled;
 }

@@ -13,11 +13,10 @@ namespace {
 namespace fs = std::filesystem;
 const fs::path kShaders = VKVOL_SOURCE_DIR "/shaders";
 
+const fs::path kMarch = kShaders / "techniques/march.comp.glsl";
+
 ShaderSpec march(const char* kind) {
-  return {kShaders / "techniques/march.comp.glsl",
-          {kShaders / "include", kShaders},
-          {{"VKVOL_VOLUME_KIND", kind}},
-          {}};
+  return {{kMarch}, {kShaders / "include", kShaders}, {{"VKVOL_VOLUME_KIND", kind}}, {}};
 }
 
 fs::path write_temp(const std::string& name, const std::string& text) {
@@ -29,7 +28,7 @@ fs::path write_temp(const std::string& name, const std::string& text) {
 
 TEST(ShaderCompiler, BuiltInPermutationsCompileValidateAndMatchTheInterface) {
   for (const char* kind : {"1", "2"}) {
-    auto compiled = compile_shader(march(kind));
+    auto compiled = compile_shader(march(kind), kMarch);
     ASSERT_TRUE(compiled.ok()) << compiled.error().message;
     EXPECT_EQ(compiled.value().spirv.at(0), 0x07230203u);  // SPIR-V magic
     EXPECT_EQ(compiled.value().hash.size(), 16u);
@@ -43,8 +42,8 @@ TEST(ShaderCompiler, BuiltInPermutationsCompileValidateAndMatchTheInterface) {
 }
 
 TEST(ShaderCompiler, OnlyTheFireballSamplesTheRampAndTheNoise) {
-  auto box = reflect_spirv(compile_shader(march("1")).value().spirv).value();
-  auto fireball = reflect_spirv(compile_shader(march("2")).value().spirv).value();
+  auto box = reflect_spirv(compile_shader(march("1"), kMarch).value().spirv).value();
+  auto fireball = reflect_spirv(compile_shader(march("2"), kMarch).value().spirv).value();
   EXPECT_EQ(box.find_binding(0, VKVOL_BINDING_LUT), nullptr);
   EXPECT_EQ(box.find_binding(0, VKVOL_BINDING_NOISE), nullptr);
   ASSERT_NE(fireball.find_binding(0, VKVOL_BINDING_LUT), nullptr);
@@ -54,7 +53,8 @@ TEST(ShaderCompiler, OnlyTheFireballSamplesTheRampAndTheNoise) {
 }
 
 TEST(ShaderCompiler, DefinesChangeTheModule) {
-  EXPECT_NE(compile_shader(march("1")).value().hash, compile_shader(march("2")).value().hash);
+  EXPECT_NE(compile_shader(march("1"), kMarch).value().hash,
+            compile_shader(march("2"), kMarch).value().hash);
 }
 
 TEST(ShaderCompiler, SyntaxErrorsNameFileAndLine) {
@@ -65,7 +65,7 @@ TEST(ShaderCompiler, SyntaxErrorsNameFileAndLine) {
                                "  float x = 1.0\n"
                                "  x += 2.0;\n"
                                "}\n");
-  auto compiled = compile_shader({source, {}, {}, {}});
+  auto compiled = compile_shader({{source}, {}, {}, {}}, source);
   ASSERT_FALSE(compiled.ok());
   EXPECT_EQ(compiled.error().kind, ErrorKind::kInput);
   EXPECT_NE(compiled.error().message.find(source.string() + ":5:"), std::string::npos)
@@ -80,7 +80,7 @@ TEST(ShaderCompiler, ErrorsInsideIncludesNameTheIncludedFile) {
                                "#include \"bad_include.glsl\"\n"
                                "layout(local_size_x = 1) in;\n"
                                "void main() { f(); }\n");
-  auto compiled = compile_shader({source, {}, {}, {}});
+  auto compiled = compile_shader({{source}, {}, {}, {}}, source);
   ASSERT_FALSE(compiled.ok());
   EXPECT_NE(compiled.error().message.find("bad_include.glsl:2:"), std::string::npos)
       << compiled.error().message;
@@ -93,7 +93,7 @@ TEST(ShaderCompiler, MissingIncludesAreNamed) {
                                "#include \"no_such_header.glsl\"\n"
                                "layout(local_size_x = 1) in;\n"
                                "void main() {}\n");
-  auto compiled = compile_shader({source, {}, {}, {}});
+  auto compiled = compile_shader({{source}, {}, {}, {}}, source);
   ASSERT_FALSE(compiled.ok());
   EXPECT_NE(compiled.error().message.find("no_such_header.glsl"), std::string::npos)
       << compiled.error().message;
@@ -103,7 +103,7 @@ TEST(ShaderCompiler, MissingIncludesAreNamed) {
 
 TEST(ShaderCompiler, UnknownStagesAreRejected) {
   fs::path source = write_temp("shader.glsl", "#version 460\nvoid main() {}\n");
-  auto compiled = compile_shader({source, {}, {}, {}});
+  auto compiled = compile_shader({{source}, {}, {}, {}}, source);
   ASSERT_FALSE(compiled.ok());
   EXPECT_NE(compiled.error().message.find("shader stage"), std::string::npos);
 }
@@ -121,7 +121,7 @@ TEST(Interface, DriftInThePushConstantLayoutIsNamed) {
                  "layout(push_constant) uniform PushBlock { MarchPush pc; };\n"
                  "layout(binding = 0, rgba32f) uniform writeonly image2D img;\n"
                  "void main() { imageStore(img, ivec2(0), vec4(pc.steps)); }\n");
-  auto compiled = compile_shader({source, {}, {}, {}});
+  auto compiled = compile_shader({{source}, {}, {}, {}}, source);
   ASSERT_TRUE(compiled.ok()) << compiled.error().message;
   auto reflection = reflect_spirv(compiled.value().spirv);
   ASSERT_TRUE(reflection.ok());
@@ -133,7 +133,7 @@ TEST(Interface, DriftInThePushConstantLayoutIsNamed) {
 }
 
 TEST(Spirv, ValidationRejectsAMalformedModule) {
-  auto compiled = compile_shader(march("1")).value();
+  auto compiled = compile_shader(march("1"), kMarch).value();
   std::vector<std::uint32_t> broken = compiled.spirv;
   broken.resize(broken.size() / 2);
   Status valid = validate_spirv(broken, "half");

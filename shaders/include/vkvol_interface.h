@@ -12,6 +12,9 @@ using uint = std::uint32_t;
 struct alignas(16) vec4 {
   float x, y, z, w;
 };
+struct alignas(16) mat4 {
+  vec4 columns[4];  // column-major, as GLSL's mat4 in std140
+};
 #define VKVOL_CONST inline constexpr
 #else
 #define VKVOL_CONST const
@@ -77,6 +80,9 @@ struct FrameUniform {
   vec4 light_direction;  // xyz: unit vector towards the light; w: ambient light
   vec4 light_color;      // rgb: light radiance; w: scattering albedo
   vec4 user_params[2];   // volume.params of a user volume function
+  // World to Vulkan clip space for the raster techniques (y down, depth in [0, 1]), built from
+  // the same basis, so a fragment's pixel-centre ray is the compute marcher's ray.
+  mat4 view_projection;
 };
 
 #ifdef __cplusplus

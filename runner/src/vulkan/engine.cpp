@@ -1,6 +1,8 @@
-// The Vulkan engine: compute pipelines built from reflected layouts, a storage-image target read
-// back through a host-visible buffer (Sascha Willems' renderheadless shape), GPU timestamps
-// around each dispatch, and 1D ramp textures.
+// The Vulkan engine: compute and raster pipelines built from reflected layouts, one RGBA32F target
+// (a storage image for the compute marcher, a colour attachment for the box proxy and the
+// slices) read back through a host-visible buffer (Sascha Willems' renderheadless shape), GPU
+// timestamps around each dispatch or draw, ramps and volume textures.
+#include <algorithm>
 #include <cstring>
 #include <map>
 #include <optional>
@@ -32,14 +34,33 @@ struct DeviceImage {
 };
 
 struct ComputePipeline {
+  Technique technique = Technique::kCompute;
+  vk::ShaderStageFlags push_stages;
   vk::raii::DescriptorSetLayout set_layout{nullptr};
   vk::raii::PipelineLayout layout{nullptr};
   vk::raii::Pipeline pipeline{nullptr};
   vk::raii::DescriptorPool pool{nullptr};
   vk::raii::DescriptorSet set{nullptr};
-  Reflection reflection;
+  std::vector<BindingInfo> bindings;  // the union over the stages
   std::string name;
+
+  bool uses(std::uint32_t binding) const {
+    return std::any_of(bindings.begin(), bindings.end(),
+                       [&](const BindingInfo& b) { return b.binding == binding; });
+  }
 };
+
+vk::ShaderStageFlagBits stage_flag(ShaderStage stage) {
+  switch (stage) {
+    case ShaderStage::kCompute:
+      return vk::ShaderStageFlagBits::eCompute;
+    case ShaderStage::kVertex:
+      return vk::ShaderStageFlagBits::eVertex;
+    case ShaderStage::kFragment:
+      return vk::ShaderStageFlagBits::eFragment;
+  }
+  return vk::ShaderStageFlagBits::eCompute;
+}
 
 vk::DescriptorType descriptor_type(DescriptorKind kind) {
   switch (kind) {
@@ -95,6 +116,7 @@ class VulkanEngine final : public Engine {
     ctx_->set_name(linear_sampler_, "vkvol.linear_clamp_sampler");
     frame_ = make_host_buffer(sizeof(gpu::FrameUniform), vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.frame");
+    render_pass_ = make_render_pass();
     static constexpr std::int32_t kPermutation[256] = {VKVOL_PERLIN_PERMUTATION};
     noise_ = make_host_buffer(sizeof kPermutation, vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.noise_permutation");
@@ -107,45 +129,74 @@ class VulkanEngine final : public Engine {
 
   std::uint32_t validation_messages() const override { return ctx_->validation_messages.load(); }
 
-  Result<PipelineHandle> create_pipeline(const CompiledShader& shader, const Reflection& reflection,
+  Result<PipelineHandle> create_pipeline(Technique technique, std::span<const StageModule> stages,
                                          const std::string& debug_name) override {
     try {
       auto& device = ctx_->device;
       ComputePipeline p;
-      p.reflection = reflection;
+      p.technique = technique;
       p.name = debug_name;
+      std::uint32_t push_size = 0;
+      for (const StageModule& stage : stages) {
+        const auto flag = stage_flag(stage.shader->stage);
+        if (stage.reflection->push_constant_size != 0) {
+          p.push_stages |= flag;
+          push_size = stage.reflection->push_constant_size;
+        }
+        for (const BindingInfo& b : stage.reflection->bindings) {
+          auto it = std::find_if(p.bindings.begin(), p.bindings.end(),
+                                 [&](const BindingInfo& x) { return x.binding == b.binding; });
+          if (it == p.bindings.end()) p.bindings.push_back(b);
+        }
+      }
       std::vector<vk::DescriptorSetLayoutBinding> bindings;
       std::vector<vk::DescriptorPoolSize> sizes;
-      for (const BindingInfo& b : reflection.bindings) {
-        bindings.emplace_back(b.binding, descriptor_type(b.kind), 1,
-                              vk::ShaderStageFlagBits::eCompute);
+      for (const BindingInfo& b : p.bindings) {
+        vk::ShaderStageFlags used_by;
+        for (const StageModule& stage : stages) {
+          if (stage.reflection->find_binding(b.set, b.binding)) {
+            used_by |= stage_flag(stage.shader->stage);
+          }
+        }
+        bindings.emplace_back(b.binding, descriptor_type(b.kind), 1, used_by);
         sizes.emplace_back(descriptor_type(b.kind), 1);
       }
       p.set_layout = vk::raii::DescriptorSetLayout(device, {{}, bindings});
       ctx_->set_name(p.set_layout, debug_name + ".set_layout");
-      vk::PushConstantRange push(vk::ShaderStageFlagBits::eCompute, 0,
-                                 reflection.push_constant_size);
       vk::DescriptorSetLayout set_layout = *p.set_layout;
+      std::vector<vk::PushConstantRange> push;
+      if (push_size != 0) push.emplace_back(p.push_stages, 0, push_size);
       p.layout = vk::raii::PipelineLayout(device, {{}, set_layout, push});
       ctx_->set_name(p.layout, debug_name + ".layout");
-      vk::raii::ShaderModule module(
-          device, vk::ShaderModuleCreateInfo({}, shader.spirv.size() * sizeof(std::uint32_t),
-                                             shader.spirv.data()));
-      ctx_->set_name(module, debug_name);
-      vk::PipelineShaderStageCreateInfo stage({}, vk::ShaderStageFlagBits::eCompute, *module,
-                                              "main");
-      p.pipeline =
-          vk::raii::Pipeline(device, nullptr, vk::ComputePipelineCreateInfo({}, stage, *p.layout));
+
+      std::vector<vk::raii::ShaderModule> modules;
+      std::vector<vk::PipelineShaderStageCreateInfo> stage_infos;
+      for (const StageModule& stage : stages) {
+        const auto& spirv = stage.shader->spirv;
+        modules.emplace_back(device, vk::ShaderModuleCreateInfo(
+                                         {}, spirv.size() * sizeof(std::uint32_t), spirv.data()));
+        ctx_->set_name(modules.back(), debug_name + "." + to_string(stage.shader->stage));
+        stage_infos.emplace_back(vk::PipelineShaderStageCreateFlags{},
+                                 stage_flag(stage.shader->stage), *modules.back(), "main");
+      }
+      if (technique == Technique::kCompute) {
+        p.pipeline = vk::raii::Pipeline(
+            device, nullptr, vk::ComputePipelineCreateInfo({}, stage_infos.at(0), *p.layout));
+      } else {
+        p.pipeline = make_raster_pipeline(technique, stage_infos, *p.layout);
+      }
       ctx_->set_name(p.pipeline, debug_name);
-      p.pool = vk::raii::DescriptorPool(
-          device, {vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet, 1, sizes});
-      vk::raii::DescriptorSets sets(device, {*p.pool, set_layout});
-      p.set = std::move(sets.front());
-      ctx_->set_name(p.set, debug_name + ".set");
+      if (!sizes.empty()) {
+        p.pool = vk::raii::DescriptorPool(
+            device, {vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet, 1, sizes});
+        vk::raii::DescriptorSets sets(device, {*p.pool, set_layout});
+        p.set = std::move(sets.front());
+        ctx_->set_name(p.set, debug_name + ".set");
+      }
       pipelines_.push_back(std::move(p));
       return static_cast<PipelineHandle>(pipelines_.size() - 1);
     } catch (const std::exception& e) {
-      return vulkan_error(debug_name + ": cannot create the compute pipeline: " + e.what());
+      return vulkan_error(debug_name + ": cannot create the pipeline: " + e.what());
     }
   }
 
@@ -238,7 +289,7 @@ class VulkanEngine final : public Engine {
     VKVOL_ASSERT(handle < pipelines_.size());
     ComputePipeline& p = pipelines_[handle];
     const DeviceImage* lut = nullptr;
-    if (p.reflection.find_binding(0, VKVOL_BINDING_LUT) != nullptr) {
+    if (p.uses(VKVOL_BINDING_LUT)) {
       auto it = luts_.find(request.lut);
       if (it == luts_.end()) {
         return input_error(p.name +
@@ -248,7 +299,7 @@ class VulkanEngine final : public Engine {
       lut = &it->second;
     }
     const DeviceImage* volume = nullptr;
-    if (p.reflection.find_binding(0, VKVOL_BINDING_VOLUME) != nullptr) {
+    if (p.uses(VKVOL_BINDING_VOLUME)) {
       auto it = volumes_.find(request.texture);
       if (it == volumes_.end()) {
         return input_error(p.name +
@@ -266,7 +317,11 @@ class VulkanEngine final : public Engine {
       std::memcpy(frame_.mapped, &request.frame, sizeof request.frame);
       flush(frame_);
       write_descriptors(p, lut, volume);
-      record_dispatch(p, request, groups_x, groups_y);
+      if (p.technique == Technique::kCompute) {
+        record_dispatch(p, request, groups_x, groups_y);
+      } else {
+        record_draw(p, request);
+      }
       submit_and_wait();
       return read_back(request);
     } catch (const std::exception& e) {
@@ -346,11 +401,18 @@ class VulkanEngine final : public Engine {
 
   void prepare_targets(std::uint32_t width, std::uint32_t height, std::uint32_t groups) {
     if (!output_ || output_->width != width || output_->height != height) {
+      framebuffer_ = nullptr;
       output_.reset();
       readback_.reset();
-      output_ = make_image(vk::ImageType::e2D, vk::ImageViewType::e2D, kOutputFormat, width, height,
-                           vk::ImageUsageFlagBits::eStorage | vk::ImageUsageFlagBits::eTransferSrc,
-                           "vkvol.output");
+      output_ =
+          make_image(vk::ImageType::e2D, vk::ImageViewType::e2D, kOutputFormat, width, height,
+                     vk::ImageUsageFlagBits::eStorage | vk::ImageUsageFlagBits::eColorAttachment |
+                         vk::ImageUsageFlagBits::eTransferSrc,
+                     "vkvol.output");
+      vk::ImageView view = *output_->view;
+      framebuffer_ = vk::raii::Framebuffer(
+          ctx_->device, vk::FramebufferCreateInfo({}, *render_pass_, view, width, height, 1));
+      ctx_->set_name(framebuffer_, "vkvol.framebuffer");
       readback_ = make_host_buffer(vk::DeviceSize(width) * height * 4 * sizeof(float),
                                    vk::BufferUsageFlagBits::eTransferDst, "vkvol.readback");
     }
@@ -378,7 +440,7 @@ class VulkanEngine final : public Engine {
       volume_info.emplace(*linear_sampler_, *volume->view, vk::ImageLayout::eShaderReadOnlyOptimal);
     }
     std::vector<vk::WriteDescriptorSet> writes;
-    for (const BindingInfo& b : p.reflection.bindings) {
+    for (const BindingInfo& b : p.bindings) {
       vk::WriteDescriptorSet write(*p.set, b.binding, 0, 1, descriptor_type(b.kind));
       switch (b.binding) {
         case VKVOL_BINDING_OUTPUT:
@@ -404,7 +466,7 @@ class VulkanEngine final : public Engine {
       }
       writes.push_back(write);
     }
-    ctx_->device.updateDescriptorSets(writes, {});
+    if (!writes.empty()) ctx_->device.updateDescriptorSets(writes, {});
   }
 
   void image_barrier(vk::Image image, vk::ImageLayout from, vk::ImageLayout to,
@@ -433,8 +495,7 @@ class VulkanEngine final : public Engine {
     cmd.pipelineBarrier(Stage::eTransfer, Stage::eComputeShader, {}, {}, stats_ready, {});
     cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
     cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
-    cmd.pushConstants<gpu::MarchPush>(*p.layout, vk::ShaderStageFlagBits::eCompute, 0,
-                                      request.push);
+    cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, request.push);
     cmd.writeTimestamp(Stage::eTopOfPipe, *queries_, 0);
     cmd.dispatch(groups_x, groups_y, 1);
     cmd.writeTimestamp(Stage::eBottomOfPipe, *queries_, 1);
@@ -451,6 +512,136 @@ class VulkanEngine final : public Engine {
         vk::BufferMemoryBarrier(Access::eShaderWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
                                 VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE)};
     cmd.pipelineBarrier(Stage::eTransfer | Stage::eComputeShader, Stage::eHost, {}, {}, to_host,
+                        {});
+    cmd.end();
+  }
+
+  vk::raii::RenderPass make_render_pass() {
+    using Stage = vk::PipelineStageFlagBits;
+    using Access = vk::AccessFlagBits;
+    vk::AttachmentDescription target({}, kOutputFormat, vk::SampleCountFlagBits::e1,
+                                     vk::AttachmentLoadOp::eClear, vk::AttachmentStoreOp::eStore,
+                                     vk::AttachmentLoadOp::eDontCare,
+                                     vk::AttachmentStoreOp::eDontCare, vk::ImageLayout::eUndefined,
+                                     vk::ImageLayout::eTransferSrcOptimal);
+    vk::AttachmentReference colour(0, vk::ImageLayout::eColorAttachmentOptimal);
+    vk::SubpassDescription subpass({}, vk::PipelineBindPoint::eGraphics, {}, colour);
+    std::array<vk::SubpassDependency, 2> dependencies{
+        vk::SubpassDependency(VK_SUBPASS_EXTERNAL, 0, Stage::eTransfer,
+                              Stage::eColorAttachmentOutput, Access::eTransferRead,
+                              Access::eColorAttachmentWrite),
+        vk::SubpassDependency(0, VK_SUBPASS_EXTERNAL, Stage::eColorAttachmentOutput,
+                              Stage::eTransfer, Access::eColorAttachmentWrite,
+                              Access::eTransferRead)};
+    vk::raii::RenderPass pass(ctx_->device,
+                              vk::RenderPassCreateInfo({}, target, subpass, dependencies));
+    ctx_->set_name(pass, "vkvol.render_pass");
+    return pass;
+  }
+
+  // The box proxy draws the box's back faces unblended; the slices blend back to front with the
+  // premultiplied "over" operator. Viewport and scissor are dynamic, so one pipeline serves
+  // every image size.
+  vk::raii::Pipeline make_raster_pipeline(
+      Technique technique, const std::vector<vk::PipelineShaderStageCreateInfo>& stages,
+      vk::PipelineLayout layout) {
+    const bool slices = technique == Technique::kSlices;
+    if (slices) {
+      auto features = ctx_->physical.getFormatProperties(kOutputFormat).optimalTilingFeatures;
+      if (!(features & vk::FormatFeatureFlagBits::eColorAttachmentBlend)) {
+        throw std::runtime_error("R32G32B32A32_SFLOAT cannot be blended on this device");
+      }
+    }
+    vk::VertexInputBindingDescription binding(0, 3 * sizeof(float));
+    vk::VertexInputAttributeDescription attribute(0, 0, vk::Format::eR32G32B32Sfloat, 0);
+    vk::PipelineVertexInputStateCreateInfo vertex_input;
+    if (slices) vertex_input = vk::PipelineVertexInputStateCreateInfo({}, binding, attribute);
+    vk::PipelineInputAssemblyStateCreateInfo assembly({}, vk::PrimitiveTopology::eTriangleList);
+    vk::PipelineViewportStateCreateInfo viewport({}, 1, nullptr, 1, nullptr);
+    // The box's triangles (box_proxy.vert.glsl) wind counter-clockwise seen from outside, and
+    // this projection keeps that orientation on screen, so culling counter-clockwise (front)
+    // faces keeps the back faces; tests/test_techniques.py renders from inside the box.
+    vk::PipelineRasterizationStateCreateInfo raster(
+        {}, false, false, vk::PolygonMode::eFill,
+        slices ? vk::CullModeFlagBits::eNone : vk::CullModeFlagBits::eFront,
+        vk::FrontFace::eCounterClockwise, false, 0, 0, 0, 1.0f);
+    vk::PipelineMultisampleStateCreateInfo multisample({}, vk::SampleCountFlagBits::e1);
+    vk::PipelineDepthStencilStateCreateInfo depth({}, false, false);
+    using Factor = vk::BlendFactor;
+    vk::PipelineColorBlendAttachmentState blend(
+        slices, Factor::eOne, Factor::eOneMinusSrcAlpha, vk::BlendOp::eAdd, Factor::eOne,
+        Factor::eOneMinusSrcAlpha, vk::BlendOp::eAdd,
+        vk::ColorComponentFlagBits::eR | vk::ColorComponentFlagBits::eG |
+            vk::ColorComponentFlagBits::eB | vk::ColorComponentFlagBits::eA);
+    vk::PipelineColorBlendStateCreateInfo blending({}, false, vk::LogicOp::eCopy, blend);
+    std::array<vk::DynamicState, 2> dynamic{vk::DynamicState::eViewport,
+                                            vk::DynamicState::eScissor};
+    vk::PipelineDynamicStateCreateInfo dynamic_state({}, dynamic);
+    vk::GraphicsPipelineCreateInfo info({}, stages, &vertex_input, &assembly, nullptr, &viewport,
+                                        &raster, &multisample, &depth, &blending, &dynamic_state,
+                                        layout, *render_pass_, 0);
+    return vk::raii::Pipeline(ctx_->device, nullptr, info);
+  }
+
+  void record_draw(ComputePipeline& p, const RenderRequest& request) {
+    using Stage = vk::PipelineStageFlagBits;
+    using Access = vk::AccessFlagBits;
+    auto& cmd = command_buffer_;
+    const bool slices = p.technique == Technique::kSlices;
+    if (slices && !request.slice_positions.empty()) {
+      const vk::DeviceSize bytes = request.slice_positions.size() * sizeof(float);
+      if (!vertices_ || vertices_->size < bytes) {
+        vertices_.reset();
+        vertices_ =
+            make_host_buffer(bytes, vk::BufferUsageFlagBits::eVertexBuffer, "vkvol.slice_vertices");
+      }
+      std::memcpy(vertices_->mapped, request.slice_positions.data(), bytes);
+      flush(*vertices_);
+    }
+    cmd.reset();
+    cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+    cmd.resetQueryPool(*queries_, 0, 2);
+    cmd.fillBuffer(*stats_->buffer, 0, VK_WHOLE_SIZE, 0);
+    vk::BufferMemoryBarrier stats_ready(
+        Access::eTransferWrite, Access::eShaderWrite | Access::eShaderRead, VK_QUEUE_FAMILY_IGNORED,
+        VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE);
+    cmd.pipelineBarrier(Stage::eTransfer, Stage::eFragmentShader, {}, {}, stats_ready, {});
+    // Pixels no fragment covers keep the value of a ray that misses the box.
+    const bool absorption = request.push.mode == gpu::kModeAbsorption;
+    const auto& bg = request.push.background;
+    vk::ClearValue clear(vk::ClearColorValue(std::array<float, 4>{
+        absorption ? bg.x : 0.0f, absorption ? bg.y : 0.0f, absorption ? bg.z : 0.0f, 0.0f}));
+    vk::Rect2D area({0, 0}, {request.width, request.height});
+    cmd.writeTimestamp(Stage::eTopOfPipe, *queries_, 0);
+    cmd.beginRenderPass(vk::RenderPassBeginInfo(*render_pass_, *framebuffer_, area, clear),
+                        vk::SubpassContents::eInline);
+    cmd.setViewport(0, vk::Viewport(0, 0, float(request.width), float(request.height), 0, 1));
+    cmd.setScissor(0, area);
+    cmd.bindPipeline(vk::PipelineBindPoint::eGraphics, *p.pipeline);
+    if (*p.set) {
+      cmd.bindDescriptorSets(vk::PipelineBindPoint::eGraphics, *p.layout, 0, *p.set, {});
+    }
+    cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, request.push);
+    if (slices) {
+      if (!request.slice_positions.empty()) {
+        cmd.bindVertexBuffers(0, *vertices_->buffer, {0});
+        cmd.draw(static_cast<std::uint32_t>(request.slice_positions.size() / 3), 1, 0, 0);
+      }
+    } else {
+      cmd.draw(36, 1, 0, 0);  // the box's 12 triangles
+    }
+    cmd.endRenderPass();
+    cmd.writeTimestamp(Stage::eBottomOfPipe, *queries_, 1);
+    vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
+                               {request.width, request.height, 1});
+    cmd.copyImageToBuffer(*output_->image, vk::ImageLayout::eTransferSrcOptimal, *readback_->buffer,
+                          region);
+    std::array<vk::BufferMemoryBarrier, 2> to_host{
+        vk::BufferMemoryBarrier(Access::eTransferWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
+                                VK_QUEUE_FAMILY_IGNORED, *readback_->buffer, 0, VK_WHOLE_SIZE),
+        vk::BufferMemoryBarrier(Access::eShaderWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
+                                VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE)};
+    cmd.pipelineBarrier(Stage::eTransfer | Stage::eFragmentShader, Stage::eHost, {}, {}, to_host,
                         {});
     cmd.end();
   }
@@ -495,11 +686,14 @@ class VulkanEngine final : public Engine {
   vk::raii::Fence fence_{nullptr};
   vk::raii::QueryPool queries_{nullptr};
   vk::raii::Sampler linear_sampler_{nullptr};
+  vk::raii::RenderPass render_pass_{nullptr};
   HostBuffer frame_;
   HostBuffer noise_;
   std::optional<DeviceImage> output_;
   std::optional<HostBuffer> readback_;
   std::optional<HostBuffer> stats_;
+  std::optional<HostBuffer> vertices_;
+  vk::raii::Framebuffer framebuffer_{nullptr};
   std::map<std::string, DeviceImage> luts_;
   std::map<std::string, DeviceImage> volumes_;
   std::vector<ComputePipeline> pipelines_;

@@ -1,0 +1,36 @@
+#version 460
+// View-aligned slices (the talk's "Volume Rendering using Slices"): each fragment samples the
+// volume where its slice crosses the pixel's ray. The opacity is that of the ray's segment
+// between two slices, spacing / cos(angle to the view direction), and the fixed-function blend
+// composites back to front with the "over" operator, C' = C + (1 - A) C'_behind.
+#extension GL_GOOGLE_include_directive : require
+
+#include "vkvol_interface.h"
+#include "resources.glsl"
+
+layout(location = 0) in vec3 world_position;
+layout(location = 0) out vec4 out_color;
+
+layout(binding = VKVOL_BINDING_STATS) buffer StatsBlock {
+  uint samples_per_tile[];
+};
+
+#include "volume.glsl"
+#include "march.glsl"
+
+void main() {
+  vec3 dir = normalize(world_position - frame.eye.xyz);
+  float spacing = pc.bounds_max.w;  // the slice spacing, set by the host
+  float segment = spacing / max(dot(dir, frame.forward.xyz), 1e-6);
+  uint samples = 1u;
+  VolumeSample s = vkvol_volume(world_position);
+  float alpha = vkvol_one_minus_exp_neg(max(s.extinction, 0.0) * segment);
+  vec3 source = alpha > 0.0 ? vkvol_source(world_position, s, samples) : vec3(0.0);
+  // Absorption mode composites onto the background in the framebuffer: no light of its own.
+  out_color = pc.mode == kModeAbsorption ? vec4(0.0, 0.0, 0.0, alpha)
+                                         : vec4(alpha * source, alpha);
+  uvec2 pixel = uvec2(gl_FragCoord.xy);
+  uint tiles_x = (pc.width + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
+  uvec2 tile = pixel / VKVOL_WORKGROUP_SIZE;
+  atomicAdd(samples_per_tile[tile.y * tiles_x + tile.x], samples);
+}
