@@ -49,7 +49,7 @@ def image(name: str, technique: str, eye: list[float], **changes: Any) -> dict[s
         "render": {"steps": 64, "mode": "absorption", "background": [1.0, 0.8, 0.6, 1.0]},
     }
     for key, value in changes.items():
-        spec[key] = {**spec[key], **value} if isinstance(value, dict) else value
+        spec[key] = {**spec.get(key, {}), **value} if isinstance(value, dict) else value
     return spec
 
 

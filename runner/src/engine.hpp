@@ -37,6 +37,8 @@ struct RenderRequest {
   std::string lut;      // name of an uploaded ramp; required by modules that sample one
   std::string texture;  // name of an uploaded volume; required by modules that sample one
   std::vector<float> slice_positions;  // the slices technique: triangles, back to front
+  std::string depth_image;             // names of uploaded pictures, when the modules read them
+  std::string background_image;
 };
 
 struct RenderResult {
@@ -67,6 +69,8 @@ class Engine {
                                                  const std::string& debug_name) = 0;
   virtual Status upload_lut(const std::string& name, std::span<const std::array<float, 4>> lut) = 0;
   virtual Status upload_volume(const std::string& name, const VolumeData& volume) = 0;
+  // A 2D RGBA32F picture (depth or background image), kept under its name.
+  virtual Status upload_picture(const std::string& name, const ImageRGBA& picture) = 0;
   virtual Result<RenderResult> render(PipelineHandle pipeline, const RenderRequest& request) = 0;
   virtual std::uint32_t validation_messages() const = 0;
 };

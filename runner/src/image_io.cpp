@@ -114,6 +114,29 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
   return commit(temporary, path);
 }
 
+Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::uint32_t height) {
+  namespace oiio = OIIO;
+  auto input = oiio::ImageInput::open(path.string());
+  if (!input) return input_error(path.string() + ": cannot open: " + oiio::geterror());
+  const oiio::ImageSpec& spec = input->spec();
+  if (spec.width != int(width) || spec.height != int(height) || spec.depth > 1) {
+    return input_error(path.string() + ": is " + std::to_string(spec.width) + "x" +
+                       std::to_string(spec.height) + ", the image is " + std::to_string(width) +
+                       "x" + std::to_string(height));
+  }
+  const int channels = std::min(spec.nchannels, 4);
+  std::vector<float> data(std::size_t(width) * height * spec.nchannels);
+  if (!input->read_image(0, 0, 0, spec.nchannels, oiio::TypeDesc::FLOAT, data.data())) {
+    return input_error(path.string() + ": cannot read: " + input->geterror());
+  }
+  ImageRGBA picture{width, height, std::vector<float>(std::size_t(width) * height * 4, 0.0f)};
+  for (std::size_t i = 0; i < std::size_t(width) * height; ++i) {
+    for (int c = 0; c < channels; ++c) picture.pixels[4 * i + c] = data[i * spec.nchannels + c];
+    if (channels < 4) picture.pixels[4 * i + 3] = 1.0f;
+  }
+  return picture;
+}
+
 Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMeaning alpha) {
   namespace oiio = OIIO;
   fs::path temporary = temporary_name(path);

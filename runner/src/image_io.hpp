@@ -32,6 +32,11 @@ enum class AlphaMeaning {
 Status write_png_preview(const std::filesystem::path& path, const ImageRGBA& image,
                          AlphaMeaning alpha);
 
+// Reads an image (EXR, PNG, TIFF, ...) as linear float RGBA, top row first: one channel fills
+// red (a depth image), three get alpha 1. It must be width x height.
+Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t width,
+                               std::uint32_t height);
+
 // Writes text to path through a temporary file and a rename.
 Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
 

@@ -36,6 +36,8 @@ constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_STATS, DescriptorKind::kStorageBuffer, 0},
     {VKVOL_BINDING_NOISE, DescriptorKind::kUniformBuffer, 256 * sizeof(std::int32_t)},
     {VKVOL_BINDING_VOLUME, DescriptorKind::kCombinedImageSampler, 0},
+    {VKVOL_BINDING_DEPTH, DescriptorKind::kCombinedImageSampler, 0},
+    {VKVOL_BINDING_BACKGROUND, DescriptorKind::kCombinedImageSampler, 0},
 };
 
 }  // namespace

@@ -296,6 +296,36 @@ std::vector<RGBA32F> parse_lut(const json& j, const std::string& path) {
   return lut;
 }
 
+SurfacesSpec parse_surfaces(const json& j, const std::string& path) {
+  check_keys(j, path, {"planes", "boxes"});
+  SurfacesSpec surfaces;
+  if (const json* planes = find(j, "planes")) {
+    if (!planes->is_array() || planes->size() > 2) fail(path + ".planes", "expected up to 2 planes");
+    for (std::size_t i = 0; i < planes->size(); ++i) {
+      std::string where = path + ".planes[" + std::to_string(i) + "]";
+      auto plane = vec<4>((*planes)[i], where);
+      double length = std::sqrt(plane[0] * plane[0] + plane[1] * plane[1] + plane[2] * plane[2]);
+      if (!(length > 0)) fail(where, "the normal must not be zero");
+      for (double& x : plane) x /= length;
+      surfaces.planes.push_back(plane);
+    }
+  }
+  if (const json* boxes = find(j, "boxes")) {
+    if (!boxes->is_array() || boxes->size() > 1) fail(path + ".boxes", "expected up to 1 box");
+    for (std::size_t i = 0; i < boxes->size(); ++i) {
+      std::string where = path + ".boxes[" + std::to_string(i) + "]";
+      const json& box = (*boxes)[i];
+      if (!box.is_array() || box.size() != 2) fail(where, "expected [[x0, y0, z0], [x1, y1, z1]]");
+      std::array<Vec3, 2> corners{vec<3>(box[0], where + "[0]"), vec<3>(box[1], where + "[1]")};
+      for (int axis = 0; axis < 3; ++axis) {
+        if (!(corners[0][axis] < corners[1][axis])) fail(where, "min must be < max on every axis");
+      }
+      surfaces.boxes.push_back(corners);
+    }
+  }
+  return surfaces;
+}
+
 TextureSpec parse_texture(const json& j, const std::string& path,
                           const std::filesystem::path& base) {
   check_keys(j, path, {"path", "dims", "type"});
@@ -363,7 +393,7 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     const json& j = images[i];
     check_keys(j, path,
                {"name", "technique", "shader", "width", "height", "camera", "volume", "render",
-                "lighting", "params"});
+                "lighting", "surfaces", "depth_image", "background_image", "params"});
     ImageJob image;
     image.name = string(require(j, path, "name"), path + ".name");
     if (!valid_name(image.name)) {
@@ -392,8 +422,20 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     image.camera = parse_camera(require(j, path, "camera"), path + ".camera");
     image.volume = parse_volume(require(j, path, "volume"), path + ".volume");
     image.render = parse_render(require(j, path, "render"), path + ".render");
-    if (const json* lighting = find(j, "lighting")) {
+        if (const json* lighting = find(j, "lighting")) {
       image.lighting = parse_lighting(*lighting, path + ".lighting");
+    }
+    if (const json* surfaces = find(j, "surfaces")) {
+      image.surfaces = parse_surfaces(*surfaces, path + ".surfaces");
+    }
+    for (auto [key, target] : {std::pair{"depth_image", &image.depth_image},
+                               std::pair{"background_image", &image.background_image}}) {
+      if (const json* v = find(j, key)) {
+        *target = resolve(base, string(*v, path + "." + key));
+        if (!std::filesystem::is_regular_file(*target)) {
+          fail(path + "." + key, "image not found: " + target->string());
+        }
+      }
     }
     if (const json* params = find(j, "params")) {
       if (!params->is_object()) fail(path + ".params", "expected an object");

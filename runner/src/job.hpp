@@ -91,6 +91,13 @@ struct LightingSpec {
   std::uint32_t shadow_steps = 0;
 };
 
+// Opaque geometry that ends the rays: up to two planes and one box.
+struct SurfacesSpec {
+  std::vector<std::array<double, 4>> planes;  // normal (towards the free side) and offset
+  std::vector<std::array<Vec3, 2>> boxes;
+  bool empty() const { return planes.empty() && boxes.empty(); }
+};
+
 struct ImageJob {
   std::string name;
   Technique technique = Technique::kCompute;
@@ -101,6 +108,9 @@ struct ImageJob {
   VolumeSpec volume;
   RenderSpec render;
   LightingSpec lighting;
+  SurfacesSpec surfaces;
+  std::filesystem::path depth_image;       // view depth of opaque geometry, channel 0
+  std::filesystem::path background_image;  // colour behind the volume
   nlohmann::json params = nlohmann::json::object();
 };
 

@@ -141,8 +141,18 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   push.mode = static_cast<gpu::uint>(r.mode);
   push.width = image.width;
   push.height = image.height;
-  push.seed = r.seed;
+    push.seed = r.seed;
   push.shadow_steps = l.shadow_steps;
+  for (std::size_t i = 0; i < image.surfaces.planes.size(); ++i) {
+    const auto& p = image.surfaces.planes[i];
+    frame.planes[i] = to_vec4({p[0], p[1], p[2]}, p[3]);
+  }
+  if (!image.surfaces.boxes.empty()) {
+    frame.opaque_box_min = to_vec4(image.surfaces.boxes[0][0], 1);
+    frame.opaque_box_max = to_vec4(image.surfaces.boxes[0][1], 1);
+  }
+  request.depth_image = image.depth_image.string();
+  request.background_image = image.background_image.string();
 
   if (image.technique != Technique::kCompute) {
     // Far beyond the box and near enough for a camera next to a face; depth is not tested.
@@ -183,6 +193,20 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     auto volume = load_volume(texture);
     if (!volume) return input_error("textures." + name + ": " + volume.error().message);
     volumes.emplace(name, std::move(volume).value());
+  }
+    std::map<std::string, ImageRGBA> pictures;  // depth and background images, by path
+  for (std::size_t index = 0; index < job.images.size(); ++index) {
+    const ImageJob& image = job.images[index];
+    for (auto [key, path] : {std::pair{"depth_image", &image.depth_image},
+                             std::pair{"background_image", &image.background_image}}) {
+      if (path->empty() || pictures.contains(path->string())) continue;
+      auto picture = read_picture(*path, image.width, image.height);
+      if (!picture) {
+        return input_error("images[" + std::to_string(index) + "]." + key + ": " +
+                           picture.error().message);
+      }
+      pictures.emplace(path->string(), std::move(picture).value());
+    }
   }
   std::map<std::string, Permutation> permutations;
   for (std::size_t index = 0; index < job.images.size(); ++index) {
@@ -247,6 +271,9 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
   }
   for (const auto& [name, lut] : job.luts) {
     if (Status ok = engine.upload_lut(name, lut); !ok) return ok.error();
+  }
+    for (const auto& [name, picture] : pictures) {
+    if (Status ok = engine.upload_picture(name, picture); !ok) return ok.error();
   }
   for (const auto& [name, volume] : volumes) {
     if (Status ok = engine.upload_volume(name, volume); !ok) {

@@ -8,6 +8,9 @@
 //   VKVOL_COMPOSITING_CLASSIC    the talk's back-to-front loop c = s.a*s + (1 - s.a)*c
 //   VKVOL_FEATURE_OPACITY_CORRECTION  classic: rescale opacity to the actual step length
 //   VKVOL_CLASSIC_FP16           classic: round the accumulator to fp16 after every step (half4)
+//   VKVOL_FEATURE_SURFACES       rays end at analytic opaque planes and a box (frame.planes ...)
+//   VKVOL_FEATURE_DEPTH_IMAGE    rays end at the view depth of a depth image
+//   VKVOL_FEATURE_BACKGROUND_IMAGE  the volume composites over a per-pixel background image
 #ifndef VKVOL_MARCH_GLSL
 #define VKVOL_MARCH_GLSL
 
@@ -38,6 +41,15 @@
 #endif
 #ifndef VKVOL_CLASSIC_FP16
 #define VKVOL_CLASSIC_FP16 0
+#endif
+#ifndef VKVOL_FEATURE_SURFACES
+#define VKVOL_FEATURE_SURFACES 0
+#endif
+#ifndef VKVOL_FEATURE_DEPTH_IMAGE
+#define VKVOL_FEATURE_DEPTH_IMAGE 0
+#endif
+#ifndef VKVOL_FEATURE_BACKGROUND_IMAGE
+#define VKVOL_FEATURE_BACKGROUND_IMAGE 0
 #endif
 #if VKVOL_COMPOSITING_CLASSIC && VKVOL_FEATURE_EARLY_EXIT
 #error "the classic loop has no early exit"
@@ -91,6 +103,54 @@ vec3 vkvol_source(vec3 position, VolumeSample s, inout uint samples) {
   return source;
 }
 
+#if VKVOL_FEATURE_DEPTH_IMAGE
+layout(binding = VKVOL_BINDING_DEPTH) uniform sampler2D depth_image;
+#endif
+#if VKVOL_FEATURE_BACKGROUND_IMAGE
+layout(binding = VKVOL_BINDING_BACKGROUND) uniform sampler2D background_image;
+#endif
+
+// Distance along the ray to the first opaque surface in front of the eye (the talk's "integrating
+// volume effects with scene geometry"), or the largest float when nothing is in the way.
+float vkvol_surface_distance(Ray ray, uvec2 pixel) {
+  float t = 3.402823e38;
+#if VKVOL_FEATURE_SURFACES
+  for (int i = 0; i < 2; ++i) {
+    vec4 plane = frame.planes[i];
+    if (dot(plane.xyz, plane.xyz) == 0.0) continue;
+    float side = dot(plane.xyz, ray.origin) + plane.w;  // > 0 on the free side
+    float rate = dot(plane.xyz, ray.dir);
+    if (side <= 0.0) {
+      t = 0.0;  // the eye is inside the solid
+    } else if (rate < 0.0) {
+      t = min(t, side / -rate);
+    }
+  }
+  if (frame.opaque_box_min.w > 0.0) {
+    float t0, t1;
+    if (vkvol_intersect_box(ray.origin, ray.dir, frame.opaque_box_min.xyz,
+                            frame.opaque_box_max.xyz, t0, t1)) {
+      t = min(t, t0);
+    }
+  }
+#endif
+#if VKVOL_FEATURE_DEPTH_IMAGE
+  // The image holds view depth (along frame.forward), as a game's linear depth buffer does.
+  float depth = texelFetch(depth_image, ivec2(pixel), 0).r;
+  float cos_angle = dot(ray.dir, frame.forward.xyz);
+  if (depth > 0.0 && cos_angle > 0.0) t = min(t, depth / cos_angle);
+#endif
+  return t;
+}
+
+vec4 vkvol_background(uvec2 pixel) {
+#if VKVOL_FEATURE_BACKGROUND_IMAGE
+  return texelFetch(background_image, ivec2(pixel), 0);
+#else
+  return pc.background;
+#endif
+}
+
 #if VKVOL_CLASSIC_FP16
 vec4 vkvol_round_to_half(vec4 c) {
   return vec4(unpackHalf2x16(packHalf2x16(c.rg)), unpackHalf2x16(packHalf2x16(c.ba)));
@@ -105,6 +165,12 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   bool hit = vkvol_intersect_box(ray.origin, ray.dir, pc.bounds_min.xyz, pc.bounds_max.xyz,
                                  t_near, t_far) &&
              t_far > t_near;
+#if VKVOL_FEATURE_SURFACES || VKVOL_FEATURE_DEPTH_IMAGE
+  if (hit) {
+    t_far = min(t_far, vkvol_surface_distance(ray, pixel));
+    hit = t_far > t_near;
+  }
+#endif
   float span = hit ? t_far - t_near : 0.0;
 #if VKVOL_STEP_BY_LENGTH
   float dt = pc.bounds_max.w;
@@ -143,10 +209,15 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     c = vkvol_round_to_half(c);
 #endif
   }
+  vec4 background = vkvol_background(pixel);
   if (pc.mode == kModeAbsorption) {
-    return vec4((1.0 - c.a) * pc.background.rgb, c.a);
+    return vec4((1.0 - c.a) * background.rgb, c.a);
   }
+#if VKVOL_FEATURE_BACKGROUND_IMAGE
+  return vec4(c.rgb + (1.0 - c.a) * background.rgb, 1.0 - (1.0 - c.a) * (1.0 - background.a));
+#else
   return c;
+#endif
 #else
   Integrator state = vkvol_integrator_begin();
   for (uint k = 0u; k < count; ++k) {
@@ -167,10 +238,18 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     if (vkvol_opacity(state) >= pc.color.w) break;
 #endif
   }
+  vec4 background = vkvol_background(pixel);
+  float transmittance = vkvol_transmittance(state);
   if (pc.mode == kModeAbsorption) {
-    return vec4(vkvol_transmittance(state) * pc.background.rgb, vkvol_opacity(state));
+    return vec4(transmittance * background.rgb, vkvol_opacity(state));
   }
+#if VKVOL_FEATURE_BACKGROUND_IMAGE
+  // The premultiplied volume over the background.
+  return vec4(state.radiance + transmittance * background.rgb,
+              1.0 - transmittance * (1.0 - background.a));
+#else
   return vec4(state.radiance, vkvol_opacity(state));
+#endif
 #endif
 }
 

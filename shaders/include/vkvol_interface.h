@@ -37,12 +37,16 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // 3: storage buffer, samples taken, one uint per workgroup
 // 4: uniform buffer, Perlin's permutation as ivec4[64] (only modules with noise)
 // 5: sampler3D, a static volume (only the texture kind)
+// 6: sampler2D, per-pixel view depth of opaque geometry, channel 0 (VKVOL_FEATURE_DEPTH_IMAGE)
+// 7: sampler2D, per-pixel background colour (VKVOL_FEATURE_BACKGROUND_IMAGE)
 #define VKVOL_BINDING_OUTPUT 0
 #define VKVOL_BINDING_CAMERA 1
 #define VKVOL_BINDING_LUT 2
 #define VKVOL_BINDING_STATS 3
 #define VKVOL_BINDING_NOISE 4
 #define VKVOL_BINDING_VOLUME 5
+#define VKVOL_BINDING_DEPTH 6
+#define VKVOL_BINDING_BACKGROUND 7
 
 #define VKVOL_WORKGROUP_SIZE 8
 
@@ -83,6 +87,11 @@ struct FrameUniform {
   // World to Vulkan clip space for the raster techniques (y down, depth in [0, 1]), built from
   // the same basis, so a fragment's pixel-centre ray is the compute marcher's ray.
   mat4 view_projection;
+  // Opaque geometry that ends the rays (VKVOL_FEATURE_SURFACES): planes dot(xyz, p) + w = 0
+  // with xyz a unit normal towards the free side (all zero: no plane), and one box (w > 0: used).
+  vec4 planes[2];
+  vec4 opaque_box_min;
+  vec4 opaque_box_max;
 };
 
 #ifdef __cplusplus

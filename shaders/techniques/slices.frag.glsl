@@ -20,6 +20,16 @@ layout(binding = VKVOL_BINDING_STATS) buffer StatsBlock {
 
 void main() {
   vec3 dir = normalize(world_position - frame.eye.xyz);
+#if VKVOL_FEATURE_SURFACES || VKVOL_FEATURE_DEPTH_IMAGE
+  // Behind opaque geometry: this slice's fragment is hidden.
+  if (distance(world_position, frame.eye.xyz) >
+      vkvol_surface_distance(Ray(frame.eye.xyz, dir), uvec2(gl_FragCoord.xy))) {
+    discard;
+  }
+#endif
+#if VKVOL_FEATURE_BACKGROUND_IMAGE
+#error "the slices technique composites in the framebuffer: no background image"
+#endif
   float spacing = pc.bounds_max.w;  // the slice spacing, set by the host
   float segment = spacing / max(dot(dir, frame.forward.xyz), 1e-6);
   uint samples = 1u;

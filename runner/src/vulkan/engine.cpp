@@ -210,27 +210,7 @@ class VulkanEngine final : public Engine {
           make_image(vk::ImageType::e1D, vk::ImageViewType::e1D, kLutFormat, width, 1,
                      vk::ImageUsageFlagBits::eSampled | vk::ImageUsageFlagBits::eTransferDst,
                      "vkvol.lut." + name);
-      HostBuffer staging = make_host_buffer(lut.size_bytes(), vk::BufferUsageFlagBits::eTransferSrc,
-                                            "vkvol.lut_staging");
-      std::memcpy(staging.mapped, lut.data(), lut.size_bytes());
-      flush(staging);
-
-      auto& cmd = command_buffer_;
-      cmd.reset();
-      cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
-      image_barrier(*texture.image, vk::ImageLayout::eUndefined,
-                    vk::ImageLayout::eTransferDstOptimal, {}, vk::AccessFlagBits::eTransferWrite,
-                    vk::PipelineStageFlagBits::eTopOfPipe, vk::PipelineStageFlagBits::eTransfer);
-      vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
-                                 {width, 1, 1});
-      cmd.copyBufferToImage(*staging.buffer, *texture.image, vk::ImageLayout::eTransferDstOptimal,
-                            region);
-      image_barrier(*texture.image, vk::ImageLayout::eTransferDstOptimal,
-                    vk::ImageLayout::eShaderReadOnlyOptimal, vk::AccessFlagBits::eTransferWrite,
-                    vk::AccessFlagBits::eShaderRead, vk::PipelineStageFlagBits::eTransfer,
-                    vk::PipelineStageFlagBits::eComputeShader);
-      cmd.end();
-      submit_and_wait();
+      upload_image(std::as_bytes(lut), texture, {width, 1, 1});
       luts_.insert_or_assign(name, std::move(texture));
       return ok_status();
     } catch (const std::exception& e) {
@@ -258,30 +238,26 @@ class VulkanEngine final : public Engine {
           make_image(vk::ImageType::e3D, vk::ImageViewType::e3D, format, d[0], d[1],
                      vk::ImageUsageFlagBits::eSampled | vk::ImageUsageFlagBits::eTransferDst,
                      "vkvol.volume." + name, d[2]);
-      HostBuffer staging = make_host_buffer(
-          volume.voxels.size(), vk::BufferUsageFlagBits::eTransferSrc, "vkvol.volume_staging");
-      std::memcpy(staging.mapped, volume.voxels.data(), volume.voxels.size());
-      flush(staging);
-      auto& cmd = command_buffer_;
-      cmd.reset();
-      cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
-      image_barrier(*texture.image, vk::ImageLayout::eUndefined,
-                    vk::ImageLayout::eTransferDstOptimal, {}, vk::AccessFlagBits::eTransferWrite,
-                    vk::PipelineStageFlagBits::eTopOfPipe, vk::PipelineStageFlagBits::eTransfer);
-      vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
-                                 {d[0], d[1], d[2]});
-      cmd.copyBufferToImage(*staging.buffer, *texture.image, vk::ImageLayout::eTransferDstOptimal,
-                            region);
-      image_barrier(*texture.image, vk::ImageLayout::eTransferDstOptimal,
-                    vk::ImageLayout::eShaderReadOnlyOptimal, vk::AccessFlagBits::eTransferWrite,
-                    vk::AccessFlagBits::eShaderRead, vk::PipelineStageFlagBits::eTransfer,
-                    vk::PipelineStageFlagBits::eComputeShader);
-      cmd.end();
-      submit_and_wait();
+      upload_image(volume.voxels, texture, {d[0], d[1], d[2]});
       volumes_.insert_or_assign(name, std::move(texture));
       return ok_status();
     } catch (const std::exception& e) {
       return vulkan_error(std::string("cannot upload: ") + e.what());
+    }
+  }
+
+    Status upload_picture(const std::string& name, const ImageRGBA& picture) override {
+    try {
+      DeviceImage texture = make_image(
+          vk::ImageType::e2D, vk::ImageViewType::e2D, kLutFormat, picture.width, picture.height,
+          vk::ImageUsageFlagBits::eSampled | vk::ImageUsageFlagBits::eTransferDst,
+          "vkvol.picture");
+      upload_image(std::as_bytes(std::span(picture.pixels)), texture,
+                   {picture.width, picture.height, 1});
+      pictures_.insert_or_assign(name, std::move(texture));
+      return ok_status();
+    } catch (const std::exception& e) {
+      return vulkan_error(name + ": cannot upload: " + e.what());
     }
   }
 
@@ -316,7 +292,21 @@ class VulkanEngine final : public Engine {
       prepare_targets(request.width, request.height, groups_x * groups_y);
       std::memcpy(frame_.mapped, &request.frame, sizeof request.frame);
       flush(frame_);
-      write_descriptors(p, lut, volume);
+            const DeviceImage* depth = nullptr;
+      const DeviceImage* background = nullptr;
+      for (auto [binding, name, target] :
+           {std::tuple{VKVOL_BINDING_DEPTH, &request.depth_image, &depth},
+            std::tuple{VKVOL_BINDING_BACKGROUND, &request.background_image, &background}}) {
+        if (!p.uses(binding)) continue;
+        auto it = pictures_.find(*name);
+        if (it == pictures_.end()) {
+          return input_error(p.name + " reads a " +
+                             (binding == VKVOL_BINDING_DEPTH ? "depth" : "background") +
+                             " image, but the image names none");
+        }
+        *target = &it->second;
+      }
+      write_descriptors(p, lut, volume, depth, background);
       if (p.technique == Technique::kCompute) {
         record_dispatch(p, request, groups_x, groups_y);
       } else {
@@ -426,7 +416,8 @@ class VulkanEngine final : public Engine {
     }
   }
 
-  void write_descriptors(ComputePipeline& p, const DeviceImage* lut, const DeviceImage* volume) {
+    void write_descriptors(ComputePipeline& p, const DeviceImage* lut, const DeviceImage* volume,
+                         const DeviceImage* depth, const DeviceImage* background) {
     vk::DescriptorImageInfo output_info({}, *output_->view, vk::ImageLayout::eGeneral);
     vk::DescriptorBufferInfo frame_info(*frame_.buffer, 0, sizeof(gpu::FrameUniform));
     vk::DescriptorBufferInfo stats_info(*stats_->buffer, 0, VK_WHOLE_SIZE);
@@ -438,6 +429,14 @@ class VulkanEngine final : public Engine {
     std::optional<vk::DescriptorImageInfo> volume_info;
     if (volume != nullptr) {
       volume_info.emplace(*linear_sampler_, *volume->view, vk::ImageLayout::eShaderReadOnlyOptimal);
+    }
+        std::optional<vk::DescriptorImageInfo> depth_info, background_info;
+    if (depth != nullptr) {
+      depth_info.emplace(*linear_sampler_, *depth->view, vk::ImageLayout::eShaderReadOnlyOptimal);
+    }
+    if (background != nullptr) {
+      background_info.emplace(*linear_sampler_, *background->view,
+                              vk::ImageLayout::eShaderReadOnlyOptimal);
     }
     std::vector<vk::WriteDescriptorSet> writes;
     for (const BindingInfo& b : p.bindings) {
@@ -454,6 +453,12 @@ class VulkanEngine final : public Engine {
           break;
         case VKVOL_BINDING_STATS:
           write.setPBufferInfo(&stats_info);
+          break;
+                case VKVOL_BINDING_DEPTH:
+          write.setPImageInfo(&*depth_info);
+          break;
+        case VKVOL_BINDING_BACKGROUND:
+          write.setPImageInfo(&*background_info);
           break;
         case VKVOL_BINDING_VOLUME:
           write.setPImageInfo(&*volume_info);
@@ -646,6 +651,31 @@ class VulkanEngine final : public Engine {
     cmd.end();
   }
 
+    // Copies bytes into a sampled image through a staging buffer and waits for the copy, leaving
+  // the image ready to be read by the compute, vertex and fragment stages.
+  void upload_image(std::span<const std::byte> bytes, DeviceImage& texture, vk::Extent3D extent) {
+    HostBuffer staging =
+        make_host_buffer(bytes.size(), vk::BufferUsageFlagBits::eTransferSrc, "vkvol.staging");
+    std::memcpy(staging.mapped, bytes.data(), bytes.size());
+    flush(staging);
+    using Stage = vk::PipelineStageFlagBits;
+    auto& cmd = command_buffer_;
+    cmd.reset();
+    cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+    image_barrier(*texture.image, vk::ImageLayout::eUndefined, vk::ImageLayout::eTransferDstOptimal,
+                  {}, vk::AccessFlagBits::eTransferWrite, Stage::eTopOfPipe, Stage::eTransfer);
+    vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
+                               extent);
+    cmd.copyBufferToImage(*staging.buffer, *texture.image, vk::ImageLayout::eTransferDstOptimal,
+                          region);
+    image_barrier(*texture.image, vk::ImageLayout::eTransferDstOptimal,
+                  vk::ImageLayout::eShaderReadOnlyOptimal, vk::AccessFlagBits::eTransferWrite,
+                  vk::AccessFlagBits::eShaderRead, Stage::eTransfer,
+                  Stage::eComputeShader | Stage::eVertexShader | Stage::eFragmentShader);
+    cmd.end();
+    submit_and_wait();
+  }
+
   void submit_and_wait() {
     vk::CommandBuffer cmd = *command_buffer_;
     ctx_->queue.submit(vk::SubmitInfo({}, {}, cmd), *fence_);
@@ -695,7 +725,8 @@ class VulkanEngine final : public Engine {
   std::optional<HostBuffer> vertices_;
   vk::raii::Framebuffer framebuffer_{nullptr};
   std::map<std::string, DeviceImage> luts_;
-  std::map<std::string, DeviceImage> volumes_;
+    std::map<std::string, DeviceImage> volumes_;
+  std::map<std::string, DeviceImage> pictures_;
   std::vector<ComputePipeline> pipelines_;
 };
 

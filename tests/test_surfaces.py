@@ -1,0 +1,135 @@
+"""Volumes meet opaque geometry: analytic planes and boxes, or a depth image, end each ray at
+the surface, and the volume composites over a background image (the talk's future work)."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import OpenEXR
+import pytest
+from test_techniques import BOX_MAX, BOX_MIN, DENSITY, FOV_Y_DEG, H, W, image, render
+
+EYE = np.array([2.6, 1.4, 3.3])
+TARGET = np.array([0.05, 0.1, -0.1])
+
+
+def rays() -> npt.NDArray[np.float64]:
+    forward = (TARGET - EYE) / np.linalg.norm(TARGET - EYE)
+    right = np.cross(forward, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    t = np.tan(np.radians(FOV_Y_DEG) / 2)
+    i, j = np.meshgrid(np.arange(W), np.arange(H))
+    d = forward + ((2 * (i + 0.5) / W - 1) * t * W / H)[..., None] * right
+    d = d + ((1 - 2 * (j + 0.5) / H) * t)[..., None] * up
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def box_interval(
+    d: npt.NDArray[np.float64], lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    with np.errstate(divide="ignore"):
+        t0, t1 = (lo - EYE) / d, (hi - EYE) / d
+    return np.maximum(np.minimum(t0, t1).max(-1), 0.0), np.maximum(t0, t1).min(-1)
+
+
+def truncated_transmittance(t_surface: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    t_near, t_far = box_interval(rays(), BOX_MIN, BOX_MAX)
+    return np.exp(-DENSITY * np.maximum(np.minimum(t_far, t_surface) - t_near, 0.0))
+
+
+def plane_distance(normal: npt.NDArray[np.float64], offset: float) -> npt.NDArray[np.float64]:
+    d = rays()
+    side = normal @ EYE + offset
+    rate = d @ normal
+    with np.errstate(divide="ignore"):
+        return np.where(rate < 0, side / -rate, np.inf)
+
+
+@pytest.mark.parametrize("technique", ["compute", "fragment", "slices"])
+def test_a_plane_cutting_the_box_gives_the_truncated_integral(
+    runner, tmp_path, technique: str
+) -> None:
+    normal = np.array([0.2, 1.0, -0.1])
+    normal /= np.linalg.norm(normal)
+    offset = 0.1  # the floor n.p + 0.1 = 0 cuts the box below its middle
+    steps = 2048 if technique == "slices" else 64
+    spec = image(
+        "cut",
+        technique,
+        EYE.tolist(),
+        surfaces={"planes": [[*normal, offset]]},
+        render={"steps": steps},
+    )
+    spec["shader"]["defines"]["VKVOL_FEATURE_SURFACES"] = "1"
+    pixels, _ = render(runner, tmp_path, [spec])
+    expected = truncated_transmittance(plane_distance(normal, offset))
+    full = truncated_transmittance(np.full((H, W), np.inf))
+    assert (np.abs(expected - full) > 0.05).sum() > 200  # the plane cuts many rays
+    got = pixels["cut"][..., 0]
+    if technique == "slices":
+        # The slices end where a slice falls behind the surface: within a spacing of the cut.
+        assert np.mean(np.abs(got - expected)) < 2e-3
+    else:
+        assert np.max(np.abs(got - expected) / expected) < 1e-5
+
+
+def test_an_opaque_box_and_a_depth_image_end_the_rays(runner, tmp_path) -> None:
+    blocker_lo, blocker_hi = np.array([-0.3, -0.2, -0.2]), np.array([0.3, 0.4, 0.3])
+    boxed = image(
+        "boxed",
+        "compute",
+        EYE.tolist(),
+        surfaces={"boxes": [[blocker_lo.tolist(), blocker_hi.tolist()]]},
+    )
+    boxed["shader"]["defines"]["VKVOL_FEATURE_SURFACES"] = "1"
+    # The same cut as a depth image: view depth (along the view direction) of the plane y = 0.
+    d = rays()
+    forward = (TARGET - EYE) / np.linalg.norm(TARGET - EYE)
+    plane_t = plane_distance(np.array([0.0, 1.0, 0.0]), 0.0)
+    depth = np.where(np.isfinite(plane_t), plane_t * (d @ forward), 0.0).astype(np.float32)
+    depth_path = tmp_path / "depth.exr"
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with OpenEXR.File(header, {"Z": depth}) as exr:
+        exr.write(str(depth_path))
+    depthed = image("depthed", "compute", EYE.tolist(), depth_image=str(depth_path))
+    depthed["shader"]["defines"]["VKVOL_FEATURE_DEPTH_IMAGE"] = "1"
+    pixels, _ = render(runner, tmp_path, [boxed, depthed])
+
+    blocker_near, blocker_far = box_interval(d, blocker_lo, blocker_hi)
+    blocked = np.where(blocker_far >= blocker_near, blocker_near, np.inf)
+    expected = truncated_transmittance(blocked)
+    assert np.max(np.abs(pixels["boxed"][..., 0] - expected) / expected) < 1e-5
+    assert (np.isfinite(blocked) & (expected > truncated_transmittance(np.inf + blocked))).any()
+
+    expected = truncated_transmittance(plane_t)
+    assert np.max(np.abs(pixels["depthed"][..., 0] - expected) / expected) < 1e-4
+
+
+def test_the_volume_composites_over_a_background_image(runner, tmp_path) -> None:
+    rng = np.random.default_rng(7)
+    background = rng.uniform(0.0, 1.0, size=(H, W, 4)).astype(np.float32)
+    background[..., 3] = 1.0
+    path = tmp_path / "background.exr"
+    channels = {"RGBA": background}
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with OpenEXR.File(header, channels) as exr:
+        exr.write(str(path))
+    layer = image("layer", "compute", EYE.tolist(), render={"mode": "emission-absorption"})
+    layer["volume"]["color"] = [0.9, 0.5, 0.2]
+    over = image(
+        "over",
+        "compute",
+        EYE.tolist(),
+        render={"mode": "emission-absorption"},
+        background_image=str(path),
+    )
+    over["volume"]["color"] = [0.9, 0.5, 0.2]
+    over["shader"]["defines"]["VKVOL_FEATURE_BACKGROUND_IMAGE"] = "1"
+    pixels, _ = render(runner, tmp_path, [layer, over])
+    volume, composite = pixels["layer"], pixels["over"]
+    transmittance = 1.0 - volume[..., 3:4]
+    assert np.allclose(
+        composite[..., :3], volume[..., :3] + transmittance * background[..., :3], atol=2e-6
+    )
+    assert np.allclose(composite[..., 3], 1.0)
