@@ -10,6 +10,8 @@ file(MAKE_DIRECTORY ${VKVOL_SHADER_OUT})
 set(permutations
     "march.homogeneous_box|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=1"
     "march.fireball|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2"
+    "march.flame|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=5"
+    "march.explosion|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=6"
     "march.texture|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4"
     "march.texture.ramp|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_TEXTURE_RAMP=1"
     "march.fireball.all_features|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2,VKVOL_STEP_BY_LENGTH=1,VKVOL_FEATURE_JITTER=1,VKVOL_FEATURE_EARLY_EXIT=1,VKVOL_FEATURE_LIGHTING=1,VKVOL_FEATURE_SHADOWS=1"

@@ -1,9 +1,14 @@
-"""The `vkvol` command line: `vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...]`."""
+"""The `vkvol` command line.
+
+vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...] [--validation] [--device SEL]
+vkvol bake SCENE.toml --out DIR [--set KEY=VALUE ...] [--noise [--noise-cells N]]
+"""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import signal
 import sys
 import threading
@@ -13,9 +18,11 @@ from types import FrameType
 from typing import Any, TextIO
 
 from . import __version__
+from .bake import NOISE_CELLS, Asset, BakeError, bake_scene
 from .job import build_job, write_job
 from .runner import RunnerError, RunnerNotFoundError, images_in, run_render
 from .scene import SceneError, load_scene
+from .volume_files import VolumeFileError
 
 __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
 
@@ -49,6 +56,33 @@ def build_parser() -> argparse.ArgumentParser:
         "--validation", action="store_true", help="enable the Vulkan validation layers"
     )
     render.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
+
+    bake = commands.add_parser(
+        "bake",
+        help="precompute a scene's assets (ramps, volume gradients, max grids, noise)",
+        description="Bake SCENE.toml's assets into DIR, each named by the hash of its inputs "
+        "(an asset already there is not recomputed), and list them in DIR/bake.json.",
+    )
+    bake.add_argument("scene", type=Path, metavar="SCENE.toml")
+    bake.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    bake.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scene value (VALUE is TOML; repeatable)",
+    )
+    bake.add_argument(
+        "--noise", action="store_true", help="also bake a tileable 64^3 Improved Noise texture"
+    )
+    bake.add_argument(
+        "--noise-cells",
+        type=int,
+        metavar="N",
+        help=f"with --noise: lattice cells across the texture, its period, a divisor of 256 "
+        f"(default {NOISE_CELLS})",
+    )
     return parser
 
 
@@ -79,10 +113,13 @@ def _report(manifest: dict[str, Any], manifest_path: Path, out_dir: Path, stream
 def _render(args: argparse.Namespace) -> int:
     try:
         scene = load_scene(args.scene, args.overrides)
-        job = build_job(scene, args.scene.stem)
+        job = build_job(scene, args.scene.stem, origin=str(args.scene))
     except SceneError as error:
         _error(str(error), sys.stderr)
         return EXIT_SCENE
+    except RunnerNotFoundError as error:
+        _error(str(error), sys.stderr)
+        return EXIT_ENVIRONMENT
     try:
         job_path = write_job(job, args.out)
     except OSError as error:
@@ -104,6 +141,50 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bake(args: argparse.Namespace) -> int:
+    if args.noise_cells is not None and not args.noise:
+        _error("--noise-cells is only for --noise", sys.stderr)
+        return EXIT_SCENE
+    try:
+        scene = load_scene(args.scene, args.overrides)
+    except SceneError as error:
+        _error(str(error), sys.stderr)
+        return EXIT_SCENE
+
+    def report(asset: Asset) -> None:
+        state = "cached" if asset.cached else "baked "
+        print(f"vkvol: {state} {asset.kind:<8} {args.out / asset.file}", file=sys.stdout)
+
+    try:
+        result = bake_scene(
+            scene,
+            args.out,
+            scene_path=args.scene,
+            overrides=args.overrides,
+            noise=args.noise,
+            noise_cells=NOISE_CELLS if args.noise_cells is None else args.noise_cells,
+            report=report,
+        )
+    except BakeError as error:
+        _error(f"{args.scene}: {error}", sys.stderr)
+        return EXIT_SCENE
+    except VolumeFileError as error:
+        volume_file = json.dumps(str(getattr(scene.volume, "file", "")))
+        _error(f"{args.scene}: volume.file = {volume_file}: {error}", sys.stderr)
+        return EXIT_SCENE
+    except RunnerNotFoundError as error:
+        _error(f"{args.scene}: volume.file: reading it needs the runner: {error}", sys.stderr)
+        return EXIT_ENVIRONMENT
+    except OSError as error:
+        _error(f"cannot bake into {args.out}: {error}", sys.stderr)
+        return EXIT_ENVIRONMENT
+    if not result.assets:
+        print(f"vkvol: {args.scene} has no assets to bake (a {scene.volume.kind} volume)")
+    state = "written" if result.manifest_written else "unchanged"
+    print(f"  bake.json: {result.manifest_path} ({state})", file=sys.stdout)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -114,6 +195,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     with _exit_on_sigterm():
         if args.command == "render":
             return _render(args)
+        if args.command == "bake":
+            return _bake(args)
     parser.error(f"unknown command {args.command}")  # pragma: no cover - argparse checks
     return 2  # pragma: no cover
 

@@ -11,22 +11,37 @@ from pathlib import Path
 from typing import Any
 
 from .lut import bake_gradient
-from .scene import Fireball, HomogeneousBox, Scene, SceneError, UserVolume
+from .paths import repo_root
+from .runner import RunnerNotFoundError
+from .scene import Fireball, HomogeneousBox, Scene, SceneError, TextureVolume, UserVolume
+from .volume_files import VolumeFileError, volume_info, world_bounds
 
 __all__ = [
     "JOB_VERSION",
+    "TEXTURE_NAME",
+    "TEXTURE_RAMP_LUT",
     "USER_VOLUME_INCLUDE",
     "VOLUME_KIND_DEFINES",
     "build_job",
     "repo_root",
     "shader_defines",
+    "texture_bounds",
     "write_job",
 ]
 
 JOB_VERSION = 1
 
 # The value of VKVOL_VOLUME_KIND that selects the volume function in march.comp.glsl.
-VOLUME_KIND_DEFINES: dict[str, str] = {"homogeneous-box": "1", "fireball": "2", "user": "3"}
+VOLUME_KIND_DEFINES: dict[str, str] = {
+    "homogeneous-box": "1",
+    "fireball": "2",
+    "user": "3",
+    "texture": "4",
+}
+
+# The `textures` entry of a texture volume and the `luts` entry of its transfer function.
+TEXTURE_NAME = "volume"
+TEXTURE_RAMP_LUT = "ramp"
 
 # The name the marcher includes a user volume function by (`shader.include_map`).
 USER_VOLUME_INCLUDE = "vkvol_user_volume.glsl"
@@ -34,22 +49,43 @@ USER_VOLUME_INCLUDE = "vkvol_user_volume.glsl"
 _IMAGE_NAME = re.compile(r"[A-Za-z0-9._-]+")
 
 
-def repo_root() -> Path:
-    """The vkvol checkout (shaders, build): `$VKVOL_ROOT`, else the folder above `pipeline/`."""
-    override = os.environ.get("VKVOL_ROOT")
-    if override:
-        return Path(override).resolve()
-    return Path(__file__).resolve().parents[2]
+def texture_bounds(
+    volume: TextureVolume, origin: str | None = None, runner: Path | None = None
+) -> list[list[float]]:
+    """A texture volume's bounds: its own, else (an OpenVDB file) the file's world bounds, which
+    `vkvol-runner volume-info` reads. A file the runner cannot read is a SceneError naming
+    volume.file (and `origin`, the scene file, when given)."""
+    if volume.bounds is not None:
+        return [list(corner) for corner in volume.bounds]
+    prefix = f"{origin}: " if origin else ""
+    where = f"volume.file = {json.dumps(str(volume.file))}"
+    try:
+        bounds = world_bounds(volume_info(volume.file, runner=runner))
+    except VolumeFileError as error:
+        raise SceneError([f"{prefix}{where}: cannot read its world bounds: {error}"]) from None
+    except RunnerNotFoundError as error:
+        raise RunnerNotFoundError(
+            f"{prefix}{where}: its world bounds (volume.bounds is not set) need the runner: {error}"
+        ) from None
+    if bounds is None:  # pragma: no cover - the schema asks .raw and TIFF files for bounds
+        raise SceneError([f"{prefix}{where}: has no world bounds; set volume.bounds"])
+    return bounds
 
 
-def _volume(scene: Scene) -> dict[str, Any]:
+def _volume(scene: Scene, bounds: list[list[float]]) -> dict[str, Any]:
     volume = scene.volume
     mapped: dict[str, Any] = {
-        "bounds_min": list(volume.bounds[0]),
-        "bounds_max": list(volume.bounds[1]),
+        "bounds_min": list(bounds[0]),
+        "bounds_max": list(bounds[1]),
         "density": volume.density,
     }
-    if isinstance(volume, HomogeneousBox):
+    if isinstance(volume, TextureVolume):
+        mapped["texture"] = TEXTURE_NAME
+        if volume.ramp is not None:
+            mapped["lut"] = TEXTURE_RAMP_LUT
+        else:
+            mapped["color"] = volume.emission
+    elif isinstance(volume, HomogeneousBox):
         mapped["color"] = list(volume.color)
     elif isinstance(volume, UserVolume):
         mapped["params"] = list(volume.params)
@@ -74,6 +110,8 @@ def shader_defines(scene: Scene) -> dict[str, str]:
     that is off has no define at all, so that a scene compiles only the features it uses."""
     render, lighting = scene.render, scene.lighting
     defines = {"VKVOL_VOLUME_KIND": VOLUME_KIND_DEFINES[scene.volume.kind]}
+    if isinstance(scene.volume, TextureVolume) and scene.volume.ramp is not None:
+        defines["VKVOL_TEXTURE_RAMP"] = "1"
     if render.step_mode == "length":
         defines["VKVOL_STEP_BY_LENGTH"] = "1"
     if render.jitter:
@@ -134,8 +172,28 @@ def _lighting(scene: Scene) -> dict[str, Any] | None:
     }
 
 
-def build_job(scene: Scene, name: str, root: Path | None = None) -> dict[str, Any]:
-    """The job for one scene rendered as one image called `name` (the scene file's stem)."""
+def _texture(volume: TextureVolume) -> dict[str, Any]:
+    texture: dict[str, Any] = {"path": str(volume.file)}
+    if volume.dims is not None:
+        texture["dims"] = list(volume.dims)
+    if volume.type is not None:
+        texture["type"] = volume.type
+    return texture
+
+
+def build_job(
+    scene: Scene,
+    name: str,
+    root: Path | None = None,
+    *,
+    origin: str | None = None,
+    runner: Path | None = None,
+) -> dict[str, Any]:
+    """The job for one scene rendered as one image called `name` (the scene file's stem).
+
+    A texture volume from an OpenVDB file without `bounds` asks `runner` (default: the one
+    `find_runner` finds) for the file's world bounds; errors name `origin` when given.
+    """
     if not _IMAGE_NAME.fullmatch(name):
         raise SceneError(
             [
@@ -144,6 +202,11 @@ def build_job(scene: Scene, name: str, root: Path | None = None) -> dict[str, An
             ]
         )
     root = repo_root() if root is None else root
+    volume = scene.volume
+    if isinstance(volume, TextureVolume):
+        bounds = texture_bounds(volume, origin, runner)
+    else:
+        bounds = volume.bounds
     image: dict[str, Any] = {
         "name": name,
         "shader": _shader(scene, root),
@@ -155,7 +218,7 @@ def build_job(scene: Scene, name: str, root: Path | None = None) -> dict[str, An
             "up": list(scene.camera.up),
             "fov_y_deg": scene.camera.fov_y_deg,
         },
-        "volume": _volume(scene),
+        "volume": _volume(scene, bounds),
         "render": _render(scene),
     }
     lighting = _lighting(scene)
@@ -163,8 +226,12 @@ def build_job(scene: Scene, name: str, root: Path | None = None) -> dict[str, An
         image["lighting"] = lighting
     image["params"] = scene.model_dump(mode="json", exclude_none=True)
     job: dict[str, Any] = {"version": JOB_VERSION}
-    if isinstance(scene.volume, Fireball):
-        job["luts"] = {"gradient": bake_gradient(scene.volume.gradient).tolist()}
+    if isinstance(volume, Fireball):
+        job["luts"] = {"gradient": bake_gradient(volume.gradient).tolist()}
+    elif isinstance(volume, TextureVolume):
+        if volume.ramp is not None:
+            job["luts"] = {TEXTURE_RAMP_LUT: bake_gradient(volume.ramp).tolist()}
+        job["textures"] = {TEXTURE_NAME: _texture(volume)}
     job["images"] = [image]
     return job
 

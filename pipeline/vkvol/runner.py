@@ -21,7 +21,7 @@ from rich.progress import (
     TimeElapsedColumn,
 )
 
-from .job import repo_root
+from .paths import repo_root
 
 __all__ = [
     "RenderResult",

@@ -3,8 +3,8 @@
 A scene has the tables `[camera]`, `[image]`, `[volume]` (a union on `kind`), `[render]` and an
 optional `[lighting]`. Every model forbids unknown keys and is strict (no "3" for 3, no true for
 1.0), so that a typo or a wrong type is an error that names the dotted key, never a silently
-ignored value. A user volume's `source` is resolved against the scene file's folder and must exist;
-the validated scene holds its absolute path.
+ignored value. A user volume's `source` and a texture volume's `file` are resolved against the
+scene file's folder and must exist; the validated scene holds their absolute paths.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from pydantic_core import PydanticCustomError
 
 __all__ = [
     "DEFAULT_FIRE_GRADIENT",
+    "VOLUME_FILE_SUFFIXES",
     "VOLUME_KINDS",
     "Camera",
     "Fireball",
@@ -41,6 +42,7 @@ __all__ = [
     "Render",
     "Scene",
     "SceneError",
+    "TextureVolume",
     "UserVolume",
     "apply_overrides",
     "load_scene",
@@ -126,6 +128,26 @@ def _resolve_source(value: Any, info: ValidationInfo) -> Path:
 
 
 SourceFile = Annotated[Path, BeforeValidator(_resolve_source)]
+
+# The volume files the runner reads (docs/job-format.md, `textures.NAME`); like the runner, the
+# suffix's case does not matter.
+VOLUME_FILE_SUFFIXES: tuple[str, ...] = (".vdb", ".tif", ".tiff", ".raw")
+
+
+def _suffix(path: Path) -> str:
+    return path.suffix.lower()
+
+
+def _resolve_volume_file(value: Any, info: ValidationInfo) -> Path:
+    if isinstance(value, str | Path) and _suffix(Path(value)) not in VOLUME_FILE_SUFFIXES:
+        raise PydanticCustomError("volume_file", "must be a .vdb, .tif, .tiff or .raw file")
+    return _resolve_source(value, info)
+
+
+VolumeFile = Annotated[Path, BeforeValidator(_resolve_volume_file)]
+VoxelDims = Annotated[
+    list[Annotated[int, Field(ge=1, le=16384)]], Field(min_length=3, max_length=3)
+]
 
 
 def _check_bounds(bounds: list[list[float]]) -> list[list[float]]:
@@ -253,8 +275,70 @@ class UserVolume(_Table):
     color: Vec3 = [1.0, 1.0, 1.0]
 
 
-Volume = Annotated[HomogeneousBox | Fireball | UserVolume, Field(discriminator="kind")]
-VOLUME_KINDS: tuple[str, ...] = ("homogeneous-box", "fireball", "user")
+def _required_for(what: str) -> PydanticCustomError:
+    return PydanticCustomError("required_for", "missing (required for {what})", {"what": what})
+
+
+class TextureVolume(_Table):
+    """A static volume in a file (the talk's "Ray Marching Static 3D Texture"): extinction is
+    `density` times the voxel value, the colour is `color`, or with a `ramp` (a transfer function
+    indexed by the voxel value) the ramp's colour, its alpha scaling the extinction.
+
+    `.raw` files need `dims` and `type`; `.raw` and TIFF files need `bounds`; an OpenVDB file's
+    bounds default to its world bounds, which the job asks the runner for."""
+
+    kind: Literal["texture"]
+    file: VolumeFile
+    # Declared after `file`: the validators of the keys that depend on it read it from
+    # `info.data`, and run on the defaults too, so that a missing key is named.
+    dims: VoxelDims | None = Field(default=None, validate_default=True)
+    type: Literal["u8", "u16", "f32"] | None = Field(default=None, validate_default=True)
+    bounds: Bounds | None = Field(default=None, validate_default=True)
+    density: Annotated[float, Field(ge=0.0)]
+    ramp: Gradient | None = None
+    color: Colour | None = None  # [1, 1, 1] when there is no ramp
+
+    @field_validator("dims", "type")
+    @classmethod
+    def _raw_only(cls, value: Any, info: ValidationInfo) -> Any:
+        file = info.data.get("file")
+        if file is None:  # the file itself was wrong: that is the error to report
+            return value
+        if _suffix(file) == ".raw" and value is None:
+            raise _required_for("a .raw file")
+        if _suffix(file) != ".raw" and value is not None:
+            raise PydanticCustomError(
+                "raw_only",
+                "only for a .raw file (a {suffix} file has its own)",
+                {"suffix": _suffix(file)},
+            )
+        return value
+
+    @field_validator("bounds")
+    @classmethod
+    def _bounds_unless_vdb(cls, value: Any, info: ValidationInfo) -> Any:
+        file = info.data.get("file")
+        if file is not None and _suffix(file) != ".vdb" and value is None:
+            raise _required_for(f"a {_suffix(file)} file, which has no world bounds")
+        return value
+
+    @field_validator("color")
+    @classmethod
+    def _color_without_ramp(cls, value: Any, info: ValidationInfo) -> Any:
+        if value is not None and info.data.get("ramp") is not None:
+            raise PydanticCustomError("conflict", "not with volume.ramp, which gives the colour")
+        return value
+
+    @property
+    def emission(self) -> list[float]:
+        """The emitted colour without a ramp."""
+        return list(self.color) if self.color is not None else [1.0, 1.0, 1.0]
+
+
+Volume = Annotated[
+    HomogeneousBox | Fireball | UserVolume | TextureVolume, Field(discriminator="kind")
+]
+VOLUME_KINDS: tuple[str, ...] = ("homogeneous-box", "fireball", "user", "texture")
 
 _ONLY_CLASSIC = 'only with compositing = "classic"'
 
@@ -407,6 +491,8 @@ def _describe(error: Mapping[str, Any]) -> tuple[str, bool]:
     }
     if kind in simple:
         return simple[kind], kind not in ("extra_forbidden", "missing")
+    if kind == "required_for":
+        return str(error["msg"]), False
     comparisons = {
         "greater_than_equal": (">=", "ge"),
         "greater_than": (">", "gt"),

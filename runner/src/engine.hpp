@@ -37,6 +37,8 @@ struct RenderRequest {
   std::string lut;      // name of an uploaded ramp; required by modules that sample one
   std::string texture;  // name of an uploaded volume; required by modules that sample one
   std::vector<float> slice_positions;  // the slices technique: triangles, back to front
+    std::string profile;                 // names of uploaded pictures and volumes the kinds read
+  std::string noise_texture;
   std::string depth_image;             // names of uploaded pictures, when the modules read them
   std::string background_image;
 };

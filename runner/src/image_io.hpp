@@ -33,7 +33,7 @@ Status write_png_preview(const std::filesystem::path& path, const ImageRGBA& ima
                          AlphaMeaning alpha);
 
 // Reads an image (EXR, PNG, TIFF, ...) as linear float RGBA, top row first: one channel fills
-// red (a depth image), three get alpha 1. It must be width x height.
+// red (a depth image), three get alpha 1. Unless width and height are 0, it must be that size.
 Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t width,
                                std::uint32_t height);
 

@@ -198,7 +198,8 @@ CameraSpec parse_camera(const json& j, const std::string& path) {
 VolumeSpec parse_volume(const json& j, const std::string& path) {
   check_keys(j, path,
              {"bounds_min", "bounds_max", "density", "color", "lut", "noise_freq", "noise_amp",
-              "distance_scale", "octaves", "time", "time_scale", "params", "texture"});
+              "distance_scale", "octaves", "time", "time_scale", "params", "texture", "profile",
+              "noise_texture"});
   VolumeSpec volume;
   volume.bounds_min = vec<3>(require(j, path, "bounds_min"), path + ".bounds_min");
   volume.bounds_max = vec<3>(require(j, path, "bounds_max"), path + ".bounds_max");
@@ -211,7 +212,11 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
   volume.density = number_in(require(j, path, "density"), path + ".density", 0, kMax);
   if (const json* v = find(j, "color")) volume.color = vec<3>(*v, path + ".color");
   if (const json* v = find(j, "lut")) volume.lut = string(*v, path + ".lut");
-  if (const json* v = find(j, "texture")) volume.texture = string(*v, path + ".texture");
+    if (const json* v = find(j, "texture")) volume.texture = string(*v, path + ".texture");
+  if (const json* v = find(j, "profile")) volume.profile = string(*v, path + ".profile");
+  if (const json* v = find(j, "noise_texture")) {
+    volume.noise_texture = string(*v, path + ".noise_texture");
+  }
   if (const json* v = find(j, "noise_freq")) volume.noise_freq = number(*v, path + ".noise_freq");
   if (const json* v = find(j, "noise_amp")) volume.noise_amp = number(*v, path + ".noise_amp");
   if (const json* v = find(j, "distance_scale")) {
@@ -370,7 +375,7 @@ TextureSpec parse_texture(const json& j, const std::string& path,
 }
 
 Job parse_root(const json& root, const std::filesystem::path& base) {
-  check_keys(root, "job", {"version", "luts", "textures", "images"});
+  check_keys(root, "job", {"version", "luts", "textures", "pictures", "images"});
   if (integer_in(require(root, "job", "version"), "job.version", 1, 1) != 1) fail("job", "?");
   Job job;
   if (const json* luts = find(root, "luts")) {
@@ -383,6 +388,16 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     if (!textures->is_object()) fail("textures", "expected an object");
     for (const auto& [name, value] : textures->items()) {
       job.textures[name] = parse_texture(value, "textures." + name, base);
+    }
+  }
+    if (const json* pictures = find(root, "pictures")) {
+    if (!pictures->is_object()) fail("pictures", "expected an object of image paths");
+    for (const auto& [name, value] : pictures->items()) {
+      auto file = resolve(base, string(value, "pictures." + name));
+      if (!std::filesystem::is_regular_file(file)) {
+        fail("pictures." + name, "image not found: " + file.string());
+      }
+      job.pictures[name] = file;
     }
   }
   const json& images = require(root, "job", "images");
@@ -440,6 +455,14 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     if (const json* params = find(j, "params")) {
       if (!params->is_object()) fail(path + ".params", "expected an object");
       image.params = *params;
+    }
+        if (!image.volume.noise_texture.empty() &&
+        !job.textures.contains(image.volume.noise_texture)) {
+      fail(path + ".volume.noise_texture",
+           "no volume named \"" + image.volume.noise_texture + "\" in textures");
+    }
+    if (!image.volume.profile.empty() && !job.pictures.contains(image.volume.profile)) {
+      fail(path + ".volume.profile", "no image named \"" + image.volume.profile + "\" in pictures");
     }
     if (!image.volume.texture.empty() && !job.textures.contains(image.volume.texture)) {
       fail(path + ".volume.texture",

@@ -100,7 +100,9 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.width = image.width;
   request.height = image.height;
   request.lut = v.lut;
-  request.texture = v.texture;
+    request.texture = v.texture;
+  request.profile = v.profile;
+  request.noise_texture = v.noise_texture;
   const RenderSpec& r = image.render;
   const LightingSpec& l = image.lighting;
   gpu::FrameUniform& frame = request.frame;
@@ -194,7 +196,12 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     if (!volume) return input_error("textures." + name + ": " + volume.error().message);
     volumes.emplace(name, std::move(volume).value());
   }
-    std::map<std::string, ImageRGBA> pictures;  // depth and background images, by path
+      std::map<std::string, ImageRGBA> pictures;  // job pictures by name; depth, background by path
+  for (const auto& [name, path] : job.pictures) {
+    auto picture = read_picture(path, 0, 0);
+    if (!picture) return input_error("pictures." + name + ": " + picture.error().message);
+    pictures.emplace(name, std::move(picture).value());
+  }
   for (std::size_t index = 0; index < job.images.size(); ++index) {
     const ImageJob& image = job.images[index];
     for (auto [key, path] : {std::pair{"depth_image", &image.depth_image},

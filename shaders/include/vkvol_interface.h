@@ -25,6 +25,8 @@ struct alignas(16) mat4 {
 #define VKVOL_VOLUME_FIREBALL 2
 #define VKVOL_VOLUME_USER 3     // a user function, #include "vkvol_user_volume.glsl"
 #define VKVOL_VOLUME_TEXTURE 4  // a static 3D texture
+#define VKVOL_VOLUME_FLAME 5    // the talk's flame: a revolved 2D profile, turbulence from a texture
+#define VKVOL_VOLUME_EXPLOSION 6  // a fireball with a displaced, expanding, cooling shell
 
 // render.mode
 VKVOL_CONST uint kModeAbsorption = 0u;
@@ -39,6 +41,8 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // 5: sampler3D, a static volume (only the texture kind)
 // 6: sampler2D, per-pixel view depth of opaque geometry, channel 0 (VKVOL_FEATURE_DEPTH_IMAGE)
 // 7: sampler2D, per-pixel background colour (VKVOL_FEATURE_BACKGROUND_IMAGE)
+// 8: sampler2D, the flame's cross-section profile (clamped)
+// 9: sampler3D, a tileable noise texture (repeated)
 #define VKVOL_BINDING_OUTPUT 0
 #define VKVOL_BINDING_CAMERA 1
 #define VKVOL_BINDING_LUT 2
@@ -47,6 +51,8 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_BINDING_VOLUME 5
 #define VKVOL_BINDING_DEPTH 6
 #define VKVOL_BINDING_BACKGROUND 7
+#define VKVOL_BINDING_PROFILE 8
+#define VKVOL_BINDING_NOISE_TEXTURE 9
 
 #define VKVOL_WORKGROUP_SIZE 8
 
@@ -83,7 +89,7 @@ struct FrameUniform {
   vec4 up;
   vec4 light_direction;  // xyz: unit vector towards the light; w: ambient light
   vec4 light_color;      // rgb: light radiance; w: scattering albedo
-  vec4 user_params[2];   // volume.params of a user volume function
+  vec4 user_params[2];   // volume.params: of a user function, the explosion
   // World to Vulkan clip space for the raster techniques (y down, depth in [0, 1]), built from
   // the same basis, so a fragment's pixel-centre ray is the compute marcher's ray.
   mat4 view_projection;

@@ -18,6 +18,10 @@ struct VolumeSample {
 #include "volumes/fireball.glsl"
 #elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_TEXTURE
 #include "volumes/texture.glsl"
+#elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_FLAME
+#include "volumes/flame.glsl"
+#elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_EXPLOSION
+#include "volumes/explosion.glsl"
 #elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_USER
 #include "vkvol_user_volume.glsl"
 #else

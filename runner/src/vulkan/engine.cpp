@@ -113,7 +113,17 @@ class VulkanEngine final : public Engine {
                                       .setAddressModeV(vk::SamplerAddressMode::eClampToEdge)
                                       .setAddressModeW(vk::SamplerAddressMode::eClampToEdge)
                                       .setMaxLod(0.0f));
-    ctx_->set_name(linear_sampler_, "vkvol.linear_clamp_sampler");
+        ctx_->set_name(linear_sampler_, "vkvol.linear_clamp_sampler");
+    repeat_sampler_ =
+        vk::raii::Sampler(device, vk::SamplerCreateInfo()
+                                      .setMagFilter(vk::Filter::eLinear)
+                                      .setMinFilter(vk::Filter::eLinear)
+                                      .setMipmapMode(vk::SamplerMipmapMode::eNearest)
+                                      .setAddressModeU(vk::SamplerAddressMode::eRepeat)
+                                      .setAddressModeV(vk::SamplerAddressMode::eRepeat)
+                                      .setAddressModeW(vk::SamplerAddressMode::eRepeat)
+                                      .setMaxLod(0.0f));
+    ctx_->set_name(repeat_sampler_, "vkvol.linear_repeat_sampler");
     frame_ = make_host_buffer(sizeof(gpu::FrameUniform), vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.frame");
     render_pass_ = make_render_pass();
@@ -292,21 +302,28 @@ class VulkanEngine final : public Engine {
       prepare_targets(request.width, request.height, groups_x * groups_y);
       std::memcpy(frame_.mapped, &request.frame, sizeof request.frame);
       flush(frame_);
-            const DeviceImage* depth = nullptr;
+                  const DeviceImage* depth = nullptr;
       const DeviceImage* background = nullptr;
-      for (auto [binding, name, target] :
-           {std::tuple{VKVOL_BINDING_DEPTH, &request.depth_image, &depth},
-            std::tuple{VKVOL_BINDING_BACKGROUND, &request.background_image, &background}}) {
+      const DeviceImage* profile = nullptr;
+      const DeviceImage* noise = nullptr;
+      for (auto [binding, name, what, from, target] :
+           {std::tuple{VKVOL_BINDING_DEPTH, &request.depth_image, "a depth image", &pictures_,
+                       &depth},
+            std::tuple{VKVOL_BINDING_BACKGROUND, &request.background_image, "a background image",
+                       &pictures_, &background},
+            std::tuple{VKVOL_BINDING_PROFILE, &request.profile, "a profile (volume.profile)",
+                       &pictures_, &profile},
+            std::tuple{VKVOL_BINDING_NOISE_TEXTURE, &request.noise_texture,
+                       "a noise texture (volume.noise_texture)", &volumes_, &noise}}) {
         if (!p.uses(binding)) continue;
-        auto it = pictures_.find(*name);
-        if (it == pictures_.end()) {
-          return input_error(p.name + " reads a " +
-                             (binding == VKVOL_BINDING_DEPTH ? "depth" : "background") +
-                             " image, but the image names none");
+        auto it = from->find(*name);
+        if (it == from->end()) {
+          return input_error(p.name + " reads " + what + ", but the image names none");
         }
         *target = &it->second;
       }
       write_descriptors(p, lut, volume, depth, background);
+      write_images(p, profile, noise);
       if (p.technique == Technique::kCompute) {
         record_dispatch(p, request, groups_x, groups_y);
       } else {
@@ -416,7 +433,27 @@ class VulkanEngine final : public Engine {
     }
   }
 
-    void write_descriptors(ComputePipeline& p, const DeviceImage* lut, const DeviceImage* volume,
+      // The flame's profile (clamped) and noise texture (repeated).
+  void write_images(ComputePipeline& p, const DeviceImage* profile, const DeviceImage* noise) {
+    std::vector<vk::DescriptorImageInfo> infos;
+    std::vector<std::uint32_t> bindings;
+    if (profile != nullptr) {
+      infos.emplace_back(*linear_sampler_, *profile->view, vk::ImageLayout::eShaderReadOnlyOptimal);
+      bindings.push_back(VKVOL_BINDING_PROFILE);
+    }
+    if (noise != nullptr) {
+      infos.emplace_back(*repeat_sampler_, *noise->view, vk::ImageLayout::eShaderReadOnlyOptimal);
+      bindings.push_back(VKVOL_BINDING_NOISE_TEXTURE);
+    }
+    std::vector<vk::WriteDescriptorSet> writes;
+    for (std::size_t i = 0; i < infos.size(); ++i) {
+      writes.emplace_back(*p.set, bindings[i], 0, 1, vk::DescriptorType::eCombinedImageSampler,
+                          &infos[i]);
+    }
+    if (!writes.empty()) ctx_->device.updateDescriptorSets(writes, {});
+  }
+
+  void write_descriptors(ComputePipeline& p, const DeviceImage* lut, const DeviceImage* volume,
                          const DeviceImage* depth, const DeviceImage* background) {
     vk::DescriptorImageInfo output_info({}, *output_->view, vk::ImageLayout::eGeneral);
     vk::DescriptorBufferInfo frame_info(*frame_.buffer, 0, sizeof(gpu::FrameUniform));
@@ -454,9 +491,12 @@ class VulkanEngine final : public Engine {
         case VKVOL_BINDING_STATS:
           write.setPBufferInfo(&stats_info);
           break;
-                case VKVOL_BINDING_DEPTH:
+                        case VKVOL_BINDING_DEPTH:
           write.setPImageInfo(&*depth_info);
           break;
+        case VKVOL_BINDING_PROFILE:
+        case VKVOL_BINDING_NOISE_TEXTURE:
+          continue;  // write_images
         case VKVOL_BINDING_BACKGROUND:
           write.setPImageInfo(&*background_info);
           break;
@@ -715,7 +755,8 @@ class VulkanEngine final : public Engine {
   vk::raii::CommandBuffer command_buffer_{nullptr};
   vk::raii::Fence fence_{nullptr};
   vk::raii::QueryPool queries_{nullptr};
-  vk::raii::Sampler linear_sampler_{nullptr};
+    vk::raii::Sampler linear_sampler_{nullptr};
+  vk::raii::Sampler repeat_sampler_{nullptr};
   vk::raii::RenderPass render_pass_{nullptr};
   HostBuffer frame_;
   HostBuffer noise_;
