@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <span>
 #include <string>
@@ -37,9 +38,9 @@ struct RenderRequest {
   std::string lut;      // name of an uploaded ramp; required by modules that sample one
   std::string texture;  // name of an uploaded volume; required by modules that sample one
   std::vector<float> slice_positions;  // the slices technique: triangles, back to front
-    std::string profile;                 // names of uploaded pictures and volumes the kinds read
+  std::string profile;                 // names of uploaded pictures and volumes the kinds read
   std::string noise_texture;
-  std::string depth_image;             // names of uploaded pictures, when the modules read them
+  std::string depth_image;  // names of uploaded pictures, when the modules read them
   std::string background_image;
 };
 
@@ -60,6 +61,8 @@ struct StageModule {
 struct EngineOptions {
   std::string device_selector;  // empty: lavapipe if present, else the first device
   bool validation = false;
+  // The folder of the pipeline cache (pipelines/UUID-DRIVER.bin is loaded and saved); empty: none.
+  std::filesystem::path cache_dir;
 };
 
 class Engine {
@@ -75,6 +78,8 @@ class Engine {
   virtual Status upload_picture(const std::string& name, const ImageRGBA& picture) = 0;
   virtual Result<RenderResult> render(PipelineHandle pipeline, const RenderRequest& request) = 0;
   virtual std::uint32_t validation_messages() const = 0;
+  // Writes the pipeline cache back, when there is one.
+  virtual void save_caches() = 0;
 };
 
 Result<std::unique_ptr<Engine>> create_vulkan_engine(const EngineOptions& options);

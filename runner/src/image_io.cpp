@@ -119,7 +119,7 @@ Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::u
   auto input = oiio::ImageInput::open(path.string());
   if (!input) return input_error(path.string() + ": cannot open: " + oiio::geterror());
   const oiio::ImageSpec& spec = input->spec();
-    if (width == 0 && height == 0) {
+  if (width == 0 && height == 0) {
     width = static_cast<std::uint32_t>(spec.width);
     height = static_cast<std::uint32_t>(spec.height);
   }

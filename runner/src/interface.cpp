@@ -36,7 +36,7 @@ constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_STATS, DescriptorKind::kStorageBuffer, 0},
     {VKVOL_BINDING_NOISE, DescriptorKind::kUniformBuffer, 256 * sizeof(std::int32_t)},
     {VKVOL_BINDING_VOLUME, DescriptorKind::kCombinedImageSampler, 0},
-        {VKVOL_BINDING_DEPTH, DescriptorKind::kCombinedImageSampler, 0},
+    {VKVOL_BINDING_DEPTH, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_PROFILE, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_NOISE_TEXTURE, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_BACKGROUND, DescriptorKind::kCombinedImageSampler, 0},

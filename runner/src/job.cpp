@@ -212,7 +212,7 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
   volume.density = number_in(require(j, path, "density"), path + ".density", 0, kMax);
   if (const json* v = find(j, "color")) volume.color = vec<3>(*v, path + ".color");
   if (const json* v = find(j, "lut")) volume.lut = string(*v, path + ".lut");
-    if (const json* v = find(j, "texture")) volume.texture = string(*v, path + ".texture");
+  if (const json* v = find(j, "texture")) volume.texture = string(*v, path + ".texture");
   if (const json* v = find(j, "profile")) volume.profile = string(*v, path + ".profile");
   if (const json* v = find(j, "noise_texture")) {
     volume.noise_texture = string(*v, path + ".noise_texture");
@@ -305,7 +305,8 @@ SurfacesSpec parse_surfaces(const json& j, const std::string& path) {
   check_keys(j, path, {"planes", "boxes"});
   SurfacesSpec surfaces;
   if (const json* planes = find(j, "planes")) {
-    if (!planes->is_array() || planes->size() > 2) fail(path + ".planes", "expected up to 2 planes");
+    if (!planes->is_array() || planes->size() > 2)
+      fail(path + ".planes", "expected up to 2 planes");
     for (std::size_t i = 0; i < planes->size(); ++i) {
       std::string where = path + ".planes[" + std::to_string(i) + "]";
       auto plane = vec<4>((*planes)[i], where);
@@ -390,7 +391,7 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
       job.textures[name] = parse_texture(value, "textures." + name, base);
     }
   }
-    if (const json* pictures = find(root, "pictures")) {
+  if (const json* pictures = find(root, "pictures")) {
     if (!pictures->is_object()) fail("pictures", "expected an object of image paths");
     for (const auto& [name, value] : pictures->items()) {
       auto file = resolve(base, string(value, "pictures." + name));
@@ -437,7 +438,7 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     image.camera = parse_camera(require(j, path, "camera"), path + ".camera");
     image.volume = parse_volume(require(j, path, "volume"), path + ".volume");
     image.render = parse_render(require(j, path, "render"), path + ".render");
-        if (const json* lighting = find(j, "lighting")) {
+    if (const json* lighting = find(j, "lighting")) {
       image.lighting = parse_lighting(*lighting, path + ".lighting");
     }
     if (const json* surfaces = find(j, "surfaces")) {
@@ -456,8 +457,7 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
       if (!params->is_object()) fail(path + ".params", "expected an object");
       image.params = *params;
     }
-        if (!image.volume.noise_texture.empty() &&
-        !job.textures.contains(image.volume.noise_texture)) {
+    if (!image.volume.noise_texture.empty() && !job.textures.contains(image.volume.noise_texture)) {
       fail(path + ".volume.noise_texture",
            "no volume named \"" + image.volume.noise_texture + "\" in textures");
     }

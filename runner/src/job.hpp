@@ -57,7 +57,7 @@ struct VolumeSpec {
   double density = 0;
   Vec3 color{1, 1, 1};
   std::string lut;
-    std::string texture;        // name of a job texture (the 3D-texture volume)
+  std::string texture;        // name of a job texture (the 3D-texture volume)
   std::string profile;        // name of a job picture (the flame's cross-section)
   std::string noise_texture;  // name of a job texture (the flame's tileable noise)
   double noise_freq = 2.0;
@@ -118,7 +118,7 @@ struct ImageJob {
 
 struct Job {
   std::map<std::string, std::vector<RGBA32F>> luts;
-    std::map<std::string, TextureSpec> textures;
+  std::map<std::string, TextureSpec> textures;
   std::map<std::string, std::filesystem::path> pictures;  // 2D images: the flame's profile
   std::vector<ImageJob> images;
 };

@@ -116,6 +116,17 @@ int volume_info(const std::string& path, const std::vector<std::uint32_t>& dims,
   return 0;
 }
 
+std::filesystem::path default_cache_dir() {
+  if (const char* dir = std::getenv("VKVOL_CACHE_DIR"); dir && *dir) return dir;
+  if (const char* dir = std::getenv("XDG_CACHE_HOME"); dir && *dir) {
+    return std::filesystem::path(dir) / "vkvol";
+  }
+  if (const char* home = std::getenv("HOME"); home && *home) {
+    return std::filesystem::path(home) / ".cache" / "vkvol";
+  }
+  return {};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -135,6 +146,12 @@ int main(int argc, char** argv) {
                      "Device index or name substring (default: lavapipe)");
   render->add_flag("--validation", options.engine.validation,
                    "Enable the Khronos validation layer and fail on any message");
+  std::string cache_dir;
+  bool no_cache = false;
+  render->add_option("--cache-dir", cache_dir,
+                     "SPIR-V and pipeline caches (default: $VKVOL_CACHE_DIR, else "
+                     "$XDG_CACHE_HOME/vkvol, else ~/.cache/vkvol)");
+  render->add_flag("--no-cache", no_cache, "Compile everything, read and write no cache");
 
   auto* compile = app.add_subcommand("compile", "Compile, validate and check one shader");
   std::string source, output;
@@ -164,8 +181,13 @@ int main(int argc, char** argv) {
     if (*devices) return list_devices(devices_json);
     if (*compile) return compile_one(source, includes, defines, output);
     if (*info) return volume_info(info_path, info_dims, info_type, info_output);
-    if (auto ok = vkvol::run_render(options, vkvol::create_vulkan_engine); !ok)
+    if (!no_cache) {
+      options.cache_dir =
+          cache_dir.empty() ? default_cache_dir() : std::filesystem::path(cache_dir);
+    }
+    if (auto ok = vkvol::run_render(options, vkvol::create_vulkan_engine); !ok) {
       return report(ok.error());
+    }
     return 0;
   } catch (const std::exception& e) {
     return report({vkvol::ErrorKind::kVulkan, std::string("unexpected failure: ") + e.what()});

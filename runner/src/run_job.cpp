@@ -100,7 +100,7 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.width = image.width;
   request.height = image.height;
   request.lut = v.lut;
-    request.texture = v.texture;
+  request.texture = v.texture;
   request.profile = v.profile;
   request.noise_texture = v.noise_texture;
   const RenderSpec& r = image.render;
@@ -143,7 +143,7 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   push.mode = static_cast<gpu::uint>(r.mode);
   push.width = image.width;
   push.height = image.height;
-    push.seed = r.seed;
+  push.seed = r.seed;
   push.shadow_steps = l.shadow_steps;
   for (std::size_t i = 0; i < image.surfaces.planes.size(); ++i) {
     const auto& p = image.surfaces.planes[i];
@@ -196,7 +196,7 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     if (!volume) return input_error("textures." + name + ": " + volume.error().message);
     volumes.emplace(name, std::move(volume).value());
   }
-      std::map<std::string, ImageRGBA> pictures;  // job pictures by name; depth, background by path
+  std::map<std::string, ImageRGBA> pictures;  // job pictures by name; depth, background by path
   for (const auto& [name, path] : job.pictures) {
     auto picture = read_picture(path, 0, 0);
     if (!picture) return input_error("pictures." + name + ": " + picture.error().message);
@@ -225,14 +225,16 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     Permutation permutation;
     permutation.technique = image.technique;
     std::string hashes;
+    bool all_cached = true;
     for (const auto& source : image.shader.sources) {
-      auto compiled = compile_shader(image.shader, source);
+      auto compiled = compile_shader(image.shader, source, options.cache_dir);
       if (!compiled) return compiled.error();
       auto reflection = reflect_spirv(compiled.value().spirv);
       if (!reflection) return reflection.error();
       const std::string module_name = source.filename().string();
       if (Status ok = check_interface(reflection.value(), module_name); !ok) return ok.error();
       hashes += compiled.value().hash;
+      all_cached = all_cached && compiled.value().from_cache;
       permutation.shaders.push_back(std::move(compiled).value());
       permutation.reflections.push_back(std::move(reflection).value());
     }
@@ -253,11 +255,14 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
           {"technique", technique_name(image.technique)},
           {"source", sources.size() == 1 ? sources[0] : sources},
           {"defines", image.shader.defines},
+          {"cached", all_cached},
           {"ms", since_ms(compile_start)}});
     permutations.emplace(key, std::move(permutation));
   }
 
-  auto engine_result = make_engine(options.engine);
+  EngineOptions engine_options = options.engine;
+  engine_options.cache_dir = options.cache_dir;
+  auto engine_result = make_engine(engine_options);
   if (!engine_result) return engine_result.error();
   Engine& engine = *engine_result.value();
   emit({{"event", "start"},
@@ -279,7 +284,7 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
   for (const auto& [name, lut] : job.luts) {
     if (Status ok = engine.upload_lut(name, lut); !ok) return ok.error();
   }
-    for (const auto& [name, picture] : pictures) {
+  for (const auto& [name, picture] : pictures) {
     if (Status ok = engine.upload_picture(name, picture); !ok) return ok.error();
   }
   for (const auto& [name, volume] : volumes) {
@@ -340,6 +345,7 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
           {"png", png}});
   }
 
+  engine.save_caches();
   const std::uint32_t messages = engine.validation_messages();
   json manifest = {{"version", 1},
                    {"runner", "vkvol-runner " VKVOL_VERSION},

@@ -15,6 +15,7 @@ struct RenderOptions {
   std::filesystem::path job_path;
   std::filesystem::path out_dir;
   EngineOptions engine;
+  std::filesystem::path cache_dir;  // SPIR-V and pipeline caches; empty: none
 };
 
 using EngineFactory = std::function<Result<std::unique_ptr<Engine>>(const EngineOptions&)>;

@@ -1,5 +1,6 @@
 #include "shader_compiler.hpp"
 
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -9,9 +10,11 @@
 #include <glslang/Public/ResourceLimits.h>
 #include <glslang/Public/ShaderLang.h>
 #include <glslang/SPIRV/GlslangToSpv.h>
+#include <glslang/build_info.h>
 #include <spirv-tools/libspirv.hpp>
 
 #include "hash.hpp"
+#include "image_io.hpp"
 
 namespace vkvol {
 
@@ -165,7 +168,8 @@ Result<ShaderStage> stage_of(const fs::path& source) {
                      "name.vert.glsl or name.frag.glsl)");
 }
 
-Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& source) {
+Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& source,
+                                      const fs::path& cache_dir) {
   initialize_glslang();
   const std::string source_name = source.lexically_normal().string();
   auto stage_result = stage_of(source);
@@ -187,6 +191,45 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& so
   shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
   shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
   const auto messages = static_cast<EShMessages>(EShMsgSpvRules | EShMsgVulkanRules);
+
+  // The cache key: the preprocessed text is the source after include resolution and defines.
+  fs::path cached;
+  if (!cache_dir.empty()) {
+    glslang::TShader preprocessor(stage);
+    preprocessor.setStringsWithLengthsAndNames(sources, lengths, names, 1);
+    preprocessor.setPreamble(preamble.c_str());
+    preprocessor.setEnvInput(glslang::EShSourceGlsl, stage, glslang::EShClientVulkan, 100);
+    preprocessor.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
+    preprocessor.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+    Includer key_includer(spec.include_dirs, spec.include_map);
+    std::string preprocessed;
+    if (preprocessor.preprocess(GetDefaultResources(), 460, ENoProfile, false, false, messages,
+                                &preprocessed, key_includer)) {
+      std::string key_text =
+          std::string("vkvol-runner " VKVOL_VERSION "\nglslang ") +
+          std::to_string(GLSLANG_VERSION_MAJOR) + "." + std::to_string(GLSLANG_VERSION_MINOR) +
+          "." + std::to_string(GLSLANG_VERSION_PATCH) + "\nstage " +
+          to_string(stage_result.value()) + "\n" + preamble + "\n" + preprocessed;
+      auto bytes = std::as_bytes(std::span(key_text));
+      cached = cache_dir / "spirv" /
+               (hex64(fnv1a64(bytes)) + hex64(fnv1a64(bytes, 0x84222325cbf29ce4ull)) + ".spv");
+      std::string data;
+      if (read_file(cached, data) && !data.empty() && data.size() % 4 == 0) {
+        CompiledShader hit;
+        hit.stage = stage_result.value();
+        hit.source = source.lexically_normal();
+        hit.spirv.resize(data.size() / 4);
+        std::memcpy(hit.spirv.data(), data.data(), data.size());
+        if (!hit.spirv.empty() && hit.spirv[0] == 0x07230203u) {
+          hit.hash = hex64(fnv1a64(std::as_bytes(std::span(hit.spirv))));
+          hit.files.push_back(source.lexically_normal());
+          hit.files.insert(hit.files.end(), key_includer.files.begin(), key_includer.files.end());
+          hit.from_cache = true;
+          return hit;
+        }
+      }
+    }
+  }
 
   Includer includer(spec.include_dirs, spec.include_map);
   if (!shader.parse(GetDefaultResources(), 460, false, messages, includer)) {
@@ -214,6 +257,14 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& so
   compiled.hash = hex64(fnv1a64(std::as_bytes(std::span(compiled.spirv))));
   compiled.files.push_back(source.lexically_normal());
   compiled.files.insert(compiled.files.end(), includer.files.begin(), includer.files.end());
+  if (!cached.empty()) {
+    std::error_code error;
+    fs::create_directories(cached.parent_path(), error);
+    // A cache that cannot be written only costs time: the compile itself succeeded.
+    const auto& words = compiled.spirv;
+    (void)write_text_atomically(
+        cached, std::string(reinterpret_cast<const char*>(words.data()), words.size() * 4));
+  }
   return compiled;
 }
 

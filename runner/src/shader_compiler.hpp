@@ -22,11 +22,17 @@ struct CompiledShader {
   std::vector<std::uint32_t> spirv;
   std::string hash;                          // FNV-1a-64 of the SPIR-V words, hex
   std::vector<std::filesystem::path> files;  // the source and every file it included
+  bool from_cache = false;
 };
 
 // Compiles one stage file with the spec's include folders, defines and include map, and
 // validates it. Errors name the file and line with glslang's or spirv-val's message.
-Result<CompiledShader> compile_shader(const ShaderSpec& spec, const std::filesystem::path& source);
+//
+// With a cache folder, the module is looked up under a key that hashes the preprocessed source
+// (every include resolved), the defines, the stage and the glslang and runner versions, and is
+// stored there after a successful compile (cache_dir/spirv/KEY.spv).
+Result<CompiledShader> compile_shader(const ShaderSpec& spec, const std::filesystem::path& source,
+                                      const std::filesystem::path& cache_dir = {});
 
 // The stage, from the file name: name.comp.glsl, name.vert.glsl, name.frag.glsl (or .comp ...).
 Result<ShaderStage> stage_of(const std::filesystem::path& source);

@@ -3,7 +3,10 @@
 // slices) read back through a host-visible buffer (Sascha Willems' renderheadless shape), GPU
 // timestamps around each dispatch or draw, ramps and volume textures.
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <optional>
 
@@ -81,7 +84,7 @@ class VulkanEngine final : public Engine {
  public:
   explicit VulkanEngine(std::unique_ptr<Context> context) : ctx_(std::move(context)) {}
 
-  Status initialize() {
+  Status initialize(const std::filesystem::path& cache_dir) {
     auto& device = ctx_->device;
     auto output_features = ctx_->physical.getFormatProperties(kOutputFormat).optimalTilingFeatures;
     if (!(output_features & vk::FormatFeatureFlagBits::eStorageImage)) {
@@ -113,7 +116,7 @@ class VulkanEngine final : public Engine {
                                       .setAddressModeV(vk::SamplerAddressMode::eClampToEdge)
                                       .setAddressModeW(vk::SamplerAddressMode::eClampToEdge)
                                       .setMaxLod(0.0f));
-        ctx_->set_name(linear_sampler_, "vkvol.linear_clamp_sampler");
+    ctx_->set_name(linear_sampler_, "vkvol.linear_clamp_sampler");
     repeat_sampler_ =
         vk::raii::Sampler(device, vk::SamplerCreateInfo()
                                       .setMagFilter(vk::Filter::eLinear)
@@ -127,6 +130,7 @@ class VulkanEngine final : public Engine {
     frame_ = make_host_buffer(sizeof(gpu::FrameUniform), vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.frame");
     render_pass_ = make_render_pass();
+    open_pipeline_cache(cache_dir);
     static constexpr std::int32_t kPermutation[256] = {VKVOL_PERLIN_PERMUTATION};
     noise_ = make_host_buffer(sizeof kPermutation, vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.noise_permutation");
@@ -138,6 +142,18 @@ class VulkanEngine final : public Engine {
   const DeviceInfo& device() const override { return ctx_->info; }
 
   std::uint32_t validation_messages() const override { return ctx_->validation_messages.load(); }
+
+  void save_caches() override {
+    if (pipeline_cache_path_.empty()) return;
+    try {
+      std::vector<std::uint8_t> data = pipeline_cache_.getData();
+      std::error_code error;
+      std::filesystem::create_directories(pipeline_cache_path_.parent_path(), error);
+      // A cache that cannot be written only costs time on the next run.
+      (void)write_text_atomically(pipeline_cache_path_, std::string(data.begin(), data.end()));
+    } catch (const std::exception&) {
+    }
+  }
 
   Result<PipelineHandle> create_pipeline(Technique technique, std::span<const StageModule> stages,
                                          const std::string& debug_name) override {
@@ -190,8 +206,9 @@ class VulkanEngine final : public Engine {
                                  stage_flag(stage.shader->stage), *modules.back(), "main");
       }
       if (technique == Technique::kCompute) {
-        p.pipeline = vk::raii::Pipeline(
-            device, nullptr, vk::ComputePipelineCreateInfo({}, stage_infos.at(0), *p.layout));
+        p.pipeline =
+            vk::raii::Pipeline(device, pipeline_cache_,
+                               vk::ComputePipelineCreateInfo({}, stage_infos.at(0), *p.layout));
       } else {
         p.pipeline = make_raster_pipeline(technique, stage_infos, *p.layout);
       }
@@ -256,12 +273,11 @@ class VulkanEngine final : public Engine {
     }
   }
 
-    Status upload_picture(const std::string& name, const ImageRGBA& picture) override {
+  Status upload_picture(const std::string& name, const ImageRGBA& picture) override {
     try {
       DeviceImage texture = make_image(
           vk::ImageType::e2D, vk::ImageViewType::e2D, kLutFormat, picture.width, picture.height,
-          vk::ImageUsageFlagBits::eSampled | vk::ImageUsageFlagBits::eTransferDst,
-          "vkvol.picture");
+          vk::ImageUsageFlagBits::eSampled | vk::ImageUsageFlagBits::eTransferDst, "vkvol.picture");
       upload_image(std::as_bytes(std::span(picture.pixels)), texture,
                    {picture.width, picture.height, 1});
       pictures_.insert_or_assign(name, std::move(texture));
@@ -302,7 +318,7 @@ class VulkanEngine final : public Engine {
       prepare_targets(request.width, request.height, groups_x * groups_y);
       std::memcpy(frame_.mapped, &request.frame, sizeof request.frame);
       flush(frame_);
-                  const DeviceImage* depth = nullptr;
+      const DeviceImage* depth = nullptr;
       const DeviceImage* background = nullptr;
       const DeviceImage* profile = nullptr;
       const DeviceImage* noise = nullptr;
@@ -433,7 +449,7 @@ class VulkanEngine final : public Engine {
     }
   }
 
-      // The flame's profile (clamped) and noise texture (repeated).
+  // The flame's profile (clamped) and noise texture (repeated).
   void write_images(ComputePipeline& p, const DeviceImage* profile, const DeviceImage* noise) {
     std::vector<vk::DescriptorImageInfo> infos;
     std::vector<std::uint32_t> bindings;
@@ -467,7 +483,7 @@ class VulkanEngine final : public Engine {
     if (volume != nullptr) {
       volume_info.emplace(*linear_sampler_, *volume->view, vk::ImageLayout::eShaderReadOnlyOptimal);
     }
-        std::optional<vk::DescriptorImageInfo> depth_info, background_info;
+    std::optional<vk::DescriptorImageInfo> depth_info, background_info;
     if (depth != nullptr) {
       depth_info.emplace(*linear_sampler_, *depth->view, vk::ImageLayout::eShaderReadOnlyOptimal);
     }
@@ -491,7 +507,7 @@ class VulkanEngine final : public Engine {
         case VKVOL_BINDING_STATS:
           write.setPBufferInfo(&stats_info);
           break;
-                        case VKVOL_BINDING_DEPTH:
+        case VKVOL_BINDING_DEPTH:
           write.setPImageInfo(&*depth_info);
           break;
         case VKVOL_BINDING_PROFILE:
@@ -561,6 +577,30 @@ class VulkanEngine final : public Engine {
     cmd.end();
   }
 
+  // The driver checks the data's header (vendor, device, cache UUID) and ignores a stale file;
+  // the name keys it by device and driver anyway, so that several devices share a folder.
+  void open_pipeline_cache(const std::filesystem::path& cache_dir) {
+    std::vector<char> data;
+    if (!cache_dir.empty()) {
+      const auto properties = ctx_->physical.getProperties();
+      std::string uuid;
+      for (std::uint8_t byte : properties.pipelineCacheUUID) {
+        char hex[3];
+        std::snprintf(hex, sizeof hex, "%02x", byte);
+        uuid += hex;
+      }
+      pipeline_cache_path_ = cache_dir / "pipelines" /
+                             (uuid + "-" + std::to_string(properties.vendorID) + "-" +
+                              std::to_string(properties.deviceID) + "-" +
+                              std::to_string(properties.driverVersion) + ".bin");
+      std::ifstream file(pipeline_cache_path_, std::ios::binary);
+      data.assign(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
+    }
+    pipeline_cache_ = vk::raii::PipelineCache(
+        ctx_->device, vk::PipelineCacheCreateInfo({}, data.size(), data.data()));
+    ctx_->set_name(pipeline_cache_, "vkvol.pipeline_cache");
+  }
+
   vk::raii::RenderPass make_render_pass() {
     using Stage = vk::PipelineStageFlagBits;
     using Access = vk::AccessFlagBits;
@@ -625,7 +665,7 @@ class VulkanEngine final : public Engine {
     vk::GraphicsPipelineCreateInfo info({}, stages, &vertex_input, &assembly, nullptr, &viewport,
                                         &raster, &multisample, &depth, &blending, &dynamic_state,
                                         layout, *render_pass_, 0);
-    return vk::raii::Pipeline(ctx_->device, nullptr, info);
+    return vk::raii::Pipeline(ctx_->device, pipeline_cache_, info);
   }
 
   void record_draw(ComputePipeline& p, const RenderRequest& request) {
@@ -691,7 +731,7 @@ class VulkanEngine final : public Engine {
     cmd.end();
   }
 
-    // Copies bytes into a sampled image through a staging buffer and waits for the copy, leaving
+  // Copies bytes into a sampled image through a staging buffer and waits for the copy, leaving
   // the image ready to be read by the compute, vertex and fragment stages.
   void upload_image(std::span<const std::byte> bytes, DeviceImage& texture, vk::Extent3D extent) {
     HostBuffer staging =
@@ -755,9 +795,11 @@ class VulkanEngine final : public Engine {
   vk::raii::CommandBuffer command_buffer_{nullptr};
   vk::raii::Fence fence_{nullptr};
   vk::raii::QueryPool queries_{nullptr};
-    vk::raii::Sampler linear_sampler_{nullptr};
+  vk::raii::Sampler linear_sampler_{nullptr};
   vk::raii::Sampler repeat_sampler_{nullptr};
   vk::raii::RenderPass render_pass_{nullptr};
+  vk::raii::PipelineCache pipeline_cache_{nullptr};
+  std::filesystem::path pipeline_cache_path_;
   HostBuffer frame_;
   HostBuffer noise_;
   std::optional<DeviceImage> output_;
@@ -766,7 +808,7 @@ class VulkanEngine final : public Engine {
   std::optional<HostBuffer> vertices_;
   vk::raii::Framebuffer framebuffer_{nullptr};
   std::map<std::string, DeviceImage> luts_;
-    std::map<std::string, DeviceImage> volumes_;
+  std::map<std::string, DeviceImage> volumes_;
   std::map<std::string, DeviceImage> pictures_;
   std::vector<ComputePipeline> pipelines_;
 };
@@ -782,7 +824,7 @@ Result<std::unique_ptr<Engine>> create_vulkan_engine(const EngineOptions& option
     auto context = vulkan::create_context(options);
     if (!context) return context.error();
     auto engine = std::make_unique<vulkan::VulkanEngine>(std::move(context).value());
-    if (Status ready = engine->initialize(); !ready) return ready.error();
+    if (Status ready = engine->initialize(options.cache_dir); !ready) return ready.error();
     return std::unique_ptr<Engine>(std::move(engine));
   } catch (const std::exception& e) {
     return vulkan_error(std::string("Vulkan set-up failed: ") + e.what());
