@@ -184,3 +184,41 @@ def test_bad_volume_files_are_named(runner: Path, tmp_path: Path) -> None:
     wrong_kind = run_runner(runner, "volume-info", text)
     assert wrong_kind.returncode == 2
     assert "expected a .raw, .vdb, .tif or .tiff file, got notes.txt" in wrong_kind.stderr
+
+
+def test_empty_space_skipping_gives_the_same_image_with_fewer_samples(
+    runner: Path, tmp_path: Path
+) -> None:
+    n, block = 64, 8
+    centres = (np.arange(n) + 0.5) / n * 2 - 1
+    z, y, x = np.meshgrid(centres, centres, centres, indexing="ij")  # x fastest in memory
+    blob = np.clip(1 - np.sqrt((x - 0.4) ** 2 + (y + 0.3) ** 2 + (z - 0.2) ** 2) / 0.35, 0, 1)
+    blob = blob.astype(np.float32)
+    raw = tmp_path / "blob.raw"
+    blob.tofile(raw)
+    # The coarse grid: the maximum over each 8^3 block and a one-voxel apron around it.
+    widened = blob.copy()
+    for axis in range(3):
+        for shift in (1, -1):
+            np.maximum(widened, np.roll(widened, shift, axis), out=widened)
+    cells = n // block
+    grid = widened.reshape(cells, block, cells, block, cells, block).max(axis=(1, 3, 5))
+    assert (grid == 0).mean() > 0.5  # most of the box is empty
+    grid_raw = tmp_path / "grid.raw"
+    grid.astype(np.float32).tofile(grid_raw)
+    textures = {
+        "blob": {"path": str(raw), "dims": [n, n, n], "type": "f32"},
+        "grid": {"path": str(grid_raw), "dims": [cells] * 3, "type": "f32"},
+    }
+    plain = texture_image("plain", "blob", [[-1, -1, -1], [1, 1, 1]])
+    skipping = texture_image("skipping", "blob", [[-1, -1, -1], [1, 1, 1]])
+    skipping["shader"]["defines"]["VKVOL_FEATURE_EMPTY_SPACE_SKIP"] = "1"
+    skipping["volume"]["skip_grid"] = "grid"
+    job = {"version": 1, "textures": textures, "images": [plain, skipping]}
+    out = render_job(runner, tmp_path, job)
+    manifest = {e["name"]: e for e in json.loads((out / "manifest.json").read_text())["images"]}
+    with_skip = read_exr(out / "skipping.exr")
+    without = read_exr(out / "plain.exr")
+    assert (without[..., 0] < 0.9).sum() > 100  # the blob is visible
+    assert np.array_equal(with_skip, without)
+    assert manifest["skipping"]["samples"] < 0.5 * manifest["plain"]["samples"]

@@ -29,7 +29,8 @@ static_assert(offsetof(gpu::FrameUniform, light_direction) == 64);
 static_assert(offsetof(gpu::FrameUniform, user_params) == 96);
 static_assert(offsetof(gpu::FrameUniform, view_projection) == 128);
 static_assert(offsetof(gpu::FrameUniform, planes) == 192);
-static_assert(sizeof(gpu::FrameUniform) == 256);
+static_assert(offsetof(gpu::FrameUniform, skip_grid) == 256);
+static_assert(sizeof(gpu::FrameUniform) == 272);
 
 // Fails, naming the member or binding, when the module's push constants or descriptor bindings
 // differ from the interface header.

@@ -199,7 +199,7 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
   check_keys(j, path,
              {"bounds_min", "bounds_max", "density", "color", "lut", "noise_freq", "noise_amp",
               "distance_scale", "octaves", "time", "time_scale", "params", "texture", "profile",
-              "noise_texture"});
+              "noise_texture", "skip_grid"});
   VolumeSpec volume;
   volume.bounds_min = vec<3>(require(j, path, "bounds_min"), path + ".bounds_min");
   volume.bounds_max = vec<3>(require(j, path, "bounds_max"), path + ".bounds_max");
@@ -214,6 +214,7 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
   if (const json* v = find(j, "lut")) volume.lut = string(*v, path + ".lut");
   if (const json* v = find(j, "texture")) volume.texture = string(*v, path + ".texture");
   if (const json* v = find(j, "profile")) volume.profile = string(*v, path + ".profile");
+  if (const json* v = find(j, "skip_grid")) volume.skip_grid = string(*v, path + ".skip_grid");
   if (const json* v = find(j, "noise_texture")) {
     volume.noise_texture = string(*v, path + ".noise_texture");
   }
@@ -460,6 +461,10 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     if (!image.volume.noise_texture.empty() && !job.textures.contains(image.volume.noise_texture)) {
       fail(path + ".volume.noise_texture",
            "no volume named \"" + image.volume.noise_texture + "\" in textures");
+    }
+    if (!image.volume.skip_grid.empty() && !job.textures.contains(image.volume.skip_grid)) {
+      fail(path + ".volume.skip_grid",
+           "no volume named \"" + image.volume.skip_grid + "\" in textures");
     }
     if (!image.volume.profile.empty() && !job.pictures.contains(image.volume.profile)) {
       fail(path + ".volume.profile", "no image named \"" + image.volume.profile + "\" in pictures");

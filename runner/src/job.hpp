@@ -60,6 +60,7 @@ struct VolumeSpec {
   std::string texture;        // name of a job texture (the 3D-texture volume)
   std::string profile;        // name of a job picture (the flame's cross-section)
   std::string noise_texture;  // name of a job texture (the flame's tileable noise)
+  std::string skip_grid;      // name of a job texture: the coarse max-density grid
   double noise_freq = 2.0;
   double noise_amp = 0.5;
   double distance_scale = 1.0;

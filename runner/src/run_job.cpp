@@ -103,6 +103,7 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.texture = v.texture;
   request.profile = v.profile;
   request.noise_texture = v.noise_texture;
+  request.skip_grid = v.skip_grid;
   const RenderSpec& r = image.render;
   const LightingSpec& l = image.lighting;
   gpu::FrameUniform& frame = request.frame;
@@ -195,6 +196,12 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     auto volume = load_volume(texture);
     if (!volume) return input_error("textures." + name + ": " + volume.error().message);
     volumes.emplace(name, std::move(volume).value());
+  }
+  for (std::size_t i = 0; i < job.images.size(); ++i) {
+    const std::string& grid = job.images[i].volume.skip_grid;
+    if (grid.empty()) continue;
+    const auto& dims = volumes.at(grid).dims;
+    requests[i].frame.skip_grid = {float(dims[0]), float(dims[1]), float(dims[2]), 0.0f};
   }
   std::map<std::string, ImageRGBA> pictures;  // job pictures by name; depth, background by path
   for (const auto& [name, path] : job.pictures) {

@@ -11,6 +11,8 @@
 //   VKVOL_FEATURE_SURFACES       rays end at analytic opaque planes and a box (frame.planes ...)
 //   VKVOL_FEATURE_DEPTH_IMAGE    rays end at the view depth of a depth image
 //   VKVOL_FEATURE_BACKGROUND_IMAGE  the volume composites over a per-pixel background image
+//   VKVOL_FEATURE_EMPTY_SPACE_SKIP  skip the samples in cells of a coarse max-density grid that
+//                                   hold no density (front to back; same sample positions)
 #ifndef VKVOL_MARCH_GLSL
 #define VKVOL_MARCH_GLSL
 
@@ -50,6 +52,9 @@
 #endif
 #ifndef VKVOL_FEATURE_BACKGROUND_IMAGE
 #define VKVOL_FEATURE_BACKGROUND_IMAGE 0
+#endif
+#ifndef VKVOL_FEATURE_EMPTY_SPACE_SKIP
+#define VKVOL_FEATURE_EMPTY_SPACE_SKIP 0
 #endif
 #if VKVOL_COMPOSITING_CLASSIC && VKVOL_FEATURE_EARLY_EXIT
 #error "the classic loop has no early exit"
@@ -143,6 +148,25 @@ float vkvol_surface_distance(Ray ray, uvec2 pixel) {
   return t;
 }
 
+#if VKVOL_FEATURE_EMPTY_SPACE_SKIP
+layout(binding = VKVOL_BINDING_SKIP_GRID) uniform sampler3D skip_grid;
+
+// If the coarse cell holding `position` is empty (its maximum, which includes a one-voxel apron
+// for the trilinear filter's reach, is 0), returns the ray distance where the cell ends; else 0.
+float vkvol_empty_cell_exit(Ray ray, vec3 position) {
+  vec3 size = pc.bounds_max.xyz - pc.bounds_min.xyz;
+  vec3 cells = frame.skip_grid.xyz;
+  ivec3 cell = clamp(ivec3(floor((position - pc.bounds_min.xyz) / size * cells)), ivec3(0),
+                     ivec3(cells) - 1);
+  if (texelFetch(skip_grid, cell, 0).r > 0.0) return 0.0;
+  vec3 cell_min = pc.bounds_min.xyz + vec3(cell) / cells * size;
+  vec3 cell_max = pc.bounds_min.xyz + vec3(cell + 1) / cells * size;
+  float t_enter, t_exit;
+  if (!vkvol_intersect_box(ray.origin, ray.dir, cell_min, cell_max, t_enter, t_exit)) return 0.0;
+  return t_exit;
+}
+#endif
+
 vec4 vkvol_background(uvec2 pixel) {
 #if VKVOL_FEATURE_BACKGROUND_IMAGE
   return texelFetch(background_image, ivec2(pixel), 0);
@@ -228,7 +252,18 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 #else
     float segment = dt;
 #endif
-    vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
+        vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
+#if VKVOL_FEATURE_EMPTY_SPACE_SKIP
+    float cell_exit = vkvol_empty_cell_exit(ray, position);
+    if (cell_exit > 0.0) {
+      // Jump to the last sample before the cell's end; the loop's ++k takes the first one after.
+      // The samples skipped would have added exactly nothing.
+      float last = floor((cell_exit - t_near) / dt - offset);
+      if (last >= float(count)) break;
+      k = max(k, uint(max(last, 0.0)));
+      continue;
+    }
+#endif
     VolumeSample s = vkvol_volume(position);
     ++samples;
     if (s.extinction > 0.0) {

@@ -25,7 +25,7 @@ struct alignas(16) mat4 {
 #define VKVOL_VOLUME_FIREBALL 2
 #define VKVOL_VOLUME_USER 3     // a user function, #include "vkvol_user_volume.glsl"
 #define VKVOL_VOLUME_TEXTURE 4  // a static 3D texture
-#define VKVOL_VOLUME_FLAME 5    // the talk's flame: a revolved 2D profile, turbulence from a texture
+#define VKVOL_VOLUME_FLAME 5  // the talk's flame: a revolved 2D profile, turbulence from a texture
 #define VKVOL_VOLUME_EXPLOSION 6  // a fireball with a displaced, expanding, cooling shell
 
 // render.mode
@@ -43,6 +43,7 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // 7: sampler2D, per-pixel background colour (VKVOL_FEATURE_BACKGROUND_IMAGE)
 // 8: sampler2D, the flame's cross-section profile (clamped)
 // 9: sampler3D, a tileable noise texture (repeated)
+// 10: sampler3D, the coarse max-density grid of a static volume (VKVOL_FEATURE_EMPTY_SPACE_SKIP)
 #define VKVOL_BINDING_OUTPUT 0
 #define VKVOL_BINDING_CAMERA 1
 #define VKVOL_BINDING_LUT 2
@@ -53,6 +54,7 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_BINDING_BACKGROUND 7
 #define VKVOL_BINDING_PROFILE 8
 #define VKVOL_BINDING_NOISE_TEXTURE 9
+#define VKVOL_BINDING_SKIP_GRID 10
 
 #define VKVOL_WORKGROUP_SIZE 8
 
@@ -98,6 +100,8 @@ struct FrameUniform {
   vec4 planes[2];
   vec4 opaque_box_min;
   vec4 opaque_box_max;
+  // xyz: cells of the max-density grid per axis over the bounds; w: unused
+  vec4 skip_grid;
 };
 
 #ifdef __cplusplus

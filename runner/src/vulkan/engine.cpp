@@ -322,6 +322,7 @@ class VulkanEngine final : public Engine {
       const DeviceImage* background = nullptr;
       const DeviceImage* profile = nullptr;
       const DeviceImage* noise = nullptr;
+      const DeviceImage* grid = nullptr;
       for (auto [binding, name, what, from, target] :
            {std::tuple{VKVOL_BINDING_DEPTH, &request.depth_image, "a depth image", &pictures_,
                        &depth},
@@ -330,7 +331,9 @@ class VulkanEngine final : public Engine {
             std::tuple{VKVOL_BINDING_PROFILE, &request.profile, "a profile (volume.profile)",
                        &pictures_, &profile},
             std::tuple{VKVOL_BINDING_NOISE_TEXTURE, &request.noise_texture,
-                       "a noise texture (volume.noise_texture)", &volumes_, &noise}}) {
+                       "a noise texture (volume.noise_texture)", &volumes_, &noise},
+            std::tuple{VKVOL_BINDING_SKIP_GRID, &request.skip_grid,
+                       "a max-density grid (volume.skip_grid)", &volumes_, &grid}}) {
         if (!p.uses(binding)) continue;
         auto it = from->find(*name);
         if (it == from->end()) {
@@ -339,7 +342,7 @@ class VulkanEngine final : public Engine {
         *target = &it->second;
       }
       write_descriptors(p, lut, volume, depth, background);
-      write_images(p, profile, noise);
+      write_images(p, profile, noise, grid);
       if (p.technique == Technique::kCompute) {
         record_dispatch(p, request, groups_x, groups_y);
       } else {
@@ -450,7 +453,8 @@ class VulkanEngine final : public Engine {
   }
 
   // The flame's profile (clamped) and noise texture (repeated).
-  void write_images(ComputePipeline& p, const DeviceImage* profile, const DeviceImage* noise) {
+  void write_images(ComputePipeline& p, const DeviceImage* profile, const DeviceImage* noise,
+                    const DeviceImage* grid) {
     std::vector<vk::DescriptorImageInfo> infos;
     std::vector<std::uint32_t> bindings;
     if (profile != nullptr) {
@@ -460,6 +464,10 @@ class VulkanEngine final : public Engine {
     if (noise != nullptr) {
       infos.emplace_back(*repeat_sampler_, *noise->view, vk::ImageLayout::eShaderReadOnlyOptimal);
       bindings.push_back(VKVOL_BINDING_NOISE_TEXTURE);
+    }
+    if (grid != nullptr) {  // read with texelFetch: the sampler does not matter
+      infos.emplace_back(*linear_sampler_, *grid->view, vk::ImageLayout::eShaderReadOnlyOptimal);
+      bindings.push_back(VKVOL_BINDING_SKIP_GRID);
     }
     std::vector<vk::WriteDescriptorSet> writes;
     for (std::size_t i = 0; i < infos.size(); ++i) {
@@ -512,6 +520,7 @@ class VulkanEngine final : public Engine {
           break;
         case VKVOL_BINDING_PROFILE:
         case VKVOL_BINDING_NOISE_TEXTURE:
+        case VKVOL_BINDING_SKIP_GRID:
           continue;  // write_images
         case VKVOL_BINDING_BACKGROUND:
           write.setPImageInfo(&*background_info);
