@@ -14,6 +14,7 @@ set(permutations
     "march.explosion|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=6"
     "march.texture|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4"
     "march.texture.skip|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_FEATURE_EMPTY_SPACE_SKIP=1"
+    "march.texture.lit|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_FEATURE_LIGHTING=1,VKVOL_FEATURE_GRADIENTS=1,VKVOL_FEATURE_SHADOWS=1"
     "march.texture.ramp|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_TEXTURE_RAMP=1"
     "march.fireball.all_features|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2,VKVOL_STEP_BY_LENGTH=1,VKVOL_FEATURE_JITTER=1,VKVOL_FEATURE_EARLY_EXIT=1,VKVOL_FEATURE_LIGHTING=1,VKVOL_FEATURE_SHADOWS=1"
     "box_proxy.vert|techniques/box_proxy.vert.glsl|vert|VKVOL_VOLUME_KIND=2"

@@ -41,6 +41,7 @@ struct RenderRequest {
   std::string profile;                 // names of uploaded pictures and volumes the kinds read
   std::string noise_texture;
   std::string skip_grid;
+  std::string gradients;
   std::string depth_image;  // names of uploaded pictures, when the modules read them
   std::string background_image;
 };

@@ -40,6 +40,7 @@ constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_PROFILE, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_NOISE_TEXTURE, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_SKIP_GRID, DescriptorKind::kCombinedImageSampler, 0},
+    {VKVOL_BINDING_GRADIENTS, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_BACKGROUND, DescriptorKind::kCombinedImageSampler, 0},
 };
 

@@ -199,7 +199,7 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
   check_keys(j, path,
              {"bounds_min", "bounds_max", "density", "color", "lut", "noise_freq", "noise_amp",
               "distance_scale", "octaves", "time", "time_scale", "params", "texture", "profile",
-              "noise_texture", "skip_grid"});
+              "noise_texture", "skip_grid", "gradients"});
   VolumeSpec volume;
   volume.bounds_min = vec<3>(require(j, path, "bounds_min"), path + ".bounds_min");
   volume.bounds_max = vec<3>(require(j, path, "bounds_max"), path + ".bounds_max");
@@ -215,6 +215,7 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
   if (const json* v = find(j, "texture")) volume.texture = string(*v, path + ".texture");
   if (const json* v = find(j, "profile")) volume.profile = string(*v, path + ".profile");
   if (const json* v = find(j, "skip_grid")) volume.skip_grid = string(*v, path + ".skip_grid");
+  if (const json* v = find(j, "gradients")) volume.gradients = string(*v, path + ".gradients");
   if (const json* v = find(j, "noise_texture")) {
     volume.noise_texture = string(*v, path + ".noise_texture");
   }
@@ -335,7 +336,7 @@ SurfacesSpec parse_surfaces(const json& j, const std::string& path) {
 
 TextureSpec parse_texture(const json& j, const std::string& path,
                           const std::filesystem::path& base) {
-  check_keys(j, path, {"path", "dims", "type"});
+  check_keys(j, path, {"path", "dims", "type", "channels"});
   TextureSpec texture;
   texture.path = resolve(base, string(require(j, path, "path"), path + ".path"));
   if (!std::filesystem::is_regular_file(texture.path)) {
@@ -350,6 +351,10 @@ TextureSpec parse_texture(const json& j, const std::string& path,
   }
   const json* dims = find(j, "dims");
   const json* type = find(j, "type");
+  if (const json* channels = find(j, "channels")) {
+    texture.channels = static_cast<std::uint32_t>(integer_in(*channels, path + ".channels", 1, 3));
+    if (texture.channels == 2) fail(path + ".channels", "must be 1 or 3");
+  }
   if (!texture.raw) {
     if (dims != nullptr || type != nullptr) {
       fail(path, "dims and type are only for .raw files; the file gives its own");
@@ -372,6 +377,9 @@ TextureSpec parse_texture(const json& j, const std::string& path,
     texture.type = VoxelType::kF32;
   } else {
     fail(path + ".type", "= " + describe(*type) + ": expected \"u8\", \"u16\" or \"f32\"");
+  }
+  if (texture.channels != 1 && texture.type != VoxelType::kF32) {
+    fail(path + ".channels", "3 channels only for f32 files");
   }
   return texture;
 }
@@ -461,6 +469,10 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
     if (!image.volume.noise_texture.empty() && !job.textures.contains(image.volume.noise_texture)) {
       fail(path + ".volume.noise_texture",
            "no volume named \"" + image.volume.noise_texture + "\" in textures");
+    }
+    if (!image.volume.gradients.empty() && !job.textures.contains(image.volume.gradients)) {
+      fail(path + ".volume.gradients",
+           "no volume named \"" + image.volume.gradients + "\" in textures");
     }
     if (!image.volume.skip_grid.empty() && !job.textures.contains(image.volume.skip_grid)) {
       fail(path + ".volume.skip_grid",

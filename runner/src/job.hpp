@@ -42,6 +42,7 @@ struct TextureSpec {
   bool raw = false;
   std::array<std::uint32_t, 3> dims{};
   VoxelType type = VoxelType::kF32;
+  std::uint32_t channels = 1;  // raw f32 files: 1, or 3 for baked gradients (rgb per voxel)
 };
 
 struct CameraSpec {
@@ -61,6 +62,7 @@ struct VolumeSpec {
   std::string profile;        // name of a job picture (the flame's cross-section)
   std::string noise_texture;  // name of a job texture (the flame's tileable noise)
   std::string skip_grid;      // name of a job texture: the coarse max-density grid
+  std::string gradients;      // name of a job texture: the baked gradients (3 channels)
   double noise_freq = 2.0;
   double noise_amp = 0.5;
   double distance_scale = 1.0;

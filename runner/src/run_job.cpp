@@ -104,6 +104,7 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.profile = v.profile;
   request.noise_texture = v.noise_texture;
   request.skip_grid = v.skip_grid;
+  request.gradients = v.gradients;
   const RenderSpec& r = image.render;
   const LightingSpec& l = image.lighting;
   gpu::FrameUniform& frame = request.frame;

@@ -28,7 +28,7 @@ Result<VolumeData> load_raw(const TextureSpec& spec) {
   VolumeData volume;
   volume.dims = spec.dims;
   volume.type = spec.type;
-  const std::size_t count = std::size_t(spec.dims[0]) * spec.dims[1] * spec.dims[2];
+  const std::size_t count = std::size_t(spec.dims[0]) * spec.dims[1] * spec.dims[2] * spec.channels;
   const std::size_t expected = count * voxel_bytes(spec.type);
   std::error_code error;
   const auto size = fs::file_size(spec.path, error);
@@ -37,7 +37,7 @@ Result<VolumeData> load_raw(const TextureSpec& spec) {
     return input_error(spec.path.string() + ": is " + std::to_string(size) + " bytes, but " +
                        std::to_string(spec.dims[0]) + "x" + std::to_string(spec.dims[1]) + "x" +
                        std::to_string(spec.dims[2]) + " voxels of " +
-                       std::to_string(voxel_bytes(spec.type)) + " bytes need " +
+                       std::to_string(voxel_bytes(spec.type) * spec.channels) + " bytes need " +
                        std::to_string(expected));
   }
   volume.voxels.resize(expected);
@@ -55,6 +55,16 @@ Result<VolumeData> load_raw(const TextureSpec& spec) {
     }
   }
   volume.description = "raw";
+  if (spec.channels == 3) {  // rgb -> rgba: three-channel float formats rarely filter
+    const std::size_t voxels = count / 3;
+    std::vector<std::byte> rgba(voxels * 16);
+    for (std::size_t i = 0; i < voxels; ++i) {
+      std::memcpy(rgba.data() + 16 * i, volume.voxels.data() + 12 * i, 12);
+      std::memset(rgba.data() + 16 * i + 12, 0, 4);
+    }
+    volume.voxels = std::move(rgba);
+    volume.channels = 4;
+  }
   return volume;
 }
 

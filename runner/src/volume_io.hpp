@@ -18,6 +18,7 @@ namespace vkvol {
 struct VolumeData {
   std::array<std::uint32_t, 3> dims{};
   VoxelType type = VoxelType::kF32;
+  std::uint32_t channels = 1;  // 1, or 4 (rgb gradients padded to rgba for the GPU)
   std::vector<std::byte> voxels;
   // World-space box covering the voxels (outer faces), when the file says where it lies
   // (OpenVDB: its index-to-world transform; voxel centres sit at integer index coordinates).

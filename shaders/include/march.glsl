@@ -102,6 +102,9 @@ vec3 vkvol_source(vec3 position, VolumeSample s, inout uint samples) {
 #if VKVOL_FEATURE_SHADOWS
   light_transmittance = vkvol_light_transmittance(position, samples);
 #endif
+  #ifdef VKVOL_HAS_DIFFUSE
+  light_transmittance *= vkvol_diffuse(position, frame.light_direction.xyz);
+#endif
   source += frame.light_color.w *
             (vec3(frame.light_direction.w) + frame.light_color.rgb * light_transmittance);
 #endif

@@ -44,6 +44,7 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // 8: sampler2D, the flame's cross-section profile (clamped)
 // 9: sampler3D, a tileable noise texture (repeated)
 // 10: sampler3D, the coarse max-density grid of a static volume (VKVOL_FEATURE_EMPTY_SPACE_SKIP)
+// 11: sampler3D, the baked density gradient of a static volume, rgb (VKVOL_FEATURE_GRADIENTS)
 #define VKVOL_BINDING_OUTPUT 0
 #define VKVOL_BINDING_CAMERA 1
 #define VKVOL_BINDING_LUT 2
@@ -55,6 +56,7 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_BINDING_PROFILE 8
 #define VKVOL_BINDING_NOISE_TEXTURE 9
 #define VKVOL_BINDING_SKIP_GRID 10
+#define VKVOL_BINDING_GRADIENTS 11
 
 #define VKVOL_WORKGROUP_SIZE 8
 

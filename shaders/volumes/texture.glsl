@@ -18,6 +18,24 @@ layout(binding = VKVOL_BINDING_VOLUME) uniform sampler3D volume_texture;
 layout(binding = VKVOL_BINDING_LUT) uniform sampler1D transfer_lut;
 #endif
 
+#ifndef VKVOL_FEATURE_GRADIENTS
+#define VKVOL_FEATURE_GRADIENTS 0
+#endif
+#if VKVOL_FEATURE_GRADIENTS
+// The talk's future work, "for static volumes, can pre-calculate gradients and store in RGB":
+// the baked gradient of the density, filtered like the density, gives a surface normal for
+// Lambert's diffuse term (Levoy, "Display of Surfaces from Volume Data", 1988).
+layout(binding = VKVOL_BINDING_GRADIENTS) uniform sampler3D gradient_texture;
+#define VKVOL_HAS_DIFFUSE 1
+float vkvol_diffuse(vec3 position, vec3 towards_light) {
+  vec3 uvw = (position - pc.bounds_min.xyz) / (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  vec3 gradient = texture(gradient_texture, uvw).rgb;
+  float length_squared = dot(gradient, gradient);
+  if (length_squared < 1e-12) return 1.0;  // no surface here: scatter as a homogeneous medium
+  return max(dot(-gradient * inversesqrt(length_squared), towards_light), 0.0);
+}
+#endif
+
 VolumeSample vkvol_volume(vec3 position) {
   vec3 uvw = (position - pc.bounds_min.xyz) / (pc.bounds_max.xyz - pc.bounds_min.xyz);
   float value = texture(volume_texture, uvw).r;

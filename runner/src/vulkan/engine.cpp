@@ -247,7 +247,8 @@ class VulkanEngine final : public Engine {
 
   Status upload_volume(const std::string& name, const VolumeData& volume) override {
     try {
-      vk::Format format = volume.type == VoxelType::kU8    ? vk::Format::eR8Unorm
+      vk::Format format = volume.channels == 4             ? vk::Format::eR32G32B32A32Sfloat
+                          : volume.type == VoxelType::kU8  ? vk::Format::eR8Unorm
                           : volume.type == VoxelType::kU16 ? vk::Format::eR16Unorm
                                                            : vk::Format::eR32Sfloat;
       auto features = ctx_->physical.getFormatProperties(format).optimalTilingFeatures;
@@ -323,6 +324,7 @@ class VulkanEngine final : public Engine {
       const DeviceImage* profile = nullptr;
       const DeviceImage* noise = nullptr;
       const DeviceImage* grid = nullptr;
+      const DeviceImage* gradients = nullptr;
       for (auto [binding, name, what, from, target] :
            {std::tuple{VKVOL_BINDING_DEPTH, &request.depth_image, "a depth image", &pictures_,
                        &depth},
@@ -333,7 +335,9 @@ class VulkanEngine final : public Engine {
             std::tuple{VKVOL_BINDING_NOISE_TEXTURE, &request.noise_texture,
                        "a noise texture (volume.noise_texture)", &volumes_, &noise},
             std::tuple{VKVOL_BINDING_SKIP_GRID, &request.skip_grid,
-                       "a max-density grid (volume.skip_grid)", &volumes_, &grid}}) {
+                       "a max-density grid (volume.skip_grid)", &volumes_, &grid},
+            std::tuple{VKVOL_BINDING_GRADIENTS, &request.gradients,
+                       "baked gradients (volume.gradients)", &volumes_, &gradients}}) {
         if (!p.uses(binding)) continue;
         auto it = from->find(*name);
         if (it == from->end()) {
@@ -342,7 +346,7 @@ class VulkanEngine final : public Engine {
         *target = &it->second;
       }
       write_descriptors(p, lut, volume, depth, background);
-      write_images(p, profile, noise, grid);
+      write_images(p, profile, noise, grid, gradients);
       if (p.technique == Technique::kCompute) {
         record_dispatch(p, request, groups_x, groups_y);
       } else {
@@ -454,7 +458,7 @@ class VulkanEngine final : public Engine {
 
   // The flame's profile (clamped) and noise texture (repeated).
   void write_images(ComputePipeline& p, const DeviceImage* profile, const DeviceImage* noise,
-                    const DeviceImage* grid) {
+                    const DeviceImage* grid, const DeviceImage* gradients) {
     std::vector<vk::DescriptorImageInfo> infos;
     std::vector<std::uint32_t> bindings;
     if (profile != nullptr) {
@@ -468,6 +472,11 @@ class VulkanEngine final : public Engine {
     if (grid != nullptr) {  // read with texelFetch: the sampler does not matter
       infos.emplace_back(*linear_sampler_, *grid->view, vk::ImageLayout::eShaderReadOnlyOptimal);
       bindings.push_back(VKVOL_BINDING_SKIP_GRID);
+    }
+    if (gradients != nullptr) {
+      infos.emplace_back(*linear_sampler_, *gradients->view,
+                         vk::ImageLayout::eShaderReadOnlyOptimal);
+      bindings.push_back(VKVOL_BINDING_GRADIENTS);
     }
     std::vector<vk::WriteDescriptorSet> writes;
     for (std::size_t i = 0; i < infos.size(); ++i) {
@@ -521,6 +530,7 @@ class VulkanEngine final : public Engine {
         case VKVOL_BINDING_PROFILE:
         case VKVOL_BINDING_NOISE_TEXTURE:
         case VKVOL_BINDING_SKIP_GRID:
+        case VKVOL_BINDING_GRADIENTS:
           continue;  // write_images
         case VKVOL_BINDING_BACKGROUND:
           write.setPImageInfo(&*background_info);
