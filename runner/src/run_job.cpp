@@ -341,6 +341,8 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
                   {"samples", result.samples},
                   {"samples_per_second", samples_per_second},
                   {"shader_hash", permutation.hash},
+                  {"technique", technique_name(image.technique)},
+                  {"defines", image.shader.defines},
                   {"params", image.params}};
     images.push_back(entry);
     emit({{"event", "image"},
