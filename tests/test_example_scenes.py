@@ -17,7 +17,12 @@ EXAMPLES = sorted(SCENES.glob("*.toml"))
 
 def test_the_examples_are_there() -> None:
     names = {path.stem for path in EXAMPLES}
-    assert {"fireball", "fireball-lit", "classic", "smoke-texture", "homogeneous-box"} <= names
+    assert {
+        "fireball", "fireball-fast", "fireball-fragment", "fireball-slices", "classic",
+        "smoke-texture", "homogeneous-box", "user-volume", "flame", "explosion",
+        "box-cut-by-plane",
+    } <= names  # fmt: skip
+    assert "fireball-lit" not in names, "renamed fireball-fast: it has no lighting"
 
 
 @pytest.mark.parametrize("scene", EXAMPLES, ids=[path.stem for path in EXAMPLES])
@@ -43,17 +48,33 @@ def raw(name: str) -> dict[str, object]:
         return tomllib.load(file)
 
 
+SMALLER = {"image": {"width": 384, "height": 384}}
+
+
 @pytest.mark.parametrize(
-    ("name", "render_keys"),
+    ("name", "changes"),
     [
-        ("fireball-lit", {"early_exit": 0.99, "jitter": True}),
-        ("classic", {"compositing": "classic", "opacity_correction": True}),
+        ("fireball-fast", {"render": {"early_exit": 0.99, "jitter": True}}),
+        ("classic", {"render": {"compositing": "classic", "opacity_correction": True}}),
+        ("fireball-fragment", {**SMALLER, "render": {"technique": "fragment"}}),
+        ("fireball-slices", {**SMALLER, "render": {"technique": "slices", "steps": 256}}),
     ],
 )
 def test_fireball_variants_change_only_their_keys(
-    name: str, render_keys: dict[str, object]
+    name: str, changes: dict[str, dict[str, object]]
 ) -> None:
     variant, fireball = raw(name), raw("fireball")
-    assert isinstance(fireball["render"], dict)
-    fireball["render"] = {**fireball["render"], **render_keys}
+    for table, keys in changes.items():
+        assert isinstance(fireball[table], dict)
+        fireball[table] = {**fireball[table], **keys}
     assert variant == fireball
+
+
+def test_the_plane_cut_box_is_the_homogeneous_box_and_a_plane() -> None:
+    cut, box = raw("box-cut-by-plane"), raw("homogeneous-box")
+    geometry = cut.pop("geometry")
+    assert isinstance(geometry, dict) and list(geometry) == ["planes"]
+    assert cut.pop("image") == {"width": 320, "height": 256}
+    box.pop("image")
+    assert cut == box
+    assert load_scene(SCENES / "box-cut-by-plane.toml").render.mode == "absorption"

@@ -20,7 +20,9 @@ from vkvol.job import (
 from vkvol.lut import bake_gradient
 from vkvol.scene import VOLUME_KINDS, SceneError, UserVolume, load_scene, parse_scene
 
-IMAGE_KEYS = {"name", "shader", "width", "height", "camera", "volume", "render", "params"}
+IMAGE_KEYS = {
+    "name", "technique", "shader", "width", "height", "camera", "volume", "render", "params",
+}  # fmt: skip
 
 
 def test_repo_root_is_the_checkout(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -49,6 +51,7 @@ def test_homogeneous_box_job() -> None:
     (image,) = job["images"]
     assert set(image) == IMAGE_KEYS
     assert image["name"] == "homogeneous-box"
+    assert image["technique"] == "compute"
     assert image["shader"] == {
         "source": str(REPO_ROOT / "shaders" / "techniques" / "march.comp.glsl"),
         "include_dirs": [str(REPO_ROOT / "shaders" / "include"), str(REPO_ROOT / "shaders")],

@@ -280,7 +280,7 @@ def test_unknown_volume_kind() -> None:
     raw["volume"]["kind"] = "cloud"
     assert only_problem(raw) == (
         f'{ORIGIN}: volume.kind = "cloud": unknown kind; must be one of "homogeneous-box", '
-        '"fireball", "user", "texture"'
+        '"fireball", "user", "texture", "flame", "explosion"'
     )
 
 
@@ -381,8 +381,8 @@ def test_classic_compositing_accepted() -> None:
 @pytest.mark.parametrize(
     ("key", "value", "message"),
     [
-        ("technique", "fragment", 'must be "compute"'),
-        ("technique", "slices", 'must be "compute"'),
+        ("technique", "raster", 'must be "compute", "fragment" or "slices"'),
+        ("technique", 1, 'must be "compute", "fragment" or "slices"'),
         ("step_mode", "fixed", 'must be "count" or "length"'),
         ("step_length", 0, "must be > 0"),
         ("step_length", -0.01, "must be > 0"),

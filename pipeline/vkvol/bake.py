@@ -2,10 +2,13 @@
 
 The talk's "Future Work" for static volumes: precalculate gradients (lighting) and store them in
 RGB; a coarse maximum-density grid lets a marcher skip empty space; a tileable noise texture is
-the talk's "noise stored in a 3D texture". Each asset is a little-endian raw file, x fastest, its
-name `<kind>-<16 hex of the sha256 of its inputs and parameters>.raw`, written atomically
-(temporary file, then rename); a file that already exists is the asset and is not recomputed.
-`DIR/bake.json` lists the assets: kind, file, dims, dtype, channels and what each was made from.
+the talk's "noise stored in a 3D texture"; a flame without a profile image gets a procedural
+teardrop profile (the talk's flame "cross-section" texture). Each asset is a little-endian raw
+file, x fastest (the profile: an RGBA float EXR), its name `<kind>-<16 hex of the sha256 of its
+inputs and parameters>.<raw|exr>`, written atomically (temporary file, then rename); a file that
+already exists is the asset and is not recomputed. `DIR/bake.json` lists the assets: kind, file,
+dims, dtype, channels and what each was made from. `vkvol render` bakes a flame's assets the same
+way into `DIR/assets/`, so that a second render reuses them.
 
 Array conventions: a volume of dims [x, y, z] is a numpy array of shape (z, y, x), so that its
 C-order bytes are x fastest.
@@ -16,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import re
 import secrets
@@ -26,10 +30,11 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import OpenEXR
 
 from .lut import LUT_SIZE, bake_gradient
 from .paths import repo_root
-from .scene import Fireball, Scene, TextureVolume
+from .scene import Explosion, Fireball, Flame, Scene, TextureVolume
 from .volume_files import volume_info, world_bounds
 
 __all__ = [
@@ -39,12 +44,17 @@ __all__ = [
     "MAX_GRID_BLOCK",
     "NOISE_CELLS",
     "NOISE_SIZE",
+    "PROFILE_HEIGHT",
+    "PROFILE_WIDTH",
     "Asset",
     "BakeError",
     "BakeResult",
+    "FlameAssets",
     "asset_digest",
     "asset_file_name",
     "bake_scene",
+    "flame_assets",
+    "flame_profile",
     "gradients",
     "improved_noise",
     "max_grid",
@@ -60,6 +70,10 @@ MAX_GRID_BLOCK = 8
 MAX_GRID_APRON = 1  # trilinear filtering reads the neighbouring voxel on each side
 NOISE_SIZE = 64
 NOISE_CELLS = 8
+PROFILE_WIDTH = 64
+PROFILE_HEIGHT = 128
+# Part of the profile's hash: change it with the shape `flame_profile` draws.
+PROFILE_SHAPE = "teardrop-1"
 PERMUTATION_HEADER = Path("shaders") / "include" / "perlin_permutation.h"
 
 F32 = np.dtype("<f4")
@@ -105,6 +119,14 @@ def _temporary(out_dir: Path, name: str) -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(temporary)
         raise
+
+
+def _write_exr(out_dir: Path, name: str, rgba: npt.NDArray[np.float32]) -> None:
+    """An RGBA float EXR (channels R, G, B, A; top row first), written atomically."""
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    pixels = np.ascontiguousarray(rgba, dtype=np.float32)
+    with _temporary(out_dir, name) as temporary, OpenEXR.File(header, {"RGBA": pixels}) as exr:
+        exr.write(str(temporary))
 
 
 def _write_bytes(out_dir: Path, name: str, data: bytes | npt.NDArray[Any]) -> None:
@@ -246,6 +268,75 @@ def noise_texture(
 
 
 # ---------------------------------------------------------------------------------------------
+# The flame's profile
+
+
+def _sd_teardrop(
+    x: FloatArray, y: FloatArray, radius: float, tip_radius: float, length: float
+) -> FloatArray:
+    """The signed distance to a 2D teardrop (an uneven capsule, Quilez): a disc of `radius` at
+    the origin joined by tangent lines to a disc of `tip_radius` at (0, length)."""
+    x = np.abs(x)
+    b = (radius - tip_radius) / length
+    a = math.sqrt(1.0 - b * b)
+    k = -b * x + a * y
+    return np.where(
+        k < 0.0,
+        np.hypot(x, y) - radius,
+        np.where(k > a * length, np.hypot(x, y - length) - tip_radius, a * x + b * y - radius),
+    )
+
+
+def _ramp_at(stops: Sequence[Sequence[float]], u: FloatArray) -> FloatArray:
+    """The piecewise-linear ramp of `[pos, r, g, b, a]` stops at u, clamped at the ends."""
+    table = np.asarray(stops, dtype=np.float64)
+    return np.stack([np.interp(u, table[:, 0], table[:, c]) for c in range(1, 5)], axis=-1)
+
+
+def flame_profile(
+    stops: Sequence[Sequence[float]],
+    width: int = PROFILE_WIDTH,
+    height: int = PROFILE_HEIGHT,
+    aspect: float = 2.0,
+) -> npt.NDArray[np.float32]:
+    """A candle flame's cross-section, shape (height, width, 4), linear RGBA, top row first, as
+    shaders/volumes/flame.glsl reads it: column i is the distance (i + 0.5) / width from the axis
+    in units of the box's half width, row j the height 1 - (j + 0.5) / height as a fraction of
+    the box's height (the top row is the top of the flame).
+
+    The shape is a teardrop, round in world space for a box `aspect` times as tall as it is wide:
+    widest in the bottom third, narrowing to a tip near the top, clear of every edge of the
+    image (the look-up clamps there). Inside, the depth below its outline is the temperature,
+    hottest in the round part; `stops` map 1 - temperature to colour and opacity, so that the
+    ramp's start is the core and its end the flame's edge. Outside the shape, RGBA is 0.
+    """
+    if width < 2 or height < 2:
+        raise BakeError(f"a profile needs at least 2x2 texels, got {width}x{height}")
+    if not (math.isfinite(aspect) and aspect > 0.0):
+        raise BakeError(f"the box's aspect must be a positive number, got {aspect}")
+    # Texel centres in units of the box's half width: x from the axis, y up from the bottom.
+    x = (np.arange(width, dtype=np.float64) + 0.5) / width
+    h = 1.0 - (np.arange(height, dtype=np.float64) + 0.5) / height
+    y = h * 2.0 * aspect
+    yy, xx = np.meshgrid(y, x, indexing="ij")
+    # The round part's centre a quarter of the way up, its bottom at least a tenth above the
+    # floor; the tip at 92 % of the height.
+    scale = 2.0 * aspect  # box heights to half widths
+    centre, tip = 0.27 * scale, 0.92 * scale
+    radius = min(0.6, (0.27 - 0.1) * scale)
+    tip_radius = 0.02 * min(1.0, scale)
+    distance = _sd_teardrop(xx, yy - centre, radius, tip_radius, tip - centre)
+    temperature = np.clip(-distance / radius, 0.0, 1.0)
+    rgba = _ramp_at(stops, 1.0 - temperature)
+    # A candle flame's base is dim and thin, where the air comes in: fade colour and opacity in
+    # towards the round part's centre, so that the turbulence frays the tip, not the base.
+    t = np.clip((yy - (centre - radius)) / (1.4 * radius), 0.0, 1.0)
+    rgba *= ((t * t * (3.0 - 2.0 * t)) ** 2)[..., None]
+    rgba[distance >= 0.0] = 0.0
+    return rgba.astype(np.float32)
+
+
+# ---------------------------------------------------------------------------------------------
 # Volume-derived assets
 
 
@@ -335,8 +426,10 @@ class _Baker:
         self.report = report
         self.assets: list[Asset] = []
 
-    def record(self, kind: str, digest: str, cached: bool, entry: dict[str, Any]) -> Asset:
-        name = asset_file_name(kind, digest)
+    def record(
+        self, kind: str, digest: str, cached: bool, entry: dict[str, Any], ext: str = "raw"
+    ) -> Asset:
+        name = asset_file_name(kind, digest, ext)
         full = {"kind": kind, "file": name, **entry, "inputs_sha256": digest}
         asset = Asset(kind, name, digest, cached, full)
         self.assets.append(asset)
@@ -344,11 +437,11 @@ class _Baker:
             self.report(asset)
         return asset
 
-    def is_made(self, name: str, expected_bytes: int) -> bool:
+    def is_made(self, name: str, expected_bytes: int | None) -> bool:
         """Whether the asset's file exists (with the right size, which an atomic write always
-        leaves; a file of another size is made again)."""
+        leaves; a file of another size is made again; None: any size, for compressed files)."""
         path = self.out_dir / name
-        return path.is_file() and path.stat().st_size == expected_bytes
+        return path.is_file() and (expected_bytes is None or path.stat().st_size == expected_bytes)
 
     def add(
         self,
@@ -356,15 +449,20 @@ class _Baker:
         inputs: dict[str, Any],
         entry: dict[str, Any],
         make: Callable[[Path, str], None],
-        expected_bytes: int,
+        expected_bytes: int | None,
+        ext: str = "raw",
     ) -> Asset:
         """The asset of `kind` made from `inputs`: `make(out_dir, name)` writes it unless its
-        file exists already."""
+        file exists already. The same asset asked for twice is listed once."""
         digest = asset_digest(kind, inputs)
-        cached = self.is_made(asset_file_name(kind, digest), expected_bytes)
+        for asset in self.assets:
+            if asset.kind == kind and asset.digest == digest:
+                return asset
+        name = asset_file_name(kind, digest, ext)
+        cached = self.is_made(name, expected_bytes)
         if not cached:
-            make(self.out_dir, asset_file_name(kind, digest))
-        return self.record(kind, digest, cached, entry)
+            make(self.out_dir, name)
+        return self.record(kind, digest, cached, entry, ext)
 
 
 def _ramp(baker: _Baker, key: str, stops: list[list[float]]) -> None:
@@ -494,7 +592,48 @@ def _texture_assets(baker: _Baker, volume: TextureVolume, runner: Path | None) -
     )
 
 
-def _noise(baker: _Baker, size: int, cells: int, root: Path | None) -> None:
+def _profile_aspect(bounds: Sequence[Sequence[float]]) -> float:
+    """The box's height over its width (x), rounded so that the asset's hash is stable."""
+    (x0, y0, _), (x1, y1, _) = bounds
+    return round((y1 - y0) / (x1 - x0), 9)
+
+
+def _profile(baker: _Baker, volume: Flame) -> Asset:
+    stops = volume.ramp
+    aspect = _profile_aspect(volume.bounds)
+    width, height = PROFILE_WIDTH, PROFILE_HEIGHT
+    inputs = {
+        "stops": stops,
+        "width": width,
+        "height": height,
+        "aspect": aspect,
+        "shape": PROFILE_SHAPE,
+    }
+    entry = {
+        "dims": [width, height],
+        "dtype": "f32",
+        "channels": 4,
+        "layout": "an RGBA float EXR, top row first: x is the distance from the flame's axis "
+        "(left edge on the axis, right edge the box's side), the top row the top of the flame; "
+        "linear colour, alpha the opacity",
+        "from": {
+            "key": "volume.gradient" if volume.gradient is not None else "default flame gradient",
+            "stops": stops,
+            "shape": "teardrop (uneven capsule) distance field, round for the box's aspect",
+            "aspect": aspect,
+        },
+    }
+    return baker.add(
+        "profile",
+        inputs,
+        entry,
+        lambda out, name: _write_exr(out, name, flame_profile(stops, width, height, aspect)),
+        None,
+        ext="exr",
+    )
+
+
+def _noise(baker: _Baker, size: int, cells: int, root: Path | None) -> Asset:
     check_noise_parameters(size, cells)
     permutation = perlin_permutation(root)
     inputs = {"size": size, "cells": cells, "permutation": permutation.tolist()}
@@ -511,7 +650,7 @@ def _noise(baker: _Baker, size: int, cells: int, root: Path | None) -> None:
             "period_voxels": size,
         },
     }
-    baker.add(
+    return baker.add(
         "noise",
         inputs,
         entry,
@@ -544,8 +683,12 @@ def bake_scene(
     out_dir.mkdir(parents=True, exist_ok=True)
     baker = _Baker(out_dir, report)
     volume = scene.volume
-    if isinstance(volume, Fireball):
+    if isinstance(volume, Fireball | Explosion):
         _ramp(baker, "volume.gradient", volume.gradient)
+    elif isinstance(volume, Flame):
+        if volume.profile is None:
+            _profile(baker, volume)
+        _noise(baker, NOISE_SIZE, volume.noise_cells, root)
     elif isinstance(volume, TextureVolume):
         if volume.ramp is not None:
             _ramp(baker, "volume.ramp", volume.ramp)
@@ -568,3 +711,22 @@ def bake_scene(
     if not unchanged:
         _write_bytes(out_dir, MANIFEST_NAME, text)
     return BakeResult(out_dir, manifest_path, manifest, baker.assets, not unchanged)
+
+
+@dataclass
+class FlameAssets:
+    profile: Path  # the profile image: the scene's own or the baked teardrop
+    noise: Path  # the tileable noise texture, NOISE_SIZE^3 f32
+    result: BakeResult
+
+
+def flame_assets(scene: Scene, assets_dir: Path, *, root: Path | None = None) -> FlameAssets:
+    """Bake a flame scene's profile (unless it names its own) and noise texture into
+    `assets_dir`, as `vkvol bake` would: an asset already there is reused, not recomputed."""
+    volume = scene.volume
+    if not isinstance(volume, Flame):
+        raise BakeError(f"only a flame has flame assets, not a {volume.kind} volume")
+    result = bake_scene(scene, assets_dir, root=root)
+    files = {asset.kind: assets_dir.absolute() / asset.file for asset in result.assets}
+    profile = volume.profile if volume.profile is not None else files["profile"]
+    return FlameAssets(profile=profile, noise=files["noise"], result=result)

@@ -2,6 +2,7 @@
 
 vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...] [--validation] [--device SEL]
 vkvol bake SCENE.toml --out DIR [--set KEY=VALUE ...] [--noise [--noise-cells N]]
+vkvol gallery --out DIR [SCENE.toml ...] [--validation] [--device SEL]
 """
 
 from __future__ import annotations
@@ -9,8 +10,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
+import shutil
 import signal
 import sys
+import tempfile
 import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -19,8 +23,9 @@ from typing import Any, TextIO
 
 from . import __version__
 from .bake import NOISE_CELLS, Asset, BakeError, bake_scene
-from .job import build_job, write_job
-from .runner import RunnerError, RunnerNotFoundError, images_in, run_render
+from .gallery import INDEX_NAME, GalleryEntry, default_scenes, index_page
+from .job import ASSETS_DIR, build_job, write_job
+from .runner import RenderResult, RunnerError, RunnerNotFoundError, images_in, run_render
 from .scene import SceneError, load_scene
 from .volume_files import VolumeFileError
 
@@ -83,6 +88,20 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"with --noise: lattice cells across the texture, its period, a divisor of 256 "
         f"(default {NOISE_CELLS})",
     )
+
+    gallery = commands.add_parser(
+        "gallery",
+        help="render every example scene into DIR/NAME.png and a DIR/index.md of them",
+        description="Render each SCENE.toml (default: every scene in the checkout's scenes/ "
+        "folder) at its own size, and write DIR/NAME.png for each and DIR/index.md, a markdown "
+        "table of the scenes, their pictures, techniques, sizes and GPU times.",
+    )
+    gallery.add_argument("scenes", type=Path, nargs="*", metavar="SCENE.toml")
+    gallery.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    gallery.add_argument(
+        "--validation", action="store_true", help="enable the Vulkan validation layers"
+    )
+    gallery.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
     return parser
 
 
@@ -111,22 +130,44 @@ def _report(manifest: dict[str, Any], manifest_path: Path, out_dir: Path, stream
 
 
 def _render(args: argparse.Namespace) -> int:
+    result = _render_scene(args.scene, args.out, args.overrides, args.validation, args.device)
+    if isinstance(result, int):
+        return result
+    _report(result.manifest, result.manifest_path, args.out, sys.stdout)
+    return 0
+
+
+def _render_scene(
+    scene_path: Path,
+    out: Path,
+    overrides: Sequence[str],
+    validation: bool,
+    device: str | None,
+) -> RenderResult | int:
+    """Render one scene into `out`: the runner's result, or the exit status of a failure (its
+    errors written to stderr)."""
     try:
-        scene = load_scene(args.scene, args.overrides)
-        job = build_job(scene, args.scene.stem, origin=str(args.scene))
+        scene = load_scene(scene_path, overrides)
+        job = build_job(scene, scene_path.stem, origin=str(scene_path), assets_dir=out / ASSETS_DIR)
     except SceneError as error:
         _error(str(error), sys.stderr)
+        return EXIT_SCENE
+    except BakeError as error:
+        _error(f"{scene_path}: {error}", sys.stderr)
         return EXIT_SCENE
     except RunnerNotFoundError as error:
         _error(str(error), sys.stderr)
         return EXIT_ENVIRONMENT
-    try:
-        job_path = write_job(job, args.out)
     except OSError as error:
-        _error(f"cannot write the job to {args.out}: {error}", sys.stderr)
+        _error(f"cannot bake the assets into {out / ASSETS_DIR}: {error}", sys.stderr)
         return EXIT_ENVIRONMENT
     try:
-        result = run_render(job_path, args.out, validation=args.validation, device=args.device)
+        job_path = write_job(job, out)
+    except OSError as error:
+        _error(f"cannot write the job to {out}: {error}", sys.stderr)
+        return EXIT_ENVIRONMENT
+    try:
+        result = run_render(job_path, out, validation=validation, device=device)
     except RunnerNotFoundError as error:
         _error(str(error), sys.stderr)
         return EXIT_ENVIRONMENT
@@ -137,8 +178,7 @@ def _render(args: argparse.Namespace) -> int:
         return error.exit_code
     if result.stderr:  # warnings of a successful run are still worth seeing
         sys.stderr.write(result.stderr if result.stderr.endswith("\n") else result.stderr + "\n")
-    _report(result.manifest, result.manifest_path, args.out, sys.stdout)
-    return 0
+    return result
 
 
 def _bake(args: argparse.Namespace) -> int:
@@ -185,6 +225,77 @@ def _bake(args: argparse.Namespace) -> int:
     return 0
 
 
+def _gallery(args: argparse.Namespace) -> int:
+    scenes = list(args.scenes) or default_scenes()
+    if not scenes:
+        _error("no scenes to render", sys.stderr)
+        return EXIT_SCENE
+    names: dict[str, Path] = {}
+    for path in scenes:
+        if path.stem in names:
+            _error(f"{path} and {names[path.stem]} would both be {path.stem}.png", sys.stderr)
+            return EXIT_SCENE
+        names[path.stem] = path
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        _error(f"cannot write the gallery to {args.out}: {error}", sys.stderr)
+        return EXIT_ENVIRONMENT
+    entries: list[GalleryEntry] = []
+    device: str | None = None
+    failure = 0
+    with tempfile.TemporaryDirectory(prefix="vkvol-gallery-") as work:
+        for path in scenes:
+            out = Path(work) / path.stem
+            result = _render_scene(path, out, [], args.validation, args.device)
+            if isinstance(result, int):
+                failure = failure or result
+                continue
+            (image,) = images_in(result.manifest)
+            png = Path(image["png"])
+            png = png if png.is_absolute() else out / png
+            target = args.out / f"{path.stem}.png"
+            try:
+                temporary = args.out / f".{target.name}.{os.getpid()}.tmp"
+                shutil.copyfile(png, temporary)
+                os.replace(temporary, target)
+            except OSError as error:
+                _error(f"cannot write {target}: {error}", sys.stderr)
+                return EXIT_ENVIRONMENT
+            gpu_ms = image.get("gpu_ms")
+            params = image.get("params")
+            render = params.get("render") if isinstance(params, dict) else None
+            technique = render.get("technique") if isinstance(render, dict) else None
+            entry = GalleryEntry(
+                name=path.stem,
+                technique=technique if isinstance(technique, str) else "compute",
+                width=int(image["width"]),
+                height=int(image["height"]),
+                gpu_ms=float(gpu_ms) if isinstance(gpu_ms, int | float) else None,
+            )
+            entries.append(entry)
+            info = result.manifest.get("device", {})
+            if isinstance(info, dict) and isinstance(info.get("name"), str):
+                device = info["name"]
+            timing = f"{entry.gpu_ms:.1f} ms GPU" if entry.gpu_ms is not None else "no GPU time"
+            print(f"vkvol: {target} ({entry.width}x{entry.height}, {timing})", file=sys.stdout)
+    if failure:
+        _error(
+            f"{len(scenes) - len(entries)} of {len(scenes)} scenes failed; "
+            f"{args.out / INDEX_NAME} is not written",
+            sys.stderr,
+        )
+        return failure
+    index = args.out / INDEX_NAME
+    try:
+        index.write_text(index_page(entries, device, args.validation), encoding="utf-8")
+    except OSError as error:
+        _error(f"cannot write {index}: {error}", sys.stderr)
+        return EXIT_ENVIRONMENT
+    print(f"  index: {index}", file=sys.stdout)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -197,6 +308,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _render(args)
         if args.command == "bake":
             return _bake(args)
+        if args.command == "gallery":
+            return _gallery(args)
     parser.error(f"unknown command {args.command}")  # pragma: no cover - argparse checks
     return 2  # pragma: no cover
 

@@ -10,14 +10,28 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from .bake import NOISE_SIZE, flame_assets
 from .lut import bake_gradient
 from .paths import repo_root
 from .runner import RunnerNotFoundError
-from .scene import Fireball, HomogeneousBox, Scene, SceneError, TextureVolume, UserVolume
+from .scene import (
+    Explosion,
+    Fireball,
+    Flame,
+    HomogeneousBox,
+    Scene,
+    SceneError,
+    TextureVolume,
+    UserVolume,
+)
 from .volume_files import VolumeFileError, volume_info, world_bounds
 
 __all__ = [
+    "ASSETS_DIR",
     "JOB_VERSION",
+    "NOISE_TEXTURE_NAME",
+    "PROFILE_PICTURE",
+    "TECHNIQUE_SOURCES",
     "TEXTURE_NAME",
     "TEXTURE_RAMP_LUT",
     "USER_VOLUME_INCLUDE",
@@ -37,7 +51,22 @@ VOLUME_KIND_DEFINES: dict[str, str] = {
     "fireball": "2",
     "user": "3",
     "texture": "4",
+    "flame": "5",
+    "explosion": "6",
 }
+
+# The shader files of each technique, in shaders/techniques (docs/job-format.md, `technique`).
+TECHNIQUE_SOURCES: dict[str, tuple[str, ...]] = {
+    "compute": ("march.comp.glsl",),
+    "fragment": ("box_proxy.vert.glsl", "box_proxy.frag.glsl"),
+    "slices": ("slices.vert.glsl", "slices.frag.glsl"),
+}
+
+# A flame's `pictures` entry (its profile) and `textures` entry (its noise), and the folder of
+# the render's output folder its baked assets go into.
+PROFILE_PICTURE = "profile"
+NOISE_TEXTURE_NAME = "noise"
+ASSETS_DIR = "assets"
 
 # The `textures` entry of a texture volume and the `luts` entry of its transfer function.
 TEXTURE_NAME = "volume"
@@ -100,6 +129,26 @@ def _volume(scene: Scene, bounds: list[list[float]]) -> dict[str, Any]:
             time=volume.time,
             time_scale=list(volume.time_scale),
         )
+    elif isinstance(volume, Flame):
+        mapped.update(
+            profile=PROFILE_PICTURE,
+            noise_texture=NOISE_TEXTURE_NAME,
+            noise_freq=volume.noise_freq,
+            noise_amp=volume.noise_strength,
+            octaves=volume.octaves,
+            time=volume.time,
+            time_scale=list(volume.time_scale),
+        )
+    elif isinstance(volume, Explosion):
+        mapped.update(
+            lut="gradient",
+            noise_freq=volume.noise_freq,
+            noise_amp=volume.noise_amp,
+            octaves=volume.octaves,
+            time=volume.time,
+            time_scale=list(volume.time_scale),
+            params=volume.params,
+        )
     else:  # pragma: no cover - the schema's union has exactly these kinds
         raise AssertionError(f"unhandled volume kind {volume.kind!r}")
     return mapped
@@ -128,13 +177,24 @@ def shader_defines(scene: Scene) -> dict[str, str]:
             defines["VKVOL_FEATURE_OPACITY_CORRECTION"] = "1"
         if render.fp16:
             defines["VKVOL_CLASSIC_FP16"] = "1"
+    geometry = scene.geometry
+    if geometry is not None:
+        if geometry.has_surfaces:
+            defines["VKVOL_FEATURE_SURFACES"] = "1"
+        if geometry.depth_image is not None:
+            defines["VKVOL_FEATURE_DEPTH_IMAGE"] = "1"
+        if geometry.background_image is not None:
+            defines["VKVOL_FEATURE_BACKGROUND_IMAGE"] = "1"
     return defines
 
 
 def _shader(scene: Scene, root: Path) -> dict[str, Any]:
     shaders = root / "shaders"
+    files = [
+        str(shaders / "techniques" / name) for name in TECHNIQUE_SOURCES[scene.render.technique]
+    ]
     shader: dict[str, Any] = {
-        "source": str(shaders / "techniques" / "march.comp.glsl"),
+        "source": files[0] if len(files) == 1 else files,
         "include_dirs": [str(shaders / "include"), str(shaders)],
         "defines": shader_defines(scene),
     }
@@ -172,6 +232,24 @@ def _lighting(scene: Scene) -> dict[str, Any] | None:
     }
 
 
+def _geometry(scene: Scene) -> dict[str, Any]:
+    """The image keys of the scene's `[geometry]`: `surfaces`, `depth_image`, `background_image`."""
+    geometry = scene.geometry
+    if geometry is None:
+        return {}
+    keys: dict[str, Any] = {}
+    if geometry.has_surfaces:
+        keys["surfaces"] = {
+            "planes": [list(plane) for plane in geometry.planes],
+            "boxes": [[list(corner) for corner in box] for box in geometry.boxes],
+        }
+    if geometry.depth_image is not None:
+        keys["depth_image"] = str(geometry.depth_image)
+    if geometry.background_image is not None:
+        keys["background_image"] = str(geometry.background_image)
+    return keys
+
+
 def _texture(volume: TextureVolume) -> dict[str, Any]:
     texture: dict[str, Any] = {"path": str(volume.file)}
     if volume.dims is not None:
@@ -188,11 +266,15 @@ def build_job(
     *,
     origin: str | None = None,
     runner: Path | None = None,
+    assets_dir: Path | None = None,
 ) -> dict[str, Any]:
     """The job for one scene rendered as one image called `name` (the scene file's stem).
 
     A texture volume from an OpenVDB file without `bounds` asks `runner` (default: the one
-    `find_runner` finds) for the file's world bounds; errors name `origin` when given.
+    `find_runner` finds) for the file's world bounds; errors name `origin` when given. A flame's
+    profile and noise texture are baked into `assets_dir` (`vkvol render` uses
+    `DIR/assets`), reusing what is there; a flame without one is a ValueError. Raises
+    SceneError, RunnerNotFoundError, BakeError and OSError (the assets cannot be written).
     """
     if not _IMAGE_NAME.fullmatch(name):
         raise SceneError(
@@ -209,6 +291,7 @@ def build_job(
         bounds = volume.bounds
     image: dict[str, Any] = {
         "name": name,
+        "technique": scene.render.technique,
         "shader": _shader(scene, root),
         "width": scene.image.width,
         "height": scene.image.height,
@@ -224,10 +307,23 @@ def build_job(
     lighting = _lighting(scene)
     if lighting is not None:
         image["lighting"] = lighting
+    image.update(_geometry(scene))
     image["params"] = scene.model_dump(mode="json", exclude_none=True)
     job: dict[str, Any] = {"version": JOB_VERSION}
-    if isinstance(volume, Fireball):
+    if isinstance(volume, Fireball | Explosion):
         job["luts"] = {"gradient": bake_gradient(volume.gradient).tolist()}
+    elif isinstance(volume, Flame):
+        if assets_dir is None:
+            raise ValueError("a flame's job needs assets_dir, the folder its assets are baked into")
+        assets = flame_assets(scene, assets_dir, root=root)
+        job["pictures"] = {PROFILE_PICTURE: str(assets.profile)}
+        job["textures"] = {
+            NOISE_TEXTURE_NAME: {
+                "path": str(assets.noise),
+                "dims": [NOISE_SIZE] * 3,
+                "type": "f32",
+            }
+        }
     elif isinstance(volume, TextureVolume):
         if volume.ramp is not None:
             job["luts"] = {TEXTURE_RAMP_LUT: bake_gradient(volume.ramp).tolist()}

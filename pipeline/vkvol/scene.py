@@ -1,9 +1,10 @@
 """The TOML scene schema: what a user writes, checked at the edge before anything else runs.
 
-A scene has the tables `[camera]`, `[image]`, `[volume]` (a union on `kind`), `[render]` and an
-optional `[lighting]`. Every model forbids unknown keys and is strict (no "3" for 3, no true for
-1.0), so that a typo or a wrong type is an error that names the dotted key, never a silently
-ignored value. A user volume's `source` and a texture volume's `file` are resolved against the
+A scene has the tables `[camera]`, `[image]`, `[volume]` (a union on `kind`), `[render]` and the
+optional `[lighting]` and `[geometry]`. Every model forbids unknown keys and is strict (no "3" for
+3, no true for 1.0), so that a typo or a wrong type is an error that names the dotted key, never a
+silently ignored value. The files a scene names (a user volume's `source`, a texture volume's
+`file`, a flame's `profile`, the geometry's depth and background images) are resolved against the
 scene file's folder and must exist; the validated scene holds their absolute paths.
 """
 
@@ -17,6 +18,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import OpenEXR
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -31,11 +33,17 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 __all__ = [
+    "DEFAULT_EXPLOSION_GRADIENT",
     "DEFAULT_FIRE_GRADIENT",
+    "DEFAULT_FLAME_GRADIENT",
+    "TECHNIQUES",
     "VOLUME_FILE_SUFFIXES",
     "VOLUME_KINDS",
     "Camera",
+    "Explosion",
     "Fireball",
+    "Flame",
+    "Geometry",
     "HomogeneousBox",
     "Image",
     "Lighting",
@@ -207,6 +215,32 @@ DEFAULT_FIRE_GRADIENT: list[list[float]] = [
     [1.00, 0.02, 0.02, 0.02, 0.00],
 ]
 
+# The flame's default profile is baked through this ramp, indexed by 1 - temperature: a white-
+# yellow core (HDR), yellow, orange, a thin deep-red rim, and nothing at the flame's edge. A
+# candle flame is thin, so its opacities are low; the profile's alpha is scaled by `density`.
+DEFAULT_FLAME_GRADIENT: list[list[float]] = [
+    [0.00, 9.00, 7.50, 4.50, 0.60],
+    [0.25, 6.00, 3.60, 1.00, 0.50],
+    [0.50, 3.20, 1.10, 0.18, 0.35],
+    [0.75, 1.20, 0.22, 0.04, 0.18],
+    [0.90, 0.40, 0.05, 0.02, 0.06],
+    [1.00, 0.10, 0.01, 0.01, 0.00],
+]
+
+# The explosion's ramp, indexed by 1 - temperature: white-hot core (HDR), orange, deep red, then
+# smoke, dark grey and grey. Unlike the fireball's, the alpha stays high at the cold end: cold
+# smoke is opaque (the shader fades all of it with time instead).
+DEFAULT_EXPLOSION_GRADIENT: list[list[float]] = [
+    [0.00, 8.00, 6.50, 4.00, 0.90],
+    [0.25, 4.50, 1.60, 0.30, 0.85],
+    [0.50, 1.10, 0.14, 0.03, 0.80],
+    [0.70, 0.07, 0.06, 0.055, 0.70],
+    [1.00, 0.30, 0.29, 0.28, 0.60],
+]
+
+# The ways of drawing the volume (docs/job-format.md, `technique`).
+TECHNIQUES: tuple[str, ...] = ("compute", "fragment", "slices")
+
 
 # ---------------------------------------------------------------------------------------------
 # Models
@@ -335,19 +369,122 @@ class TextureVolume(_Table):
         return list(self.color) if self.color is not None else [1.0, 1.0, 1.0]
 
 
+def _check_noise_cells(cells: int) -> int:
+    if cells & (cells - 1):
+        raise PydanticCustomError(
+            "noise_cells", "must be a power of two (1, 2, 4 ... 64): the noise texture's period"
+        )
+    return cells
+
+
+# The lattice cells across the flame's baked 64^3 noise texture: a divisor of 256 (the noise's
+# own period) and at most one cell per voxel.
+NoiseCells = Annotated[int, Field(ge=1, le=64), AfterValidator(_check_noise_cells)]
+Positive = Annotated[float, Field(gt=0.0)]
+
+
+class Flame(_Table):
+    """The talk's volumetric flame (after Yury Uralsky): an image of the flame's cross-section
+    revolved around the box's vertical axis, its look-up height perturbed by turbulence from a
+    tileable 3D noise texture (shaders/volumes/flame.glsl). Without `profile`, a teardrop-shaped
+    profile is baked through `gradient`."""
+
+    kind: Literal["flame"]
+    bounds: Bounds
+    density: Annotated[float, Field(ge=0.0)]
+    noise_freq: float = 1.5
+    noise_strength: float = 0.2  # the talk's noiseStrength: the turbulence's height offset
+    octaves: Annotated[int, Field(ge=1, le=8)] = 4
+    time: float = 0.0
+    time_scale: Vec3 = [0.0, -1.0, 0.0]  # the noise scrolls down, so the flame rises
+    # Declared before `gradient`, whose validator reads it from `info.data`.
+    profile: SourceFile | None = None
+    gradient: Gradient | None = None  # DEFAULT_FLAME_GRADIENT when there is no profile
+    noise_cells: NoiseCells = 8
+
+    @field_validator("gradient")
+    @classmethod
+    def _gradient_without_profile(cls, value: Any, info: ValidationInfo) -> Any:
+        if value is not None and info.data.get("profile") is not None:
+            raise PydanticCustomError(
+                "conflict", "not with volume.profile, which gives the colour and opacity"
+            )
+        return value
+
+    @property
+    def ramp(self) -> list[list[float]]:
+        """The stops the default profile is baked through."""
+        stops = self.gradient if self.gradient is not None else DEFAULT_FLAME_GRADIENT
+        return [list(stop) for stop in stops]
+
+
+class Explosion(_Table):
+    """A fireball whose noise-displaced shell expands, cools from fire into smoke and thins out
+    with time (shaders/volumes/explosion.glsl); times are in the units of `time`."""
+
+    kind: Literal["explosion"]
+    bounds: Bounds
+    density: Annotated[float, Field(ge=0.0)]
+    noise_freq: float = 2.0
+    noise_amp: float = 0.35
+    octaves: Annotated[int, Field(ge=1, le=8)] = 4
+    time: Annotated[float, Field(ge=0.0)] = 1.0
+    time_scale: Vec3 = [0.0, 0.5, 0.0]
+    start_radius: Positive = 0.15  # in units of the box's half extent
+    final_radius: Positive = 0.75
+    expansion_time: Positive = 0.5
+    thickness: Positive = 0.4
+    cooling_time: Positive = 1.2
+    fade_time: Positive = 6.0
+    gradient: Gradient = Field(
+        default_factory=lambda: [list(s) for s in DEFAULT_EXPLOSION_GRADIENT]
+    )
+
+    @property
+    def params(self) -> list[float]:
+        """`volume.params` of the job, in the order explosion.glsl reads them."""
+        return [
+            self.start_radius,
+            self.final_radius,
+            self.expansion_time,
+            self.thickness,
+            self.cooling_time,
+            self.fade_time,
+            self.time,
+            0.0,
+        ]
+
+
 Volume = Annotated[
-    HomogeneousBox | Fireball | UserVolume | TextureVolume, Field(discriminator="kind")
+    HomogeneousBox | Fireball | UserVolume | TextureVolume | Flame | Explosion,
+    Field(discriminator="kind"),
 ]
-VOLUME_KINDS: tuple[str, ...] = ("homogeneous-box", "fireball", "user", "texture")
+VOLUME_KINDS: tuple[str, ...] = (
+    "homogeneous-box",
+    "fireball",
+    "user",
+    "texture",
+    "flame",
+    "explosion",
+)
 
 _ONLY_CLASSIC = 'only with compositing = "classic"'
+
+
+def _not_with_slices(reason: str) -> PydanticCustomError:
+    return PydanticCustomError(
+        "conflict", 'not with technique = "slices", {reason}', {"reason": reason}
+    )
 
 
 class Render(_Table):
     steps: Annotated[int, Field(ge=1, le=1_000_000)] = 128
     mode: Literal["absorption", "emission-absorption"] = "emission-absorption"
     background: Vec4 = [1.0, 1.0, 1.0, 1.0]
-    technique: Literal["compute"] = "compute"
+    # "compute": the marcher in a compute shader; "fragment": the talk's RayMarchPS on the box's
+    # back faces; "slices": view-aligned slices blended back to front, `steps` of them. Declared
+    # before the keys that slices cannot do: their validators read it from `info.data`.
+    technique: Literal["compute", "fragment", "slices"] = "compute"
     # "count": `steps` samples at the midpoints of equal intervals of the chord (the talk's fixed
     # step count); "length": a fixed world-space step `step_length`, `steps` caps the samples.
     step_mode: Literal["count", "length"] = "count"
@@ -361,6 +498,27 @@ class Render(_Table):
     fp16: bool = False
     reference_step: Annotated[float, Field(gt=0.0)] = 0.01
 
+    @field_validator("step_mode")
+    @classmethod
+    def _step_mode_not_slices(cls, value: str, info: ValidationInfo) -> str:
+        if value == "length" and info.data.get("technique") == "slices":
+            raise _not_with_slices("whose steps are the slice count")
+        return value
+
+    @field_validator("jitter")
+    @classmethod
+    def _jitter_not_slices(cls, value: bool, info: ValidationInfo) -> bool:
+        if value and info.data.get("technique") == "slices":
+            raise _not_with_slices("whose samples lie on fixed planes")
+        return value
+
+    @field_validator("compositing")
+    @classmethod
+    def _classic_not_slices(cls, value: str, info: ValidationInfo) -> str:
+        if value == "classic" and info.data.get("technique") == "slices":
+            raise _not_with_slices("which composites by blending the slices")
+        return value
+
     @field_validator("early_exit")
     @classmethod
     def _early_exit_not_classic(cls, value: float | None, info: ValidationInfo) -> float | None:
@@ -368,6 +526,8 @@ class Render(_Table):
             raise PydanticCustomError(
                 "conflict", 'not with compositing = "classic", which has no early exit'
             )
+        if value is not None and info.data.get("technique") == "slices":
+            raise _not_with_slices("which blends every slice")
         return value
 
     @field_validator("opacity_correction")
@@ -393,12 +553,93 @@ class Lighting(_Table):
     shadow_steps: Annotated[int, Field(ge=0, le=4096)] = 0
 
 
+def _check_plane(plane: list[float]) -> list[float]:
+    if not any(plane[:3]):
+        raise PydanticCustomError("plane", "the normal (the first three numbers) must not be zero")
+    return plane
+
+
+# n.p + d = 0 is the surface, the normal n pointing towards the free side (the runner
+# normalises it).
+Plane = Annotated[Vec4, AfterValidator(_check_plane)]
+
+
+class Geometry(_Table):
+    """Opaque scene geometry the volume meets (the talk's "integrating volume effects with scene
+    geometry"): analytic planes and a box, a depth image, and an image behind the volume."""
+
+    planes: Annotated[list[Plane], Field(max_length=2)] = []
+    boxes: Annotated[list[Bounds], Field(max_length=1)] = []  # [[x0, y0, z0], [x1, y1, z1]]
+    # The first channel is the view depth (along the view direction) of opaque geometry, 0 where
+    # there is none; same size as the image.
+    depth_image: SourceFile | None = None
+    background_image: SourceFile | None = None  # same size as the image
+
+    @property
+    def has_surfaces(self) -> bool:
+        return bool(self.planes or self.boxes)
+
+
+def _image_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) of an EXR or PNG file from its header; None for other formats (the runner
+    checks those) and for files that cannot be read as one (the runner names them)."""
+    suffix = _suffix(path)
+    try:
+        if suffix == ".exr":
+            with OpenEXR.File(str(path), header_only=True) as exr:
+                (x0, y0), (x1, y1) = exr.header()["dataWindow"]
+            return int(x1) - int(x0) + 1, int(y1) - int(y0) + 1
+        if suffix == ".png":
+            head = path.read_bytes()[:24]
+            if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+                return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    except (OSError, RuntimeError, KeyError, TypeError, ValueError):
+        return None
+    return None
+
+
+def _keyed_error(key: str, value: Any, message: str) -> PydanticCustomError:
+    """An error of the whole scene that belongs to one key (`key = value: message`)."""
+    return PydanticCustomError(
+        "keyed", "{message}", {"key": key, "value": value, "message": message}
+    )
+
+
 class Scene(_Table):
     camera: Camera
     image: Image
     volume: Volume
     render: Render = Field(default_factory=Render)
     lighting: Lighting | None = None
+    geometry: Geometry | None = None
+
+    @model_validator(mode="after")
+    def _check_geometry(self) -> Scene:
+        geometry = self.geometry
+        if geometry is None:
+            return self
+        technique = self.render.technique
+        if geometry.background_image is not None and technique != "compute":
+            why = {
+                "slices": "which draws nothing where no slice covers a pixel",
+                "fragment": "which draws only the pixels the box covers",
+            }[technique]
+            raise _keyed_error(
+                "geometry.background_image",
+                str(geometry.background_image),
+                f'not with render.technique = "{technique}", {why}',
+            )
+        size = (self.image.width, self.image.height)
+        for key in ("depth_image", "background_image"):
+            path = getattr(geometry, key)
+            found = None if path is None else _image_size(path)
+            if found is not None and found != size:
+                raise _keyed_error(
+                    f"geometry.{key}",
+                    str(path),
+                    f"is {found[0]}x{found[1]}, the image is {size[0]}x{size[1]}",
+                )
+        return self
 
 
 # ---------------------------------------------------------------------------------------------
@@ -491,7 +732,7 @@ def _describe(error: Mapping[str, Any]) -> tuple[str, bool]:
     }
     if kind in simple:
         return simple[kind], kind not in ("extra_forbidden", "missing")
-    if kind == "required_for":
+    if kind in ("required_for", "keyed"):
         return str(error["msg"]), False
     comparisons = {
         "greater_than_equal": (">=", "ge"),
@@ -529,7 +770,10 @@ def _format_errors(error: ValidationError, origin: str, overridden: Sequence[str
     for item in error.errors(include_url=False):
         key = _dotted(item["loc"])
         message, show_value = _describe(item)
-        if item["type"] == "union_tag_invalid":
+        if item["type"] == "keyed":
+            key = item["ctx"]["key"]
+            head = f"{key} = {_format_value(item['ctx']['value'])}"
+        elif item["type"] == "union_tag_invalid":
             key, value = f"{key}.kind", item["input"].get("kind")
             head = f"{key} = {_format_value(value)}"
         elif show_value and not isinstance(item["input"], Mapping):
@@ -553,8 +797,8 @@ def parse_scene(
 ) -> Scene:
     """Validate a raw TOML dict (after applying `overrides`); errors name `origin` and the key.
 
-    Relative file paths in the scene (`volume.source`) are resolved against `base_dir`, the scene
-    file's folder; without one, against the working directory.
+    Relative file paths in the scene (`volume.source`, `geometry.depth_image` ...) are resolved
+    against `base_dir`, the scene file's folder; without one, against the working directory.
     """
     data = copy.deepcopy(dict(raw))  # overrides never change the caller's dict
     try:
