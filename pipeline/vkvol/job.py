@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from .bake import NOISE_SIZE, flame_assets
+from .bake import NOISE_SIZE, bake_scene, flame_assets
 from .lut import bake_gradient
 from .paths import repo_root
 from .runner import RunnerNotFoundError
@@ -70,6 +70,8 @@ ASSETS_DIR = "assets"
 
 # The `textures` entry of a texture volume and the `luts` entry of its transfer function.
 TEXTURE_NAME = "volume"
+SKIP_GRID_NAME = "skip_grid"  # the baked max grid of a texture volume
+GRADIENTS_NAME = "gradients"  # its baked gradients
 TEXTURE_RAMP_LUT = "ramp"
 
 # The name the marcher includes a user volume function by (`shader.include_map`).
@@ -159,8 +161,13 @@ def shader_defines(scene: Scene) -> dict[str, str]:
     that is off has no define at all, so that a scene compiles only the features it uses."""
     render, lighting = scene.render, scene.lighting
     defines = {"VKVOL_VOLUME_KIND": VOLUME_KIND_DEFINES[scene.volume.kind]}
-    if isinstance(scene.volume, TextureVolume) and scene.volume.ramp is not None:
-        defines["VKVOL_TEXTURE_RAMP"] = "1"
+    if isinstance(scene.volume, TextureVolume):
+        if scene.volume.ramp is not None:
+            defines["VKVOL_TEXTURE_RAMP"] = "1"
+        if scene.volume.empty_space_skipping:
+            defines["VKVOL_FEATURE_EMPTY_SPACE_SKIP"] = "1"
+        if scene.volume.gradients:
+            defines["VKVOL_FEATURE_GRADIENTS"] = "1"
     if render.step_mode == "length":
         defines["VKVOL_STEP_BY_LENGTH"] = "1"
     if render.jitter:
@@ -328,6 +335,28 @@ def build_job(
         if volume.ramp is not None:
             job["luts"] = {TEXTURE_RAMP_LUT: bake_gradient(volume.ramp).tolist()}
         job["textures"] = {TEXTURE_NAME: _texture(volume)}
+        if volume.empty_space_skipping or volume.gradients:
+            if assets_dir is None:
+                raise ValueError("a texture's baked grid and gradients need assets_dir")
+            baked = bake_scene(scene, assets_dir, root=root)
+            files = {a.kind: (assets_dir.absolute() / a.file, a.entry) for a in baked.assets}
+            if volume.empty_space_skipping:
+                path, entry = files["maxgrid"]
+                job["textures"][SKIP_GRID_NAME] = {
+                    "path": str(path),
+                    "dims": entry["dims"],
+                    "type": "f32",
+                }
+                image["volume"]["skip_grid"] = SKIP_GRID_NAME
+            if volume.gradients:
+                path, entry = files["gradient"]
+                job["textures"][GRADIENTS_NAME] = {
+                    "path": str(path),
+                    "dims": entry["dims"],
+                    "type": "f32",
+                    "channels": 3,
+                }
+                image["volume"]["gradients"] = GRADIENTS_NAME
     job["images"] = [image]
     return job
 

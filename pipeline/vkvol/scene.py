@@ -331,6 +331,10 @@ class TextureVolume(_Table):
     density: Annotated[float, Field(ge=0.0)]
     ramp: Gradient | None = None
     color: Colour | None = None  # [1, 1, 1] when there is no ramp
+    # Bake a coarse max grid and skip the samples in its empty cells (same image, less work).
+    empty_space_skipping: bool = False
+    # Bake the density's gradients and shade the light by Lambert's law ([lighting] needed).
+    gradients: bool = False
 
     @field_validator("dims", "type")
     @classmethod
@@ -612,6 +616,36 @@ class Scene(_Table):
     render: Render = Field(default_factory=Render)
     lighting: Lighting | None = None
     geometry: Geometry | None = None
+
+    @model_validator(mode="after")
+    def _check_texture_features(self) -> Scene:
+        volume = self.volume
+        if not isinstance(volume, TextureVolume):
+            return self
+        if volume.gradients and self.lighting is None:
+            raise _keyed_error(
+                "volume.gradients", True, "shades the light: it needs a [lighting] table"
+            )
+        if volume.empty_space_skipping:
+            if self.render.compositing == "classic":
+                raise _keyed_error(
+                    "volume.empty_space_skipping",
+                    True,
+                    'not with render.compositing = "classic", which marches back to front',
+                )
+            if self.render.technique == "slices":
+                raise _keyed_error(
+                    "volume.empty_space_skipping",
+                    True,
+                    'not with render.technique = "slices", which draws every slice',
+                )
+            if volume.ramp is not None and volume.ramp[0][0] == 0.0 and volume.ramp[0][4] > 0.0:
+                raise _keyed_error(
+                    "volume.empty_space_skipping",
+                    True,
+                    "the ramp is not transparent at value 0, so empty cells are not empty",
+                )
+        return self
 
     @model_validator(mode="after")
     def _check_geometry(self) -> Scene:

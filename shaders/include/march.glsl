@@ -102,7 +102,7 @@ vec3 vkvol_source(vec3 position, VolumeSample s, inout uint samples) {
 #if VKVOL_FEATURE_SHADOWS
   light_transmittance = vkvol_light_transmittance(position, samples);
 #endif
-  #ifdef VKVOL_HAS_DIFFUSE
+#ifdef VKVOL_HAS_DIFFUSE
   light_transmittance *= vkvol_diffuse(position, frame.light_direction.xyz);
 #endif
   source += frame.light_color.w *
@@ -255,7 +255,7 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 #else
     float segment = dt;
 #endif
-        vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
+    vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
 #if VKVOL_FEATURE_EMPTY_SPACE_SKIP
     float cell_exit = vkvol_empty_cell_exit(ray, position);
     if (cell_exit > 0.0) {
