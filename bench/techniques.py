@@ -17,6 +17,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -25,11 +26,18 @@ sys.path.insert(0, str(ROOT / "pipeline"))
 
 from vkvol.job import build_job  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
-from vkvol.scene import load_scene  # noqa: E402
+from vkvol.scene import load_scene, parse_scene  # noqa: E402
 
-# The features the slices technique cannot do are switched off for every technique of a scene,
-# so that the three render the same thing (as tests/test_technique_agreement.py does).
-COMMON = ["render.jitter=false", "render.compositing=\"front-to-back\"", "render.step_mode=\"count\""]
+
+def without_slice_conflicts(raw: dict[str, Any]) -> dict[str, Any]:
+    """The features the slices technique cannot do, switched off, so that all three techniques
+    render the same thing (as tests/test_technique_agreement.py does)."""
+    render = raw.setdefault("render", {})
+    for key in ("early_exit", "jitter", "compositing", "step_mode", "fp16", "opacity_correction"):
+        render.pop(key, None)
+    raw.get("geometry", {}).pop("background_image", None)
+    return raw
+
 
 FEATURES = {
     "fireball": [
@@ -41,9 +49,9 @@ FEATURES = {
             "+ lighting and 16-step shadows",
             ["lighting.direction=[0.3, 1.0, 0.4]", "lighting.shadow_steps=16"],
         ),
-        ("classic loop", ["render.compositing=\"classic\""]),
-        ("classic loop, fp16", ["render.compositing=\"classic\"", "render.fp16=true"]),
-        ("step length 0.01 (cap 512)", ["render.step_mode=\"length\"", "render.steps=512"]),
+        ("classic loop", ['render.compositing="classic"']),
+        ("classic loop, fp16", ['render.compositing="classic"', "render.fp16=true"]),
+        ("step length 0.01 (cap 512)", ['render.step_mode="length"', "render.steps=512"]),
     ],
 }
 
@@ -62,12 +70,21 @@ def run_job(runner: Path, job: dict[str, Any], work: Path) -> dict[str, Any]:
 
 
 def measure(
-    runner: Path, scene_path: Path, variants: list[tuple[str, list[str]]], repeat: int, work: Path
+    runner: Path,
+    scene_path: Path,
+    variants: list[tuple[str, list[str]]],
+    repeat: int,
+    work: Path,
+    for_all_techniques: bool = False,
 ) -> tuple[dict[str, Any], dict[str, tuple[float, float]]]:
     """One job with every variant repeated; returns the manifest and (median ms, samples/s)."""
     merged: dict[str, Any] | None = None
     for index, (_, overrides) in enumerate(variants):
-        scene = load_scene(scene_path, overrides)
+        if for_all_techniques:
+            raw = without_slice_conflicts(tomllib.loads(scene_path.read_text()))
+            scene = parse_scene(raw, str(scene_path), overrides, base_dir=scene_path.parent)
+        else:
+            scene = load_scene(scene_path, overrides)
         job = build_job(scene, f"v{index}", origin=str(scene_path), assets_dir=work / "assets")
         if merged is None:
             merged = copy.deepcopy(job)
@@ -105,16 +122,20 @@ def main() -> int:
         ]
         for scene_path in sorted((ROOT / "scenes").glob("*.toml")):
             variants = [
-                (technique, [*size, *COMMON, f'render.technique="{technique}"'])
+                (technique, [*size, f'render.technique="{technique}"'])
                 for technique in ("compute", "fragment", "slices")
             ]
-            manifest, results = measure(runner, scene_path, variants, args.repeat, work)
+            manifest, results = measure(runner, scene_path, variants, args.repeat, work, True)
             device = f"{manifest['device']['name']} ({manifest['device']['driver_info']})"
             ms = [f"{results[t][0]:.1f}" for t in ("compute", "fragment", "slices")]
             rate = results["compute"][1] / 1e6
             lines.append(f"| `{scene_path.stem}` | {' | '.join(ms)} | {rate:.1f} |")
             print(lines[-1], flush=True)
-        lines += ["", "| fireball feature | ms | × baseline | Msamples/s |", "| --- | ---: | ---: | ---: |"]
+        lines += [
+            "",
+            "| fireball feature | ms | × baseline | Msamples/s |",
+            "| --- | ---: | ---: | ---: |",
+        ]
         variants = [(label, [*size, *o]) for label, o in FEATURES["fireball"]]
         _, results = measure(runner, ROOT / "scenes" / "fireball.toml", variants, args.repeat, work)
         base = results[variants[0][0]][0]
