@@ -29,13 +29,13 @@ test-slow: build
 	$(PY) -m pytest -m slow
 
 lint: setup
-	$(VENV)/bin/ruff check pipeline service tests
-	$(VENV)/bin/ruff format --check pipeline service tests
+	$(VENV)/bin/ruff check pipeline service tests bench
+	$(VENV)/bin/ruff format --check pipeline service tests bench
 	clang-format --dry-run -Werror $$(git ls-files 'runner/*.cpp' 'runner/*.hpp' 'shaders/include/*.h')
 
 format: setup
-	$(VENV)/bin/ruff format pipeline service tests
-	$(VENV)/bin/ruff check --fix pipeline service tests
+	$(VENV)/bin/ruff format pipeline service tests bench
+	$(VENV)/bin/ruff check --fix pipeline service tests bench
 	clang-format -i $$(git ls-files 'runner/*.cpp' 'runner/*.hpp' 'shaders/include/*.h')
 
 clean:
