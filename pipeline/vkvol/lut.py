@@ -1,13 +1,17 @@
-"""Colour ramps: gradient stops baked into the 1D look-up table the fireball shader samples."""
+"""Colour ramps: gradient stops, or a ramp image, baked into the 1D look-up tables the shaders
+sample (the fireball's gradient, a texture's transfer function, the flame's profile colours)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+import OpenEXR
+import tifffile
 
-__all__ = ["LUT_SIZE", "bake_gradient"]
+__all__ = ["LUT_SIZE", "RampImageError", "bake_gradient", "stops_from_image"]
 
 LUT_SIZE = 256
 
@@ -32,3 +36,51 @@ def bake_gradient(
     u = (np.arange(size, dtype=np.float64) + 0.5) / size
     # np.interp holds the end values outside [positions[0], positions[-1]]: the clamp we want.
     return np.stack([np.interp(u, positions, table[:, c]) for c in range(1, 5)], axis=1)
+
+
+class RampImageError(ValueError):
+    """A ramp image that cannot be read; the message says why."""
+
+
+def _srgb_to_linear(encoded: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    return np.where(encoded <= 0.04045, encoded / 12.92, ((encoded + 0.055) / 1.055) ** 2.4)
+
+
+def stops_from_image(path: Path) -> list[list[float]]:
+    """The middle row of a ramp image as stops: pixel i of W at pos (i + 0.5) / W.
+
+    EXR (linear float, through OpenEXR) and TIFF (through tifffile; float is linear, 8- and
+    16-bit integers are sRGB-encoded and linearised; alpha is linear) are read; an image without
+    alpha is opaque. Between and beyond the pixel centres the LUT interpolates and clamps like a
+    linearly filtered texture of the row."""
+    suffix = path.suffix.lower()
+    if suffix == ".exr":
+        with OpenEXR.File(str(path)) as exr:
+            channels = exr.channels()
+            if "RGBA" in channels:
+                pixels = np.asarray(channels["RGBA"].pixels, dtype=np.float64)
+            elif "RGB" in channels:
+                pixels = np.asarray(channels["RGB"].pixels, dtype=np.float64)
+            else:
+                raise RampImageError(f"{path}: has no RGB or RGBA channels")
+    elif suffix in (".tif", ".tiff"):
+        raw = tifffile.imread(path)
+        if raw.ndim != 3 or raw.shape[2] not in (3, 4):
+            raise RampImageError(f"{path}: expected an RGB or RGBA image, got shape {raw.shape}")
+        if np.issubdtype(raw.dtype, np.integer):
+            scaled = raw.astype(np.float64) / np.iinfo(raw.dtype).max
+            pixels = scaled.copy()
+            pixels[..., :3] = _srgb_to_linear(scaled[..., :3])
+        else:
+            pixels = raw.astype(np.float64)
+    else:
+        raise RampImageError(f"{path}: a ramp image must be .exr or .tif/.tiff")
+    row = pixels[pixels.shape[0] // 2]
+    if row.shape[0] < 2:
+        raise RampImageError(f"{path}: a ramp needs at least 2 pixels across")
+    if row.shape[1] == 3:
+        row = np.concatenate([row, np.ones((row.shape[0], 1))], axis=1)
+    if not np.all(np.isfinite(row)):
+        raise RampImageError(f"{path}: has pixels that are not finite numbers")
+    width = row.shape[0]
+    return [[(i + 0.5) / width, *map(float, row[i])] for i in range(width)]

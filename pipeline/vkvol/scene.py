@@ -32,6 +32,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from .lut import RampImageError, stops_from_image
+
 __all__ = [
     "DEFAULT_EXPLOSION_GRADIENT",
     "DEFAULT_FIRE_GRADIENT",
@@ -200,7 +202,25 @@ def _check_gradient(stops: list[list[float]]) -> list[list[float]]:
     return stops
 
 
-Gradient = Annotated[list[Stop], Field(min_length=2), AfterValidator(_check_gradient)]
+def _ramp_image(value: Any, info: ValidationInfo) -> Any:
+    """A gradient given as an image file (relative to the scene's folder) becomes its stops."""
+    if not isinstance(value, str):
+        return value
+    path = _resolve_source(value, info)
+    try:
+        return stops_from_image(path)
+    except (RampImageError, OSError) as error:
+        raise PydanticCustomError("ramp_image", "{error}", {"error": str(error)}) from None
+
+
+# Stops [pos, r, g, b, a], or the path of a ramp image (EXR or TIFF) whose middle row they come
+# from.
+Gradient = Annotated[
+    list[Stop],
+    BeforeValidator(_ramp_image),
+    Field(min_length=2),
+    AfterValidator(_check_gradient),
+]
 
 # White-yellow core (HDR, rgb > 1), orange, red, dark smoke, then fully transparent from 0.95 on,
 # so that the look-up, which clamps at the end of the ramp, leaks nothing outside the flame.
