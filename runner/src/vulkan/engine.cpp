@@ -563,16 +563,9 @@ class VulkanEngine final : public Engine {
     using Stage = vk::PipelineStageFlagBits;
     using Access = vk::AccessFlagBits;
     auto& cmd = command_buffer_;
-    cmd.reset();
-    cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
-    cmd.resetQueryPool(*queries_, 0, 2);
+    begin_frame(Stage::eComputeShader);
     image_barrier(*output_->image, vk::ImageLayout::eUndefined, vk::ImageLayout::eGeneral, {},
                   Access::eShaderWrite, Stage::eTopOfPipe, Stage::eComputeShader);
-    cmd.fillBuffer(*stats_->buffer, 0, VK_WHOLE_SIZE, 0);
-    vk::BufferMemoryBarrier stats_ready(
-        Access::eTransferWrite, Access::eShaderWrite | Access::eShaderRead, VK_QUEUE_FAMILY_IGNORED,
-        VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE);
-    cmd.pipelineBarrier(Stage::eTransfer, Stage::eComputeShader, {}, {}, stats_ready, {});
     cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
     cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
     cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, request.push);
@@ -582,6 +575,28 @@ class VulkanEngine final : public Engine {
     image_barrier(*output_->image, vk::ImageLayout::eGeneral, vk::ImageLayout::eTransferSrcOptimal,
                   Access::eShaderWrite, Access::eTransferRead, Stage::eComputeShader,
                   Stage::eTransfer);
+    end_frame(request, Stage::eComputeShader);
+  }
+
+  // Opens the command buffer: the timestamps reset, the sample counters zeroed before `stage`.
+  void begin_frame(vk::PipelineStageFlags stage) {
+    using Access = vk::AccessFlagBits;
+    auto& cmd = command_buffer_;
+    cmd.reset();
+    cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+    cmd.resetQueryPool(*queries_, 0, 2);
+    cmd.fillBuffer(*stats_->buffer, 0, VK_WHOLE_SIZE, 0);
+    vk::BufferMemoryBarrier stats_ready(
+        Access::eTransferWrite, Access::eShaderWrite | Access::eShaderRead, VK_QUEUE_FAMILY_IGNORED,
+        VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE);
+    cmd.pipelineBarrier(vk::PipelineStageFlagBits::eTransfer, stage, {}, {}, stats_ready, {});
+  }
+
+  // Copies the target, already in TRANSFER_SRC layout, to the readback buffer, makes it and the
+  // sample counters written by `stage` visible to the host, and closes the command buffer.
+  void end_frame(const RenderRequest& request, vk::PipelineStageFlags stage) {
+    using Access = vk::AccessFlagBits;
+    auto& cmd = command_buffer_;
     vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
                                {request.width, request.height, 1});
     cmd.copyImageToBuffer(*output_->image, vk::ImageLayout::eTransferSrcOptimal, *readback_->buffer,
@@ -591,8 +606,8 @@ class VulkanEngine final : public Engine {
                                 VK_QUEUE_FAMILY_IGNORED, *readback_->buffer, 0, VK_WHOLE_SIZE),
         vk::BufferMemoryBarrier(Access::eShaderWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
                                 VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE)};
-    cmd.pipelineBarrier(Stage::eTransfer | Stage::eComputeShader, Stage::eHost, {}, {}, to_host,
-                        {});
+    cmd.pipelineBarrier(vk::PipelineStageFlagBits::eTransfer | stage,
+                        vk::PipelineStageFlagBits::eHost, {}, {}, to_host, {});
     cmd.end();
   }
 
@@ -689,7 +704,6 @@ class VulkanEngine final : public Engine {
 
   void record_draw(ComputePipeline& p, const RenderRequest& request) {
     using Stage = vk::PipelineStageFlagBits;
-    using Access = vk::AccessFlagBits;
     auto& cmd = command_buffer_;
     const bool slices = p.technique == Technique::kSlices;
     if (slices && !request.slice_positions.empty()) {
@@ -702,14 +716,7 @@ class VulkanEngine final : public Engine {
       std::memcpy(vertices_->mapped, request.slice_positions.data(), bytes);
       flush(*vertices_);
     }
-    cmd.reset();
-    cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
-    cmd.resetQueryPool(*queries_, 0, 2);
-    cmd.fillBuffer(*stats_->buffer, 0, VK_WHOLE_SIZE, 0);
-    vk::BufferMemoryBarrier stats_ready(
-        Access::eTransferWrite, Access::eShaderWrite | Access::eShaderRead, VK_QUEUE_FAMILY_IGNORED,
-        VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE);
-    cmd.pipelineBarrier(Stage::eTransfer, Stage::eFragmentShader, {}, {}, stats_ready, {});
+    begin_frame(Stage::eFragmentShader);
     // Pixels no fragment covers keep the value of a ray that misses the box.
     const bool absorption = request.push.mode == gpu::kModeAbsorption;
     const auto& bg = request.push.background;
@@ -734,20 +741,9 @@ class VulkanEngine final : public Engine {
     } else {
       cmd.draw(36, 1, 0, 0);  // the box's 12 triangles
     }
-    cmd.endRenderPass();
+    cmd.endRenderPass();  // leaves the target in TRANSFER_SRC layout
     cmd.writeTimestamp(Stage::eBottomOfPipe, *queries_, 1);
-    vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
-                               {request.width, request.height, 1});
-    cmd.copyImageToBuffer(*output_->image, vk::ImageLayout::eTransferSrcOptimal, *readback_->buffer,
-                          region);
-    std::array<vk::BufferMemoryBarrier, 2> to_host{
-        vk::BufferMemoryBarrier(Access::eTransferWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
-                                VK_QUEUE_FAMILY_IGNORED, *readback_->buffer, 0, VK_WHOLE_SIZE),
-        vk::BufferMemoryBarrier(Access::eShaderWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
-                                VK_QUEUE_FAMILY_IGNORED, *stats_->buffer, 0, VK_WHOLE_SIZE)};
-    cmd.pipelineBarrier(Stage::eTransfer | Stage::eFragmentShader, Stage::eHost, {}, {}, to_host,
-                        {});
-    cmd.end();
+    end_frame(request, Stage::eFragmentShader);
   }
 
   // Copies bytes into a sampled image through a staging buffer and waits for the copy, leaving
