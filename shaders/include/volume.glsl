@@ -8,6 +8,14 @@ struct VolumeSample {
   vec3 emission;
 };
 
+// A world position in the box's own coordinates, the box mapped to [-1, 1]^3 (the procedural
+// volumes are defined there, so that they follow the bounds).
+vec3 vkvol_box_coordinates(vec3 position) {
+  vec3 centre = 0.5 * (pc.bounds_min.xyz + pc.bounds_max.xyz);
+  vec3 half_extent = 0.5 * (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  return (position - centre) / half_extent;
+}
+
 #ifndef VKVOL_VOLUME_KIND
 #error "VKVOL_VOLUME_KIND must be defined (see vkvol_interface.h)"
 #endif

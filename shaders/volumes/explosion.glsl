@@ -14,9 +14,7 @@
 layout(binding = VKVOL_BINDING_LUT) uniform sampler1D gradient_lut;
 
 VolumeSample vkvol_volume(vec3 position) {
-  vec3 centre = 0.5 * (pc.bounds_min.xyz + pc.bounds_max.xyz);
-  vec3 half_extent = 0.5 * (pc.bounds_max.xyz - pc.bounds_min.xyz);
-  vec3 p = (position - centre) / half_extent;
+  vec3 p = vkvol_box_coordinates(position);
   vec4 a = frame.user_params[0];  // R0, R1, expansion time, thickness
   vec4 b = frame.user_params[1];  // cooling time, fade time, t
   float t = b.z;

@@ -9,9 +9,7 @@
 layout(binding = VKVOL_BINDING_LUT) uniform sampler1D gradient_lut;
 
 VolumeSample vkvol_volume(vec3 position) {
-  vec3 centre = 0.5 * (pc.bounds_min.xyz + pc.bounds_max.xyz);
-  vec3 half_extent = 0.5 * (pc.bounds_max.xyz - pc.bounds_min.xyz);
-  vec3 p = (position - centre) / half_extent;  // the box becomes [-1, 1]^3
+  vec3 p = vkvol_box_coordinates(position);
   float distance = length(p);
   distance += vkvol_turbulence(p * pc.noise.x, pc.noise_offset.xyz, int(pc.noise.w)) * pc.noise.y;
   vec4 c = texture(gradient_lut, distance * pc.noise.z);

@@ -22,9 +22,7 @@ float vkvol_texture_turbulence(vec3 p, int octaves) {
 }
 
 VolumeSample vkvol_volume(vec3 position) {
-  vec3 centre = 0.5 * (pc.bounds_min.xyz + pc.bounds_max.xyz);
-  vec3 half_extent = 0.5 * (pc.bounds_max.xyz - pc.bounds_min.xyz);
-  vec3 p = (position - centre) / half_extent;  // the box becomes [-1, 1]^3
+  vec3 p = vkvol_box_coordinates(position);
   vec3 noise_position = p * pc.noise.x + pc.noise_offset.xyz;
   float height = 0.5 * (p.y + 1.0) +
                  vkvol_texture_turbulence(noise_position, int(pc.noise.w)) * pc.noise.y;
