@@ -13,6 +13,7 @@ import json
 import os
 import shutil
 import signal
+import subprocess
 import sys
 import tempfile
 import threading
@@ -25,8 +26,16 @@ from . import __version__
 from .bake import NOISE_CELLS, Asset, BakeError, bake_scene
 from .gallery import INDEX_NAME, GalleryEntry, default_scenes, index_page
 from .job import ASSETS_DIR, build_job, write_job
-from .runner import RenderResult, RunnerError, RunnerNotFoundError, images_in, run_render
+from .runner import (
+    RenderResult,
+    RunnerError,
+    RunnerNotFoundError,
+    find_runner,
+    images_in,
+    run_render,
+)
 from .scene import SceneError, load_scene
+from .stability import ProbeError, report_markdown, run_suites
 from .volume_files import VolumeFileError
 
 __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
@@ -102,6 +111,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--validation", action="store_true", help="enable the Vulkan validation layers"
     )
     gallery.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
+
+    stability = commands.add_parser(
+        "stability",
+        help="run the hard-case suites of the shaders on the device and report them",
+        description="Run the slab-test, integrator and noise suites on the Vulkan device through "
+        "the runner's probe mode, each case against an fp64 reference and its bound, and write "
+        "DIR/stability.md. Exits 1 when a case fails.",
+    )
+    stability.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    stability.add_argument(
+        "--random-rays",
+        type=int,
+        default=1_000_000,
+        metavar="N",
+        help="random rays aimed at box edges and corners (default 1,000,000)",
+    )
+    stability.add_argument("--no-validation", action="store_true", help="skip validation layers")
     return parser
 
 
@@ -296,6 +322,35 @@ def _gallery(args: argparse.Namespace) -> int:
     return 0
 
 
+def _stability(args: argparse.Namespace) -> int:
+    try:
+        runner = find_runner()
+    except RunnerNotFoundError as error:
+        _error(str(error), sys.stderr)
+        return 1
+    try:
+        rows = run_suites(runner, args.random_rays, validation=not args.no_validation)
+    except ProbeError as error:
+        _error(str(error), sys.stderr)
+        return 1
+    devices = subprocess.run(
+        [str(runner), "devices", "--json"], capture_output=True, text=True, check=False
+    )
+    try:
+        names = [d["name"] for d in json.loads(devices.stdout)]
+        device = next((n for n in names if "llvmpipe" in n), names[0])
+    except (ValueError, LookupError, TypeError):
+        device = "unknown device"
+    args.out.mkdir(parents=True, exist_ok=True)
+    report = args.out / "stability.md"
+    report.write_text(report_markdown(rows, device))
+    failed = [r for r in rows if not r.passed]
+    for r in failed:
+        _error(f"{r.suite}: {r.case}: {r.measured} (bound {r.bound})", sys.stderr)
+    print(f"vkvol: {len(rows) - len(failed)} of {len(rows)} stability cases pass; {report}")
+    return 1 if failed else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -310,6 +365,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _bake(args)
         if args.command == "gallery":
             return _gallery(args)
+        if args.command == "stability":
+            return _stability(args)
     parser.error(f"unknown command {args.command}")  # pragma: no cover - argparse checks
     return 2  # pragma: no cover
 

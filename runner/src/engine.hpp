@@ -80,6 +80,12 @@ class Engine {
   virtual Status upload_picture(const std::string& name, const ImageRGBA& picture) = 0;
   virtual Result<RenderResult> render(PipelineHandle pipeline, const RenderRequest& request) = 0;
   virtual std::uint32_t validation_messages() const = 0;
+  // Runs a probe module (a compute shader with the probe bindings) over `cases` invocations:
+  // `input` fills its input buffer, and `output_bytes` of its output buffer come back.
+  virtual Result<std::vector<std::byte>> run_probe(PipelineHandle pipeline,
+                                                   std::span<const std::byte> input,
+                                                   std::size_t output_bytes,
+                                                   std::uint32_t cases) = 0;
   // Writes the pipeline cache back, when there is one.
   virtual void save_caches() = 0;
 };

@@ -41,6 +41,8 @@ constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_NOISE_TEXTURE, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_SKIP_GRID, DescriptorKind::kCombinedImageSampler, 0},
     {VKVOL_BINDING_GRADIENTS, DescriptorKind::kCombinedImageSampler, 0},
+    {VKVOL_BINDING_PROBE_INPUT, DescriptorKind::kStorageBuffer, 0},
+    {VKVOL_BINDING_PROBE_OUTPUT, DescriptorKind::kStorageBuffer, 0},
     {VKVOL_BINDING_BACKGROUND, DescriptorKind::kCombinedImageSampler, 0},
 };
 
@@ -93,10 +95,15 @@ Status check_interface(const Reflection& reflection, const std::string& module_n
                   std::to_string(expected->block_size));
     }
   }
-  if (reflection.compute &&
+  const bool probe = reflection.find_binding(0, VKVOL_BINDING_PROBE_OUTPUT) != nullptr;
+  if (reflection.compute && !probe &&
       (reflection.local_size[0] != VKVOL_WORKGROUP_SIZE ||
        reflection.local_size[1] != VKVOL_WORKGROUP_SIZE || reflection.local_size[2] != 1)) {
     return fail("workgroup size is not VKVOL_WORKGROUP_SIZE x VKVOL_WORKGROUP_SIZE x 1");
+  }
+  if (probe && (reflection.local_size[0] != VKVOL_PROBE_WORKGROUP_SIZE ||
+                reflection.local_size[1] != 1 || reflection.local_size[2] != 1)) {
+    return fail("a probe's workgroup size is not VKVOL_PROBE_WORKGROUP_SIZE x 1 x 1");
   }
   return ok_status();
 }

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,59 @@ int compile_one(const std::string& source, const std::vector<std::string>& inclu
                                       {"words", compiled.value().spirv.size()}})
                           .dump()
                           .c_str());
+  return 0;
+}
+
+// Runs a probe: a compute shader that reads cases from the input buffer and writes results, so
+// that the real shader code is tested on the real driver (issue #4's shader unit tests).
+int run_probe(const std::string& source, const std::vector<std::string>& includes,
+              const std::vector<std::string>& defines, const std::string& input_path,
+              const std::string& output_path, std::uint32_t cases, std::size_t output_bytes,
+              const vkvol::EngineOptions& options) {
+  vkvol::ShaderSpec spec;
+  spec.sources.push_back(source);
+  for (const auto& dir : includes) spec.include_dirs.emplace_back(dir);
+  for (const auto& define : defines) {
+    auto eq = define.find('=');
+    spec.defines[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
+  }
+  auto compiled = vkvol::compile_shader(spec, source);
+  if (!compiled) return report(compiled.error());
+  auto reflection = vkvol::reflect_spirv(compiled.value().spirv);
+  if (!reflection) return report(reflection.error());
+  if (auto ok = vkvol::check_interface(reflection.value(), source); !ok) return report(ok.error());
+  if (!reflection.value().find_binding(0, VKVOL_BINDING_PROBE_OUTPUT)) {
+    return report(vkvol::input_error(source + ": a probe writes the buffer at binding " +
+                                     std::to_string(VKVOL_BINDING_PROBE_OUTPUT)));
+  }
+  std::ifstream file(input_path, std::ios::binary);
+  if (!file) return report(vkvol::input_error(input_path + ": cannot read the probe input"));
+  std::vector<char> bytes((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  auto engine = vkvol::create_vulkan_engine(options);
+  if (!engine) return report(engine.error());
+  vkvol::StageModule stage{&compiled.value(), &reflection.value()};
+  auto pipeline =
+      engine.value()->create_pipeline(vkvol::Technique::kCompute, {&stage, 1}, "vkvol.probe");
+  if (!pipeline) return report(pipeline.error());
+  auto result = engine.value()->run_probe(pipeline.value(), std::as_bytes(std::span(bytes)),
+                                          output_bytes, cases);
+  if (!result) return report(result.error());
+  const auto& out = result.value();
+  if (auto ok = vkvol::write_text_atomically(
+          output_path, std::string(reinterpret_cast<const char*>(out.data()), out.size()));
+      !ok) {
+    return report(ok.error());
+  }
+  const auto messages = engine.value()->validation_messages();
+  std::printf("%s\n", nlohmann::json({{"cases", cases},
+                                      {"device", engine.value()->device().name},
+                                      {"validation_messages", messages}})
+                          .dump()
+                          .c_str());
+  if (messages > 0) {
+    return report(
+        {vkvol::ErrorKind::kValidation, std::to_string(messages) + " validation message(s)"});
+  }
   return 0;
 }
 
@@ -161,6 +215,22 @@ int main(int argc, char** argv) {
   compile->add_option("-D", defines, "NAME=VALUE definition");
   compile->add_option("-o", output, "Write the SPIR-V here");
 
+  auto* probe = app.add_subcommand("probe", "Run a probe shader over cases on the device");
+  std::string probe_source, probe_input, probe_output;
+  std::vector<std::string> probe_includes, probe_defines;
+  std::uint32_t probe_cases = 0;
+  std::size_t probe_bytes = 0;
+  vkvol::EngineOptions probe_options;
+  probe->add_option("source", probe_source, "A probe compute shader (name.comp.glsl)")->required();
+  probe->add_option("--input", probe_input, "The cases, raw bytes")->required();
+  probe->add_option("--output", probe_output, "Where the results go, raw bytes")->required();
+  probe->add_option("--cases", probe_cases, "How many invocations")->required();
+  probe->add_option("--output-bytes", probe_bytes, "How many result bytes")->required();
+  probe->add_option("-I", probe_includes, "Include folder");
+  probe->add_option("-D", probe_defines, "NAME=VALUE definition");
+  probe->add_option("--device", probe_options.device_selector, "Device index or name substring");
+  probe->add_flag("--validation", probe_options.validation, "Fail on any validation message");
+
   auto* info = app.add_subcommand("volume-info", "Print a volume file's dimensions and bounds");
   std::string info_path, info_type;
   std::vector<std::uint32_t> info_dims;
@@ -181,6 +251,10 @@ int main(int argc, char** argv) {
     if (*devices) return list_devices(devices_json);
     if (*compile) return compile_one(source, includes, defines, output);
     if (*info) return volume_info(info_path, info_dims, info_type, info_output);
+    if (*probe) {
+      return run_probe(probe_source, probe_includes, probe_defines, probe_input, probe_output,
+                       probe_cases, probe_bytes, probe_options);
+    }
     if (!no_cache) {
       options.cache_dir =
           cache_dir.empty() ? default_cache_dir() : std::filesystem::path(cache_dir);

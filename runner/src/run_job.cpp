@@ -89,6 +89,25 @@ json device_json(const DeviceInfo& device) {
           {"device_id", device.device_id}};
 }
 
+// Loop iterations (back-edges) one shader invocation of the image takes at most: the march,
+// unrolled by VKVOL_MARCH_UNROLL, the octave loops of the noise volumes in every evaluation, and
+// the shadow marches. User volume functions may loop too; that the runner cannot see.
+std::uint64_t loop_iterations(const ImageJob& image) {
+  const std::uint64_t unroll = VKVOL_MARCH_UNROLL;
+  const auto kind_define = image.shader.defines.find("VKVOL_VOLUME_KIND");
+  const std::string kind = kind_define == image.shader.defines.end() ? "" : kind_define->second;
+  const bool noisy = kind == std::to_string(VKVOL_VOLUME_FIREBALL) ||
+                     kind == std::to_string(VKVOL_VOLUME_FLAME) ||
+                     kind == std::to_string(VKVOL_VOLUME_EXPLOSION);
+  const std::uint64_t per_evaluation = noisy ? std::uint64_t(image.volume.octaves) : 0;
+  const std::uint64_t samples = image.technique == Technique::kSlices ? 1 : image.render.steps;
+  const std::uint64_t shadows =
+      image.shader.defines.contains("VKVOL_FEATURE_SHADOWS") ? image.lighting.shadow_steps : 0;
+  std::uint64_t total = (samples + unroll - 1) / unroll + samples * per_evaluation;
+  if (shadows > 0) total += samples * ((shadows + unroll - 1) / unroll + shadows * per_evaluation);
+  return total + 2 * unroll;  // the loops' own exits
+}
+
 }  // namespace
 
 Result<RenderRequest> make_render_request(const ImageJob& image) {
@@ -273,6 +292,25 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
   auto engine_result = make_engine(engine_options);
   if (!engine_result) return engine_result.error();
   Engine& engine = *engine_result.value();
+  // lavapipe ends a shader invocation's loops after VKVOL_LAVAPIPE_LOOP_LIMIT back-edges in all
+  // (tests/test_stability.py found it): an image that needs more would come out silently wrong.
+  if (engine.device().driver_name == "llvmpipe") {
+    for (std::size_t i = 0; i < job.images.size(); ++i) {
+      const ImageJob& image = job.images[i];
+      const std::uint64_t needed = loop_iterations(image);
+      if (needed > VKVOL_LAVAPIPE_LOOP_LIMIT) {
+        return vulkan_error(
+            "images[" + std::to_string(i) + "] (" + image.name +
+            "): lavapipe ends a shader "
+            "invocation's loops after " +
+            std::to_string(VKVOL_LAVAPIPE_LOOP_LIMIT) +
+            " iterations in all, and this image needs about " + std::to_string(needed) +
+            " (render.steps " + std::to_string(image.render.steps) + ", lighting.shadow_steps " +
+            std::to_string(image.lighting.shadow_steps) + ", volume.octaves " +
+            std::to_string(image.volume.octaves) + "); lower them, or render on a GPU (--device)");
+      }
+    }
+  }
   emit({{"event", "start"},
         {"images", job.images.size()},
         {"device", engine.device().name},

@@ -16,6 +16,8 @@
 #ifndef VKVOL_MARCH_GLSL
 #define VKVOL_MARCH_GLSL
 
+#extension GL_EXT_control_flow_attributes : require
+
 #include "camera.glsl"
 #include "integrate.glsl"
 #include "ray_box.glsl"
@@ -60,6 +62,12 @@
 #error "the classic loop has no early exit"
 #endif
 
+// The marches' inner loops are unrolled VKVOL_MARCH_UNROLL times, so that a march of n samples
+// takes n / VKVOL_MARCH_UNROLL back-edges of lavapipe's per-invocation loop budget
+// (VKVOL_LAVAPIPE_LOOP_LIMIT in vkvol_interface.h).
+const uint kLoopChunk = VKVOL_MARCH_UNROLL;
+const uint kMaxChunks = 0x7fffffffu;
+
 #if VKVOL_FEATURE_JITTER
 // A start offset in [0, 1) from an integer hash of the pixel and the seed (PCG, Jarzynski and
 // Olano, "Hash Functions for GPU Rendering", JCGT 2020): the same job gives the same image.
@@ -84,9 +92,14 @@ float vkvol_light_transmittance(vec3 position, inout uint samples) {
   }
   float ds = (t_far - t_near) / float(pc.shadow_steps);
   float optical_depth = 0.0;
-  for (uint k = 0u; k < pc.shadow_steps; ++k) {
-    vec3 p = position + (t_near + (float(k) + 0.5) * ds) * towards_light;
-    optical_depth += vkvol_volume(p).extinction * ds;
+  for (uint base = 0u; base < pc.shadow_steps; base += kLoopChunk) {
+    [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n) {
+      uint k = base + n;
+      if (k < pc.shadow_steps) {
+        vec3 p = position + (t_near + (float(k) + 0.5) * ds) * towards_light;
+        optical_depth += vkvol_volume(p).extinction * ds;
+      }
+    }
   }
   samples += pc.shadow_steps;
   return exp(-optical_depth);
@@ -217,7 +230,14 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   // The talk's RayMarchPS: back to front, each sample's opacity is that of the reference step.
   float reference_step = pc.noise_offset.w;
   vec4 c = vec4(0.0);
-  for (uint i = 0u; i < count; ++i) {
+  uint i = 0u;
+  bool marching = count > 0u;
+  for (uint chunk = 0u; marching && chunk < kMaxChunks; ++chunk) {
+  [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n, ++i) {
+    if (i >= count) {
+      marching = false;
+      break;
+    }
     uint k = count - 1u - i;
     float t0 = t_near + float(k) * dt;
     float segment = min(dt, t_far - t0);
@@ -236,6 +256,7 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     c = vkvol_round_to_half(c);
 #endif
   }
+  }
   vec4 background = vkvol_background(pixel);
   if (pc.mode == kModeAbsorption) {
     return vec4((1.0 - c.a) * background.rgb, c.a);
@@ -247,11 +268,21 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 #endif
 #else
   Integrator state = vkvol_integrator_begin();
-  for (uint k = 0u; k < count; ++k) {
+  uint k = 0u;
+  bool marching = count > 0u;
+  for (uint chunk = 0u; marching && chunk < kMaxChunks; ++chunk) {
+  [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n, ++k) {
+    if (k >= count) {
+      marching = false;
+      break;
+    }
     float t0 = t_near + float(k) * dt;  // from the index, so positions never drift
 #if VKVOL_STEP_BY_LENGTH
     float segment = min(dt, t_far - t0);
-    if (segment <= 0.0) break;
+    if (segment <= 0.0) {
+      marching = false;
+      break;
+    }
 #else
     float segment = dt;
 #endif
@@ -262,7 +293,10 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
       // Jump to the last sample before the cell's end; the loop's ++k takes the first one after.
       // The samples skipped would have added exactly nothing.
       float last = floor((cell_exit - t_near) / dt - offset);
-      if (last >= float(count)) break;
+      if (last >= float(count)) {
+        marching = false;
+        break;
+      }
       k = max(k, uint(max(last, 0.0)));
       continue;
     }
@@ -273,8 +307,12 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
       vkvol_integrate_segment(state, s.extinction, vkvol_source(position, s, samples), segment);
     }
 #if VKVOL_FEATURE_EARLY_EXIT
-    if (vkvol_opacity(state) >= pc.color.w) break;
+    if (vkvol_opacity(state) >= pc.color.w) {
+      marching = false;
+      break;
+    }
 #endif
+  }
   }
   vec4 background = vkvol_background(pixel);
   float transmittance = vkvol_transmittance(state);

@@ -60,6 +60,8 @@ float vkvol_noise(vec3 p) {
 float vkvol_turbulence(vec3 p, vec3 offset, int octaves) {
   float sum = 0.0;
   float scale = 1.0;
+  // A loop, not unrolled over the 8 octaves the scenes allow: the unrolled form measured 1.5x
+  // slower on lavapipe. Its iterations count against lavapipe's loop budget (the runner checks).
   for (int octave = 0; octave < octaves; ++octave) {
     vec3 octave_offset = mod(offset * scale, kNoisePeriod);
     sum += abs(vkvol_noise(p * scale + octave_offset)) / scale;

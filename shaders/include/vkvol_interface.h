@@ -57,8 +57,20 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_BINDING_NOISE_TEXTURE 9
 #define VKVOL_BINDING_SKIP_GRID 10
 #define VKVOL_BINDING_GRADIENTS 11
+// Probes (vkvol-runner probe): shader unit tests on the device read cases from one storage
+// buffer and write results to another; pc.width holds the number of cases.
+#define VKVOL_BINDING_PROBE_INPUT 12
+#define VKVOL_BINDING_PROBE_OUTPUT 13
+#define VKVOL_PROBE_WORKGROUP_SIZE 64
 
 #define VKVOL_WORKGROUP_SIZE 8
+
+// lavapipe (gallivm) ends a shader invocation's loops after 65535 back-edges in all, counted
+// over every loop of the invocation (the stability suite found it: 100,000 steps integrated only
+// 65,535). The marcher's loops are unrolled by VKVOL_MARCH_UNROLL to stay under it, and the
+// runner refuses jobs that would still pass it on lavapipe.
+#define VKVOL_LAVAPIPE_LOOP_LIMIT 65535
+#define VKVOL_MARCH_UNROLL 4
 
 // Noise lattice period: noise coordinates may be wrapped by this without changing the noise,
 // which keeps large times precise (the host wraps time * time_scale in fp64).

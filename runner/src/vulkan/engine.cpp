@@ -288,6 +288,69 @@ class VulkanEngine final : public Engine {
     }
   }
 
+  Result<std::vector<std::byte>> run_probe(PipelineHandle handle, std::span<const std::byte> input,
+                                           std::size_t output_bytes, std::uint32_t cases) override {
+    VKVOL_ASSERT(handle < pipelines_.size());
+    ComputePipeline& p = pipelines_[handle];
+    try {
+      using Stage = vk::PipelineStageFlagBits;
+      using Access = vk::AccessFlagBits;
+      HostBuffer in = make_host_buffer(std::max<std::size_t>(input.size(), 16),
+                                       vk::BufferUsageFlagBits::eStorageBuffer, "vkvol.probe_in");
+      std::memcpy(in.mapped, input.data(), input.size());
+      flush(in);
+      HostBuffer out = make_host_buffer(
+          std::max<std::size_t>(output_bytes, 16),
+          vk::BufferUsageFlagBits::eStorageBuffer | vk::BufferUsageFlagBits::eTransferDst,
+          "vkvol.probe_out");
+      vk::DescriptorBufferInfo in_info(*in.buffer, 0, VK_WHOLE_SIZE);
+      vk::DescriptorBufferInfo out_info(*out.buffer, 0, VK_WHOLE_SIZE);
+      vk::DescriptorBufferInfo noise_info(*noise_.buffer, 0, VK_WHOLE_SIZE);
+      std::vector<vk::WriteDescriptorSet> writes;
+      for (const BindingInfo& b : p.bindings) {
+        vk::WriteDescriptorSet write(*p.set, b.binding, 0, 1, descriptor_type(b.kind));
+        if (b.binding == VKVOL_BINDING_PROBE_INPUT) {
+          write.setPBufferInfo(&in_info);
+        } else if (b.binding == VKVOL_BINDING_PROBE_OUTPUT) {
+          write.setPBufferInfo(&out_info);
+        } else if (b.binding == VKVOL_BINDING_NOISE) {
+          write.setPBufferInfo(&noise_info);
+        } else {
+          return input_error(p.name + ": a probe may use only the probe and noise bindings, not " +
+                             std::to_string(b.binding));
+        }
+        writes.push_back(write);
+      }
+      ctx_->device.updateDescriptorSets(writes, {});
+      gpu::MarchPush push{};
+      push.width = cases;
+      auto& cmd = command_buffer_;
+      cmd.reset();
+      cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+      cmd.fillBuffer(*out.buffer, 0, VK_WHOLE_SIZE, 0);
+      vk::BufferMemoryBarrier cleared(Access::eTransferWrite, Access::eShaderWrite,
+                                      VK_QUEUE_FAMILY_IGNORED, VK_QUEUE_FAMILY_IGNORED, *out.buffer,
+                                      0, VK_WHOLE_SIZE);
+      cmd.pipelineBarrier(Stage::eTransfer, Stage::eComputeShader, {}, {}, cleared, {});
+      cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
+      cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
+      if (p.push_stages) cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, push);
+      cmd.dispatch((cases + VKVOL_PROBE_WORKGROUP_SIZE - 1) / VKVOL_PROBE_WORKGROUP_SIZE, 1, 1);
+      vk::BufferMemoryBarrier written(Access::eShaderWrite, Access::eHostRead,
+                                      VK_QUEUE_FAMILY_IGNORED, VK_QUEUE_FAMILY_IGNORED, *out.buffer,
+                                      0, VK_WHOLE_SIZE);
+      cmd.pipelineBarrier(Stage::eComputeShader, Stage::eHost, {}, {}, written, {});
+      cmd.end();
+      submit_and_wait();
+      invalidate(out);
+      std::vector<std::byte> result(output_bytes);
+      std::memcpy(result.data(), out.mapped, output_bytes);
+      return result;
+    } catch (const std::exception& e) {
+      return vulkan_error(p.name + ": probe failed: " + e.what());
+    }
+  }
+
   Result<RenderResult> render(PipelineHandle handle, const RenderRequest& request) override {
     VKVOL_ASSERT(handle < pipelines_.size());
     ComputePipeline& p = pipelines_[handle];
