@@ -10,6 +10,7 @@ file(MAKE_DIRECTORY ${VKVOL_SHADER_OUT})
 set(permutations
     "march.homogeneous_box|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=1"
     "march.fireball|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2"
+    "march.analytic.gaussian|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=7,VKVOL_ANALYTIC_SHAPE=4"
     "march.flame|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=5"
     "march.explosion|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=6"
     "march.texture|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4"

@@ -280,7 +280,7 @@ def test_unknown_volume_kind() -> None:
     raw["volume"]["kind"] = "cloud"
     assert only_problem(raw) == (
         f'{ORIGIN}: volume.kind = "cloud": unknown kind; must be one of "homogeneous-box", '
-        '"fireball", "user", "texture", "flame", "explosion"'
+        '"fireball", "user", "texture", "flame", "explosion", "analytic"'
     )
 
 

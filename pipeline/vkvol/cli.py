@@ -26,6 +26,7 @@ from . import __version__
 from .bake import NOISE_CELLS, Asset, BakeError, bake_scene
 from .gallery import INDEX_NAME, GalleryEntry, default_scenes, index_page
 from .job import ASSETS_DIR, build_job, write_job
+from .reference import NoClosedFormError, write_reference
 from .runner import (
     RenderResult,
     RunnerError,
@@ -111,6 +112,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--validation", action="store_true", help="enable the Vulkan validation layers"
     )
     gallery.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
+
+    reference = commands.add_parser(
+        "reference",
+        help="write the exact (closed-form, fp64) image of an analytic scene",
+        description="Write DIR/NAME.exr, the exact image of a homogeneous-box or analytic scene "
+        "in fp64 from the scene conventions, as the runner would write it (render.mode).",
+    )
+    reference.add_argument("scene", type=Path, metavar="SCENE.toml")
+    reference.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    reference.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE"
+    )
 
     stability = commands.add_parser(
         "stability",
@@ -322,6 +335,21 @@ def _gallery(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reference(args: argparse.Namespace) -> int:
+    try:
+        scene = load_scene(args.scene, args.overrides)
+        path = args.out / f"{args.scene.stem}.exr"
+        write_reference(scene, path)
+    except SceneError as error:
+        _error(str(error), sys.stderr)
+        return EXIT_SCENE
+    except NoClosedFormError as error:
+        _error(f"{args.scene}: {error}", sys.stderr)
+        return EXIT_SCENE
+    print(f"vkvol: reference {path}")
+    return 0
+
+
 def _stability(args: argparse.Namespace) -> int:
     try:
         runner = find_runner()
@@ -367,6 +395,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _gallery(args)
         if args.command == "stability":
             return _stability(args)
+        if args.command == "reference":
+            return _reference(args)
     parser.error(f"unknown command {args.command}")  # pragma: no cover - argparse checks
     return 2  # pragma: no cover
 

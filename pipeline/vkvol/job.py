@@ -15,6 +15,8 @@ from .lut import bake_gradient
 from .paths import repo_root
 from .runner import RunnerNotFoundError
 from .scene import (
+    ANALYTIC_SHAPES,
+    AnalyticVolume,
     Explosion,
     Fireball,
     Flame,
@@ -53,6 +55,7 @@ VOLUME_KIND_DEFINES: dict[str, str] = {
     "texture": "4",
     "flame": "5",
     "explosion": "6",
+    "analytic": "7",
 }
 
 # The shader files of each technique, in shaders/techniques (docs/job-format.md, `technique`).
@@ -121,6 +124,9 @@ def _volume(scene: Scene, bounds: list[list[float]]) -> dict[str, Any]:
     elif isinstance(volume, UserVolume):
         mapped["params"] = list(volume.params)
         mapped["color"] = list(volume.color)
+    elif isinstance(volume, AnalyticVolume):
+        mapped["params"] = [volume.width]
+        mapped["color"] = list(volume.color)
     elif isinstance(volume, Fireball):
         mapped.update(
             lut="gradient",
@@ -168,6 +174,8 @@ def shader_defines(scene: Scene) -> dict[str, str]:
             defines["VKVOL_FEATURE_EMPTY_SPACE_SKIP"] = "1"
         if scene.volume.gradients:
             defines["VKVOL_FEATURE_GRADIENTS"] = "1"
+    if isinstance(scene.volume, AnalyticVolume):
+        defines["VKVOL_ANALYTIC_SHAPE"] = ANALYTIC_SHAPES[scene.volume.shape]
     if render.step_mode == "length":
         defines["VKVOL_STEP_BY_LENGTH"] = "1"
     if render.jitter:

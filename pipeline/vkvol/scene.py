@@ -329,6 +329,29 @@ class UserVolume(_Table):
     color: Vec3 = [1.0, 1.0, 1.0]
 
 
+ANALYTIC_SHAPES: dict[str, str] = {
+    "sphere": "1",
+    "linear-ramp": "2",
+    "quadratic-ramp": "3",
+    "gaussian": "4",
+    "step-edge": "5",
+}
+
+
+class AnalyticVolume(_Table):
+    """A medium with a closed-form image (issue #4's references), in box coordinates u in
+    [-1, 1]^3: a homogeneous `sphere` (the ellipsoid inscribed in the box), a `linear-ramp`
+    (1 + u.x) / 2, a `quadratic-ramp` u.x^2, a `gaussian` exp(-|u|^2 / (2 width^2)) and a
+    `step-edge` (1 where u.x > 0), each times `density`. `vkvol reference` renders it exactly."""
+
+    kind: Literal["analytic"]
+    shape: Literal["sphere", "linear-ramp", "quadratic-ramp", "gaussian", "step-edge"]
+    bounds: Bounds
+    density: Annotated[float, Field(ge=0.0)]
+    width: Annotated[float, Field(gt=0.0)] = 0.4
+    color: Vec3 = [1.0, 1.0, 1.0]
+
+
 def _required_for(what: str) -> PydanticCustomError:
     return PydanticCustomError("required_for", "missing (required for {what})", {"what": what})
 
@@ -480,7 +503,7 @@ class Explosion(_Table):
 
 
 Volume = Annotated[
-    HomogeneousBox | Fireball | UserVolume | TextureVolume | Flame | Explosion,
+    HomogeneousBox | Fireball | UserVolume | TextureVolume | Flame | Explosion | AnalyticVolume,
     Field(discriminator="kind"),
 ]
 VOLUME_KINDS: tuple[str, ...] = (
@@ -490,6 +513,7 @@ VOLUME_KINDS: tuple[str, ...] = (
     "texture",
     "flame",
     "explosion",
+    "analytic",
 )
 
 _ONLY_CLASSIC = 'only with compositing = "classic"'

@@ -27,6 +27,14 @@ struct alignas(16) mat4 {
 #define VKVOL_VOLUME_TEXTURE 4  // a static 3D texture
 #define VKVOL_VOLUME_FLAME 5  // the talk's flame: a revolved 2D profile, turbulence from a texture
 #define VKVOL_VOLUME_EXPLOSION 6  // a fireball with a displaced, expanding, cooling shell
+#define VKVOL_VOLUME_ANALYTIC 7   // closed-form references, shape by VKVOL_ANALYTIC_SHAPE
+
+// VKVOL_ANALYTIC_SHAPE, in box coordinates u in [-1, 1]^3 (extinction = density * s(u)):
+#define VKVOL_SHAPE_SPHERE 1     // s = 1 inside |u| <= 1 (the ellipsoid inscribed in the box)
+#define VKVOL_SHAPE_LINEAR 2     // s = (1 + u.x) / 2
+#define VKVOL_SHAPE_QUADRATIC 3  // s = u.x^2
+#define VKVOL_SHAPE_GAUSSIAN 4   // s = exp(-|u|^2 / (2 w^2)), w = volume.params[0]
+#define VKVOL_SHAPE_STEP 5       // s = 1 where u.x > 0
 
 // render.mode
 VKVOL_CONST uint kModeAbsorption = 0u;

@@ -30,6 +30,8 @@ vec3 vkvol_box_coordinates(vec3 position) {
 #include "volumes/flame.glsl"
 #elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_EXPLOSION
 #include "volumes/explosion.glsl"
+#elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_ANALYTIC
+#include "volumes/analytic.glsl"
 #elif VKVOL_VOLUME_KIND == VKVOL_VOLUME_USER
 #include "vkvol_user_volume.glsl"
 #else

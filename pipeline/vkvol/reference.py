@@ -1,0 +1,130 @@
+"""Closed-form reference images (issue #4): for the homogeneous box and the analytic media, the
+exact image in fp64 from the scene conventions alone (pixel centres, row 0 at the top, the
+pinhole camera), for `vkvol reference SCENE --out DIR` and the accuracy tests."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import OpenEXR
+
+from .scene import AnalyticVolume, HomogeneousBox, Scene
+
+Array = npt.NDArray[np.float64]
+_erf = np.frompyfunc(math.erf, 1, 1)
+
+
+class NoClosedFormError(ValueError):
+    """The scene has no closed form here."""
+
+
+def camera_rays(scene: Scene) -> tuple[Array, Array]:
+    """The eye and the unit ray direction of every pixel, (H, W, 3), in fp64."""
+    camera, width, height = scene.camera, scene.image.width, scene.image.height
+    eye = np.array(camera.eye, dtype=np.float64)
+    forward = np.array(camera.target) - eye
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, np.array(camera.up, dtype=np.float64))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    tan_half = math.tan(math.radians(camera.fov_y_deg) / 2)
+    i, j = np.meshgrid(np.arange(width), np.arange(height))
+    u = (i + 0.5) / width
+    v = (j + 0.5) / height
+    d = (
+        forward
+        + ((2 * u - 1) * tan_half * width / height)[..., None] * right
+        + ((1 - 2 * v) * tan_half)[..., None] * up
+    )
+    return eye, d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def box_interval(eye: Array, d: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """[t_near, t_far] of each ray in the closed box, t_near >= 0; t_far < t_near: a miss."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = (lo - eye) / d
+        t1 = (hi - eye) / d
+    t0 = np.where(d == 0, np.where((eye >= lo) & (eye <= hi), -np.inf, np.inf), t0)
+    t1 = np.where(d == 0, np.where((eye >= lo) & (eye <= hi), np.inf, -np.inf), t1)
+    t_near = np.maximum(np.minimum(t0, t1).max(-1), 0.0)
+    t_far = np.maximum(t0, t1).min(-1)
+    return t_near, t_far
+
+
+def optical_depth(scene: Scene) -> Array:
+    """tau per pixel in closed form, (H, W)."""
+    volume = scene.volume
+    if not isinstance(volume, HomogeneousBox | AnalyticVolume):
+        raise NoClosedFormError(
+            f"volume.kind = {volume.kind!r}: closed forms exist for homogeneous-box and analytic"
+        )
+    lo, hi = (np.array(corner, dtype=np.float64) for corner in volume.bounds)
+    eye, d = camera_rays(scene)
+    t0, t1 = box_interval(eye, d, lo, hi)
+    hit = t1 > t0
+    t1 = np.where(hit, t1, t0)
+    sigma = volume.density
+    if isinstance(volume, HomogeneousBox):
+        return sigma * (t1 - t0)
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    start = (eye - centre) / half  # box coordinates u(t) = start + t * rate
+    rate = d / half
+    ux0, vx = start[0], rate[..., 0]
+    shape = volume.shape
+    if shape == "linear-ramp":
+        return sigma / 2 * ((1 + ux0) * (t1 - t0) + vx * (t1**2 - t0**2) / 2)
+    if shape == "quadratic-ramp":
+        return sigma * (
+            ux0**2 * (t1 - t0) + ux0 * vx * (t1**2 - t0**2) + vx**2 * (t1**3 - t0**3) / 3
+        )
+    if shape == "step-edge":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            crossing = -ux0 / vx
+        a = np.where(vx > 0, np.maximum(t0, crossing), t0)
+        b = np.where(vx < 0, np.minimum(t1, crossing), t1)
+        inside = np.where(vx == 0, ux0 > 0, b > a)
+        return sigma * np.where(inside, np.where(vx == 0, t1 - t0, b - a), 0.0)
+    a = np.sum(rate * rate, axis=-1)
+    b = 2 * np.sum(start * rate, axis=-1)
+    c = float(start @ start)
+    if shape == "sphere":
+        disc = b * b - 4 * a * (c - 1)
+        root = np.sqrt(np.maximum(disc, 0.0))
+        enter = np.maximum((-b - root) / (2 * a), t0)
+        leave = np.minimum((-b + root) / (2 * a), t1)
+        return sigma * np.where(disc > 0, np.maximum(leave - enter, 0.0), 0.0)
+    if shape == "gaussian":
+        # exp(-(a t^2 + b t + c) / (2 w^2)): complete the square and integrate with erf.
+        w2 = 2 * volume.width**2
+        m = -b / (2 * a)
+        k = np.exp(-(c - b * b / (4 * a)) / w2)
+        s = np.sqrt(a / w2)
+        erf = _erf(s * (t1 - m)).astype(np.float64) - _erf(s * (t0 - m)).astype(np.float64)
+        return sigma * k * math.sqrt(math.pi) / (2 * s) * erf
+    raise NoClosedFormError(f"volume.shape = {shape!r}: no closed form")  # pragma: no cover
+
+
+def reference_image(scene: Scene) -> npt.NDArray[np.float32]:
+    """The exact RGBA image (H, W, 4) as the runner writes it (render.mode)."""
+    tau = optical_depth(scene)
+    transmittance = np.exp(-tau)
+    opacity = -np.expm1(-tau)
+    image = np.zeros((*tau.shape, 4))
+    if scene.render.mode == "absorption":
+        image[..., :3] = transmittance[..., None] * np.array(scene.render.background[:3])
+    else:  # constant emission colour: the integral of T sigma c dt is c (1 - T)
+        image[..., :3] = opacity[..., None] * np.array(scene.volume.color)
+    image[..., 3] = opacity
+    return image.astype(np.float32)
+
+
+def write_reference(scene: Scene, path: Path) -> None:
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.tmp")
+    with OpenEXR.File(header, {"RGBA": reference_image(scene)}) as exr:
+        exr.write(str(temporary))
+    temporary.replace(path)
