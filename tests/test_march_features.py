@@ -272,7 +272,9 @@ def test_a_feature_left_off_is_not_in_the_module(runner: Path, tmp_path: Path, k
     plain = spirv_instructions(runner, tmp_path, "plain", base)
     shadowed = spirv_instructions(runner, tmp_path, "shadowed", [*base, "VKVOL_FEATURE_SHADOWS=1"])
     loops = [sum(op.startswith("OpLoopMerge") for op in module) for module in (plain, shadowed)]
-    assert loops[1] == loops[0] + 1, loops  # the shadow march is the one extra loop
+    # The shadow march is the extra loops: chunks, and the chunk unrolled VKVOL_MARCH_UNROLL times
+    # (glslang keeps [[unroll]] loops as loops with an unroll hint).
+    assert loops[1] == loops[0] + 2, loops
     assert len(plain) < len(shadowed)
     minimal = spirv_instructions(runner, tmp_path, "minimal", [f"VKVOL_VOLUME_KIND={kind}"])
     assert len(minimal) < len(plain)  # no lighting code either
