@@ -339,14 +339,14 @@ def _reference(args: argparse.Namespace) -> int:
     try:
         scene = load_scene(args.scene, args.overrides)
         path = args.out / f"{args.scene.stem}.exr"
-        write_reference(scene, path)
+        how = write_reference(scene, path)
     except SceneError as error:
         _error(str(error), sys.stderr)
         return EXIT_SCENE
     except NoClosedFormError as error:
         _error(f"{args.scene}: {error}", sys.stderr)
         return EXIT_SCENE
-    print(f"vkvol: reference {path}")
+    print(f"vkvol: reference {path} ({how})")
     return 0
 
 

@@ -5,6 +5,7 @@ pinhole camera), for `vkvol reference SCENE --out DIR` and the accuracy tests.""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -121,10 +122,111 @@ def reference_image(scene: Scene) -> npt.NDArray[np.float32]:
     return image.astype(np.float32)
 
 
-def write_reference(scene: Scene, path: Path) -> None:
+def write_reference(scene: Scene, path: Path, tolerance: float = 1e-3) -> str:
+    """Write the reference EXR: closed form where there is one, else the converged fp64
+    integration (the fireball). Returns how it was made."""
+    if scene.volume.kind == "fireball":
+        converged = procedural_reference(scene, tolerance)
+        image = converged.image.astype(np.float32)
+        how = (
+            f"fp64 integration, {converged.steps} steps, last doubling changed "
+            f"{converged.change:.2e} (tolerance {tolerance:g})"
+        )
+    else:
+        image = reference_image(scene)
+        how = "closed form"
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.tmp")
-    with OpenEXR.File(header, {"RGBA": reference_image(scene)}) as exr:
+    with OpenEXR.File(header, {"RGBA": image}) as exr:
         exr.write(str(temporary))
     temporary.replace(path)
+    return how
+
+
+# ---------------------------------------------------------------------------------------------
+# The fp64 CPU integrator for the procedural fireball: the shader's volume function ported (the
+# same Improved Noise with Perlin's table, the same time wrap, the LUT read as the GPU's linear
+# filter reads it), integrated with the shader's per-segment formula, in fp64, with the step
+# count doubled until the image stops changing by more than the tolerance.
+
+
+def _fireball_samples(scene: Scene, points: Array) -> tuple[Array, Array]:
+    """Extinction (N,) and emitted colour (N, 3) of the fireball at world points (N, 3)."""
+    from .bake import improved_noise  # noqa: PLC0415 - bake imports this module's neighbours
+    from .lut import bake_gradient
+
+    volume = scene.volume
+    lo, hi = (np.array(c, dtype=np.float64) for c in volume.bounds)
+    p = (points - (lo + hi) / 2) / ((hi - lo) / 2)
+    # The runner wraps time * time_scale by the noise period (256) in fp64; noise is periodic.
+    offset = np.mod(volume.time * np.array(volume.time_scale, dtype=np.float64), 256.0)
+    turbulence = np.zeros(len(p))
+    scale = 1.0
+    for _ in range(volume.octaves):
+        q = p * volume.noise_freq * scale + np.mod(offset * scale, 256.0)
+        turbulence += np.abs(improved_noise(q[:, 0], q[:, 1], q[:, 2])) / scale
+        scale *= 2.0
+    distance = np.linalg.norm(p, axis=1) + turbulence * volume.noise_amp
+    u = distance * volume.distance_scale
+    lut = bake_gradient(volume.gradient)
+    centres = (np.arange(len(lut)) + 0.5) / len(lut)
+    rgba = np.stack([np.interp(u, centres, lut[:, k]) for k in range(4)], axis=1)
+    return volume.density * rgba[:, 3], rgba[:, :3]
+
+
+def _march_fp64(scene: Scene, steps: int) -> Array:
+    volume = scene.volume
+    lo, hi = (np.array(c, dtype=np.float64) for c in volume.bounds)
+    eye, d = camera_rays(scene)
+    t0, t1 = box_interval(eye, d, lo, hi)
+    span = np.where(t1 > t0, t1 - t0, 0.0).reshape(-1)
+    dirs = d.reshape(-1, 3)
+    t_start = t0.reshape(-1)
+    radiance = np.zeros((len(span), 3))
+    depth = np.zeros(len(span))
+    dt = span / steps
+    hit = span > 0
+    for k in range(steps):
+        t = t_start[hit] + (k + 0.5) * dt[hit]
+        sigma, colour = _fireball_samples(scene, eye + t[:, None] * dirs[hit])
+        segment = sigma * dt[hit]
+        transmittance = np.exp(-depth[hit])
+        radiance[hit] += (transmittance * -np.expm1(-segment))[:, None] * colour
+        depth[hit] += segment
+    height, width = t0.shape
+    image = np.zeros((height * width, 4))
+    if scene.render.mode == "absorption":
+        image[:, :3] = np.exp(-depth)[:, None] * np.array(scene.render.background[:3])
+    else:
+        image[:, :3] = radiance
+    image[:, 3] = -np.expm1(-depth)
+    return image.reshape(height, width, 4)
+
+
+@dataclass
+class Converged:
+    image: Array
+    steps: int
+    change: float  # max abs change of the last doubling: the stated tolerance was met
+
+
+def procedural_reference(
+    scene: Scene, tolerance: float = 1e-3, start: int = 64, max_steps: int = 4096
+) -> Converged:
+    """The fireball's image in fp64, doubling the steps from `start` until no channel of any
+    pixel changes by more than `tolerance` (the midpoint rule converges as h^2, so the last
+    image is then within about tolerance / 3 of the limit)."""
+    if scene.volume.kind != "fireball":
+        raise NoClosedFormError(
+            f"volume.kind = {scene.volume.kind!r}: the fp64 integrator ports the fireball only"
+        )
+    steps = start
+    previous = _march_fp64(scene, steps)
+    while True:
+        steps *= 2
+        current = _march_fp64(scene, steps)
+        change = float(np.max(np.abs(current - previous)))
+        if change <= tolerance or steps >= max_steps:
+            return Converged(current, steps, change)
+        previous = current
