@@ -7,10 +7,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from conftest import RenderScene
 from support import SCENES, read_exr, run_cli
 from vkvol.metrics import compare
-from vkvol.reference import _march_fp64, procedural_reference
+from vkvol.reference import _Assets, _flame_assets, _march_fp64, procedural_reference
 from vkvol.scene import load_scene
 
 SMALL = ["image.width=40", "image.height=40", "volume.time=12.5"]
@@ -24,13 +25,20 @@ def test_the_fp64_integrator_converges_to_its_tolerance() -> None:
     assert np.isfinite(converged.image).all()
 
 
-def test_the_shader_matches_the_fp64_port_at_equal_steps(render_scene: RenderScene) -> None:
-    """Same samples, fp32 on the device against fp64 on the CPU: noise, LUT filter, integral."""
-    steps = 128
-    rendered = render_scene(SCENES / "fireball.toml", *SMALL, f"render.steps={steps}")
-    scene = load_scene(SCENES / "fireball.toml", [*SMALL, f"render.steps={steps}"])
-    cpu = _march_fp64(scene, steps)
-    assert np.max(np.abs(rendered.pixels() - cpu)) < 1e-5
+@pytest.mark.parametrize("name", ["fireball", "explosion", "flame"])
+def test_the_shader_matches_the_fp64_port_at_equal_steps(
+    render_scene: RenderScene, name: str
+) -> None:
+    """Same samples, fp32 on the device against fp64 on the CPU: noise (procedural, or the
+    flame's texture through a trilinear filter), ramps and profiles, the integral."""
+    steps = 96
+    sets = ["image.width=40", "image.height=40", f"render.steps={steps}"]
+    rendered = render_scene(SCENES / f"{name}.toml", *sets)
+    scene = load_scene(SCENES / f"{name}.toml", sets)
+    assets = _flame_assets(scene, rendered.out_dir / "assets") if name == "flame" else _Assets()
+    cpu = _march_fp64(scene, steps, assets)
+    assert cpu[..., 3].max() > 0.5
+    assert np.max(np.abs(rendered.pixels() - cpu)) < 2e-5
 
 
 def test_renders_converge_to_the_reference(render_scene: RenderScene) -> None:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -124,9 +125,9 @@ def reference_image(scene: Scene) -> npt.NDArray[np.float32]:
 
 def write_reference(scene: Scene, path: Path, tolerance: float = 1e-3) -> str:
     """Write the reference EXR: closed form where there is one, else the converged fp64
-    integration (the fireball). Returns how it was made."""
-    if scene.volume.kind == "fireball":
-        converged = procedural_reference(scene, tolerance)
+    integration (the procedural volumes). Returns how it was made."""
+    if scene.volume.kind in PROCEDURAL_KINDS:
+        converged = procedural_reference(scene, tolerance, assets_dir=path.parent / "assets")
         image = converged.image.astype(np.float32)
         how = (
             f"fp64 integration, {converged.steps} steps, last doubling changed "
@@ -151,31 +152,112 @@ def write_reference(scene: Scene, path: Path, tolerance: float = 1e-3) -> str:
 # count doubled until the image stops changing by more than the tolerance.
 
 
-def _fireball_samples(scene: Scene, points: Array) -> tuple[Array, Array]:
-    """Extinction (N,) and emitted colour (N, 3) of the fireball at world points (N, 3)."""
+def _turbulence(p: Array, frequency: float, offset: Array, octaves: int) -> Array:
+    """The shader's procedural turbulence: sum of |noise| over octaves, offsets wrapped."""
     from .bake import improved_noise  # noqa: PLC0415 - bake imports this module's neighbours
+
+    total = np.zeros(len(p))
+    scale = 1.0
+    for _ in range(octaves):
+        q = p * frequency * scale + np.mod(offset * scale, 256.0)
+        total += np.abs(improved_noise(q[:, 0], q[:, 1], q[:, 2])) / scale
+        scale *= 2.0
+    return total
+
+
+def _lut(stops: Any, u: Array) -> Array:
+    """A baked ramp read at u as the GPU's linear filter reads it (texel centres, clamped)."""
     from .lut import bake_gradient
 
+    table = bake_gradient(stops)
+    centres = (np.arange(len(table)) + 0.5) / len(table)
+    return np.stack([np.interp(u, centres, table[:, k]) for k in range(4)], axis=1)
+
+
+def _linear_filter(texture: Array, coordinates: Array, repeat: bool) -> Array:
+    """Trilinear (3D, (D, H, W)) or bilinear (2D, (H, W, C)) filtering at normalised
+    coordinates (N, 3) or (N, 2), x first, texel centres at (i + 0.5) / n, as the GPU samples."""
+    axes = coordinates.shape[1]
+    sizes = texture.shape[:axes][::-1]
+    position = coordinates * np.array(sizes) - 0.5
+    base = np.floor(position)
+    fraction = position - base
+    result = 0.0
+    for corner in range(1 << axes):
+        index, weight = [], np.ones(len(coordinates))
+        for a in range(axes):
+            bit = (corner >> a) & 1
+            i = base[:, a].astype(np.int64) + bit
+            i = np.mod(i, sizes[a]) if repeat else np.clip(i, 0, sizes[a] - 1)
+            index.append(i)
+            weight = weight * (fraction[:, a] if bit else 1 - fraction[:, a])
+        value = texture[tuple(index[::-1])]  # arrays are stored slowest axis first
+        result = result + (weight[:, None] * value if value.ndim == 2 else weight * value)
+    return result
+
+
+@dataclass
+class _Assets:
+    noise: Array | None = None  # (D, H, W) for the flame
+    profile: Array | None = None  # (H, W, 4)
+
+
+def _flame_assets(scene: Scene, assets_dir: Path | None) -> _Assets:
+    from .bake import NOISE_SIZE, flame_assets  # noqa: PLC0415
+
+    if assets_dir is None:
+        raise NoClosedFormError("the flame's fp64 integration needs its baked assets folder")
+    files = flame_assets(scene, assets_dir)
+    noise = np.fromfile(files.noise, dtype=np.float32).astype(np.float64)
+    with OpenEXR.File(str(files.profile)) as exr:
+        channels = exr.channels()
+        pixels = channels["RGBA"].pixels if "RGBA" in channels else channels["RGB"].pixels
+    profile = np.asarray(pixels, dtype=np.float64)
+    if profile.shape[2] == 3:
+        profile = np.concatenate([profile, np.ones((*profile.shape[:2], 1))], axis=2)
+    return _Assets(noise.reshape((NOISE_SIZE,) * 3), profile)
+
+
+def _volume_samples(scene: Scene, points: Array, assets: _Assets) -> tuple[Array, Array]:
+    """Extinction (N,) and emitted colour (N, 3) of the procedural volume at world points."""
     volume = scene.volume
     lo, hi = (np.array(c, dtype=np.float64) for c in volume.bounds)
     p = (points - (lo + hi) / 2) / ((hi - lo) / 2)
     # The runner wraps time * time_scale by the noise period (256) in fp64; noise is periodic.
     offset = np.mod(volume.time * np.array(volume.time_scale, dtype=np.float64), 256.0)
-    turbulence = np.zeros(len(p))
-    scale = 1.0
-    for _ in range(volume.octaves):
-        q = p * volume.noise_freq * scale + np.mod(offset * scale, 256.0)
-        turbulence += np.abs(improved_noise(q[:, 0], q[:, 1], q[:, 2])) / scale
-        scale *= 2.0
-    distance = np.linalg.norm(p, axis=1) + turbulence * volume.noise_amp
-    u = distance * volume.distance_scale
-    lut = bake_gradient(volume.gradient)
-    centres = (np.arange(len(lut)) + 0.5) / len(lut)
-    rgba = np.stack([np.interp(u, centres, lut[:, k]) for k in range(4)], axis=1)
-    return volume.density * rgba[:, 3], rgba[:, :3]
+    if volume.kind == "fireball":
+        turbulence = _turbulence(p, volume.noise_freq, offset, volume.octaves)
+        distance = np.linalg.norm(p, axis=1) + turbulence * volume.noise_amp
+        rgba = _lut(volume.gradient, distance * volume.distance_scale)
+        return volume.density * rgba[:, 3], rgba[:, :3]
+    if volume.kind == "explosion":
+        r0, r1, expansion, thickness, cooling, fade_time, t, _ = volume.params
+        radius = r1 + (r0 - r1) * math.exp(-t / expansion)
+        turbulence = _turbulence(p, volume.noise_freq, offset, volume.octaves)
+        d = np.linalg.norm(p, axis=1) - radius + turbulence * volume.noise_amp
+        occupancy = np.clip(-d / thickness, 0.0, 1.0)
+        temperature = occupancy * math.exp(-t / cooling)
+        rgba = _lut(volume.gradient, 1.0 - temperature)
+        fade = math.exp(-t / fade_time)
+        return volume.density * occupancy * fade * rgba[:, 3], rgba[:, :3]
+    if volume.kind == "flame":
+        assert assets.noise is not None and assets.profile is not None
+        q = p * volume.noise_freq + offset
+        turbulence = np.zeros(len(p))
+        scale = 1.0
+        for _ in range(volume.octaves):
+            turbulence += np.abs(_linear_filter(assets.noise, q * scale, repeat=True)) / scale
+            scale *= 2.0
+        height = 0.5 * (p[:, 1] + 1.0) + turbulence * volume.noise_strength
+        uv = np.stack([np.hypot(p[:, 0], p[:, 2]), 1.0 - height], axis=1)
+        rgba = _linear_filter(assets.profile, uv, repeat=False)
+        return volume.density * rgba[:, 3], rgba[:, :3]
+    raise NoClosedFormError(  # pragma: no cover - procedural_reference checks the kind
+        f"volume.kind = {volume.kind!r}: not ported to the fp64 integrator"
+    )
 
 
-def _march_fp64(scene: Scene, steps: int) -> Array:
+def _march_fp64(scene: Scene, steps: int, assets: _Assets | None = None) -> Array:
     volume = scene.volume
     lo, hi = (np.array(c, dtype=np.float64) for c in volume.bounds)
     eye, d = camera_rays(scene)
@@ -189,7 +271,7 @@ def _march_fp64(scene: Scene, steps: int) -> Array:
     hit = span > 0
     for k in range(steps):
         t = t_start[hit] + (k + 0.5) * dt[hit]
-        sigma, colour = _fireball_samples(scene, eye + t[:, None] * dirs[hit])
+        sigma, colour = _volume_samples(scene, eye + t[:, None] * dirs[hit], assets or _Assets())
         segment = sigma * dt[hit]
         transmittance = np.exp(-depth[hit])
         radiance[hit] += (transmittance * -np.expm1(-segment))[:, None] * colour
@@ -211,21 +293,31 @@ class Converged:
     change: float  # max abs change of the last doubling: the stated tolerance was met
 
 
+PROCEDURAL_KINDS = ("fireball", "explosion", "flame")
+
+
 def procedural_reference(
-    scene: Scene, tolerance: float = 1e-3, start: int = 64, max_steps: int = 4096
+    scene: Scene,
+    tolerance: float = 1e-3,
+    start: int = 64,
+    max_steps: int = 4096,
+    assets_dir: Path | None = None,
 ) -> Converged:
-    """The fireball's image in fp64, doubling the steps from `start` until no channel of any
-    pixel changes by more than `tolerance` (the midpoint rule converges as h^2, so the last
-    image is then within about tolerance / 3 of the limit)."""
-    if scene.volume.kind != "fireball":
+    """A procedural volume's image in fp64, doubling the steps from `start` until no channel of
+    any pixel changes by more than `tolerance` (the midpoint rule converges as h^2, so the last
+    image is then within about tolerance / 3 of the limit). The flame reads its baked profile and
+    noise, made in `assets_dir` as a render makes them."""
+    if scene.volume.kind not in PROCEDURAL_KINDS:
         raise NoClosedFormError(
-            f"volume.kind = {scene.volume.kind!r}: the fp64 integrator ports the fireball only"
+            f"volume.kind = {scene.volume.kind!r}: the fp64 integrator ports "
+            + ", ".join(PROCEDURAL_KINDS)
         )
+    assets = _flame_assets(scene, assets_dir) if scene.volume.kind == "flame" else _Assets()
     steps = start
-    previous = _march_fp64(scene, steps)
+    previous = _march_fp64(scene, steps, assets)
     while True:
         steps *= 2
-        current = _march_fp64(scene, steps)
+        current = _march_fp64(scene, steps, assets)
         change = float(np.max(np.abs(current - previous)))
         if change <= tolerance or steps >= max_steps:
             return Converged(current, steps, change)

@@ -224,17 +224,31 @@ def ray_box_suite(runner: Path, random_rays: int, validation: bool) -> list[Case
         out = results[start : start + len(cases)]
         start += len(cases)
         c = cases.astype(np.float64)
-        hit, _, _ = slab_reference(c[:, 0:3], c[:, 4:7], c[:, 8:11], c[:, 12:15])
+        hit, t_near, t_far = slab_reference(c[:, 0:3], c[:, 4:7], c[:, 8:11], c[:, 12:15])
         gpu_hit = out[:, 0] > 0.5
         false_misses = int(np.sum(hit & ~gpu_hit))
         false_hits = int(np.sum(~hit & gpu_hit))
         nan_outputs = int(np.sum(~np.isfinite(out)))
+        # Distances of the hits both agree on, relative to max(t, 1); t_far capped like the
+        # reference (a ray parallel to every slab it is inside has t_far = FLT_MAX).
+        both = hit & gpu_hit
+        gpu_far = np.minimum(out[:, 2].astype(np.float64), T_LIMIT)
+        t_error = 0.0
+        if both.any():
+            near_error = np.abs(out[both, 1] - t_near[both]) / np.maximum(t_near[both], 1.0)
+            far_error = np.abs(gpu_far[both] - t_far[both]) / np.maximum(t_far[both], 1.0)
+            t_error = float(max(near_error.max(), far_error.max()))
         measured = (
             f"{len(cases)} rays, {false_misses} false misses, {nan_outputs} NaN outputs, "
-            f"{false_hits} false hits ({false_hits / len(cases):.2e})"
+            f"{false_hits} false hits ({false_hits / len(cases):.2e}), t error {t_error:.1e}"
         )
-        passed = false_misses == 0 and nan_outputs == 0
-        rows.append(CaseResult("ray-box", name, measured, "0 false misses, 0 NaN", passed))
+        bound = "0 false misses, 0 NaN, t error <= 1e-5"
+        passed = false_misses == 0 and nan_outputs == 0 and t_error <= 1e-5
+        if name == "NaN or Inf in the ray":
+            bound, passed = "every ray a miss, 0 NaN", passed and not gpu_hit.any()
+        if name.startswith("origin inside"):
+            bound, passed = bound + ", t_near = 0", passed and bool(np.all(out[:, 1] == 0))
+        rows.append(CaseResult("ray-box", name, measured, bound, passed))
     return rows
 
 
