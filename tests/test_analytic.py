@@ -81,6 +81,8 @@ def test_vkvol_reference_writes_the_closed_form(runner: Path, tmp_path: Path) ->
     assert done.returncode == 0, done.describe()
     written = read_exr(tmp_path / "sphere.exr")
     assert np.array_equal(written, reference_image(load_scene(ANALYTIC / "sphere.toml")))
-    not_analytic = run_cli("reference", SCENES / "flame.toml", "--out", tmp_path, runner=runner)
+    not_analytic = run_cli(
+        "reference", SCENES / "user-volume.toml", "--out", tmp_path, runner=runner
+    )
     assert not_analytic.returncode == 2
     assert "closed forms exist for homogeneous-box and analytic" in not_analytic.stderr
