@@ -49,8 +49,16 @@ int list_devices(bool as_json) {
   return 0;
 }
 
-int compile_one(const std::string& source, const std::vector<std::string>& includes,
-                const std::vector<std::string>& defines, const std::string& output) {
+// One shader file from the command line, compiled (no cache), validated, reflected and checked
+// against the interface header.
+struct CheckedModule {
+  vkvol::CompiledShader shader;
+  vkvol::Reflection reflection;
+};
+
+vkvol::Result<CheckedModule> compile_checked(const std::string& source,
+                                             const std::vector<std::string>& includes,
+                                             const std::vector<std::string>& defines) {
   vkvol::ShaderSpec spec;
   spec.sources.push_back(source);
   for (const auto& dir : includes) spec.include_dirs.emplace_back(dir);
@@ -59,20 +67,28 @@ int compile_one(const std::string& source, const std::vector<std::string>& inclu
     spec.defines[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
   }
   auto compiled = vkvol::compile_shader(spec, source);
-  if (!compiled) return report(compiled.error());
+  if (!compiled) return compiled.error();
   auto reflection = vkvol::reflect_spirv(compiled.value().spirv);
-  if (!reflection) return report(reflection.error());
-  if (auto ok = vkvol::check_interface(reflection.value(), source); !ok) return report(ok.error());
+  if (!reflection) return reflection.error();
+  if (auto ok = vkvol::check_interface(reflection.value(), source); !ok) return ok.error();
+  return CheckedModule{std::move(compiled).value(), std::move(reflection).value()};
+}
+
+int compile_one(const std::string& source, const std::vector<std::string>& includes,
+                const std::vector<std::string>& defines, const std::string& output) {
+  auto checked = compile_checked(source, includes, defines);
+  if (!checked) return report(checked.error());
+  auto& compiled = checked.value().shader;
   if (!output.empty()) {
-    const auto& words = compiled.value().spirv;
+    const auto& words = compiled.spirv;
     std::string bytes(reinterpret_cast<const char*>(words.data()), words.size() * 4);
     if (auto ok = vkvol::write_text_atomically(output, bytes); !ok) return report(ok.error());
   }
-  std::printf("%s\n", nlohmann::json({{"source", source},
-                                      {"shader", compiled.value().hash},
-                                      {"words", compiled.value().spirv.size()}})
-                          .dump()
-                          .c_str());
+  std::printf("%s\n",
+              nlohmann::json(
+                  {{"source", source}, {"shader", compiled.hash}, {"words", compiled.spirv.size()}})
+                  .dump()
+                  .c_str());
   return 0;
 }
 
@@ -82,19 +98,11 @@ int run_probe(const std::string& source, const std::vector<std::string>& include
               const std::vector<std::string>& defines, const std::string& input_path,
               const std::string& output_path, std::uint32_t cases, std::size_t output_bytes,
               const vkvol::EngineOptions& options) {
-  vkvol::ShaderSpec spec;
-  spec.sources.push_back(source);
-  for (const auto& dir : includes) spec.include_dirs.emplace_back(dir);
-  for (const auto& define : defines) {
-    auto eq = define.find('=');
-    spec.defines[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
-  }
-  auto compiled = vkvol::compile_shader(spec, source);
-  if (!compiled) return report(compiled.error());
-  auto reflection = vkvol::reflect_spirv(compiled.value().spirv);
-  if (!reflection) return report(reflection.error());
-  if (auto ok = vkvol::check_interface(reflection.value(), source); !ok) return report(ok.error());
-  if (!reflection.value().find_binding(0, VKVOL_BINDING_PROBE_OUTPUT)) {
+  auto checked = compile_checked(source, includes, defines);
+  if (!checked) return report(checked.error());
+  auto& compiled = checked.value().shader;
+  auto& reflection = checked.value().reflection;
+  if (!reflection.find_binding(0, VKVOL_BINDING_PROBE_OUTPUT)) {
     return report(vkvol::input_error(source + ": a probe writes the buffer at binding " +
                                      std::to_string(VKVOL_BINDING_PROBE_OUTPUT)));
   }
@@ -103,7 +111,7 @@ int run_probe(const std::string& source, const std::vector<std::string>& include
   std::vector<char> bytes((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
   auto engine = vkvol::create_vulkan_engine(options);
   if (!engine) return report(engine.error());
-  vkvol::StageModule stage{&compiled.value(), &reflection.value()};
+  vkvol::StageModule stage{&compiled, &reflection};
   auto pipeline =
       engine.value()->create_pipeline(vkvol::Technique::kCompute, {&stage, 1}, "vkvol.probe");
   if (!pipeline) return report(pipeline.error());

@@ -107,26 +107,8 @@ class VulkanEngine final : public Engine {
     queries_ =
         vk::raii::QueryPool(device, vk::QueryPoolCreateInfo({}, vk::QueryType::eTimestamp, 2));
     ctx_->set_name(queries_, "vkvol.timestamps");
-    linear_sampler_ =
-        vk::raii::Sampler(device, vk::SamplerCreateInfo()
-                                      .setMagFilter(vk::Filter::eLinear)
-                                      .setMinFilter(vk::Filter::eLinear)
-                                      .setMipmapMode(vk::SamplerMipmapMode::eNearest)
-                                      .setAddressModeU(vk::SamplerAddressMode::eClampToEdge)
-                                      .setAddressModeV(vk::SamplerAddressMode::eClampToEdge)
-                                      .setAddressModeW(vk::SamplerAddressMode::eClampToEdge)
-                                      .setMaxLod(0.0f));
-    ctx_->set_name(linear_sampler_, "vkvol.linear_clamp_sampler");
-    repeat_sampler_ =
-        vk::raii::Sampler(device, vk::SamplerCreateInfo()
-                                      .setMagFilter(vk::Filter::eLinear)
-                                      .setMinFilter(vk::Filter::eLinear)
-                                      .setMipmapMode(vk::SamplerMipmapMode::eNearest)
-                                      .setAddressModeU(vk::SamplerAddressMode::eRepeat)
-                                      .setAddressModeV(vk::SamplerAddressMode::eRepeat)
-                                      .setAddressModeW(vk::SamplerAddressMode::eRepeat)
-                                      .setMaxLod(0.0f));
-    ctx_->set_name(repeat_sampler_, "vkvol.linear_repeat_sampler");
+    linear_sampler_ = make_sampler(vk::SamplerAddressMode::eClampToEdge, "vkvol.linear_clamp");
+    repeat_sampler_ = make_sampler(vk::SamplerAddressMode::eRepeat, "vkvol.linear_repeat");
     frame_ = make_host_buffer(sizeof(gpu::FrameUniform), vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.frame");
     render_pass_ = make_render_pass();
@@ -140,6 +122,20 @@ class VulkanEngine final : public Engine {
   }
 
   const DeviceInfo& device() const override { return ctx_->info; }
+
+  // Linear filtering, no mip levels, the same addressing on every axis.
+  vk::raii::Sampler make_sampler(vk::SamplerAddressMode mode, const std::string& name) {
+    vk::raii::Sampler sampler(ctx_->device, vk::SamplerCreateInfo()
+                                                .setMagFilter(vk::Filter::eLinear)
+                                                .setMinFilter(vk::Filter::eLinear)
+                                                .setMipmapMode(vk::SamplerMipmapMode::eNearest)
+                                                .setAddressModeU(mode)
+                                                .setAddressModeV(mode)
+                                                .setAddressModeW(mode)
+                                                .setMaxLod(0.0f));
+    ctx_->set_name(sampler, name);
+    return sampler;
+  }
 
   std::uint32_t validation_messages() const override { return ctx_->validation_messages.load(); }
 
