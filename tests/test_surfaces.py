@@ -7,22 +7,15 @@ import numpy as np
 import numpy.typing as npt
 import OpenEXR
 import pytest
-from test_techniques import BOX_MAX, BOX_MIN, DENSITY, FOV_Y_DEG, H, W, image, render
+from test_techniques import BOX_MAX, BOX_MIN, DENSITY, H, W, image, render
+from test_techniques import rays as camera_rays
 
 EYE = np.array([2.6, 1.4, 3.3])
 TARGET = np.array([0.05, 0.1, -0.1])
 
 
 def rays() -> npt.NDArray[np.float64]:
-    forward = (TARGET - EYE) / np.linalg.norm(TARGET - EYE)
-    right = np.cross(forward, [0.0, 1.0, 0.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    t = np.tan(np.radians(FOV_Y_DEG) / 2)
-    i, j = np.meshgrid(np.arange(W), np.arange(H))
-    d = forward + ((2 * (i + 0.5) / W - 1) * t * W / H)[..., None] * right
-    d = d + ((1 - 2 * (j + 0.5) / H) * t)[..., None] * up
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+    return camera_rays(EYE)
 
 
 def box_interval(

@@ -74,7 +74,8 @@ def render(
     return {name: read_exr(out / e["exr"]) for name, e in entries.items()}, entries
 
 
-def chords(eye: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+def rays(eye: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Unit ray directions (H, W, 3) of `image()`'s camera at `eye`, from the scene conventions."""
     target = np.array([0.05, 0.1, -0.1])
     forward = (target - eye) / np.linalg.norm(target - eye)
     right = np.cross(forward, [0.0, 1.0, 0.0])
@@ -84,7 +85,11 @@ def chords(eye: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     i, j = np.meshgrid(np.arange(W), np.arange(H))
     d = forward + ((2 * (i + 0.5) / W - 1) * t * W / H)[..., None] * right
     d = d + ((1 - 2 * (j + 0.5) / H) * t)[..., None] * up
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def chords(eye: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    d = rays(eye)
     with np.errstate(divide="ignore"):
         t0, t1 = (BOX_MIN - eye) / d, (BOX_MAX - eye) / d
     t_near = np.maximum(np.minimum(t0, t1).max(-1), 0.0)
