@@ -113,3 +113,15 @@ def test_no_vulkan_driver_is_a_clear_error(runner: Path, tmp_path: Path) -> None
     listed = run(runner, "devices", env=no_driver)
     assert listed.returncode == 3
     assert "cannot list Vulkan devices" in listed.stderr
+
+
+def test_a_module_that_samples_a_ramp_the_image_does_not_name(runner: Path, tmp_path: Path) -> None:
+    job = json.loads(box_job(tmp_path).read_text())
+    job["images"][0]["shader"]["defines"]["VKVOL_VOLUME_KIND"] = "2"  # the fireball samples a LUT
+    job["luts"] = {"gradient": [[1, 1, 1, 1], [0, 0, 0, 0]]}  # there, but not named by the image
+    path = tmp_path / "no-lut.json"
+    path.write_text(json.dumps(job))
+    done = run(runner, "render", path, "--out", tmp_path / "out")
+    assert done.returncode == 2
+    assert "reads a colour ramp (volume.lut), but the image names none" in done.stderr
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").glob("*.exr"))

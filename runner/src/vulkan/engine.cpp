@@ -350,25 +350,19 @@ class VulkanEngine final : public Engine {
   Result<RenderResult> render(PipelineHandle handle, const RenderRequest& request) override {
     VKVOL_ASSERT(handle < pipelines_.size());
     ComputePipeline& p = pipelines_[handle];
-    const DeviceImage* lut = nullptr;
-    if (p.uses(VKVOL_BINDING_LUT)) {
-      auto it = luts_.find(request.lut);
-      if (it == luts_.end()) {
-        return input_error(p.name +
-                           " samples a colour ramp, but the image names none "
-                           "(volume.lut)");
+    // Every sampled image the pipeline reads, found under the name the request gives.
+    std::vector<std::pair<std::uint32_t, vk::DescriptorImageInfo>> images;
+    for (const SampledInput& input : kSampledInputs) {
+      if (!p.uses(input.binding)) continue;
+      const auto& from = this->*input.images;
+      auto it = from.find(request.*input.name);
+      if (it == from.end()) {
+        return input_error(p.name + " reads " + input.what + ", but the image names none");
       }
-      lut = &it->second;
-    }
-    const DeviceImage* volume = nullptr;
-    if (p.uses(VKVOL_BINDING_VOLUME)) {
-      auto it = volumes_.find(request.texture);
-      if (it == volumes_.end()) {
-        return input_error(p.name +
-                           " samples a 3D texture, but the image names none "
-                           "(volume.texture)");
-      }
-      volume = &it->second;
+      const auto& sampler = input.repeat ? repeat_sampler_ : linear_sampler_;
+      images.emplace_back(input.binding,
+                          vk::DescriptorImageInfo(*sampler, *it->second.view,
+                                                  vk::ImageLayout::eShaderReadOnlyOptimal));
     }
     try {
       const std::uint32_t groups_x =
@@ -378,34 +372,7 @@ class VulkanEngine final : public Engine {
       prepare_targets(request.width, request.height, groups_x * groups_y);
       std::memcpy(frame_.mapped, &request.frame, sizeof request.frame);
       flush(frame_);
-      const DeviceImage* depth = nullptr;
-      const DeviceImage* background = nullptr;
-      const DeviceImage* profile = nullptr;
-      const DeviceImage* noise = nullptr;
-      const DeviceImage* grid = nullptr;
-      const DeviceImage* gradients = nullptr;
-      for (auto [binding, name, what, from, target] :
-           {std::tuple{VKVOL_BINDING_DEPTH, &request.depth_image, "a depth image", &pictures_,
-                       &depth},
-            std::tuple{VKVOL_BINDING_BACKGROUND, &request.background_image, "a background image",
-                       &pictures_, &background},
-            std::tuple{VKVOL_BINDING_PROFILE, &request.profile, "a profile (volume.profile)",
-                       &pictures_, &profile},
-            std::tuple{VKVOL_BINDING_NOISE_TEXTURE, &request.noise_texture,
-                       "a noise texture (volume.noise_texture)", &volumes_, &noise},
-            std::tuple{VKVOL_BINDING_SKIP_GRID, &request.skip_grid,
-                       "a max-density grid (volume.skip_grid)", &volumes_, &grid},
-            std::tuple{VKVOL_BINDING_GRADIENTS, &request.gradients,
-                       "baked gradients (volume.gradients)", &volumes_, &gradients}}) {
-        if (!p.uses(binding)) continue;
-        auto it = from->find(*name);
-        if (it == from->end()) {
-          return input_error(p.name + " reads " + what + ", but the image names none");
-        }
-        *target = &it->second;
-      }
-      write_descriptors(p, lut, volume, depth, background);
-      write_images(p, profile, noise, grid, gradients);
+      write_descriptors(p, images);
       if (p.technique == Technique::kCompute) {
         record_dispatch(p, request, groups_x, groups_y);
       } else {
@@ -515,93 +482,31 @@ class VulkanEngine final : public Engine {
     }
   }
 
-  // The flame's profile (clamped) and noise texture (repeated).
-  void write_images(ComputePipeline& p, const DeviceImage* profile, const DeviceImage* noise,
-                    const DeviceImage* grid, const DeviceImage* gradients) {
-    std::vector<vk::DescriptorImageInfo> infos;
-    std::vector<std::uint32_t> bindings;
-    if (profile != nullptr) {
-      infos.emplace_back(*linear_sampler_, *profile->view, vk::ImageLayout::eShaderReadOnlyOptimal);
-      bindings.push_back(VKVOL_BINDING_PROFILE);
-    }
-    if (noise != nullptr) {
-      infos.emplace_back(*repeat_sampler_, *noise->view, vk::ImageLayout::eShaderReadOnlyOptimal);
-      bindings.push_back(VKVOL_BINDING_NOISE_TEXTURE);
-    }
-    if (grid != nullptr) {  // read with texelFetch: the sampler does not matter
-      infos.emplace_back(*linear_sampler_, *grid->view, vk::ImageLayout::eShaderReadOnlyOptimal);
-      bindings.push_back(VKVOL_BINDING_SKIP_GRID);
-    }
-    if (gradients != nullptr) {
-      infos.emplace_back(*linear_sampler_, *gradients->view,
-                         vk::ImageLayout::eShaderReadOnlyOptimal);
-      bindings.push_back(VKVOL_BINDING_GRADIENTS);
-    }
-    std::vector<vk::WriteDescriptorSet> writes;
-    for (std::size_t i = 0; i < infos.size(); ++i) {
-      writes.emplace_back(*p.set, bindings[i], 0, 1, vk::DescriptorType::eCombinedImageSampler,
-                          &infos[i]);
-    }
-    if (!writes.empty()) ctx_->device.updateDescriptorSets(writes, {});
-  }
-
-  void write_descriptors(ComputePipeline& p, const DeviceImage* lut, const DeviceImage* volume,
-                         const DeviceImage* depth, const DeviceImage* background) {
+  // The buffers and the output image every pipeline may use, and the sampled images resolved by
+  // render(); check_interface admits no other binding.
+  void write_descriptors(
+      ComputePipeline& p,
+      const std::vector<std::pair<std::uint32_t, vk::DescriptorImageInfo>>& images) {
     vk::DescriptorImageInfo output_info({}, *output_->view, vk::ImageLayout::eGeneral);
     vk::DescriptorBufferInfo frame_info(*frame_.buffer, 0, sizeof(gpu::FrameUniform));
     vk::DescriptorBufferInfo stats_info(*stats_->buffer, 0, VK_WHOLE_SIZE);
     vk::DescriptorBufferInfo noise_info(*noise_.buffer, 0, VK_WHOLE_SIZE);
-    std::optional<vk::DescriptorImageInfo> lut_info;
-    if (lut != nullptr) {
-      lut_info.emplace(*linear_sampler_, *lut->view, vk::ImageLayout::eShaderReadOnlyOptimal);
-    }
-    std::optional<vk::DescriptorImageInfo> volume_info;
-    if (volume != nullptr) {
-      volume_info.emplace(*linear_sampler_, *volume->view, vk::ImageLayout::eShaderReadOnlyOptimal);
-    }
-    std::optional<vk::DescriptorImageInfo> depth_info, background_info;
-    if (depth != nullptr) {
-      depth_info.emplace(*linear_sampler_, *depth->view, vk::ImageLayout::eShaderReadOnlyOptimal);
-    }
-    if (background != nullptr) {
-      background_info.emplace(*linear_sampler_, *background->view,
-                              vk::ImageLayout::eShaderReadOnlyOptimal);
-    }
     std::vector<vk::WriteDescriptorSet> writes;
     for (const BindingInfo& b : p.bindings) {
       vk::WriteDescriptorSet write(*p.set, b.binding, 0, 1, descriptor_type(b.kind));
-      switch (b.binding) {
-        case VKVOL_BINDING_OUTPUT:
-          write.setPImageInfo(&output_info);
-          break;
-        case VKVOL_BINDING_CAMERA:
-          write.setPBufferInfo(&frame_info);
-          break;
-        case VKVOL_BINDING_LUT:
-          write.setPImageInfo(&*lut_info);
-          break;
-        case VKVOL_BINDING_STATS:
-          write.setPBufferInfo(&stats_info);
-          break;
-        case VKVOL_BINDING_DEPTH:
-          write.setPImageInfo(&*depth_info);
-          break;
-        case VKVOL_BINDING_PROFILE:
-        case VKVOL_BINDING_NOISE_TEXTURE:
-        case VKVOL_BINDING_SKIP_GRID:
-        case VKVOL_BINDING_GRADIENTS:
-          continue;  // write_images
-        case VKVOL_BINDING_BACKGROUND:
-          write.setPImageInfo(&*background_info);
-          break;
-        case VKVOL_BINDING_VOLUME:
-          write.setPImageInfo(&*volume_info);
-          break;
-        case VKVOL_BINDING_NOISE:
-          write.setPBufferInfo(&noise_info);
-          break;
-        default:
-          VKVOL_ASSERT(false);  // check_interface admits only these bindings
+      if (b.binding == VKVOL_BINDING_OUTPUT) {
+        write.setPImageInfo(&output_info);
+      } else if (b.binding == VKVOL_BINDING_CAMERA) {
+        write.setPBufferInfo(&frame_info);
+      } else if (b.binding == VKVOL_BINDING_STATS) {
+        write.setPBufferInfo(&stats_info);
+      } else if (b.binding == VKVOL_BINDING_NOISE) {
+        write.setPBufferInfo(&noise_info);
+      } else {
+        auto image = std::find_if(images.begin(), images.end(),
+                                  [&](const auto& entry) { return entry.first == b.binding; });
+        VKVOL_ASSERT(image != images.end());
+        write.setPImageInfo(&image->second);
       }
       writes.push_back(write);
     }
@@ -864,6 +769,16 @@ class VulkanEngine final : public Engine {
     return result;
   }
 
+  // The sampled images of the interface: the request names them, the engine keeps them.
+  struct SampledInput {
+    std::uint32_t binding;
+    std::string RenderRequest::*name;
+    const char* what;
+    std::map<std::string, DeviceImage> VulkanEngine::*images;
+    bool repeat;  // repeat addressing (tileable noise); otherwise clamp to edge
+  };
+  static const SampledInput kSampledInputs[8];
+
   std::unique_ptr<Context> ctx_;
   vk::raii::CommandPool command_pool_{nullptr};
   vk::raii::CommandBuffer command_buffer_{nullptr};
@@ -885,6 +800,25 @@ class VulkanEngine final : public Engine {
   std::map<std::string, DeviceImage> volumes_;
   std::map<std::string, DeviceImage> pictures_;
   std::vector<ComputePipeline> pipelines_;
+};
+
+const VulkanEngine::SampledInput VulkanEngine::kSampledInputs[8] = {
+    {VKVOL_BINDING_LUT, &RenderRequest::lut, "a colour ramp (volume.lut)", &VulkanEngine::luts_,
+     false},
+    {VKVOL_BINDING_VOLUME, &RenderRequest::texture, "a 3D texture (volume.texture)",
+     &VulkanEngine::volumes_, false},
+    {VKVOL_BINDING_DEPTH, &RenderRequest::depth_image, "a depth image", &VulkanEngine::pictures_,
+     false},
+    {VKVOL_BINDING_BACKGROUND, &RenderRequest::background_image, "a background image",
+     &VulkanEngine::pictures_, false},
+    {VKVOL_BINDING_PROFILE, &RenderRequest::profile, "a profile (volume.profile)",
+     &VulkanEngine::pictures_, false},
+    {VKVOL_BINDING_NOISE_TEXTURE, &RenderRequest::noise_texture,
+     "a noise texture (volume.noise_texture)", &VulkanEngine::volumes_, true},
+    {VKVOL_BINDING_SKIP_GRID, &RenderRequest::skip_grid, "a max-density grid (volume.skip_grid)",
+     &VulkanEngine::volumes_, false},  // read with texelFetch: the sampler does not matter
+    {VKVOL_BINDING_GRADIENTS, &RenderRequest::gradients, "baked gradients (volume.gradients)",
+     &VulkanEngine::volumes_, false},
 };
 
 }  // namespace
