@@ -18,8 +18,11 @@ $(BUILD)/build.ninja:
 build: setup $(BUILD)/build.ninja
 	@cmake --build $(BUILD)
 
+# The fireball's [sweep] (technique x steps x jitter) at 256x256, scored against its fp64
+# integration; a second run reuses every point and the reference.
 demo: build
-	$(VENV)/bin/vkvol render scenes/fireball.toml --out out/demo
+	$(VENV)/bin/vkvol sweep scenes/fireball.toml --out out/demo \
+	  --set image.width=256 --set image.height=256
 
 test: build lint
 	ctest --test-dir $(BUILD) --output-on-failure

@@ -3,6 +3,10 @@
 vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...] [--validation] [--device SEL]
 vkvol bake SCENE.toml --out DIR [--set KEY=VALUE ...] [--noise [--noise-cells N]]
 vkvol gallery --out DIR [SCENE.toml ...] [--validation] [--device SEL]
+vkvol sweep SCENE.toml --out DIR [--param KEY=V1,V2,... | KEY=START:STOP:COUNT ...] [--zip]
+            [--repeat N] [--budget METRIC=VALUE] [--set KEY=VALUE ...]
+vkvol reference SCENE.toml --out DIR
+vkvol stability --out DIR
 """
 
 from __future__ import annotations
@@ -37,12 +41,14 @@ from .runner import (
 )
 from .scene import SceneError, load_scene
 from .stability import ProbeError, report_markdown, run_suites
+from .sweep_run import SweepInterrupted, config_from, run_sweep
 from .volume_files import VolumeFileError
 
 __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
 
 EXIT_SCENE = 2  # the scene (or a --set) is invalid
 EXIT_ENVIRONMENT = 1  # no runner, cannot write the output folder
+EXIT_INTERRUPTED = 130  # Ctrl-C, as shells report SIGINT
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -124,6 +130,45 @@ def build_parser() -> argparse.ArgumentParser:
     reference.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE"
     )
+
+    sweep = commands.add_parser(
+        "sweep",
+        help="render a parameter sweep and report its speed against its error",
+        description="Render every point of a sweep of SCENE.toml's keys in one runner process, "
+        "time each (a warm-up, then the median of the repeats), score it against the scene's "
+        "reference, and write DIR/manifest.json, results.csv, report.md, report.html, "
+        "pareto.png, contact.png (and a flipbook atlas for sweeps over volume.time). The "
+        "parameters come from --param, else the scene's [sweep] table. A rerun reuses the "
+        "points already rendered.",
+    )
+    sweep.add_argument("scene", type=Path, metavar="SCENE.toml")
+    sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    sweep.add_argument(
+        "--param",
+        dest="params",
+        action="append",
+        default=[],
+        metavar="KEY=VALUES",
+        help="a swept key: KEY=V1,V2,... (TOML values) or KEY=START:STOP:COUNT (repeatable; "
+        "replaces the scene's [sweep] params)",
+    )
+    sweep.add_argument(
+        "--zip", action="store_true", help="pair the parameters' values instead of the grid"
+    )
+    sweep.add_argument(
+        "--repeat", type=int, metavar="N", help="timed renders per point (default: [sweep], 3)"
+    )
+    sweep.add_argument(
+        "--budget",
+        metavar="METRIC=VALUE",
+        help="the error budget of the recommendation: flip=V, rmse=V or max_abs=V "
+        "(default: [sweep], flip=0.01)",
+    )
+    sweep.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    sweep.add_argument(
+        "--validation", action="store_true", help="enable the Vulkan validation layers"
+    )
+    sweep.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
 
     stability = commands.add_parser(
         "stability",
@@ -350,6 +395,51 @@ def _reference(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    try:
+        config = config_from(
+            args.scene,
+            args.out,
+            params=args.params,
+            zip_values=args.zip,
+            repeat=args.repeat,
+            budget=args.budget,
+            overrides=args.overrides,
+            validation=args.validation,
+            device=args.device,
+        )
+        outcome = run_sweep(config)
+    except SceneError as error:
+        _error(str(error), sys.stderr)
+        return EXIT_SCENE
+    except BakeError as error:
+        _error(f"{args.scene}: {error}", sys.stderr)
+        return EXIT_SCENE
+    except RunnerNotFoundError as error:
+        _error(str(error), sys.stderr)
+        return EXIT_ENVIRONMENT
+    except RunnerError as error:
+        if error.stderr:
+            sys.stderr.write(error.stderr if error.stderr.endswith("\n") else error.stderr + "\n")
+        _error(f"{error}; the points rendered before it are kept in {args.out}", sys.stderr)
+        return error.exit_code
+    except SweepInterrupted as error:
+        _error(str(error), sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as error:
+        _error(f"cannot write the sweep into {args.out}: {error}", sys.stderr)
+        return EXIT_ENVIRONMENT
+    print(
+        f"vkvol: {outcome.rendered} point(s) rendered, {outcome.reused} reused from an earlier run"
+    )
+    print(f"vkvol: {outcome.recommendation}")
+    print(f"  report:   {outcome.files['report_html']}")
+    print(f"            {outcome.files['report_md']}")
+    print(f"  plot:     {outcome.files['pareto_png']}")
+    print(f"  manifest: {outcome.manifest_path}")
+    return 0
+
+
 def _stability(args: argparse.Namespace) -> int:
     try:
         runner = find_runner()
@@ -397,6 +487,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _stability(args)
         if args.command == "reference":
             return _reference(args)
+        if args.command == "sweep":
+            return _sweep(args)
     parser.error(f"unknown command {args.command}")  # pragma: no cover - argparse checks
     return 2  # pragma: no cover
 

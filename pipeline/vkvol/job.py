@@ -323,7 +323,7 @@ def build_job(
     if lighting is not None:
         image["lighting"] = lighting
     image.update(_geometry(scene))
-    image["params"] = scene.model_dump(mode="json", exclude_none=True)
+    image["params"] = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
     job: dict[str, Any] = {"version": JOB_VERSION}
     if isinstance(volume, Fireball | Explosion):
         job["luts"] = {"gradient": bake_gradient(volume.gradient).tolist()}

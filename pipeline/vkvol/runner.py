@@ -6,7 +6,7 @@ import json
 import os
 import subprocess
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -19,6 +19,7 @@ from rich.progress import (
     TaskID,
     TextColumn,
     TimeElapsedColumn,
+    TimeRemainingColumn,
 )
 
 from .paths import repo_root
@@ -73,13 +74,24 @@ def find_runner(root: Path | None = None) -> Path:
 
 
 def render_command(
-    runner: Path, job_path: Path, out_dir: Path, *, validation: bool, device: str | None
+    runner: Path,
+    job_path: Path,
+    out_dir: Path,
+    *,
+    validation: bool,
+    device: str | None,
+    repeat: int = 1,
+    warm_up: bool = False,
 ) -> list[str]:
     command = [str(runner), "render", str(job_path), "--out", str(out_dir)]
     if validation:
         command.append("--validation")
     if device is not None:
         command += ["--device", device]
+    if repeat != 1:
+        command += ["--repeat", str(repeat)]
+    if warm_up:
+        command.append("--warm-up")
     return command
 
 
@@ -101,16 +113,29 @@ def run_render(
     device: str | None = None,
     runner: Path | None = None,
     console: Console | None = None,
+    repeat: int = 1,
+    warm_up: bool = False,
+    on_event: Callable[[dict[str, Any]], None] | None = None,
 ) -> RenderResult:
-    """Run `vkvol-runner render JOB --out DIR`, with a progress bar on stderr.
+    """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr.
 
-    Raises RunnerError with the runner's stderr and exit code when it fails.
+    `repeat` and `warm_up` are the runner's `--repeat N` and `--warm-up`; `on_event` sees each
+    JSON event as it arrives (a sweep records each image as soon as it is written). Raises
+    RunnerError with the runner's stderr and exit code when it fails.
     """
     runner = find_runner() if runner is None else runner
     console = Console(stderr=True) if console is None else console
     job = json.loads(job_path.read_text(encoding="utf-8"))
     image_count = len(job.get("images", []))
-    command = render_command(runner, job_path, out_dir, validation=validation, device=device)
+    command = render_command(
+        runner,
+        job_path,
+        out_dir,
+        validation=validation,
+        device=device,
+        repeat=repeat,
+        warm_up=warm_up,
+    )
 
     events: list[dict[str, Any]] = []
     stray: list[str] = []
@@ -121,6 +146,7 @@ def run_render(
         BarColumn(),
         MofNCompleteColumn(),
         TimeElapsedColumn(),
+        TimeRemainingColumn(),
         console=console,
         transient=True,
         # Off when stderr is a file or a pipe: a log wants no redraws and no stray blank line.
@@ -160,6 +186,8 @@ def run_render(
                     continue
                 events.append(event)
                 _show(progress, task, event, seen)
+                if on_event is not None:
+                    on_event(event)
         returncode = process.wait()
     finally:
         if process.poll() is None:

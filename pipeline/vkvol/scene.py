@@ -64,8 +64,11 @@ __all__ = [
 class SceneError(Exception):
     """A scene that cannot be used; one readable line per problem, each naming the key at fault."""
 
-    def __init__(self, problems: Sequence[str]) -> None:
+    def __init__(self, problems: Sequence[str], conflict: bool = False) -> None:
         self.problems = list(problems)
+        # Every problem is a combination of valid values the scene cannot have ("not with ..."):
+        # a sweep's grid skips such points instead of failing.
+        self.conflict = conflict
         super().__init__("\n".join(self.problems))
 
 
@@ -653,6 +656,37 @@ def _keyed_error(key: str, value: Any, message: str) -> PydanticCustomError:
     )
 
 
+SWEEP_METRICS: tuple[str, ...] = ("flip", "rmse", "max_abs")
+SWEEP_REFERENCES: tuple[str, ...] = ("auto", "closed-form", "fp64", "converged")
+
+
+class Sweep(_Table):
+    """`vkvol sweep`'s defaults (issue #5); `vkvol render` ignores the table."""
+
+    # Swept key -> its values, or "START:STOP:COUNT"; --param replaces the whole table.
+    params: dict[str, list[Any] | str] = Field(default_factory=dict)
+    zip: bool = False  # pair the values instead of the grid product
+    repeat: Annotated[int, Field(ge=1, le=100)] = 3  # timed renders per point (their median)
+    warm_up: bool = True  # one untimed render per point first
+    # The error budget of the recommendation: one metric and its bound.
+    budget: dict[Literal["flip", "rmse", "max_abs"], Annotated[float, Field(gt=0.0)]] = Field(
+        default_factory=lambda: {"flip": 0.01}
+    )
+    # What the points are scored against: "closed-form" (homogeneous box, analytic media), "fp64"
+    # (the CPU integrator), "converged" (a compute render at reference_steps, checked against
+    # twice as many), or "auto": the first of these the scene has.
+    reference: Literal["auto", "closed-form", "fp64", "converged"] = "auto"
+    reference_steps: Annotated[int, Field(ge=1, le=1_000_000)] = 1024
+    reference_tolerance: Annotated[float, Field(gt=0.0)] = 1e-3
+
+    @field_validator("budget")
+    @classmethod
+    def _one_budget(cls, value: dict[str, float]) -> dict[str, float]:
+        if len(value) != 1:
+            raise PydanticCustomError("one_budget", "must have exactly one of flip, rmse, max_abs")
+        return value
+
+
 class Scene(_Table):
     camera: Camera
     image: Image
@@ -660,6 +694,7 @@ class Scene(_Table):
     render: Render = Field(default_factory=Render)
     lighting: Lighting | None = None
     geometry: Geometry | None = None
+    sweep: Sweep | None = None
 
     @model_validator(mode="after")
     def _check_texture_features(self) -> Scene:
@@ -887,7 +922,14 @@ def parse_scene(
     try:
         return Scene.model_validate(data, context={"base_dir": base})
     except ValidationError as error:
-        raise SceneError(_format_errors(error, origin, overridden)) from None
+        conflict = all(_is_conflict(item) for item in error.errors(include_url=False))
+        raise SceneError(_format_errors(error, origin, overridden), conflict) from None
+
+
+def _is_conflict(item: Mapping[str, Any]) -> bool:
+    return item["type"] == "conflict" or (
+        item["type"] == "keyed" and str(item["msg"]).startswith("not with")
+    )
 
 
 def load_scene(path: str | Path, overrides: Iterable[str] = ()) -> Scene:

@@ -1,8 +1,7 @@
 """Parameter sweeps (issue #5, first part): expanding `--param KEY=V1,V2,...` and
 `KEY=START:STOP:COUNT` into sweep points (the grid product, or paired with zip), each checked
 against the scene schema so that a bad key or value is named before anything renders, and the
-Pareto front of time against error. The `vkvol sweep` command that renders them is not there
-yet."""
+Pareto front of time against error. `vkvol.sweep_run` renders and scores them."""
 
 from __future__ import annotations
 
@@ -53,7 +52,8 @@ def parse_param(text: str) -> Param:
         # Integer ends whose steps land on integers give integers (render.steps=16:64:4).
         if isinstance(start, int) and isinstance(stop, int) and np.all(values == np.round(values)):
             return Param(key, tuple(int(v) for v in values))
-        return Param(key, tuple(float(v) for v in values))
+        # 12 significant digits: 1.8, not linspace's 1.7999999999999998.
+        return Param(key, tuple(float(f"{v:.12g}") for v in values))
     # Split on top-level commas only: [1, 2, 3] and "a,b" stay one value.
     values, depth, quoted, current = [], 0, False, ""
     for char in spec:
@@ -97,12 +97,20 @@ def expand(
     params: Sequence[Param],
     zip_values: bool = False,
     overrides: Iterable[str] = (),
+    skipped: list[str] | None = None,
 ) -> list[SweepPoint]:
     """Every point of the sweep, validated: the grid product of the parameters' values, or with
-    `zip_values` their i-th values together (then every parameter needs as many values)."""
+    `zip_values` their i-th values together (then every parameter needs as many values).
+
+    Given a `skipped` list, grid points whose values are each valid but not together (the
+    schema's "not with ..." conflicts, such as jitter with slices) are described there and left
+    out; any other bad key or value is a SceneError naming the point."""
     if not params:
-        raise SceneError(["a sweep needs at least one --param (or a [sweep] table)"])
+        raise SceneError(["a sweep needs at least one --param (or [sweep] params)"])
     keys = [p.key for p in params]
+    for key in keys:
+        if key == "sweep" or key.startswith("sweep."):
+            raise SceneError([f"--param {key}: the [sweep] table itself cannot be swept"])
     if len(set(keys)) != len(keys):
         raise SceneError([f"--param: {k} is swept twice" for k in keys if keys.count(k) > 1][:1])
     if zip_values:
@@ -122,11 +130,23 @@ def expand(
             scene = load_scene(scene_path, [*base, *sets])
         except SceneError as error:
             where = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+            if error.conflict and skipped is not None and not zip_values:
+                skipped.append(f"{where}: " + "; ".join(_short(p) for p in error.problems))
+                continue
             raise SceneError(
                 [f"sweep point {index} ({where}): {p}" for p in error.problems]
             ) from None
-        points.append(SweepPoint(index, values, sets, scene))
+        points.append(SweepPoint(len(points), values, sets, scene))
+    if not points:
+        raise SceneError(["every point of the sweep is a conflict: " + "; ".join(skipped or [])])
     return points
+
+
+def _short(problem: str) -> str:
+    """A problem without its `scene.toml: ` prefix and `(from --set)` suffix."""
+    text = problem.removesuffix(" (from --set)")
+    head, sep, rest = text.partition(": ")
+    return rest if sep and head.endswith(".toml") else text
 
 
 def pareto_front(

@@ -214,6 +214,11 @@ int main(int argc, char** argv) {
                      "SPIR-V and pipeline caches (default: $VKVOL_CACHE_DIR, else "
                      "$XDG_CACHE_HOME/vkvol, else ~/.cache/vkvol)");
   render->add_flag("--no-cache", no_cache, "Compile everything, read and write no cache");
+  render
+      ->add_option("--repeat", options.repeat,
+                   "Render each image N times and report the median times (default 1)")
+      ->check(CLI::Range(1u, 1000u));
+  render->add_flag("--warm-up", options.warm_up, "Render each image once, untimed, before timing");
 
   auto* compile = app.add_subcommand("compile", "Compile, validate and check one shader");
   std::string source, output;

@@ -46,7 +46,17 @@ struct Permutation {
   std::vector<Reflection> reflections;
   std::string hash;  // of the stages' SPIR-V
   PipelineHandle pipeline = 0;
+  double compile_ms = 0;
+  bool cached = false;
+  std::size_t images = 0;  // how many of the job's images use it
 };
+
+double median(std::vector<double> values) {
+  if (values.empty()) return 0;
+  std::sort(values.begin(), values.end());
+  const std::size_t middle = values.size() / 2;
+  return values.size() % 2 ? values[middle] : 0.5 * (values[middle - 1] + values[middle]);
+}
 
 const char* technique_name(Technique technique) {
   switch (technique) {
@@ -247,7 +257,10 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     const ImageJob& image = job.images[index];
     const std::string key =
         std::string(technique_name(image.technique)) + "\n" + image.shader.key();
-    if (permutations.contains(key)) continue;
+    if (auto found = permutations.find(key); found != permutations.end()) {
+      ++found->second.images;
+      continue;
+    }
     const auto compile_start = std::chrono::steady_clock::now();
     Permutation permutation;
     permutation.technique = image.technique;
@@ -284,6 +297,9 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
           {"defines", image.shader.defines},
           {"cached", all_cached},
           {"ms", since_ms(compile_start)}});
+    permutation.compile_ms = since_ms(compile_start);
+    permutation.cached = all_cached;
+    permutation.images = 1;
     permutations.emplace(key, std::move(permutation));
   }
 
@@ -350,12 +366,27 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     const ImageJob& image = job.images[i];
     const Permutation& permutation =
         permutations.at(std::string(technique_name(image.technique)) + "\n" + image.shader.key());
-    auto rendered = engine.render(permutation.pipeline, requests[i]);
-    if (!rendered) {
-      return Error{rendered.error().kind, "images[" + std::to_string(i) + "] (" + image.name +
-                                              "): " + rendered.error().message};
+    const auto failed = [&](const Error& error) {
+      return Error{error.kind,
+                   "images[" + std::to_string(i) + "] (" + image.name + "): " + error.message};
+    };
+    if (options.warm_up) {
+      if (auto warm = engine.render(permutation.pipeline, requests[i]); !warm) {
+        return failed(warm.error());
+      }
     }
-    const RenderResult& result = rendered.value();
+    std::vector<double> gpu_runs, cpu_runs;
+    RenderResult result;
+    for (std::uint32_t run = 0; run < std::max(options.repeat, 1u); ++run) {
+      const auto render_start = std::chrono::steady_clock::now();
+      auto rendered = engine.render(permutation.pipeline, requests[i]);
+      if (!rendered) return failed(rendered.error());
+      cpu_runs.push_back(since_ms(render_start));
+      gpu_runs.push_back(rendered.value().gpu_ms);
+      result = std::move(rendered).value();
+    }
+    result.gpu_ms = median(gpu_runs);
+    const double cpu_ms = median(cpu_runs);
     const std::string exr = image.name + ".exr";
     const std::string png = image.name + ".png";
     if (Status ok = write_exr(options.out_dir / exr, result.image, permutation.hash, image.params);
@@ -376,6 +407,8 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
                   {"width", image.width},
                   {"height", image.height},
                   {"gpu_ms", result.gpu_ms},
+                  {"gpu_ms_runs", gpu_runs},
+                  {"cpu_ms", cpu_ms},
                   {"samples", result.samples},
                   {"samples_per_second", samples_per_second},
                   {"shader_hash", permutation.hash},
@@ -383,23 +416,31 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
                   {"defines", image.shader.defines},
                   {"params", image.params}};
     images.push_back(entry);
-    emit({{"event", "image"},
-          {"index", i},
-          {"images", job.images.size()},
-          {"name", image.name},
-          {"gpu_ms", result.gpu_ms},
-          {"samples", result.samples},
-          {"exr", exr},
-          {"png", png}});
+    json event = entry;
+    event.erase("params");
+    event.erase("defines");
+    event.update({{"event", "image"}, {"index", i}, {"images", job.images.size()}});
+    emit(event);
   }
 
   engine.save_caches();
+  json pipelines = json::array();  // one per permutation: compiled and built once, however used
+  for (const auto& [key, permutation] : permutations) {
+    pipelines.push_back({{"shader", permutation.hash},
+                         {"technique", technique_name(permutation.technique)},
+                         {"images", permutation.images},
+                         {"compile_ms", permutation.compile_ms},
+                         {"cached", permutation.cached}});
+  }
   const std::uint32_t messages = engine.validation_messages();
   json manifest = {{"version", 1},
                    {"runner", "vkvol-runner " VKVOL_VERSION},
                    {"device", device_json(engine.device())},
                    {"validation", {{"enabled", options.engine.validation}, {"messages", messages}}},
                    {"wall_ms", since_ms(started)},
+                   {"repeat", std::max(options.repeat, 1u)},
+                   {"warm_up", options.warm_up},
+                   {"pipelines", pipelines},
                    {"images", images}};
   const fs::path manifest_path = options.out_dir / "manifest.json";
   if (Status ok = write_text_atomically(manifest_path, manifest.dump(2) + "\n"); !ok) {

@@ -2,6 +2,7 @@
 // write EXR, PNG and the manifest, and report progress as JSON lines. Engine-neutral.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 
@@ -16,6 +17,10 @@ struct RenderOptions {
   std::filesystem::path out_dir;
   EngineOptions engine;
   std::filesystem::path cache_dir;  // SPIR-V and pipeline caches; empty: none
+  // Each image is rendered `repeat` times (after one untimed render with `warm_up`); the manifest
+  // reports the median GPU and CPU times and every run's GPU time, and the last run is written.
+  std::uint32_t repeat = 1;
+  bool warm_up = false;
 };
 
 using EngineFactory = std::function<Result<std::unique_ptr<Engine>>(const EngineOptions&)>;

@@ -1,0 +1,281 @@
+"""Issue #5's sweep benchmarks, each a ratio measured side by side in one run:
+
+1. one sweep against one process per image: 64 fireball images at 256x256 and 32 steps (a
+   sweep over `volume.time`), as one `vkvol-runner` process against 64 separate runs of the
+   same points (each with the warm SPIR-V and pipeline caches, as a user's loop would have);
+2. the Pareto gain of jitter, early exit and empty-space skipping against plain uniform
+   stepping: the GPU time each needs to reach the same error, on the fireball and on a 3D
+   texture scene, from `vkvol sweep` over the step count;
+3. throughput: samples per second per technique.
+
+    .venv/bin/python bench/sweeps.py [--out bench/out/sweeps] [--repeat 3] [--device SEL]
+
+Writes DIR/sweeps.md (copied into bench/RESULTS.md by hand) and the sweeps' own reports. Not a
+test: only the ratios of one run mean much on a shared machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "pipeline"))
+
+from vkvol.job import build_job, write_job  # noqa: E402
+from vkvol.runner import find_runner  # noqa: E402
+from vkvol.sweep import expand, parse_param  # noqa: E402
+from vkvol.sweep_run import config_from, merge_jobs, run_sweep  # noqa: E402
+
+FIREBALL = ROOT / "scenes" / "fireball.toml"
+SMOKE = ROOT / "scenes" / "smoke-texture.toml"
+
+
+def _runner(runner: Path, job: Path, out: Path, device: str | None) -> float:
+    command = [str(runner), "render", str(job), "--out", str(out)]
+    if device:
+        command += ["--device", device]
+    start = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    elapsed = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"runner failed: {done.stderr}")
+    return elapsed
+
+
+def one_process_against_many(work: Path, device: str | None) -> dict[str, Any]:
+    """64 images, one process against 64."""
+    runner = find_runner()
+    size = ["image.width=256", "image.height=256", "render.steps=32"]
+    points = expand(FIREBALL, [parse_param("volume.time=0:6.3:64")], overrides=size)
+    jobs = []
+    for point in points:
+        job = build_job(point.scene, f"t{point.index:02d}", origin=str(FIREBALL))
+        jobs.append(job)
+    single = work / "single"
+    write_job(merge_jobs(jobs), single)
+    # Warm the caches (both ways use them) and the file system once.
+    _runner(runner, single / "job.json", single / "warm", device)
+    sweep_s = _runner(runner, single / "job.json", single / "out", device)
+    manifest = json.loads((single / "out" / "manifest.json").read_text())
+    gpu_s = sum(image["gpu_ms"] for image in manifest["images"]) / 1e3
+    separate_s = 0.0
+    for index, job in enumerate(jobs):
+        folder = work / f"separate-{index:02d}"
+        write_job(job, folder)
+        separate_s += _runner(runner, folder / "job.json", folder / "out", device)
+    return {
+        "images": len(jobs),
+        "sweep_s": sweep_s,
+        "separate_s": separate_s,
+        "ratio": separate_s / sweep_s,
+        "gpu_s": gpu_s,
+        "pipelines": manifest["pipelines"],
+        "device": manifest["device"]["name"],
+    }
+
+
+def _time_at(curve: list[tuple[float, float]], error: float) -> float | None:
+    """GPU ms at which a curve of (ms, error), sorted by ms, first reaches `error`, interpolated
+    log-log between the points on either side; None if it never does."""
+    best = math.inf
+    previous: tuple[float, float] | None = None
+    for ms, err in sorted(curve):
+        if err <= error:
+            if previous is None or previous[1] <= error:
+                return ms
+            (m0, e0), (m1, e1) = previous, (ms, err)
+            if e0 == e1 or e1 <= 0:
+                return ms
+            f = (math.log(error) - math.log(e0)) / (math.log(e1) - math.log(e0))
+            return math.exp(math.log(m0) + f * (math.log(m1) - math.log(m0)))
+        if err < best:
+            best, previous = err, (ms, err)
+    return None
+
+
+def pareto_gain(
+    scene: Path, variants: dict[str, list[str]], steps: str, base: list[str], work: Path,
+    repeat: int, device: str | None, levels: list[float],
+) -> dict[str, Any]:  # fmt: skip
+    """A sweep over the step count per variant; the time each takes to reach each error level
+    against the plain variant's."""
+    curves: dict[str, list[tuple[float, float]]] = {}
+    reports = {}
+    for label, overrides in variants.items():
+        out = work / f"{scene.stem}-{label.replace(' ', '-')}"
+        config = config_from(
+            scene, out, params=[f"render.steps={steps}"], repeat=repeat,
+            overrides=[*base, *overrides], device=device,
+        )  # fmt: skip
+        outcome = run_sweep(config, say=lambda line: print(f"  {line}", flush=True))
+        assert outcome.summary is not None
+        curves[label] = [(p.gpu_ms, p.flip) for p in outcome.summary.points]
+        reports[label] = {
+            "points": [
+                {"steps": p.values["render.steps"], "gpu_ms": p.gpu_ms, "flip": p.flip}
+                for p in outcome.summary.points
+            ],
+            "reference": outcome.summary.reference,
+            "device": outcome.summary.device,
+        }
+    rows = []
+    plain = curves["plain"]
+    for level in levels:
+        plain_ms = _time_at(plain, level)
+        row: dict[str, Any] = {"flip": level, "plain": plain_ms}
+        for label, curve in curves.items():
+            if label == "plain":
+                continue
+            ms = _time_at(curve, level)
+            row[label] = ms
+            row[f"{label} gain"] = plain_ms / ms if plain_ms and ms else None
+        rows.append(row)
+    return {"rows": rows, "sweeps": reports}
+
+
+def throughput(work: Path, repeat: int, device: str | None) -> dict[str, Any]:
+    out = work / "throughput"
+    config = config_from(
+        FIREBALL, out, params=["render.technique=compute,fragment,slices"], repeat=repeat,
+        overrides=["image.width=256", "image.height=256", "render.steps=128"], device=device,
+    )  # fmt: skip
+    outcome = run_sweep(config, say=lambda line: print(f"  {line}", flush=True))
+    assert outcome.summary is not None
+    return {
+        p.technique: {"gpu_ms": p.gpu_ms, "samples": p.samples, "rate": p.samples_per_second}
+        for p in outcome.summary.points
+    } | {"device": outcome.summary.device}
+
+
+def _ms(value: float | None) -> str:
+    return "not reached" if value is None else f"{value:.1f}"
+
+
+def _gain(value: float | None) -> str:
+    return "—" if value is None else f"{value:.2f}×"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "sweeps")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--device", help="the runner's --device")
+    parser.add_argument("--only", choices=("processes", "gain", "throughput"), action="append")
+    args = parser.parse_args()
+    only = set(args.only or ("processes", "gain", "throughput"))
+    args.out.mkdir(parents=True, exist_ok=True)
+    lines: list[str] = []
+    results: dict[str, Any] = {}
+
+    if "processes" in only:
+        work = args.out / "processes"
+        shutil.rmtree(work, ignore_errors=True)
+        work.mkdir(parents=True)
+        r = one_process_against_many(work, args.device)
+        results["processes"] = r
+        lines += [
+            f"### One sweep against one process per image ({r['device']})",
+            "",
+            f"{r['images']} fireball images at 256×256 and 32 steps (`volume.time` swept, one "
+            f"pipeline: {len(r['pipelines'])} built), warm caches both ways:",
+            "",
+            "| | wall s | per image ms |",
+            "| --- | ---: | ---: |",
+            f"| one runner process | {r['sweep_s']:.2f} | {1e3 * r['sweep_s'] / r['images']:.1f} |",
+            f"| {r['images']} runner processes | {r['separate_s']:.2f} | "
+            f"{1e3 * r['separate_s'] / r['images']:.1f} |",
+            f"| GPU time of the renders (in the one process) | {r['gpu_s']:.2f} | "
+            f"{1e3 * r['gpu_s'] / r['images']:.1f} |",
+            "",
+            f"One process is **{r['ratio']:.1f}×** faster (target ≥ 10×).",
+            "",
+        ]
+        print("\n".join(lines[-12:]), flush=True)
+
+    if "gain" in only:
+        levels = [0.04, 0.02, 0.01]
+        size = ["image.width=256", "image.height=256"]
+        fireball = pareto_gain(
+            FIREBALL,
+            {
+                "plain": [],
+                "jitter": ["render.jitter=true"],
+                "early exit": ["render.early_exit=0.95"],
+            },
+            "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
+            args.device, levels,
+        )  # fmt: skip
+        # The smoke unlit, as emission-absorption of a grey medium: lighting has no fp64 model,
+        # and the features under test do not depend on it.
+        smoke_base = [*size, "volume.color=[0.9, 0.9, 0.9]", "lighting={}"]
+        smoke = pareto_gain(
+            SMOKE,
+            {
+                "plain": [],
+                "jitter": ["render.jitter=true"],
+                "early exit": ["render.early_exit=0.95"],
+                "skipping": ["volume.empty_space_skipping=true"],
+                "all three": [
+                    "render.jitter=true", "render.early_exit=0.95",
+                    "volume.empty_space_skipping=true",
+                ],
+            },
+            "8,12,16,24,32,48,64,96,128,192,256", smoke_base, args.out / "gain", args.repeat,
+            args.device, levels,
+        )  # fmt: skip
+        results["gain"] = {"fireball": fireball, "smoke": smoke}
+        for title, gain in (("fireball", fireball), ("smoke texture, unlit", smoke)):
+            labels = [k for k in gain["rows"][0] if k not in ("flip", "plain") and "gain" not in k]
+            device = next(iter(gain["sweeps"].values()))["device"]
+            lines += [
+                f"### Pareto gain on the {title} ({device})",
+                "",
+                f"GPU ms to reach a mean FLIP against the reference "
+                f"({next(iter(gain['sweeps'].values()))['reference']}), interpolated log-log "
+                "along each variant's sweep of the step count; gain = plain / variant "
+                "(target ≥ 3×):",
+                "",
+                "| FLIP | plain ms | " + " | ".join(f"{k} ms | gain" for k in labels) + " |",
+                "| ---: | ---: | " + " | ".join("---: | ---:" for _ in labels) + " |",
+            ]
+            for row in gain["rows"]:
+                cells = [f"{row['flip']:g}", _ms(row["plain"])]
+                for k in labels:
+                    cells += [_ms(row[k]), _gain(row[f"{k} gain"])]
+                lines.append("| " + " | ".join(cells) + " |")
+            lines.append("")
+        print("\n".join(lines), flush=True)
+
+    if "throughput" in only:
+        t = throughput(args.out, args.repeat, args.device)
+        results["throughput"] = t
+        lines += [
+            f"### Throughput per technique ({t['device']})",
+            "",
+            "The fireball at 256×256 and 128 steps (slices: 128 slices), median of the repeats:",
+            "",
+            "| technique | GPU ms | samples | Msamples/s |",
+            "| --- | ---: | ---: | ---: |",
+        ]
+        for technique in ("compute", "fragment", "slices"):
+            row = t[technique]
+            rate = row["rate"] / 1e6
+            lines.append(f"| {technique} | {row['gpu_ms']:.1f} | {row['samples']} | {rate:.1f} |")
+        lines.append("")
+
+    (args.out / "sweeps.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (args.out / "sweeps.json").write_text(json.dumps(results, indent=2, default=str) + "\n")
+    print(f"\nwritten {args.out / 'sweeps.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

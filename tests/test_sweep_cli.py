@@ -1,0 +1,183 @@
+"""`vkvol sweep` end to end on lavapipe (issue #5): one runner process for the whole sweep, one
+pipeline per permutation, the scores against the reference, the report files, and the resume
+after an interruption."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from PIL import Image
+from support import REPO_ROOT, SCENES, png_size, read_exr, run_cli
+
+BOX = SCENES / "homogeneous-box.toml"
+FIREBALL = SCENES / "fireball.toml"
+
+
+def _manifest(out: Path) -> dict[str, Any]:
+    manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
+    assert isinstance(manifest, dict)
+    return manifest
+
+
+def test_a_sweep_builds_each_pipeline_once_and_scores_every_point(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    done = run_cli(
+        "sweep", BOX, "--out", out, "--validation", "--repeat", "2",
+        "--param", "volume.density=0.5:2:4",
+        "--param", "render.technique=compute,slices",
+        "--set", "image.width=96", "--set", "image.height=72",
+        "--set", "render.steps=32",
+    )  # fmt: skip
+    assert done.returncode == 0, done.describe()
+    assert "recommended:" in done.stdout, done.stdout
+    manifest = _manifest(out)
+    assert manifest["complete"] is True
+    assert manifest["points_total"] == 8 and manifest["rendered_this_run"] == 8
+    # The density is a push constant: 8 images, two permutations (compute, slices), each
+    # compiled and built once for its four images.
+    pipelines = sorted((p["technique"], p["images"]) for p in manifest["pipelines"])
+    assert pipelines == [("compute", 4), ("slices", 4)], manifest["pipelines"]
+    # ... all by one runner process, with the validation layers on and silent.
+    runner = json.loads((out / "points" / "manifest.json").read_text())
+    assert len(runner["images"]) == 8
+    assert runner["validation"] == {"enabled": True, "messages": 0}
+    assert runner["repeat"] == 2 and runner["warm_up"] is True
+    assert all(len(image["gpu_ms_runs"]) == 2 for image in runner["images"])
+
+    points = {p["name"]: p for p in manifest["points"]}
+    assert len(points) == 8
+    for point in points.values():
+        assert point["gpu_ms"] > 0 and point["cpu_ms"] > 0 and point["samples"] > 0
+        assert sorted(point["gpu_ms_runs"])[0] <= point["gpu_ms"] <= max(point["gpu_ms_runs"])
+        assert np.isfinite(read_exr(out / point["exr"])).all()
+    # The closed form of the box: compute is exact to fp32 at any step count; 32 slices are not.
+    compute = [p for p in points.values() if p["technique"] == "compute"]
+    slices = [p for p in points.values() if p["technique"] == "slices"]
+    assert max(p["errors"]["max_abs"] for p in compute) < 1e-4, compute
+    assert min(p["errors"]["rmse"] for p in slices) > 10 * max(p["errors"]["rmse"] for p in compute)
+    # Denser boxes are harder for the slices: their error grows with the density.
+    by_density = sorted(slices, key=lambda p: p["values"]["volume.density"])
+    assert by_density[0]["errors"]["rmse"] < by_density[-1]["errors"]["rmse"]
+
+    with open(out / "results.csv", newline="", encoding="utf-8") as stream:
+        rows = list(csv.DictReader(stream))
+    assert len(rows) == 8 and {"volume.density", "render.technique", "flip"} <= set(rows[0])
+    recommended = [r for r in rows if r["recommended"] == "1"]
+    assert len(recommended) == 1 and float(recommended[0]["flip"]) <= 0.01
+    assert recommended[0]["name"] == manifest["recommended"]
+    for name in ("report.md", "report.html"):
+        text = (out / name).read_text(encoding="utf-8")
+        assert all(point in text for point in points), name
+    for name in ("pareto.png", "contact.png"):
+        assert png_size(out / name)[0] > 100
+        with Image.open(out / name) as picture:
+            picture.verify()
+    assert not (out / "flipbook.json").exists()  # no time in this sweep
+
+
+def _wait_for_records(points: Path, count: int, process: subprocess.Popen[str]) -> None:
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        records = [p for p in points.glob("p*.json")] if points.is_dir() else []
+        if len(records) >= count:
+            return
+        if process.poll() is not None:
+            pytest.fail(f"the sweep ended (exit {process.returncode}) before it was interrupted")
+        time.sleep(0.02)
+    pytest.fail("no point was rendered in 120 s")
+
+
+def test_an_interrupted_sweep_resumes_where_it_stopped(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    args = [
+        sys.executable, "-m", "vkvol", "sweep", str(FIREBALL), "--out", str(out),
+        "--param", "volume.time=0:2.3:24", "--repeat", "3",
+        "--set", "image.width=128", "--set", "image.height=128", "--set", "render.steps=48",
+        "--set", 'sweep.reference="converged"', "--set", "sweep.reference_steps=96",
+    ]  # fmt: skip
+    process = subprocess.Popen(
+        args, cwd=REPO_ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        _wait_for_records(out / "points", 2, process)
+        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+    assert process.returncode == 130, f"{stdout}\n{stderr}"
+    assert "run the same command again" in stderr, stderr
+
+    partial = _manifest(out)
+    assert partial["complete"] is False
+    done = partial["points_done"]
+    assert 2 <= done < 24, partial
+    # Consistent: every recorded point has its complete image; nothing else is claimed.
+    first = {}
+    for point in partial["points"]:
+        assert read_exr(out / point["exr"]).shape == (128, 128, 4)
+        first[point["name"]] = (out / point["exr"]).stat().st_mtime_ns
+
+    records_at_stop = len(list((out / "points").glob("p*.json")))
+    assert records_at_stop >= done  # a record may have landed as the runner was stopped
+    resumed = subprocess.run(args, cwd=REPO_ROOT, text=True, capture_output=True, timeout=600)
+    assert resumed.returncode == 0, f"{resumed.stdout}\n{resumed.stderr}"
+    assert f"{records_at_stop} already rendered, {24 - records_at_stop} to render" in (
+        resumed.stdout
+    ), resumed.stdout
+    final = _manifest(out)
+    assert final["complete"] is True and final["points_done"] == 24
+    assert final["rendered_this_run"] == 24 - records_at_stop
+    runner = json.loads((out / "points" / "manifest.json").read_text())
+    assert len(runner["images"]) == 24 - records_at_stop  # the second run rendered only those
+    for name, mtime in first.items():  # ... and left the first run's images alone
+        assert (out / "points" / f"{name}.exr").stat().st_mtime_ns == mtime
+    assert not [p for p in (out / "points").iterdir() if ".tmp" in p.name]
+
+    # A sweep over time is also a flipbook: 24 frames, 5 x 5, in time order.
+    layout = json.loads((out / "flipbook.json").read_text())
+    assert (layout["rows"], layout["columns"], len(layout["frames"])) == (5, 5, 24)
+    times = [frame["time"] for frame in layout["frames"]]
+    assert times == sorted(times) and times[0] == 0.0 and times[-1] == pytest.approx(2.3)
+    atlas = read_exr(out / "flipbook.exr")
+    assert atlas.shape == (5 * 128, 5 * 128, 4)
+    frame = layout["frames"][7]
+    name = frame["name"]
+    x, y = frame["x"], frame["y"]
+    np.testing.assert_array_equal(
+        atlas[y : y + 128, x : x + 128], read_exr(out / "points" / f"{name}.exr")
+    )
+
+    again = run_cli(*args[3:])
+    assert again.returncode == 0, again.describe()
+    assert "24 already rendered, 0 to render" in again.stdout
+
+
+def test_bad_sweeps_are_named_before_anything_renders(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    cases = [
+        (["--param", "render.stepz=1,2"], "render.stepz: unknown key"),
+        (["--param", "render.steps=8,0"], "render.steps = 0: must be >= 1"),
+        (["--param", "render.steps=8,16", "--budget", "psnr=3"], "--budget psnr=3"),
+        (["--param", "render.steps=8", "--param", "volume.density=1,2", "--zip"], "as many"),
+        (["--param", "sweep.repeat=1,2"], "cannot be swept"),
+        (["--param", "render.steps=8", "--set", 'sweep.reference="closed-form"'], "closed-form"),
+        ([], "needs at least one --param"),
+    ]
+    for extra, message in cases:
+        done = run_cli("sweep", FIREBALL, "--out", out, *extra, "--set", "sweep.params={}")
+        assert done.returncode == 2, (extra, done.describe())
+        assert message in done.stderr, (extra, done.stderr)
+        assert not (out / "points").exists() or not list((out / "points").iterdir()), extra
