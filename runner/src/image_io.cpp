@@ -159,6 +159,9 @@ Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMean
     straight = oiio::ImageBufAlgo::channels(linear, 4, channels, opaque);
   }
   oiio::ImageBuf srgb = oiio::ImageBufAlgo::colorconvert(straight, "linear", "sRGB", false);
+  // zlib level 3 instead of 6: half the time of a 256x256 preview (21 to 10 ms on lavapipe's
+  // machine, measured in a 64-image sweep) for 8% more bytes.
+  srgb.specmod().attribute("png:compressionLevel", 3);
   if (srgb.has_error() || !srgb.write(temporary.string(), oiio::TypeDesc::UINT8, "png")) {
     std::error_code error;
     fs::remove(temporary, error);

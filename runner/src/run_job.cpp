@@ -4,7 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <future>
 #include <map>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -361,12 +363,35 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     return input_error(options.out_dir.string() + ": cannot create: " + dir_error.message());
   }
 
+  // Image i's files are written on a second thread while image i + 1 renders: on a GPU the
+  // writes (EXR and PNG encoding) would otherwise be most of a sweep's time. Its manifest entry
+  // and event follow once its files are in place, in order.
+  struct PendingWrite {
+    std::future<Status> written;
+    json entry;
+  };
+  std::optional<PendingWrite> pending;
   json images = json::array();
+  const auto finish_pending = [&]() -> Status {
+    if (!pending) return ok_status();
+    Status written = pending->written.get();
+    json entry = std::move(pending->entry);
+    pending.reset();
+    if (!written) return written.error();
+    images.push_back(entry);
+    json event = entry;
+    event.erase("params");
+    event.erase("defines");
+    event.update({{"event", "image"}, {"images", job.images.size()}});
+    emit(event);
+    return ok_status();
+  };
   for (std::size_t i = 0; i < job.images.size(); ++i) {
     const ImageJob& image = job.images[i];
     const Permutation& permutation =
         permutations.at(std::string(technique_name(image.technique)) + "\n" + image.shader.key());
     const auto failed = [&](const Error& error) {
+      (void)finish_pending();  // images 0 ... i - 1 stay complete
       return Error{error.kind,
                    "images[" + std::to_string(i) + "] (" + image.name + "): " + error.message};
     };
@@ -386,42 +411,37 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
       result = std::move(rendered).value();
     }
     result.gpu_ms = median(gpu_runs);
-    const double cpu_ms = median(cpu_runs);
+    if (Status ok = finish_pending(); !ok) return ok.error();
     const std::string exr = image.name + ".exr";
     const std::string png = image.name + ".png";
-    if (Status ok = write_exr(options.out_dir / exr, result.image, permutation.hash, image.params);
-        !ok) {
-      return ok.error();
-    }
-    const AlphaMeaning alpha = image.render.mode == RenderMode::kAbsorption
-                                   ? AlphaMeaning::kComposited
-                                   : AlphaMeaning::kPremultiplied;
-    if (Status ok = write_png_preview(options.out_dir / png, result.image, alpha); !ok) {
-      return ok.error();
-    }
     const double samples_per_second =
         result.gpu_ms > 0 ? static_cast<double>(result.samples) / (result.gpu_ms * 1e-3) : 0.0;
     json entry = {{"name", image.name},
+                  {"index", i},
                   {"exr", exr},
                   {"png", png},
                   {"width", image.width},
                   {"height", image.height},
                   {"gpu_ms", result.gpu_ms},
                   {"gpu_ms_runs", gpu_runs},
-                  {"cpu_ms", cpu_ms},
+                  {"cpu_ms", median(cpu_runs)},
                   {"samples", result.samples},
                   {"samples_per_second", samples_per_second},
                   {"shader_hash", permutation.hash},
                   {"technique", technique_name(image.technique)},
                   {"defines", image.shader.defines},
                   {"params", image.params}};
-    images.push_back(entry);
-    json event = entry;
-    event.erase("params");
-    event.erase("defines");
-    event.update({{"event", "image"}, {"index", i}, {"images", job.images.size()}});
-    emit(event);
+    const AlphaMeaning alpha = image.render.mode == RenderMode::kAbsorption
+                                   ? AlphaMeaning::kComposited
+                                   : AlphaMeaning::kPremultiplied;
+    auto write = [out = options.out_dir, exr, png, hash = permutation.hash, params = image.params,
+                  alpha, pixels = std::move(result.image)]() -> Status {
+      if (Status ok = write_exr(out / exr, pixels, hash, params); !ok) return ok;
+      return write_png_preview(out / png, pixels, alpha);
+    };
+    pending = PendingWrite{std::async(std::launch::async, std::move(write)), std::move(entry)};
   }
+  if (Status ok = finish_pending(); !ok) return ok.error();
 
   engine.save_caches();
   json pipelines = json::array();  // one per permutation: compiled and built once, however used
