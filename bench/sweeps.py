@@ -35,7 +35,7 @@ from vkvol.sweep import expand, parse_param  # noqa: E402
 from vkvol.sweep_run import config_from, merge_jobs, run_sweep  # noqa: E402
 
 FIREBALL = ROOT / "scenes" / "fireball.toml"
-SMOKE = ROOT / "scenes" / "smoke-texture.toml"
+SMOKE = ROOT / "bench" / "scenes" / "smoke-unlit.toml"
 
 
 def _runner(runner: Path, job: Path, out: Path, device: str | None) -> float:
@@ -115,6 +115,7 @@ def pareto_gain(
             scene, out, params=[f"render.steps={steps}"], repeat=repeat,
             overrides=[*base, *overrides], device=device,
         )  # fmt: skip
+        config.references_dir = work / f"{scene.stem}-references"  # one for all the variants
         outcome = run_sweep(config, say=lambda line: print(f"  {line}", flush=True))
         assert outcome.summary is not None
         curves[label] = [(p.gpu_ms, p.flip) for p in outcome.summary.points]
@@ -213,9 +214,7 @@ def main() -> int:
             "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
             args.device, levels,
         )  # fmt: skip
-        # The smoke unlit, as emission-absorption of a grey medium: lighting has no fp64 model,
-        # and the features under test do not depend on it.
-        smoke_base = [*size, "volume.color=[0.9, 0.9, 0.9]", "lighting={}"]
+        smoke_base = size
         smoke = pareto_gain(
             SMOKE,
             {
@@ -232,7 +231,7 @@ def main() -> int:
             args.device, levels,
         )  # fmt: skip
         results["gain"] = {"fireball": fireball, "smoke": smoke}
-        for title, gain in (("fireball", fireball), ("smoke texture, unlit", smoke)):
+        for title, gain in (("fireball", fireball), ("unlit smoke texture", smoke)):
             labels = [k for k in gain["rows"][0] if k not in ("flip", "plain") and "gain" not in k]
             device = next(iter(gain["sweeps"].values()))["device"]
             lines += [

@@ -90,6 +90,12 @@ class SweepConfig:
     overrides: list[str] = field(default_factory=list)
     validation: bool = False
     device: str | None = None
+    # Where references are cached; default DIR/references. Sweeps of one scene may share one.
+    references_dir: Path | None = None
+
+    @property
+    def references(self) -> Path:
+        return self.out / REFERENCES_DIR if self.references_dir is None else self.references_dir
 
 
 def config_from(
@@ -423,7 +429,7 @@ def _references(
     """The reference of each point (by point key), made once per distinct reference scene and
     cached in DIR/references."""
     origin = str(config.scene_path)
-    folder = config.out / REFERENCES_DIR
+    folder = config.references
     wanted: dict[str, tuple[str, Scene]] = {}  # reference key -> (method, scene)
     of_point: dict[str, str] = {}
     for item in planned:
@@ -453,7 +459,7 @@ def _references(
         if exr.is_file() and meta.is_file():
             with contextlib.suppress(OSError, ValueError, KeyError):
                 how = json.loads(meta.read_text(encoding="utf-8"))["how"]
-                made[key] = _Reference(key, _read_exr(exr), how, f"{REFERENCES_DIR}/{exr.name}")
+                made[key] = _Reference(key, _read_exr(exr), how, os.path.relpath(exr, config.out))
                 continue
         if method == "converged":
             to_render[key] = scene
@@ -476,7 +482,7 @@ def _references(
             )
         _write_exr(exr, image)
         _write_json(meta, {"how": how, "method": method})
-        made[key] = _Reference(key, image, how, f"{REFERENCES_DIR}/{exr.name}")
+        made[key] = _Reference(key, image, how, os.path.relpath(exr, config.out))
     if to_render:
         made.update(_converged(to_render, config, runner, say))
     return {point: made[key] for point, key in of_point.items()}
@@ -487,7 +493,7 @@ def _converged(
 ) -> dict[str, _Reference]:
     """Converged renders: each reference scene at N and 2N steps in one runner process; the
     2N image is the reference, and how much it changed says how converged it is."""
-    folder = config.out / REFERENCES_DIR
+    folder = config.references
     origin = str(config.scene_path)
     jobs = []
     steps = config.reference_steps
@@ -520,7 +526,7 @@ def _converged(
             exr = folder / f"{key}.exr"
             _write_exr(exr, fine)
             _write_json(folder / f"{key}.json", {"how": how, "method": "converged"})
-            made[key] = _Reference(key, fine, how, f"{REFERENCES_DIR}/{exr.name}")
+            made[key] = _Reference(key, fine, how, os.path.relpath(exr, config.out))
     return made
 
 

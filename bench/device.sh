@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# The prepared GPU check (issue #5): on a machine with an NVIDIA GPU, build if needed, then run
+# the sweep benchmarks on the GPU and the golden scenes on the GPU and on lavapipe, and write the
+# timings and the cross-driver FLIP into OUT, all within 8 minutes.
+#
+#   bench/device.sh [OUT]          (OUT: $OUT when set, else bench/out/device)
+#
+# Every step has a time limit taken from what is left of the 8 minutes; a step that fails or
+# runs out of time is logged and the next one runs, so OUT always holds what was measured:
+# device.log, devices.json, golden/golden.md (cross-driver FLIP and GPU times per scene),
+# sweeps-gpu/sweeps.md (one process against 64, Pareto gain, throughput on the GPU),
+# throughput-lavapipe/sweeps.md (the same throughput on lavapipe, side by side) and summary.md.
+# Needs what `make` needs (the runner built, or cmake, ninja and the Debian -dev packages to
+# build it) and a Python with the pipeline's requirements (.venv, else python3).
+set -uo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-${OUT:-bench/out/device}}
+mkdir -p "$out"
+deadline=$((SECONDS + 480 - 15)) # 8 minutes, less a margin for the summary
+runner=build/runner/vkvol-runner
+
+log() { echo "[device.sh $(date +%T) +${SECONDS}s] $*" | tee -a "$out/device.log"; }
+
+# step NAME LIMIT_S COMMAND...: run with the smaller of LIMIT_S and the time left.
+step() {
+  local name=$1 limit=$2
+  shift 2
+  local left=$((deadline - SECONDS))
+  ((limit > left)) && limit=$left
+  if ((limit < 20)); then
+    log "skipped $name: out of time"
+    return 1
+  fi
+  log "start $name (limit ${limit} s): $*"
+  local status=0
+  timeout --kill-after=5 "$limit" "$@" >"$out/$name.log" 2>&1 || status=$?
+  if ((status == 0)); then
+    log "done $name"
+  else
+    log "FAILED $name (exit $status; 124 = out of time): see $out/$name.log"
+    tail -n 5 "$out/$name.log" | sed 's/^/    /' | tee -a "$out/device.log"
+  fi
+  return $status
+}
+
+python=.venv/bin/python
+if ! "$python" -c "import vkvol" >/dev/null 2>&1; then
+  python=python3
+fi
+export PYTHONPATH="$PWD/pipeline${PYTHONPATH:+:$PYTHONPATH}"
+if ! "$python" -c "import numpy, OpenEXR, flip_evaluator, pydantic, rich, matplotlib, OpenImageIO" \
+  >"$out/python.log" 2>&1; then
+  log "no Python with the pipeline's requirements (.venv or python3): $(tail -n 1 "$out/python.log")"
+  exit 2
+fi
+
+log "GPU: $(nvidia-smi -L 2>/dev/null | head -n 1 || echo 'nvidia-smi not found')"
+if [[ ! -x $runner ]]; then
+  step build 240 bash -c "cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release && cmake --build build" ||
+    exit 3
+fi
+step devices 30 "$runner" devices --json || exit 3
+cp "$out/devices.log" "$out/devices.json"
+if ! grep -qi nvidia "$out/devices.json"; then
+  log "the runner sees no NVIDIA device: $(cat "$out/devices.json")"
+  exit 3
+fi
+gpu=NVIDIA # the runner's --device: a name substring
+
+step golden 120 "$python" bench/golden.py --device-a "$gpu" --device-b llvmpipe --size 256 \
+  --out "$out/golden"
+step sweeps-gpu 180 "$python" bench/sweeps.py --device "$gpu" --repeat 5 --out "$out/sweeps-gpu"
+step throughput-lavapipe 90 "$python" bench/sweeps.py --device llvmpipe --repeat 3 --only throughput \
+  --out "$out/throughput-lavapipe"
+
+{
+  echo "# bench/device.sh on $(nvidia-smi -L 2>/dev/null | head -n 1 || echo 'an unnamed GPU')"
+  echo
+  echo "Run $(date -u +%FT%TZ), ${SECONDS} s in all."
+  for part in golden/golden.md sweeps-gpu/sweeps.md throughput-lavapipe/sweeps.md; do
+    if [[ -f $out/$part ]]; then
+      echo
+      echo "## $part"
+      echo
+      cat "$out/$part"
+    else
+      echo
+      echo "## $part: not measured (see device.log)"
+    fi
+  done
+} >"$out/summary.md"
+log "summary: $out/summary.md"
