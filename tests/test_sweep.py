@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import pytest
 from support import SCENES
-from vkvol.scene import SceneError
+from vkvol.job import build_job
+from vkvol.scene import SceneError, load_scene
 from vkvol.sweep import Param, cheapest_within, expand, pareto_front, parse_param
+from vkvol.sweep_run import merge_jobs, reference_scene
 
 FIREBALL = SCENES / "fireball.toml"
 
@@ -68,3 +70,55 @@ def test_pareto_front_on_a_fixture() -> None:
     assert cheapest_within(points, 0.01) == 3
     assert cheapest_within(points, 0.5) == 0
     assert cheapest_within(points, 0.001) is None
+
+
+def test_grid_points_that_conflict_are_skipped_and_listed() -> None:
+    skipped: list[str] = []
+    points = expand(
+        FIREBALL,
+        [parse_param("render.technique=compute,slices"), parse_param("render.jitter=false,true")],
+        skipped=skipped,
+    )
+    assert [(p.scene.render.technique, p.scene.render.jitter) for p in points] == [
+        ("compute", False),
+        ("compute", True),
+        ("slices", False),
+    ]
+    assert [p.index for p in points] == [0, 1, 2]
+    assert len(skipped) == 1 and 'render.technique = "slices", render.jitter = true' in skipped[0]
+    assert "not with technique" in skipped[0]
+    # Zipped values are asked for one by one: a conflict there is an error.
+    with pytest.raises(SceneError, match="not with technique"):
+        expand(
+            FIREBALL,
+            [parse_param("render.technique=slices"), parse_param("render.jitter=true")],
+            zip_values=True,
+            skipped=[],
+        )
+
+
+def test_merged_jobs_share_equal_ramps_and_keep_different_ones_apart() -> None:
+    plain = build_job(load_scene(FIREBALL), "a")
+    same = build_job(load_scene(FIREBALL, ["volume.density=2.0"]), "b")
+    other = build_job(
+        load_scene(FIREBALL, ["volume.gradient=[[0, 1, 1, 1, 1], [1, 0, 0, 0, 0]]"]), "c"
+    )
+    merged = merge_jobs([plain, same, other])
+    assert [image["name"] for image in merged["images"]] == ["a", "b", "c"]
+    luts = [image["volume"]["lut"] for image in merged["images"]]
+    assert luts[0] == luts[1] != luts[2]
+    assert set(merged["luts"]) == set(luts)
+    assert merged["luts"][luts[0]] == plain["luts"]["gradient"]
+    assert merged["luts"][luts[2]] == other["luts"]["gradient"]
+
+
+def test_the_reference_scene_drops_only_the_approximations() -> None:
+    point = load_scene(
+        FIREBALL,
+        ["render.jitter=true", "render.early_exit=0.9", "render.steps=16", "volume.density=2.5"],
+    )
+    reference = reference_scene(point, 512, str(FIREBALL))
+    assert reference.render.technique == "compute" and reference.render.steps == 512
+    assert not reference.render.jitter and reference.render.early_exit is None
+    assert reference.volume.density == 2.5  # what the image depends on stays
+    assert reference.camera == point.camera and reference.volume.gradient == point.volume.gradient

@@ -129,7 +129,7 @@ def expand(
         try:
             scene = load_scene(scene_path, [*base, *sets])
         except SceneError as error:
-            where = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+            where = ", ".join(f"{k} = {_override('v', v)[2:]}" for k, v in values.items())
             if error.conflict and skipped is not None and not zip_values:
                 skipped.append(f"{where}: " + "; ".join(_short(p) for p in error.problems))
                 continue
