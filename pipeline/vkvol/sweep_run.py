@@ -628,25 +628,32 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
     manifest_path = out / "manifest.json"
     pipelines: list[dict[str, Any]] = []
     rendered = 0
-    if todo:
-        by_name = {p.name: p for p in todo}
-        device: dict[str, str] = {}
 
-        def record(event: dict[str, Any]) -> None:
-            nonlocal rendered
-            if event.get("event") == "start":
-                device.update(
-                    name=str(event.get("device", "")), driver=str(event.get("driver", ""))
-                )
-            elif event.get("event") == "image" and event.get("name") in by_name:
-                item = by_name[event["name"]]
-                entry = _record_from_event(event, item, device)
-                _write_json(points_dir / f"{item.name}.json", entry)
-                records[item.key] = entry
-                rendered += 1
+    def partial() -> dict[str, Any]:
+        return _manifest(
+            config, planned, records, skipped, complete=False, pipelines=pipelines,
+            rendered=rendered,
+        )  # fmt: skip
 
-        job_path = write_job(merge_jobs([p.job for p in todo]), out)
-        try:
+    try:
+        if todo:
+            by_name = {p.name: p for p in todo}
+            device: dict[str, str] = {}
+
+            def record(event: dict[str, Any]) -> None:
+                nonlocal rendered
+                if event.get("event") == "start":
+                    device.update(
+                        name=str(event.get("device", "")), driver=str(event.get("driver", ""))
+                    )
+                elif event.get("event") == "image" and event.get("name") in by_name:
+                    item = by_name[event["name"]]
+                    entry = _record_from_event(event, item, device)
+                    _write_json(points_dir / f"{item.name}.json", entry)
+                    records[item.key] = entry
+                    rendered += 1
+
+            job_path = write_job(merge_jobs([p.job for p in todo]), out)
             result = run_render(
                 job_path,
                 points_dir,
@@ -656,130 +663,109 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
                 warm_up=config.warm_up,
                 on_event=record,
             )
-        except (KeyboardInterrupt, SystemExit) as stop:
-            _write_json(
-                manifest_path,
-                _manifest(
-                    config,
-                    planned,
-                    records,
-                    skipped,
-                    complete=False,
-                    pipelines=[],
-                    rendered=rendered,
-                ),
-            )
-            raise SweepInterrupted(
-                f"interrupted: {len(records)} of {len(planned)} points are rendered (in "
-                f"{points_dir}); run the same command again to render the rest"
-            ) from stop
-        except RunnerError:
-            _write_json(
-                manifest_path,
-                _manifest(
-                    config,
-                    planned,
-                    records,
-                    skipped,
-                    complete=False,
-                    pipelines=[],
-                    rendered=rendered,
-                ),
-            )
-            raise
-        pipelines = list(result.manifest.get("pipelines", []))
-        for image in result.manifest.get("images", []):
-            item = by_name.get(image.get("name"))
-            if item is not None and item.key not in records:  # pragma: no cover - events do it
-                records[item.key] = _record_from_event(image, item, device)
-                _write_json(points_dir / f"{item.name}.json", records[item.key])
+            pipelines = list(result.manifest.get("pipelines", []))
+            for image in result.manifest.get("images", []):
+                item = by_name.get(image.get("name"))
+                if item is not None and item.key not in records:  # pragma: no cover - events do it
+                    records[item.key] = _record_from_event(image, item, device)
+                    _write_json(points_dir / f"{item.name}.json", records[item.key])
 
-    # Scoring comes after the renders: on lavapipe it would compete with them for the CPU.
-    references = _references(planned, config, runner, digests, say)
-    results: list[PointResult] = []
-    for item in planned:
-        entry = records[item.key]
-        reference = references[item.key]
-        errors = entry.get("errors")
-        if not isinstance(errors, dict) or errors.get("reference") != reference.key:
-            measured = compare(reference.image, _read_exr(out / entry["exr"]), "hdr")
-            errors = {"reference": reference.key, **measured.as_dict()}
-            entry["errors"] = errors
-            _write_json(points_dir / f"{item.name}.json", entry)
-        results.append(
-            PointResult(
-                index=item.point.index,
-                name=item.name,
-                values=item.point.values,
-                series=entry["series"],
-                technique=entry["technique"],
-                gpu_ms=entry["gpu_ms"],
-                gpu_ms_runs=entry["gpu_ms_runs"],
-                cpu_ms=entry["cpu_ms"],
-                samples=entry["samples"],
-                samples_per_second=entry["samples_per_second"],
-                rmse=errors["rmse"],
-                max_abs=errors["max_abs"],
-                flip=errors["flip"],
-                exr=entry["exr"],
-                png=entry["png"],
-                shader_hash=entry["shader_hash"],
-                key=item.key,
-                resumed=item not in todo,
+        # Scoring comes after the renders: on lavapipe it would compete with them for the CPU.
+        references = _references(planned, config, runner, digests, say)
+        results: list[PointResult] = []
+        for item in planned:
+            entry = records[item.key]
+            reference = references[item.key]
+            errors = entry.get("errors")
+            if not isinstance(errors, dict) or errors.get("reference") != reference.key:
+                measured = compare(reference.image, _read_exr(out / entry["exr"]), "hdr")
+                errors = {"reference": reference.key, **measured.as_dict()}
+                entry["errors"] = errors
+                _write_json(points_dir / f"{item.name}.json", entry)
+            results.append(
+                PointResult(
+                    index=item.point.index,
+                    name=item.name,
+                    values=item.point.values,
+                    series=entry["series"],
+                    technique=entry["technique"],
+                    gpu_ms=entry["gpu_ms"],
+                    gpu_ms_runs=entry["gpu_ms_runs"],
+                    cpu_ms=entry["cpu_ms"],
+                    samples=entry["samples"],
+                    samples_per_second=entry["samples_per_second"],
+                    rmse=errors["rmse"],
+                    max_abs=errors["max_abs"],
+                    flip=errors["flip"],
+                    exr=entry["exr"],
+                    png=entry["png"],
+                    shader_hash=entry["shader_hash"],
+                    key=item.key,
+                    resumed=item not in todo,
+                )
             )
+        rows = [{"gpu_ms": r.gpu_ms, "error": getattr(r, config.budget_metric)} for r in results]
+        front = pareto_front(rows, time="gpu_ms", error="error")
+        best = cheapest_within(rows, config.budget, time="gpu_ms", error="error")
+        first = records[planned[0].key]
+        methods = sorted({r.how for r in references.values()})
+        summary = SweepSummary(
+            scene=str(config.scene_path),
+            device=first.get("device", ""),
+            driver=first.get("driver", ""),
+            params=[p.key for p in config.params],
+            zip=config.zip,
+            repeat=config.repeat,
+            budget_metric=config.budget_metric,
+            budget=config.budget,
+            reference=methods[0]
+            if len(methods) == 1
+            else f"{len(methods)} references: " + "; ".join(methods),
+            reference_exr=next(iter(references.values())).exr if len(references) else None,
+            points=results,
+            skipped=skipped,
+            pareto=front,
+            recommended=best,
         )
-    rows = [{"gpu_ms": r.gpu_ms, "error": getattr(r, config.budget_metric)} for r in results]
-    front = pareto_front(rows, time="gpu_ms", error="error")
-    best = cheapest_within(rows, config.budget, time="gpu_ms", error="error")
-    first = records[planned[0].key]
-    methods = sorted({r.how for r in references.values()})
-    summary = SweepSummary(
-        scene=str(config.scene_path),
-        device=first.get("device", ""),
-        driver=first.get("driver", ""),
-        params=[p.key for p in config.params],
-        zip=config.zip,
-        repeat=config.repeat,
-        budget_metric=config.budget_metric,
-        budget=config.budget,
-        reference=methods[0]
-        if len(methods) == 1
-        else f"{len(methods)} references: " + "; ".join(methods),
-        reference_exr=next(iter(references.values())).exr if len(references) else None,
-        points=results,
-        skipped=skipped,
-        pareto=front,
-        recommended=best,
-    )
-    files = write_report(out, summary)
-    recommendation = recommendation_text(summary)
-    devices = sorted({records[p.key].get("device", "") for p in planned})
-    extra = {
-        "device": summary.device,
-        "driver": summary.driver,
-        "devices": devices,
-        "references": {
-            r.key: {"how": r.how, "exr": r.exr}
-            for r in {r.key: r for r in references.values()}.values()
-        },
-        "pareto": [results[i].name for i in front],
-        "recommended": results[best].name if best is not None else None,
-        "recommendation": recommendation,
-        "report": {
-            k: (str(v) if isinstance(v, Path) else [str(x) for x in v]) for k, v in files.items()
-        },
-    }
-    if len(devices) > 1:
-        say(f"vkvol: warning: the points were rendered on different devices: {devices}")
-    manifest = _manifest(
-        config,
-        planned,
-        records,
-        skipped,
-        complete=True,
-        pipelines=pipelines,
-        rendered=rendered,
-        extra=extra,
-    )
-    _write_json(manifest_path, manifest)
+        files = write_report(out, summary)
+        recommendation = recommendation_text(summary)
+        devices = sorted({records[p.key].get("device", "") for p in planned})
+        extra = {
+            "device": summary.device,
+            "driver": summary.driver,
+            "devices": devices,
+            "references": {
+                r.key: {"how": r.how, "exr": r.exr}
+                for r in {r.key: r for r in references.values()}.values()
+            },
+            "pareto": [results[i].name for i in front],
+            "recommended": results[best].name if best is not None else None,
+            "recommendation": recommendation,
+            "report": {
+                k: (str(v) if isinstance(v, Path) else [str(x) for x in v])
+                for k, v in files.items()
+            },
+        }
+        if len(devices) > 1:
+            say(f"vkvol: warning: the points were rendered on different devices: {devices}")
+        manifest = _manifest(
+            config,
+            planned,
+            records,
+            skipped,
+            complete=True,
+            pipelines=pipelines,
+            rendered=rendered,
+            extra=extra,
+        )
+        _write_json(manifest_path, manifest)
+    except (KeyboardInterrupt, SystemExit) as stop:
+        _write_json(manifest_path, partial())
+        raise SweepInterrupted(
+            f"interrupted: {len(records)} of {len(planned)} points are rendered (in "
+            f"{points_dir}); run the same command again to render the rest"
+        ) from stop
+    except RunnerError:
+        _write_json(manifest_path, partial())
+        raise
     return SweepOutcome(summary, manifest_path, files, rendered, reused, recommendation)
