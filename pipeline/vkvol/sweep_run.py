@@ -37,7 +37,7 @@ import OpenEXR
 from .job import ASSETS_DIR, build_job, write_job
 from .metrics import compare
 from .paths import repo_root
-from .reference import PROCEDURAL_KINDS, NoClosedFormError, procedural_reference, reference_image
+from .reference import INTEGRATED_KINDS, NoClosedFormError, procedural_reference, reference_image
 from .runner import RunnerError, find_runner, run_render
 from .scene import Scene, SceneError, Sweep, load_scene, parse_scene
 from .sweep import Param, SweepPoint, cheapest_within, expand, pareto_front, parse_param
@@ -390,7 +390,7 @@ def _reference_method(scene: Scene, declared: str) -> str:
         return "converged"
     if scene.volume.kind in ("homogeneous-box", "analytic"):
         return "closed-form"
-    if scene.volume.kind in PROCEDURAL_KINDS:
+    if scene.volume.kind in INTEGRATED_KINDS:
         return "fp64"
     return "converged"
 
