@@ -5,7 +5,7 @@ VENV  := .venv
 PY    := $(VENV)/bin/python
 RUNNER := $(BUILD)/runner/vkvol-runner
 
-.PHONY: all setup build demo test test-cpp test-python lint format clean
+.PHONY: all setup build demo test test-slow bench lint format clean
 
 all: build
 
@@ -30,6 +30,13 @@ test: build lint
 
 test-slow: build
 	$(PY) -m pytest -m slow
+
+# Measurements, not tests (bench/RESULTS.md): the sweep tool's ratios, VTK, each technique.
+bench: build
+	$(VENV)/bin/python -m pip install -q -r bench/requirements.txt
+	$(PY) bench/sweeps.py
+	$(PY) bench/vtk_compare.py
+	$(PY) bench/techniques.py
 
 lint: setup
 	$(VENV)/bin/ruff check pipeline service tests bench

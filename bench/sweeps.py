@@ -29,6 +29,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pipeline"))
 
+import numpy as np  # noqa: E402
 from vkvol.job import build_job, write_job  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
 from vkvol.sweep import expand, parse_param  # noqa: E402
@@ -214,7 +215,12 @@ def main() -> int:
             "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
             args.device, levels,
         )  # fmt: skip
-        smoke_base = size
+        # The voxels as f32: lavapipe filters u8 textures in 8-bit fixed point, which alone
+        # keeps the u8 smoke at mean FLIP 0.045 from the fp64 reference at any step count.
+        voxels = args.out / "smoke64-f32.raw"
+        raw = np.fromfile(ROOT / "scenes" / "data" / "smoke64.raw", dtype=np.uint8)
+        (raw.astype("<f4") / 255.0).tofile(voxels)
+        smoke_base = [*size, f'volume.file="{voxels.absolute()}"', 'volume.type="f32"']
         smoke = pareto_gain(
             SMOKE,
             {
@@ -231,7 +237,7 @@ def main() -> int:
             args.device, levels,
         )  # fmt: skip
         results["gain"] = {"fireball": fireball, "smoke": smoke}
-        for title, gain in (("fireball", fireball), ("unlit smoke texture", smoke)):
+        for title, gain in (("fireball", fireball), ("unlit smoke texture (f32 voxels)", smoke)):
             labels = [k for k in gain["rows"][0] if k not in ("flip", "plain") and "gain" not in k]
             device = next(iter(gain["sweeps"].values()))["device"]
             lines += [

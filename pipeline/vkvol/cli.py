@@ -213,6 +213,27 @@ def _report(manifest: dict[str, Any], manifest_path: Path, out_dir: Path, stream
     print(f"  manifest: {manifest_path}", file=stream)
 
 
+_PIPELINE_ERRORS = (SceneError, BakeError, RunnerNotFoundError, RunnerError)
+
+
+def _failure(error: Exception, scene: Path, after: str = "") -> int:
+    """Report one of _PIPELINE_ERRORS as every command does; return its exit status. `after`
+    is added to a runner failure's message."""
+    if isinstance(error, SceneError):
+        _error(str(error), sys.stderr)
+        return EXIT_SCENE
+    if isinstance(error, BakeError):
+        _error(f"{scene}: {error}", sys.stderr)
+        return EXIT_SCENE
+    if isinstance(error, RunnerError):
+        if error.stderr:
+            sys.stderr.write(error.stderr if error.stderr.endswith("\n") else error.stderr + "\n")
+        _error(f"{error}{after}", sys.stderr)
+        return error.exit_code
+    _error(str(error), sys.stderr)  # RunnerNotFoundError
+    return EXIT_ENVIRONMENT
+
+
 def _render(args: argparse.Namespace) -> int:
     result = _render_scene(args.scene, args.out, args.overrides, args.validation, args.device)
     if isinstance(result, int):
@@ -233,15 +254,8 @@ def _render_scene(
     try:
         scene = load_scene(scene_path, overrides)
         job = build_job(scene, scene_path.stem, origin=str(scene_path), assets_dir=out / ASSETS_DIR)
-    except SceneError as error:
-        _error(str(error), sys.stderr)
-        return EXIT_SCENE
-    except BakeError as error:
-        _error(f"{scene_path}: {error}", sys.stderr)
-        return EXIT_SCENE
-    except RunnerNotFoundError as error:
-        _error(str(error), sys.stderr)
-        return EXIT_ENVIRONMENT
+    except _PIPELINE_ERRORS as error:
+        return _failure(error, scene_path)
     except OSError as error:
         _error(f"cannot bake the assets into {out / ASSETS_DIR}: {error}", sys.stderr)
         return EXIT_ENVIRONMENT
@@ -252,14 +266,8 @@ def _render_scene(
         return EXIT_ENVIRONMENT
     try:
         result = run_render(job_path, out, validation=validation, device=device)
-    except RunnerNotFoundError as error:
-        _error(str(error), sys.stderr)
-        return EXIT_ENVIRONMENT
-    except RunnerError as error:
-        if error.stderr:
-            sys.stderr.write(error.stderr if error.stderr.endswith("\n") else error.stderr + "\n")
-        _error(str(error), sys.stderr)
-        return error.exit_code
+    except _PIPELINE_ERRORS as error:
+        return _failure(error, scene_path)
     if result.stderr:  # warnings of a successful run are still worth seeing
         sys.stderr.write(result.stderr if result.stderr.endswith("\n") else result.stderr + "\n")
     return result
@@ -409,20 +417,10 @@ def _sweep(args: argparse.Namespace) -> int:
             device=args.device,
         )
         outcome = run_sweep(config)
-    except SceneError as error:
-        _error(str(error), sys.stderr)
-        return EXIT_SCENE
-    except BakeError as error:
-        _error(f"{args.scene}: {error}", sys.stderr)
-        return EXIT_SCENE
-    except RunnerNotFoundError as error:
-        _error(str(error), sys.stderr)
-        return EXIT_ENVIRONMENT
-    except RunnerError as error:
-        if error.stderr:
-            sys.stderr.write(error.stderr if error.stderr.endswith("\n") else error.stderr + "\n")
-        _error(f"{error}; the points rendered before it are kept in {args.out}", sys.stderr)
-        return error.exit_code
+    except _PIPELINE_ERRORS as error:
+        return _failure(
+            error, args.scene, f"; the points rendered before it are kept in {args.out}"
+        )
     except SweepInterrupted as error:
         _error(str(error), sys.stderr)
         return EXIT_INTERRUPTED

@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 import OpenEXR
 
+from .files import write_rgba
 from .job import texture_bounds
 from .lut import bake_gradient
 from .runner import RunnerNotFoundError
@@ -148,12 +149,7 @@ def write_reference(scene: Scene, path: Path, tolerance: float = 1e-3) -> str:
     else:
         image = reference_image(scene)
         how = "closed form"
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp")
-    with OpenEXR.File(header, {"RGBA": image}) as exr:
-        exr.write(str(temporary))
-    temporary.replace(path)
+    write_rgba(path, image)
     return how
 
 

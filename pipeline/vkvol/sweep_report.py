@@ -12,8 +12,7 @@ import json
 import math
 import os
 import re
-import secrets
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -21,9 +20,12 @@ from urllib.parse import quote
 
 import numpy as np
 import numpy.typing as npt
-import OpenEXR
 from PIL import Image
 
+from .files import atomic_path as _atomic
+from .files import read_rgba as _read_exr
+from .files import write_rgba as _write_exr
+from .files import write_text as _write_text
 from .metrics import linear_to_srgb
 
 __all__ = [
@@ -183,46 +185,6 @@ def recommendation_text(summary: SweepSummary) -> str:
 
 # ---------------------------------------------------------------------------------------------
 # Atomic writes
-
-
-@contextlib.contextmanager
-def _atomic(path: Path) -> Iterator[Path]:
-    """A temporary path beside `path` (same suffix, so that writers that go by the extension
-    pick the right format), renamed onto `path` when the block succeeds; folders are made."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.stem}.{secrets.token_hex(6)}.tmp{path.suffix}")
-    try:
-        yield temporary
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(temporary)
-        raise
-
-
-def _write_text(path: Path, text: str) -> Path:
-    with _atomic(path) as temporary:
-        temporary.write_text(text, encoding="utf-8")
-    return path
-
-
-def _write_exr(path: Path, rgba: F32) -> None:
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    pixels = np.ascontiguousarray(rgba, dtype=np.float32)
-    with _atomic(path) as temporary, OpenEXR.File(header, {"RGBA": pixels}) as exr:
-        exr.write(str(temporary))
-
-
-def _read_exr(path: Path) -> F32:
-    """An EXR's RGBA as (H, W, 4) float32 (alpha 1 where it has only RGB)."""
-    with OpenEXR.File(str(path)) as exr:
-        channels = exr.channels()
-        if "RGBA" in channels:
-            return np.asarray(channels["RGBA"].pixels, dtype=np.float32)
-        if "RGB" in channels:
-            rgb = np.asarray(channels["RGB"].pixels, dtype=np.float32)
-            return np.concatenate([rgb, np.ones_like(rgb[..., :1])], axis=-1)
-    raise ValueError(f"{path}: no RGBA or RGB channels (it has {', '.join(channels)})")
 
 
 def _relative(path: Path, out_dir: Path) -> str:

@@ -32,8 +32,10 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import OpenEXR
 
+from .files import read_rgba as _read_exr
+from .files import write_json as _write_json
+from .files import write_rgba as _write_exr
 from .job import ASSETS_DIR, build_job, write_job
 from .metrics import compare
 from .paths import repo_root
@@ -294,20 +296,6 @@ def _plan(
 # Records: one JSON file per rendered point
 
 
-def _write_json(path: Path, value: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as stream:
-            stream.write(json.dumps(value, indent=2, allow_nan=False) + "\n")
-        os.chmod(temporary, 0o644)  # mkstemp makes it private; these are ordinary outputs
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(temporary)
-        raise
-
-
 def _load_records(points_dir: Path) -> dict[str, dict[str, Any]]:
     """Complete records by key: a record whose EXR and PNG are there."""
     records: dict[str, dict[str, Any]] = {}
@@ -401,22 +389,6 @@ class _Reference:
     image: npt.NDArray[np.float32]
     how: str
     exr: str  # relative to the output folder
-
-
-def _read_exr(path: Path) -> npt.NDArray[np.float32]:
-    with OpenEXR.File(str(path)) as exr:
-        channels = exr.channels()
-        pixels = channels["RGBA"].pixels if "RGBA" in channels else channels["RGB"].pixels
-        return np.array(pixels, dtype=np.float32)
-
-
-def _write_exr(path: Path, image: npt.NDArray[Any]) -> None:
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp")
-    with OpenEXR.File(header, {"RGBA": np.ascontiguousarray(image, dtype=np.float32)}) as exr:
-        exr.write(str(temporary))
-    temporary.replace(path)
 
 
 def _references(
