@@ -64,6 +64,7 @@ def test_fireball_variants_change_only_their_keys(
     name: str, changes: dict[str, dict[str, object]]
 ) -> None:
     variant, fireball = raw(name), raw("fireball")
+    fireball.pop("sweep")  # the demo's sweep of the fireball, not part of its look
     for table, keys in changes.items():
         assert isinstance(fireball[table], dict)
         fireball[table] = {**fireball[table], **keys}
