@@ -167,19 +167,22 @@ float vkvol_surface_distance(Ray ray, uvec2 pixel) {
 #if VKVOL_FEATURE_EMPTY_SPACE_SKIP
 layout(binding = VKVOL_BINDING_SKIP_GRID) uniform sampler3D skip_grid;
 
-// If the coarse cell holding `position` is empty (its maximum, which includes a one-voxel apron
-// for the trilinear filter's reach, is 0), returns the ray distance where the cell ends; else 0.
-float vkvol_empty_cell_exit(Ray ray, vec3 position) {
+// The coarse cell holding `position`: whether it is empty (its maximum, which includes a
+// one-voxel apron for the trilinear filter's reach, is 0), and the ray distance where the ray
+// leaves it (0 when the slab test misses it, which only a ray grazing the cell can).
+bool vkvol_empty_cell(Ray ray, vec3 position, out float t_exit) {
   vec3 size = pc.bounds_max.xyz - pc.bounds_min.xyz;
   vec3 cells = frame.skip_grid.xyz;
   ivec3 cell = clamp(ivec3(floor((position - pc.bounds_min.xyz) / size * cells)), ivec3(0),
                      ivec3(cells) - 1);
-  if (texelFetch(skip_grid, cell, 0).r > 0.0) return 0.0;
   vec3 cell_min = pc.bounds_min.xyz + vec3(cell) / cells * size;
   vec3 cell_max = pc.bounds_min.xyz + vec3(cell + 1) / cells * size;
-  float t_enter, t_exit;
-  if (!vkvol_intersect_box(ray.origin, ray.dir, cell_min, cell_max, t_enter, t_exit)) return 0.0;
-  return t_exit;
+  float t_enter;
+  if (!vkvol_intersect_box(ray.origin, ray.dir, cell_min, cell_max, t_enter, t_exit)) {
+    t_exit = 0.0;
+    return false;
+  }
+  return texelFetch(skip_grid, cell, 0).r <= 0.0;
 }
 #endif
 
@@ -268,6 +271,16 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 #endif
 #else
   Integrator state = vkvol_integrator_begin();
+#if VKVOL_FEATURE_EARLY_EXIT
+  // opacity >= threshold is optical depth >= -ln(1 - threshold): a compare, not an exp (a
+  // threshold of 1 never stops a ray before its end).
+  float exit_depth = pc.color.w < 1.0 ? -log(1.0 - pc.color.w) : 3.0e38;
+#endif
+#if VKVOL_FEATURE_EMPTY_SPACE_SKIP
+  // The grid is read once per coarse cell: samples before `occupied_until` lie in a cell
+  // already found occupied.
+  float occupied_until = -1.0;
+#endif
   uint k = 0u;
   bool marching = count > 0u;
   for (uint chunk = 0u; marching && chunk < kMaxChunks; ++chunk) {
@@ -288,17 +301,21 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 #endif
     vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
 #if VKVOL_FEATURE_EMPTY_SPACE_SKIP
-    float cell_exit = vkvol_empty_cell_exit(ray, position);
-    if (cell_exit > 0.0) {
-      // Jump to the last sample before the cell's end; the loop's ++k takes the first one after.
-      // The samples skipped would have added exactly nothing.
-      float last = floor((cell_exit - t_near) / dt - offset);
-      if (last >= float(count)) {
-        marching = false;
-        break;
+    float t_sample = t0 + offset * segment;
+    if (t_sample >= occupied_until) {
+      float cell_exit;
+      if (vkvol_empty_cell(ray, position, cell_exit)) {
+        // Jump to the last sample before the cell's end; the loop's ++k takes the first one
+        // after. The samples skipped would have added exactly nothing.
+        float last = floor((cell_exit - t_near) / dt - offset);
+        if (last >= float(count)) {
+          marching = false;
+          break;
+        }
+        k = max(k, uint(max(last, 0.0)));
+        continue;
       }
-      k = max(k, uint(max(last, 0.0)));
-      continue;
+      occupied_until = cell_exit;
     }
 #endif
     VolumeSample s = vkvol_volume(position);
@@ -306,13 +323,14 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     if (s.extinction > 0.0) {
       vkvol_integrate_segment(state, s.extinction, vkvol_source(position, s, samples), segment);
     }
-#if VKVOL_FEATURE_EARLY_EXIT
-    if (vkvol_opacity(state) >= pc.color.w) {
-      marching = false;
-      break;
-    }
-#endif
   }
+#if VKVOL_FEATURE_EARLY_EXIT
+  // Tested once per chunk of kLoopChunk samples, not per sample: a test and a break in every
+  // unrolled step cost lavapipe half again the march's time even when no ray stopped (the smoke
+  // at 256 steps: 111 ms against 72 ms without the feature). A ray takes at most
+  // kLoopChunk - 1 samples past the threshold, which only makes it more exact.
+  if (state.optical_depth >= exit_depth) marching = false;
+#endif
   }
   vec4 background = vkvol_background(pixel);
   float transmittance = vkvol_transmittance(state);
