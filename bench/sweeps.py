@@ -210,7 +210,7 @@ def main() -> int:
             {
                 "plain": [],
                 "jitter": ["render.jitter=true"],
-                "early exit": ["render.early_exit=0.95"],
+                "early exit": ["render.early_exit=0.99"],
             },
             "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
             args.device, levels,
@@ -226,10 +226,10 @@ def main() -> int:
             {
                 "plain": [],
                 "jitter": ["render.jitter=true"],
-                "early exit": ["render.early_exit=0.95"],
+                "early exit": ["render.early_exit=0.99"],
                 "skipping": ["volume.empty_space_skipping=true"],
                 "all three": [
-                    "render.jitter=true", "render.early_exit=0.95",
+                    "render.jitter=true", "render.early_exit=0.99",
                     "volume.empty_space_skipping=true",
                 ],
             },

@@ -276,14 +276,29 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   // threshold of 1 never stops a ray before its end).
   float exit_depth = pc.color.w < 1.0 ? -log(1.0 - pc.color.w) : 3.0e38;
 #endif
-#if VKVOL_FEATURE_EMPTY_SPACE_SKIP
-  // The grid is read once per coarse cell: samples before `occupied_until` lie in a cell
-  // already found occupied.
-  float occupied_until = -1.0;
-#endif
   uint k = 0u;
   bool marching = count > 0u;
   for (uint chunk = 0u; marching && chunk < kMaxChunks; ++chunk) {
+#if VKVOL_FEATURE_EMPTY_SPACE_SKIP
+    // Once per chunk, not per sample (a test and a jump in every unrolled step cost lavapipe
+    // more than the samples they saved): when the chunk's first sample lies in an empty coarse
+    // cell, the chunk starts at the first sample after the cell. The samples jumped over would
+    // have added exactly nothing; a chunk that runs on into an empty cell samples zeros.
+    if (k < count) {
+      float t_first = t_near + float(k) * dt;
+#if VKVOL_STEP_BY_LENGTH
+      t_first += offset * min(dt, t_far - t_first);
+#else
+      t_first += offset * dt;
+#endif
+      float cell_exit;
+      if (vkvol_empty_cell(ray, ray.origin + t_first * ray.dir, cell_exit)) {
+        float next = floor((cell_exit - t_near) / dt - offset) + 1.0;
+        if (next >= float(count)) break;
+        k = max(k, uint(max(next, 0.0)));
+      }
+    }
+#endif
   [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n, ++k) {
     if (k >= count) {
       marching = false;
@@ -300,24 +315,6 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     float segment = dt;
 #endif
     vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
-#if VKVOL_FEATURE_EMPTY_SPACE_SKIP
-    float t_sample = t0 + offset * segment;
-    if (t_sample >= occupied_until) {
-      float cell_exit;
-      if (vkvol_empty_cell(ray, position, cell_exit)) {
-        // Jump to the last sample before the cell's end; the loop's ++k takes the first one
-        // after. The samples skipped would have added exactly nothing.
-        float last = floor((cell_exit - t_near) / dt - offset);
-        if (last >= float(count)) {
-          marching = false;
-          break;
-        }
-        k = max(k, uint(max(last, 0.0)));
-        continue;
-      }
-      occupied_until = cell_exit;
-    }
-#endif
     VolumeSample s = vkvol_volume(position);
     ++samples;
     if (s.extinction > 0.0) {
