@@ -269,6 +269,20 @@ def vkvol_variants(raw_file: Path, n: int, size: int) -> list[Variant]:
             for k in LONGER_STEPS
             for technique in ("compute", "fragment")
         ),
+        *(
+            Variant(
+                f"vkvol fragment + empty-space skipping, step {k} voxels",
+                scene_for(
+                    raw_file,
+                    n,
+                    size,
+                    {"technique": "fragment", **length, "step_length": k * step},
+                    empty_space_skipping=True,
+                ),
+                step_voxels=k,
+            )
+            for k in LONGER_STEPS
+        ),
     ]
 
 
