@@ -122,3 +122,11 @@ def test_the_reference_scene_drops_only_the_approximations() -> None:
     assert not reference.render.jitter and reference.render.early_exit is None
     assert reference.volume.density == 2.5  # what the image depends on stays
     assert reference.camera == point.camera and reference.volume.gradient == point.volume.gradient
+
+
+def test_a_shadowed_reference_has_converged_shadow_rays() -> None:
+    smoke = SCENES / "smoke-texture.toml"
+    point = load_scene(smoke, ["lighting.shadow_steps=1"])
+    reference = reference_scene(point, 256, str(smoke), shadow_steps=64)
+    assert reference.lighting is not None and reference.lighting.shadow_steps == 64
+    assert reference_scene(point, 256, str(smoke)).lighting.shadow_steps == 1  # type: ignore[union-attr]

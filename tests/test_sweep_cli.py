@@ -181,3 +181,46 @@ def test_bad_sweeps_are_named_before_anything_renders(tmp_path: Path) -> None:
         assert done.returncode == 2, (extra, done.describe())
         assert message in done.stderr, (extra, done.stderr)
         assert not (out / "points").exists() or not list((out / "points").iterdir()), extra
+
+
+def test_an_image_equal_to_its_reference_and_a_changed_include(tmp_path: Path) -> None:
+    """A point with nothing in it equals its reference exactly (PSNR infinite, FLIP 0); and a
+    user function's own #include is part of the points' keys, so changing it renders again."""
+    out = tmp_path / "empty"
+    done = run_cli(
+        "sweep", BOX, "--out", out, "--param", "volume.density=0,1", "--repeat", "1",
+        "--set", "image.width=32", "--set", "image.height=32",
+    )  # fmt: skip
+    assert done.returncode == 0, done.describe()
+    empty = next(p for p in _manifest(out)["points"] if p["values"]["volume.density"] == 0)
+    assert empty["errors"]["flip"] == 0 and empty["errors"]["psnr_db"] is None
+
+    folder = tmp_path / "user"
+    folder.mkdir()
+    (folder / "helper.glsl").write_text("#define VKVOL_TEST_SCALE 1.0\n")
+    (folder / "ball.glsl").write_text(
+        '#include "helper.glsl"\n'
+        "VolumeSample vkvol_volume(vec3 position) {\n"
+        "  float r2 = dot(position, position);\n"
+        "  return VolumeSample(VKVOL_TEST_SCALE * pc.bounds_min.w * exp(-4.0 * r2), vec3(1.0));\n"
+        "}\n"
+    )
+    scene = folder / "ball.toml"
+    scene.write_text(
+        (SCENES / "user-volume.toml").read_text().replace("user/soft_sphere.glsl", "ball.glsl")
+    )
+    args = [
+        "sweep", scene, "--out", tmp_path / "ball", "--param", "render.steps=8,16",
+        "--repeat", "1", "--set", "image.width=32", "--set", "image.height=32",
+    ]  # fmt: skip
+    first = run_cli(*args)
+    assert first.returncode == 0, first.describe()
+    (folder / "helper.glsl").write_text("#define VKVOL_TEST_SCALE 0.0\n")
+    second = run_cli(*args)
+    assert second.returncode == 0, second.describe()
+    assert "0 already rendered, 2 to render" in second.stdout, second.stdout
+    alpha = [
+        read_exr(tmp_path / "ball" / p["exr"])[..., 3].max()
+        for p in _manifest(tmp_path / "ball")["points"]
+    ]
+    assert max(alpha) == 0.0  # rendered with the new include

@@ -48,7 +48,6 @@ __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
 
 EXIT_SCENE = 2  # the scene (or a --set) is invalid
 EXIT_ENVIRONMENT = 1  # no runner, cannot write the output folder
-EXIT_INTERRUPTED = 130  # Ctrl-C, as shells report SIGINT
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -423,7 +422,7 @@ def _sweep(args: argparse.Namespace) -> int:
         )
     except SweepInterrupted as error:
         _error(str(error), sys.stderr)
-        return EXIT_INTERRUPTED
+        return error.exit_code
     except OSError as error:
         _error(f"cannot write the sweep into {args.out}: {error}", sys.stderr)
         return EXIT_ENVIRONMENT

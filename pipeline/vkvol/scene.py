@@ -678,6 +678,8 @@ class Sweep(_Table):
     reference: Literal["auto", "closed-form", "fp64", "converged"] = "auto"
     reference_steps: Annotated[int, Field(ge=1, le=1_000_000)] = 1024
     reference_tolerance: Annotated[float, Field(gt=0.0)] = 1e-3
+    # The shadow rays of every reference when any point has shadow rays.
+    reference_shadow_steps: Annotated[int, Field(ge=1, le=4096)] = 64
 
     @field_validator("budget")
     @classmethod

@@ -6,6 +6,7 @@ Pareto front of time against error. `vkvol.sweep_run` renders and scores them.""
 from __future__ import annotations
 
 import itertools
+import json
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -75,12 +76,16 @@ def parse_param(text: str) -> Param:
 
 
 def _override(key: str, value: Any) -> str:
+    """`key=value` with the value written as TOML (what --set reads back)."""
     if isinstance(value, str):
-        return f'{key}="{value}"'
+        return f"{key}={json.dumps(value)}"  # a JSON string is a TOML basic string
     if isinstance(value, bool):
         return f"{key}={'true' if value else 'false'}"
     if isinstance(value, list):
         return f"{key}=[{', '.join(_override('x', v)[2:] for v in value)}]"
+    if isinstance(value, dict):
+        items = ", ".join(f"{json.dumps(k)} = {_override('x', v)[2:]}" for k, v in value.items())
+        return f"{key}={{{items}}}"
     return f"{key}={value!r}"
 
 

@@ -22,8 +22,8 @@ import contextlib
 import copy
 import hashlib
 import json
+import math
 import os
-import subprocess
 import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -40,7 +40,7 @@ from .job import ASSETS_DIR, build_job, write_job
 from .metrics import compare
 from .paths import repo_root
 from .reference import INTEGRATED_KINDS, NoClosedFormError, procedural_reference, reference_image
-from .runner import RunnerError, find_runner, run_render
+from .runner import find_runner, run_render
 from .scene import Scene, SceneError, Sweep, load_scene, parse_scene
 from .sweep import Param, SweepPoint, cheapest_within, expand, pareto_front, parse_param
 from .sweep_report import PointResult, SweepSummary, recommendation_text, write_report
@@ -75,6 +75,10 @@ _SERIES_FEATURES: dict[str, str] = {
 class SweepInterrupted(Exception):
     """Ctrl-C (or SIGTERM) stopped the sweep; what was rendered is kept."""
 
+    def __init__(self, message: str, exit_code: int = 130) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code  # 130 for SIGINT, 128 + N for a signal SystemExit reports
+
 
 @dataclass
 class SweepConfig:
@@ -89,6 +93,7 @@ class SweepConfig:
     reference: str
     reference_steps: int
     reference_tolerance: float
+    reference_shadow_steps: int = 64
     overrides: list[str] = field(default_factory=list)
     validation: bool = False
     device: str | None = None
@@ -144,6 +149,7 @@ def config_from(
         reference=table.reference,
         reference_steps=table.reference_steps,
         reference_tolerance=table.reference_tolerance,
+        reference_shadow_steps=table.reference_shadow_steps,
         overrides=list(overrides),
         validation=validation,
         device=device,
@@ -195,8 +201,8 @@ class _Digests:
                 self._files[key] = "missing"  # the runner names the missing file
         return self._files[key]
 
-    def tree(self, folder: Path) -> str:
-        files = sorted(p for p in folder.rglob("*") if p.is_file())
+    def tree(self, folder: Path, suffix: str | None = None) -> str:
+        files = sorted(p for p in folder.rglob("*") if p.is_file() and suffix in (None, p.suffix))
         return _sha256(_canonical([[str(p.relative_to(folder)), self.file(p)] for p in files]))
 
 
@@ -210,11 +216,30 @@ def _files_of(job: dict[str, Any]) -> list[str]:
     return sorted(files)
 
 
-def _runner_version(runner: Path) -> str:
-    done = subprocess.run(
-        [str(runner), "--version"], capture_output=True, text=True, check=False, timeout=30
-    )
-    return done.stdout.strip() or f"unknown ({runner})"
+_SHADER_SUFFIXES = (".glsl", ".h", ".inc", ".vert", ".frag", ".comp")
+
+
+def _file_digests(job: dict[str, Any], digests: _Digests) -> list[str]:
+    """The digests of every file the image reads, and of every shader-like file in the folder
+    of a user volume function (its own `#include`s resolve there)."""
+    found = [digests.file(path) for path in _files_of(job)]
+    for source in job["images"][0]["shader"].get("include_map", {}).values():
+        folder = Path(source).parent
+        found += [
+            digests.file(path)
+            for path in sorted(folder.rglob("*"))
+            if path.suffix in _SHADER_SUFFIXES and path.is_file()
+        ]
+    return found
+
+
+def _portable(value: Any, out: Path) -> Any:
+    """`value` with the checkout's and the output folder's absolute paths made relative, so
+    that moving either keeps the keys (the files' contents are hashed apart)."""
+    text = json.dumps(value, sort_keys=True)
+    for folder, mark in ((out.absolute(), "<out>"), (repo_root(), "<repo>")):
+        text = text.replace(json.dumps(str(folder))[1:-1], mark)
+    return json.loads(text)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -260,7 +285,7 @@ def _plan(
     points: Sequence[SweepPoint], config: SweepConfig, runner: Path, digests: _Digests
 ) -> list[_Planned]:
     shaders = digests.tree(repo_root() / "shaders")
-    version = _runner_version(runner)
+    version = digests.file(runner)  # the binary: a rebuilt runner may render or time otherwise
     planned = []
     for point in points:
         job = build_job(
@@ -272,9 +297,11 @@ def _plan(
         )
         image = job["images"][0]
         content = {
-            "image": {k: v for k, v in image.items() if k not in ("name", "params")},
-            "tables": {t: job.get(t, {}) for t in _SHARED_TABLES},
-            "files": {path: digests.file(path) for path in _files_of(job)},
+            "image": _portable(
+                {k: v for k, v in image.items() if k not in ("name", "params")}, config.out
+            ),
+            "tables": _portable({t: job.get(t, {}) for t in _SHARED_TABLES}, config.out),
+            "files": _file_digests(job, digests),
             "shaders": shaders,
             "runner": version,
             "device": config.device or "default",
@@ -343,16 +370,21 @@ _QUALITY_KEYS = (
 )
 
 
-def reference_scene(scene: Scene, steps: int, origin: str) -> Scene:
+def reference_scene(
+    scene: Scene, steps: int, origin: str, shadow_steps: int | None = None
+) -> Scene:
     """The scene as its reference renders it: the compute marcher at `steps` equal steps, with
     none of the approximations a point may sweep (jitter, early exit, length steps, the classic
-    loop, empty-space skipping). Everything the image depends on otherwise stays."""
+    loop, empty-space skipping) and, given `shadow_steps`, shadow rays of that many steps.
+    Everything the image depends on otherwise stays."""
     raw = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
     render = raw.setdefault("render", {})
     for key in _QUALITY_KEYS:
         render.pop(key, None)
     render["steps"] = steps
     raw["volume"].pop("empty_space_skipping", None)
+    if shadow_steps is not None and "lighting" in raw:
+        raw["lighting"]["shadow_steps"] = shadow_steps
     return parse_scene(raw, origin)
 
 
@@ -371,6 +403,13 @@ def _reference_method(scene: Scene, declared: str) -> str:
                 [
                     f'sweep.reference = "{declared}": it models neither [lighting] nor [geometry]; '
                     'use "converged"'
+                ]
+            )
+        if declared == "fp64" and scene.volume.kind not in INTEGRATED_KINDS:
+            raise SceneError(
+                [
+                    f'sweep.reference = "fp64": volume.kind = {scene.volume.kind!r} is not '
+                    f"ported to the fp64 integrator ({', '.join(INTEGRATED_KINDS)} are)"
                 ]
             )
         return declared
@@ -404,21 +443,33 @@ def _references(
     folder = config.references
     wanted: dict[str, tuple[str, Scene]] = {}  # reference key -> (method, scene)
     of_point: dict[str, str] = {}
+    # Shadow rays converge too: when any point has them, every reference has many.
+    shadowed = any(
+        p.point.scene.lighting is not None and p.point.scene.lighting.shadow_steps > 0
+        for p in planned
+    )
+    shadow_steps = config.reference_shadow_steps if shadowed else None
+    code = digests.tree(Path(__file__).parent, ".py")  # integrators, closed forms, metrics
     for item in planned:
         method = _reference_method(item.point.scene, config.reference)
         steps = config.reference_steps
-        scene = reference_scene(item.point.scene, steps, origin)
+        scene = reference_scene(item.point.scene, steps, origin, shadow_steps)
         job = build_job(
             scene, "reference", origin=origin, runner=runner, assets_dir=config.out / ASSETS_DIR
         )
+        dump = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
+        if method != "converged":
+            del dump["render"]["steps"]  # the closed form and the integrator pick their own
         content = {
             "method": method,
-            "scene": scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"}),
-            "files": {path: digests.file(path) for path in _files_of(job)},
+            "scene": _portable(dump, config.out),
+            "files": _file_digests(job, digests),
             "tolerance": config.reference_tolerance,
+            "code": code,
         }
         if method == "converged":
             content["shaders"] = digests.tree(repo_root() / "shaders")
+            content["runner"] = digests.file(runner)
             content["device"] = config.device or "default"
         key = _sha256(_canonical(content))[:16]
         wanted[key] = (method, scene)
@@ -448,9 +499,10 @@ def _references(
             except NoClosedFormError as error:
                 raise SceneError([f'{origin}: sweep.reference = "fp64": {error}']) from None
             image = converged.image.astype(np.float32)
+            state = "within" if converged.change <= config.reference_tolerance else "NOT within"
             how = (
                 f"fp64 CPU integration, {converged.steps} steps; the last doubling changed "
-                f"{converged.change:.2e} (tolerance {config.reference_tolerance:g})"
+                f"{converged.change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
             )
         _write_exr(exr, image)
         _write_json(meta, {"how": how, "method": method})
@@ -470,8 +522,9 @@ def _converged(
     jobs = []
     steps = config.reference_steps
     for key, scene in scenes.items():
+        shadows = scene.lighting.shadow_steps if scene.lighting is not None else None
         for label, count in (("a", steps), ("b", 2 * steps)):
-            twin = reference_scene(scene, count, origin)
+            twin = reference_scene(scene, count, origin, shadows)
             jobs.append(
                 build_job(
                     twin,
@@ -651,7 +704,14 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
             errors = entry.get("errors")
             if not isinstance(errors, dict) or errors.get("reference") != reference.key:
                 measured = compare(reference.image, _read_exr(out / entry["exr"]), "hdr")
-                errors = {"reference": reference.key, **measured.as_dict()}
+                # JSON has no infinity: an image equal to its reference has PSNR null.
+                errors = {
+                    "reference": reference.key,
+                    **{
+                        k: None if isinstance(v, float) and not math.isfinite(v) else v
+                        for k, v in measured.as_dict().items()
+                    },
+                }
                 entry["errors"] = errors
                 _write_json(points_dir / f"{item.name}.json", entry)
             results.append(
@@ -733,11 +793,14 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
         _write_json(manifest_path, manifest)
     except (KeyboardInterrupt, SystemExit) as stop:
         _write_json(manifest_path, partial())
+        code = stop.code if isinstance(stop, SystemExit) and isinstance(stop.code, int) else 130
         raise SweepInterrupted(
             f"interrupted: {len(records)} of {len(planned)} points are rendered (in "
-            f"{points_dir}); run the same command again to render the rest"
+            f"{points_dir}); run the same command again to render the rest",
+            code,
         ) from stop
-    except RunnerError:
+    except BaseException:
+        # The runner failed, or scoring or the report did: the manifest says what there is.
         _write_json(manifest_path, partial())
         raise
     return SweepOutcome(summary, manifest_path, files, rendered, reused, recommendation)

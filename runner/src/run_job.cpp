@@ -363,9 +363,9 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     return input_error(options.out_dir.string() + ": cannot create: " + dir_error.message());
   }
 
-  // Image i's files are written on a second thread while image i + 1 renders: on a GPU the
-  // writes (EXR and PNG encoding) would otherwise be most of a sweep's time. Its manifest entry
-  // and event follow once its files are in place, in order.
+  // Image i's files are written on a second thread while image i + 1 renders (on a CPU device,
+  // while it warms up): on a GPU the writes (EXR and PNG encoding) would otherwise be most of a
+  // sweep's time. Its manifest entry and event follow once its files are in place, in order.
   struct PendingWrite {
     std::future<Status> written;
     json entry;
@@ -386,6 +386,7 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     emit(event);
     return ok_status();
   };
+  const bool cpu_device = engine.device().type == "cpu";
   for (std::size_t i = 0; i < job.images.size(); ++i) {
     const ImageJob& image = job.images[i];
     const Permutation& permutation =
@@ -399,6 +400,11 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
       if (auto warm = engine.render(permutation.pipeline, requests[i]); !warm) {
         return failed(warm.error());
       }
+    }
+    // On a CPU device (lavapipe) the writes would compete with the timed renders for the
+    // cores: there they overlap the warm-up only. A GPU's timestamps do not feel them.
+    if (cpu_device) {
+      if (Status ok = finish_pending(); !ok) return ok.error();
     }
     std::vector<double> gpu_runs, cpu_runs;
     RenderResult result;
