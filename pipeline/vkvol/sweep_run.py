@@ -219,10 +219,14 @@ def _files_of(job: dict[str, Any]) -> list[str]:
 _SHADER_SUFFIXES = (".glsl", ".h", ".inc", ".vert", ".frag", ".comp")
 
 
-def _file_digests(job: dict[str, Any], digests: _Digests) -> list[str]:
+def _file_digests(job: dict[str, Any], digests: _Digests, derived: Path | None = None) -> list[str]:
     """The digests of every file the image reads, and of every shader-like file in the folder
-    of a user volume function (its own `#include`s resolve there)."""
-    found = [digests.file(path) for path in _files_of(job)]
+    of a user volume function (its own `#include`s resolve there). Files under `derived`
+    (baked assets, made from what the scene says) are left out."""
+    files = _files_of(job)
+    if derived is not None:
+        files = [f for f in files if not Path(f).absolute().is_relative_to(derived.absolute())]
+    found = [digests.file(path) for path in files]
     for source in job["images"][0]["shader"].get("include_map", {}).values():
         folder = Path(source).parent
         found += [
@@ -454,16 +458,15 @@ def _references(
         method = _reference_method(item.point.scene, config.reference)
         steps = config.reference_steps
         scene = reference_scene(item.point.scene, steps, origin, shadow_steps)
-        job = build_job(
-            scene, "reference", origin=origin, runner=runner, assets_dir=config.out / ASSETS_DIR
-        )
         dump = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
         if method != "converged":
             del dump["render"]["steps"]  # the closed form and the integrator pick their own
         content = {
             "method": method,
             "scene": _portable(dump, config.out),
-            "files": _file_digests(job, digests),
+            # The point's files, less its baked assets (a skip grid is the point's, not the
+            # reference's; the flame's profile and noise follow from the scene).
+            "files": _file_digests(item.job, digests, derived=config.out / ASSETS_DIR),
             "tolerance": config.reference_tolerance,
             "code": code,
         }
@@ -567,6 +570,21 @@ class SweepOutcome:
     rendered: int  # points rendered by this run
     reused: int  # points an earlier run had rendered
     recommendation: str = ""
+
+
+# The record's keys that a PointResult carries as they are.
+_RECORD_FIELDS = (
+    "series",
+    "technique",
+    "gpu_ms",
+    "gpu_ms_runs",
+    "cpu_ms",
+    "samples",
+    "samples_per_second",
+    "exr",
+    "png",
+    "shader_hash",
+)
 
 
 def _record_from_event(
@@ -689,14 +707,10 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
                 on_event=record,
             )
             pipelines = list(result.manifest.get("pipelines", []))
-            for image in result.manifest.get("images", []):
-                item = by_name.get(image.get("name"))
-                if item is not None and item.key not in records:  # pragma: no cover - events do it
-                    records[item.key] = _record_from_event(image, item, device)
-                    _write_json(points_dir / f"{item.name}.json", records[item.key])
 
         # Scoring comes after the renders: on lavapipe it would compete with them for the CPU.
         references = _references(planned, config, runner, digests, say)
+        rendered_now = {p.key for p in todo}
         results: list[PointResult] = []
         for item in planned:
             entry = records[item.key]
@@ -719,21 +733,10 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
                     index=item.point.index,
                     name=item.name,
                     values=item.point.values,
-                    series=entry["series"],
-                    technique=entry["technique"],
-                    gpu_ms=entry["gpu_ms"],
-                    gpu_ms_runs=entry["gpu_ms_runs"],
-                    cpu_ms=entry["cpu_ms"],
-                    samples=entry["samples"],
-                    samples_per_second=entry["samples_per_second"],
-                    rmse=errors["rmse"],
-                    max_abs=errors["max_abs"],
-                    flip=errors["flip"],
-                    exr=entry["exr"],
-                    png=entry["png"],
-                    shader_hash=entry["shader_hash"],
                     key=item.key,
-                    resumed=item not in todo,
+                    resumed=item.key not in rendered_now,
+                    **{k: entry[k] for k in _RECORD_FIELDS},
+                    **{k: errors[k] for k in ("rmse", "max_abs", "flip")},
                 )
             )
         rows = [{"gpu_ms": r.gpu_ms, "error": getattr(r, config.budget_metric)} for r in results]
@@ -766,10 +769,7 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
             "device": summary.device,
             "driver": summary.driver,
             "devices": devices,
-            "references": {
-                r.key: {"how": r.how, "exr": r.exr}
-                for r in {r.key: r for r in references.values()}.values()
-            },
+            "references": {r.key: {"how": r.how, "exr": r.exr} for r in references.values()},
             "pareto": [results[i].name for i in front],
             "recommended": results[best].name if best is not None else None,
             "recommendation": recommendation,
