@@ -22,18 +22,12 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pipeline"))
 
-import numpy as np  # noqa: E402
-import OpenEXR  # noqa: E402
+from vkvol.files import read_rgba  # noqa: E402
 from vkvol.job import build_job, write_job  # noqa: E402
 from vkvol.metrics import compare  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
 from vkvol.scene import load_scene  # noqa: E402
 from vkvol.sweep_run import merge_jobs  # noqa: E402
-
-
-def _read(path: Path) -> np.ndarray:
-    with OpenEXR.File(str(path)) as exr:
-        return np.array(exr.channels()["RGBA"].pixels, dtype=np.float32)
 
 
 def _render(job: Path, out: Path, device: str) -> dict[str, Any]:
@@ -70,8 +64,8 @@ def main() -> int:
     names = {label: m["device"]["name"] for label, m in manifests.items()}
     rows = []
     for path in scenes:
-        a = _read(args.out / "a" / f"{path.stem}.exr")
-        b = _read(args.out / "b" / f"{path.stem}.exr")
+        a = read_rgba(args.out / "a" / f"{path.stem}.exr")
+        b = read_rgba(args.out / "b" / f"{path.stem}.exr")
         errors = compare(a, b, "hdr")
         times = {
             label: next(i["gpu_ms"] for i in m["images"] if i["name"] == path.stem)

@@ -76,12 +76,12 @@ os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")  # no X
 
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
-import OpenEXR  # noqa: E402
 from PIL import Image  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pipeline"))
 
+from vkvol.files import read_rgba, write_rgba  # noqa: E402
 from vkvol.job import build_job  # noqa: E402
 from vkvol.lut import bake_gradient  # noqa: E402
 from vkvol.metrics import Errors, compare, linear_to_srgb  # noqa: E402
@@ -286,11 +286,6 @@ def vkvol_variants(raw_file: Path, n: int, size: int) -> list[Variant]:
     ]
 
 
-def read_exr(path: Path) -> npt.NDArray[np.float32]:
-    with OpenEXR.File(str(path)) as exr:
-        return np.asarray(exr.channels()["RGBA"].pixels, dtype=np.float32)
-
-
 def run_vkvol(variants: list[Variant], work: Path, repeat: int) -> dict[str, Any]:
     """All variants in one job, one runner process: a warm-up render of each, then `repeat`
     timed ones; adds this round's medians to each variant."""
@@ -331,7 +326,7 @@ def run_vkvol(variants: list[Variant], work: Path, repeat: int) -> dict[str, Any
         # Over rounds, the least median: the round least disturbed by other work.
         variant.gpu_ms, variant.cpu_ms = min(variant.rounds_gpu_ms), min(variant.rounds_cpu_ms)
         variant.samples = entry["samples"]
-        variant.image = read_exr(out / entry["exr"])
+        variant.image = read_rgba(out / entry["exr"])
     manifest["process_wall_s"] = wall_s
     return manifest
 
@@ -357,7 +352,7 @@ def reference_image(scene: Scene, raw_file: Path, out: Path, tolerance: float) -
     path = out / f"reference-{key}.exr"
     meta = path.with_suffix(".json")
     if path.is_file() and meta.is_file():
-        return read_exr(path), json.loads(meta.read_text())["how"] + " (cached)"
+        return read_rgba(path), json.loads(meta.read_text())["how"] + " (cached)"
     start = time.perf_counter()
     converged = procedural_reference(scene, tolerance=tolerance, max_steps=8192)
     seconds = time.perf_counter() - start
@@ -366,9 +361,7 @@ def reference_image(scene: Scene, raw_file: Path, out: Path, tolerance: float) -
         f"(tolerance {tolerance:g}), {seconds:.0f} s"
     )
     image = converged.image.astype(np.float32)
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    with OpenEXR.File(header, {"RGBA": image}) as exr:
-        exr.write(str(path))
+    write_rgba(path, image)
     meta.write_text(json.dumps({"how": how, "key": key_data}, indent=1))
     return image, how
 
