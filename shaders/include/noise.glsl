@@ -8,13 +8,18 @@
 // The permutation table lives in a uniform buffer filled by the host from perlin_permutation.h.
 // Measured on lavapipe (256x256 fireball, 128 steps): a constant array indexed per call is copied
 // to scratch memory and ran over 100x slower; a storage buffer took ~500 ms, this ~250 ms.
+// Entry i holds the pair perm[i] | perm[i + 1] << 8: every look-up of the noise comes with its
+// neighbour, so one load serves two and the noise makes 7 of them instead of 14 (on lavapipe each
+// is a gather, lane by lane).
 layout(binding = VKVOL_BINDING_NOISE, std140) uniform NoisePermutation {
-  ivec4 kPerlinPermutation4[64];
+  ivec4 kPerlinPermutationPairs4[64];
 };
 
-int vkvol_perm(int i) {
+// (perm[i & 255], perm[(i + 1) & 255]).
+ivec2 vkvol_perm2(int i) {
   int j = i & 255;
-  return kPerlinPermutation4[j >> 2][j & 3];
+  int pair = kPerlinPermutationPairs4[j >> 2][j & 3];
+  return ivec2(pair & 255, pair >> 8);
 }
 
 float vkvol_fade(float t) {
@@ -34,22 +39,21 @@ float vkvol_noise(vec3 p) {
   ivec3 i = ivec3(cell) & 255;
   vec3 f = p - cell;
   vec3 w = vec3(vkvol_fade(f.x), vkvol_fade(f.y), vkvol_fade(f.z));
-  int a = vkvol_perm(i.x) + i.y;
-  int aa = vkvol_perm(a) + i.z;
-  int ab = vkvol_perm(a + 1) + i.z;
-  int b = vkvol_perm(i.x + 1) + i.y;
-  int ba = vkvol_perm(b) + i.z;
-  int bb = vkvol_perm(b + 1) + i.z;
+  ivec2 px = vkvol_perm2(i.x);
+  ivec2 pa = vkvol_perm2(px.x + i.y);
+  ivec2 pb = vkvol_perm2(px.y + i.y);
+  // The hashes of the 8 corners: .x at z, .y at z + 1.
+  ivec2 haa = vkvol_perm2(pa.x + i.z);
+  ivec2 hab = vkvol_perm2(pa.y + i.z);
+  ivec2 hba = vkvol_perm2(pb.x + i.z);
+  ivec2 hbb = vkvol_perm2(pb.y + i.z);
   float x = f.x, y = f.y, z = f.z;
-  return mix(mix(mix(vkvol_grad(vkvol_perm(aa), x, y, z),
-                     vkvol_grad(vkvol_perm(ba), x - 1.0, y, z), w.x),
-                 mix(vkvol_grad(vkvol_perm(ab), x, y - 1.0, z),
-                     vkvol_grad(vkvol_perm(bb), x - 1.0, y - 1.0, z), w.x),
+  return mix(mix(mix(vkvol_grad(haa.x, x, y, z), vkvol_grad(hba.x, x - 1.0, y, z), w.x),
+                 mix(vkvol_grad(hab.x, x, y - 1.0, z), vkvol_grad(hbb.x, x - 1.0, y - 1.0, z), w.x),
                  w.y),
-             mix(mix(vkvol_grad(vkvol_perm(aa + 1), x, y, z - 1.0),
-                     vkvol_grad(vkvol_perm(ba + 1), x - 1.0, y, z - 1.0), w.x),
-                 mix(vkvol_grad(vkvol_perm(ab + 1), x, y - 1.0, z - 1.0),
-                     vkvol_grad(vkvol_perm(bb + 1), x - 1.0, y - 1.0, z - 1.0), w.x),
+             mix(mix(vkvol_grad(haa.y, x, y, z - 1.0), vkvol_grad(hba.y, x - 1.0, y, z - 1.0), w.x),
+                 mix(vkvol_grad(hab.y, x, y - 1.0, z - 1.0),
+                     vkvol_grad(hbb.y, x - 1.0, y - 1.0, z - 1.0), w.x),
                  w.y),
              w.z);
 }

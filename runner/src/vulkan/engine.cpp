@@ -3,6 +3,7 @@
 // slices) read back through a host-visible buffer (Sascha Willems' renderheadless shape), GPU
 // timestamps around each dispatch or draw, ramps and volume textures.
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -113,10 +114,15 @@ class VulkanEngine final : public Engine {
                               "vkvol.frame");
     render_pass_ = make_render_pass();
     open_pipeline_cache(cache_dir);
+    // Entry i is the pair perm[i] | perm[i + 1] << 8 (shaders/include/noise.glsl reads both).
     static constexpr std::int32_t kPermutation[256] = {VKVOL_PERLIN_PERMUTATION};
-    noise_ = make_host_buffer(sizeof kPermutation, vk::BufferUsageFlagBits::eUniformBuffer,
+    std::array<std::int32_t, 256> pairs{};
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      pairs[i] = kPermutation[i] | (kPermutation[(i + 1) % 256] << 8);
+    }
+    noise_ = make_host_buffer(sizeof pairs, vk::BufferUsageFlagBits::eUniformBuffer,
                               "vkvol.noise_permutation");
-    std::memcpy(noise_.mapped, kPermutation, sizeof kPermutation);
+    std::memcpy(noise_.mapped, pairs.data(), sizeof pairs);
     flush(noise_);
     return ok_status();
   }
