@@ -1,6 +1,9 @@
 #include "image_io.hpp"
 
+#include <algorithm>
 #include <fstream>
+#include <mutex>
+#include <thread>
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDoubleAttribute.h>
@@ -9,6 +12,7 @@
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfThreading.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <unistd.h>
@@ -73,7 +77,15 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
   fs::path temporary = temporary_name(path);
   try {
     Imf::Header header(static_cast<int>(image.width), static_cast<int>(image.height));
+    // ZIP at level 1 on OpenEXR's thread pool, one thread per core: a 256x256 RGBA float image
+    // took 17.7 ms at the default level 4 on one thread, 10.0 ms like this on 2 cores, 0.4% bigger.
+    // (RLE took 2.9 ms but 10% bigger; uncompressed 1.7 ms, 56% bigger.)
+    static std::once_flag threads;
+    std::call_once(threads, [] {
+      Imf::setGlobalThreadCount(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+    });
     header.compression() = Imf::ZIP_COMPRESSION;
+    header.zipCompressionLevel() = 1;
     for (const char* channel : {"R", "G", "B", "A"}) {
       header.channels().insert(channel, Imf::Channel(Imf::FLOAT));
     }
@@ -159,9 +171,11 @@ Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMean
     straight = oiio::ImageBufAlgo::channels(linear, 4, channels, opaque);
   }
   oiio::ImageBuf srgb = oiio::ImageBufAlgo::colorconvert(straight, "linear", "sRGB", false);
-  // zlib level 3 instead of 6: half the time of a 256x256 preview (21 to 10 ms on lavapipe's
-  // machine, measured in a 64-image sweep) for 8% more bytes.
+  // zlib level 3 instead of 6, and only libpng's "sub" row filter instead of trying all five per
+  // row: a 256x256 fireball preview took 18.4 ms with libpng's defaults, 8.2 ms at level 3 and
+  // 4.8 ms like this, for 8% more bytes than the defaults.
   srgb.specmod().attribute("png:compressionLevel", 3);
+  srgb.specmod().attribute("png:filter", 0x10);  // PNG_FILTER_SUB
   if (srgb.has_error() || !srgb.write(temporary.string(), oiio::TypeDesc::UINT8, "png")) {
     std::error_code error;
     fs::remove(temporary, error);
