@@ -30,12 +30,13 @@ if(VKVOL_BUILD_TESTS)
   # C++ unit tests sit beside their code (pbrt, Amber) and build into one binary.
   add_executable(vkvol_unit_tests
     src/camera_test.cpp
+    src/device_select_test.cpp
     src/image_io_test.cpp
     src/job_test.cpp
     src/shader_compiler_test.cpp
     src/slices_test.cpp)
   target_compile_definitions(vkvol_unit_tests PRIVATE VKVOL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  target_link_libraries(vkvol_unit_tests PRIVATE vkvol_core GTest::gtest_main OpenEXR::OpenEXR
+  target_link_libraries(vkvol_unit_tests PRIVATE vkvol_vulkan GTest::gtest_main OpenEXR::OpenEXR
                                                  PkgConfig::OIIO vkvol_warnings)
   include(GoogleTest)
   gtest_discover_tests(vkvol_unit_tests DISCOVERY_TIMEOUT 60)

@@ -5,6 +5,7 @@ after an interruption."""
 from __future__ import annotations
 
 import csv
+import fcntl
 import json
 import os
 import signal
@@ -160,9 +161,29 @@ def test_an_interrupted_sweep_resumes_where_it_stopped(tmp_path: Path) -> None:
         atlas[y : y + 128, x : x + 128], read_exr(out / "points" / f"{name}.exr")
     )
 
-    again = run_cli(*args[3:])
+    # A killed run's reference work folder goes; "llvmpipe" names the device the default chose,
+    # so nothing renders again; the manifest still lists the pipeline that made the points.
+    (out / ".references-killed").mkdir()
+    (out / ".references-killed" / "job.json").write_text("{}")
+    again = run_cli(*args[3:], "--device", "llvmpipe")
     assert again.returncode == 0, again.describe()
     assert "24 already rendered, 0 to render" in again.stdout
+    assert not list(out.glob(".references-*"))
+    pipelines = _manifest(out)["pipelines"]
+    assert [(p["technique"], p["images"], p["images_this_run"]) for p in pipelines] == [
+        ("compute", 24, 0)
+    ], pipelines
+
+
+def test_one_sweep_at_a_time_per_folder(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    out.mkdir()
+    with open(out / ".lock", "a+b") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running sweep holds it
+        busy = run_cli("sweep", BOX, "--out", out, "--param", "render.steps=4,8")
+    assert busy.returncode == 1, busy.describe()
+    assert "another vkvol sweep is writing into" in busy.stderr, busy.stderr
+    assert not (out / "points").exists() and not (out / "manifest.json").exists()
 
 
 def test_bad_sweeps_are_named_before_anything_renders(tmp_path: Path) -> None:

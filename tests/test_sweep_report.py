@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 import json
 import math
@@ -329,6 +330,25 @@ def test_flipbook_two_groups(tmp_path: Path, grid: SweepSummary) -> None:
     index = json.loads((tmp_path / "flipbook.json").read_text())
     assert [f["time"] for f in index["frames"]] == [0.0, 0.5, 1.0, 2.0, 3.0]
     assert (index["columns"], index["rows"]) == (3, 2)
+
+
+def test_zipped_time_sweep_makes_one_flipbook(tmp_path: Path) -> None:
+    """In a zipped sweep the other keys change with time: one flipbook of every frame, each
+    cell naming its own values, not one flipbook per frame."""
+    grid = make_summary(tmp_path, {"volume.time": [0.0, 1.0, 2.0], "volume.density": [1.0]})
+    # The same frames as a zip: time and density pair up, point by point.
+    for point, density in zip(grid.points, (4.0, 2.0, 1.0), strict=True):
+        point.values["volume.density"] = density
+    zipped = dataclasses.replace(grid, zip=True)
+    paths = write_flipbook(tmp_path, zipped)
+    assert sorted(p.name for p in paths) == ["flipbook.exr", "flipbook.json", "flipbook.png"]
+    _check_flipbook(tmp_path, tmp_path / "flipbook.json", zipped, {})
+    index = json.loads((tmp_path / "flipbook.json").read_text())
+    assert [f["values"] for f in index["frames"]] == [
+        {"volume.density": d} for d in (4.0, 2.0, 1.0)
+    ]
+    # Not zipped, the same values are three groups of one frame each.
+    assert len(write_flipbook(tmp_path, dataclasses.replace(zipped, zip=False))) == 9
 
 
 def test_no_flipbook_without_time(tmp_path: Path) -> None:

@@ -602,7 +602,8 @@ def write_flipbook(
     out_dir: Path, summary: SweepSummary, time_key: str = "volume.time"
 ) -> list[Path]:
     """Flipbook atlases when `time_key` is swept (else none): the points grouped by the values of
-    the other swept keys, each group's frames in increasing time laid out row-major from the
+    the other swept keys (in a zipped sweep those change with time, frame by frame, so all the
+    points make one flipbook), each group's frames in increasing time laid out row-major from the
     top-left, ceil(sqrt(n)) columns, unused cells transparent zero. Per group: an EXR (the
     frames' premultiplied float pixels, copied exactly), a PNG (8-bit sRGB, straight alpha) and
     a JSON index of the cells; named flipbook.* for one group, flipbook-g0.*, -g1.*... for
@@ -610,7 +611,8 @@ def write_flipbook(
     Returns the files written (EXR, PNG, JSON per group)."""
     out_dir = Path(out_dir)
     groups: dict[tuple[str, ...], list[PointResult]] = {}
-    others = [k for k in summary.params if k != time_key]
+    swept = [k for k in summary.params if k != time_key]
+    others = [] if summary.zip else swept
     if time_key in summary.params:
         for p in summary.points:
             if time_key not in p.values:
@@ -619,7 +621,7 @@ def write_flipbook(
     written: list[Path] = []
     for number, members in enumerate(groups.values()):
         stem = "flipbook" if len(groups) == 1 else f"flipbook-g{number}"
-        written += _write_one_flipbook(out_dir, stem, members, time_key, others)
+        written += _write_one_flipbook(out_dir, stem, members, time_key, others, swept)
     keep = {path.name for path in written}
     if out_dir.is_dir():
         for stale in out_dir.iterdir():
@@ -630,7 +632,12 @@ def write_flipbook(
 
 
 def _write_one_flipbook(
-    out_dir: Path, stem: str, members: list[PointResult], time_key: str, others: list[str]
+    out_dir: Path,
+    stem: str,
+    members: list[PointResult],
+    time_key: str,
+    others: list[str],
+    swept: list[str],
 ) -> list[Path]:
     frames = sorted(members, key=lambda p: (_sort_time(p.values[time_key]), p.index))
     images = [_read_exr(out_dir / p.exr) for p in frames]
@@ -656,6 +663,12 @@ def _write_one_flipbook(
                 "index": number,
                 "point": p.index,
                 "time": _json_value(p.values[time_key]),
+                # The keys that change from frame to frame with time (a zipped sweep's).
+                **(
+                    {"values": {k: _json_value(p.values.get(k)) for k in swept if k not in others}}
+                    if len(swept) > len(others)
+                    else {}
+                ),
                 "name": p.name,
                 "x": x,
                 "y": y,

@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import fcntl
 import hashlib
 import json
 import math
 import os
+import shutil
 import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -40,7 +42,7 @@ from .job import ASSETS_DIR, build_job, write_job
 from .metrics import compare
 from .paths import repo_root
 from .reference import INTEGRATED_KINDS, NoClosedFormError, procedural_reference, reference_image
-from .runner import find_runner, run_render
+from .runner import chosen_device, find_runner, run_render
 from .scene import Scene, SceneError, Sweep, load_scene, parse_scene
 from .sweep import Param, SweepPoint, cheapest_within, expand, pareto_front, parse_param
 from .sweep_report import PointResult, SweepSummary, recommendation_text, write_report
@@ -286,7 +288,11 @@ class _Planned:
 
 
 def _plan(
-    points: Sequence[SweepPoint], config: SweepConfig, runner: Path, digests: _Digests
+    points: Sequence[SweepPoint],
+    config: SweepConfig,
+    runner: Path,
+    digests: _Digests,
+    device: str,
 ) -> list[_Planned]:
     shaders = digests.tree(repo_root() / "shaders")
     version = digests.file(runner)  # the binary: a rebuilt runner may render or time otherwise
@@ -308,7 +314,7 @@ def _plan(
             "files": _file_digests(job, digests),
             "shaders": shaders,
             "runner": version,
-            "device": config.device or "default",
+            "device": device,
             "repeat": config.repeat,
             "warm_up": config.warm_up,
         }
@@ -347,12 +353,18 @@ def _load_records(points_dir: Path) -> dict[str, dict[str, Any]]:
     return records
 
 
-def _remove_leftovers(points_dir: Path) -> None:
-    """Temporary files of a runner or a record write that was killed half-way."""
+def _remove_leftovers(out: Path) -> None:
+    """What a killed sweep into `out` left half-way: temporary files of the runner or of a
+    record write, and the work folders of converged references (a finished one is removed by
+    its own run)."""
+    points_dir = out / POINTS_DIR
     if points_dir.is_dir():
         for path in points_dir.glob(".*"):
             if ".tmp" in path.name:
                 path.unlink(missing_ok=True)
+    for work in out.glob(".references-*"):
+        if work.is_dir():
+            shutil.rmtree(work, ignore_errors=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -439,6 +451,7 @@ def _references(
     config: SweepConfig,
     runner: Path,
     digests: _Digests,
+    device: str,
     say: Callable[[str], None],
 ) -> dict[str, _Reference]:
     """The reference of each point (by point key), made once per distinct reference scene and
@@ -473,7 +486,7 @@ def _references(
         if method == "converged":
             content["shaders"] = digests.tree(repo_root() / "shaders")
             content["runner"] = digests.file(runner)
-            content["device"] = config.device or "default"
+            content["device"] = device
         key = _sha256(_canonical(content))[:16]
         wanted[key] = (method, scene)
         of_point[item.key] = key
@@ -612,6 +625,33 @@ def _record_from_event(
     }
 
 
+def _pipelines(
+    planned: Sequence[_Planned], records: dict[str, dict[str, Any]], built: list[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """One entry per pipeline (shader permutation and technique) the sweep's rendered points
+    used, with how many images it served, whether rendered by this run or an earlier one; those
+    this run's runner built also carry its `compile_ms`, `cached` and `images_this_run`."""
+    this_run = {(p.get("shader"), p.get("technique")): p for p in built}
+    entries: dict[tuple[str, str], dict[str, Any]] = {}
+    for item in planned:
+        record = records.get(item.key)
+        if record is None:
+            continue
+        which = (record.get("shader_hash", ""), record.get("technique", ""))
+        entry = entries.setdefault(which, {"shader": which[0], "technique": which[1], "images": 0})
+        entry["images"] += 1
+    for which, entry in entries.items():
+        if which in this_run:
+            runner_entry = this_run[which]
+            entry["images_this_run"] = runner_entry.get("images", 0)
+            entry.update(
+                {k: runner_entry[k] for k in ("compile_ms", "cached") if k in runner_entry}
+            )
+        else:
+            entry["images_this_run"] = 0
+    return sorted(entries.values(), key=lambda e: (e["technique"], e["shader"]))
+
+
 def _manifest(
     config: SweepConfig,
     planned: Sequence[_Planned],
@@ -619,7 +659,7 @@ def _manifest(
     skipped: Sequence[str],
     *,
     complete: bool,
-    pipelines: list[dict[str, Any]],
+    built: list[dict[str, Any]],
     rendered: int,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
@@ -638,16 +678,37 @@ def _manifest(
         "points_done": len(done),
         "rendered_this_run": rendered,
         "skipped": list(skipped),
-        "pipelines": pipelines,
+        "pipelines": _pipelines(planned, records, built),
         "points": done,
         **(extra or {}),
     }
 
 
+class SweepBusy(OSError):
+    """Another sweep is writing into the same output folder."""
+
+
+LOCK_NAME = ".lock"
+
+
 def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepOutcome:
     """Expand, render what is not rendered yet, score, and report. Raises SceneError (bad
-    sweep), RunnerError (the runner failed; the points it rendered are kept) and SweepInterrupted
-    (Ctrl-C; likewise)."""
+    sweep), RunnerError (the runner failed; the points it rendered are kept), SweepInterrupted
+    (Ctrl-C; likewise) and SweepBusy (another sweep holds the output folder)."""
+    config.out.mkdir(parents=True, exist_ok=True)
+    # One sweep at a time per folder: the lock goes with the process, however it ends.
+    with open(config.out / LOCK_NAME, "a+b") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise SweepBusy(
+                f"another vkvol sweep is writing into {config.out} (it holds "
+                f"{config.out / LOCK_NAME}); wait for it, or sweep into another folder"
+            ) from None
+        return _run_sweep_locked(config, say)
+
+
+def _run_sweep_locked(config: SweepConfig, say: Callable[[str], None]) -> SweepOutcome:
     skipped: list[str] = []
     points = expand(config.scene_path, config.params, config.zip, config.overrides, skipped)
     for line in skipped:
@@ -655,12 +716,16 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
     for point in points:  # a reference the scene cannot have is named before anything renders
         _reference_method(point.scene, config.reference)
     runner = find_runner()
+    # Keys name the device itself, not the selector: "lavapipe", "llvmpipe", "0" and the
+    # default are one device (its index is left out: it moves when a device is added).
+    chosen = chosen_device(config.device, runner)
+    device = " | ".join(str(chosen.get(k, "")) for k in ("name", "type", "driver_info"))
     digests = _Digests()
     out = config.out
     points_dir = out / POINTS_DIR
     points_dir.mkdir(parents=True, exist_ok=True)
-    _remove_leftovers(points_dir)
-    planned = _plan(points, config, runner, digests)
+    _remove_leftovers(out)
+    planned = _plan(points, config, runner, digests, device)
     records = _load_records(points_dir)
     todo = [p for p in planned if p.key not in records]
     reused = len(planned) - len(todo)
@@ -674,7 +739,7 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
 
     def partial() -> dict[str, Any]:
         return _manifest(
-            config, planned, records, skipped, complete=False, pipelines=pipelines,
+            config, planned, records, skipped, complete=False, built=pipelines,
             rendered=rendered,
         )  # fmt: skip
 
@@ -709,7 +774,7 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
             pipelines = list(result.manifest.get("pipelines", []))
 
         # Scoring comes after the renders: on lavapipe it would compete with them for the CPU.
-        references = _references(planned, config, runner, digests, say)
+        references = _references(planned, config, runner, digests, device, say)
         rendered_now = {p.key for p in todo}
         results: list[PointResult] = []
         for item in planned:
@@ -786,7 +851,7 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
             records,
             skipped,
             complete=True,
-            pipelines=pipelines,
+            built=pipelines,
             rendered=rendered,
             extra=extra,
         )

@@ -92,5 +92,10 @@ class Engine {
 
 Result<std::unique_ptr<Engine>> create_vulkan_engine(const EngineOptions& options);
 Result<std::vector<DeviceInfo>> list_vulkan_devices();
+// The device a --device selector names among `devices`: empty picks lavapipe (the first CPU
+// device), else device 0; digits pick by index; anything else is a case-insensitive substring
+// of the device or driver name, "lavapipe" naming Mesa's llvmpipe driver.
+Result<std::uint32_t> choose_device(const std::vector<DeviceInfo>& devices,
+                                    const std::string& selector);
 
 }  // namespace vkvol

@@ -82,7 +82,8 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
     // (RLE took 2.9 ms but 10% bigger; uncompressed 1.7 ms, 56% bigger.)
     static std::once_flag threads;
     std::call_once(threads, [] {
-      Imf::setGlobalThreadCount(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+      Imf::setGlobalThreadCount(
+          static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
     });
     header.compression() = Imf::ZIP_COMPRESSION;
     header.zipCompressionLevel() = 1;

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,28 +25,38 @@ int report(const vkvol::Error& error) {
   return static_cast<int>(error.kind);
 }
 
-int list_devices(bool as_json) {
+nlohmann::json device_entry(const vkvol::DeviceInfo& d) {
+  return {{"index", d.index},
+          {"name", d.name},
+          {"type", d.type},
+          {"driver_name", d.driver_name},
+          {"driver_info", d.driver_info},
+          {"api_version", d.api_version}};
+}
+
+// Every device, or with a selector the one `render --device SELECTOR` would use.
+int list_devices(bool as_json, const std::optional<std::string>& selector) {
   auto devices = vkvol::list_vulkan_devices();
   if (!devices) return report(devices.error());
+  std::vector<vkvol::DeviceInfo> shown = devices.value();
+  if (selector) {
+    auto chosen = vkvol::choose_device(devices.value(), *selector);
+    if (!chosen) return report(chosen.error());
+    shown = {devices.value()[chosen.value()]};
+  } else if (shown.empty()) {
+    return report(
+        vkvol::vulkan_error("no Vulkan device; for lavapipe install mesa-vulkan-drivers"));
+  }
   nlohmann::json out = nlohmann::json::array();
-  for (const auto& d : devices.value()) {
+  for (const auto& d : shown) {
     if (as_json) {
-      out.push_back({{"index", d.index},
-                     {"name", d.name},
-                     {"type", d.type},
-                     {"driver_name", d.driver_name},
-                     {"driver_info", d.driver_info},
-                     {"api_version", d.api_version}});
+      out.push_back(device_entry(d));
     } else {
       std::printf("%u: %s (%s, %s, Vulkan %s)\n", d.index, d.name.c_str(), d.type.c_str(),
                   d.driver_info.c_str(), d.api_version.c_str());
     }
   }
   if (as_json) std::printf("%s\n", out.dump(2).c_str());
-  if (devices.value().empty()) {
-    return report(
-        vkvol::vulkan_error("no Vulkan device; for lavapipe install mesa-vulkan-drivers"));
-  }
   return 0;
 }
 
@@ -199,13 +210,18 @@ int main(int argc, char** argv) {
   auto* devices = app.add_subcommand("devices", "List the Vulkan devices");
   bool devices_json = false;
   devices->add_flag("--json", devices_json, "Print JSON");
+  std::optional<std::string> devices_select;
+  devices->add_option(
+      "--select", devices_select,
+      "Show only the device `render --device SEL` would use (\"\" for the default)");
 
   auto* render = app.add_subcommand("render", "Render a job file");
   vkvol::RenderOptions options;
   render->add_option("job", options.job_path, "job.json written by the pipeline")->required();
   render->add_option("--out", options.out_dir, "Output folder")->required();
-  render->add_option("--device", options.engine.device_selector,
-                     "Device index or name substring (default: lavapipe)");
+  render->add_option(
+      "--device", options.engine.device_selector,
+      "Device index, or a substring of the device or driver name; lavapipe by default");
   render->add_flag("--validation", options.engine.validation,
                    "Enable the Khronos validation layer and fail on any message");
   std::string cache_dir;
@@ -241,7 +257,8 @@ int main(int argc, char** argv) {
   probe->add_option("--output-bytes", probe_bytes, "How many result bytes")->required();
   probe->add_option("-I", probe_includes, "Include folder");
   probe->add_option("-D", probe_defines, "NAME=VALUE definition");
-  probe->add_option("--device", probe_options.device_selector, "Device index or name substring");
+  probe->add_option("--device", probe_options.device_selector,
+                    "Device index, or a substring of the device or driver name");
   probe->add_flag("--validation", probe_options.validation, "Fail on any validation message");
 
   auto* info = app.add_subcommand("volume-info", "Print a volume file's dimensions and bounds");
@@ -261,7 +278,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*devices) return list_devices(devices_json);
+    if (*devices) return list_devices(devices_json, devices_select);
     if (*compile) return compile_one(source, includes, defines, output);
     if (*info) return volume_info(info_path, info_dims, info_type, info_output);
     if (*probe) {

@@ -124,33 +124,10 @@ Result<std::unique_ptr<Context>> create_context(const EngineOptions& options) {
   for (std::uint32_t i = 0; i < devices.size(); ++i)
     infos.push_back(describe_device(devices[i], i));
 
-  std::optional<std::uint32_t> chosen;
-  const std::string& selector = options.device_selector;
-  if (selector.empty()) {
-    for (const DeviceInfo& info : infos) {
-      if (!chosen && (info.driver_name == "llvmpipe" || info.type == "cpu")) chosen = info.index;
-    }
-    if (!chosen) chosen = 0;
-  } else if (std::all_of(selector.begin(), selector.end(), ::isdigit)) {
-    std::uint32_t index = static_cast<std::uint32_t>(std::stoul(selector));
-    if (index < infos.size()) chosen = index;
-  } else {
-    for (const DeviceInfo& info : infos) {
-      if (!chosen && lower(info.name).find(lower(selector)) != std::string::npos) {
-        chosen = info.index;
-      }
-    }
-  }
-  if (!chosen) {
-    std::string available;
-    for (const DeviceInfo& info : infos) {
-      available += (available.empty() ? "" : ", ") + std::to_string(info.index) + ": " + info.name;
-    }
-    return vulkan_error("--device " + selector +
-                        ": no such Vulkan device (available: " + available + ")");
-  }
-  context->physical = std::move(devices[*chosen]);
-  context->info = infos[*chosen];
+  auto chosen = choose_device(infos, options.device_selector);
+  if (!chosen) return chosen.error();
+  context->physical = std::move(devices[chosen.value()]);
+  context->info = infos[chosen.value()];
 
   auto families = context->physical.getQueueFamilyProperties();
   std::optional<std::uint32_t> family;
@@ -178,6 +155,40 @@ Result<std::unique_ptr<Context>> create_context(const EngineOptions& options) {
 }  // namespace vkvol::vulkan
 
 namespace vkvol {
+
+Result<std::uint32_t> choose_device(const std::vector<DeviceInfo>& devices,
+                                    const std::string& selector) {
+  if (devices.empty()) {
+    return vulkan_error("no Vulkan device found; for lavapipe install mesa-vulkan-drivers");
+  }
+  if (selector.empty()) {
+    for (const DeviceInfo& info : devices) {
+      if (info.driver_name == "llvmpipe" || info.type == "cpu") return info.index;
+    }
+    return devices.front().index;
+  }
+  if (std::all_of(selector.begin(), selector.end(), ::isdigit)) {
+    if (selector.size() < 10) {
+      const auto index = static_cast<std::uint32_t>(std::stoul(selector));
+      if (index < devices.size()) return index;
+    }
+  } else {
+    const std::string wanted = vulkan::lower(selector);
+    for (const DeviceInfo& info : devices) {
+      const bool lavapipe = wanted == "lavapipe" && info.driver_name == "llvmpipe";
+      if (lavapipe || vulkan::lower(info.name).find(wanted) != std::string::npos ||
+          vulkan::lower(info.driver_name).find(wanted) != std::string::npos) {
+        return info.index;
+      }
+    }
+  }
+  std::string available;
+  for (const DeviceInfo& info : devices) {
+    available += (available.empty() ? "" : ", ") + std::to_string(info.index) + ": " + info.name;
+  }
+  return vulkan_error("--device " + selector + ": no such Vulkan device (available: " + available +
+                      ")");
+}
 
 Result<std::vector<DeviceInfo>> list_vulkan_devices() {
   try {
