@@ -395,7 +395,7 @@ def test_classic_compositing_accepted() -> None:
         ("seed", 1.0, "must be an integer"),
         ("early_exit", 0, "must be > 0"),
         ("early_exit", 1.01, "must be <= 1"),
-        ("early_exit", True, "must be a number"),
+        ("early_exit", True, "true is not a threshold: give one in (0, 1], or false for none"),
         ("early_exit", float("nan"), "must be a finite number"),
         ("compositing", "back-to-front", 'must be "front-to-back" or "classic"'),
         ("opacity_correction", 0, "must be true or false"),

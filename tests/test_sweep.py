@@ -97,6 +97,17 @@ def test_grid_points_that_conflict_are_skipped_and_listed() -> None:
         )
 
 
+def test_no_early_exit_is_a_value_beside_thresholds() -> None:
+    points = expand(FIREBALL, [parse_param("render.early_exit=false,0.99")])
+    assert [p.scene.render.early_exit for p in points] == [None, 0.99]
+    jobs = [build_job(p.scene, "p", origin=str(FIREBALL)) for p in points]
+    defines = [job["images"][0]["shader"]["defines"] for job in jobs]
+    assert "VKVOL_FEATURE_EARLY_EXIT" not in defines[0]
+    assert defines[1]["VKVOL_FEATURE_EARLY_EXIT"] == "1"
+    with pytest.raises(SceneError, match="true is not a threshold"):
+        expand(FIREBALL, [parse_param("render.early_exit=true")])
+
+
 def test_merged_jobs_share_equal_ramps_and_keep_different_ones_apart() -> None:
     plain = build_job(load_scene(FIREBALL), "a")
     same = build_job(load_scene(FIREBALL, ["volume.density=2.0"]), "b")

@@ -570,6 +570,19 @@ class Render(_Table):
             raise _not_with_slices("which composites by blending the slices")
         return value
 
+    @field_validator("early_exit", mode="before")
+    @classmethod
+    def _early_exit_false_is_off(cls, value: Any) -> Any:
+        # `false` is "no early exit", so that a sweep can have it beside thresholds
+        # (`--param render.early_exit=false,0.99`); TOML has no null to write.
+        if value is False:
+            return None
+        if value is True:
+            raise PydanticCustomError(
+                "early_exit_true", "true is not a threshold: give one in (0, 1], or false for none"
+            )
+        return value
+
     @field_validator("early_exit")
     @classmethod
     def _early_exit_not_classic(cls, value: float | None, info: ValidationInfo) -> float | None:
