@@ -5,6 +5,9 @@
 #
 #   bench/device.sh [OUT]          (OUT: $OUT when set, else bench/out/device)
 #
+# VKVOL_BENCH_GPU (default NVIDIA) is the runner's --device for "the GPU"; a dry run of the
+# script's own logic on a machine without one: VKVOL_BENCH_GPU=llvmpipe bench/device.sh /tmp/dry
+#
 # Every step has a time limit taken from what is left of the 8 minutes; a step that fails or
 # runs out of time is logged and the next one runs, so OUT always holds what was measured:
 # device.log, devices.json, golden/golden.md (cross-driver FLIP and GPU times per scene),
@@ -59,13 +62,13 @@ if [[ ! -x $runner ]]; then
   step build 240 bash -c "cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release && cmake --build build" ||
     exit 3
 fi
+gpu=${VKVOL_BENCH_GPU:-NVIDIA} # the runner's --device: a name substring
 step devices 30 "$runner" devices --json || exit 3
 cp "$out/devices.log" "$out/devices.json"
-if ! grep -qi nvidia "$out/devices.json"; then
-  log "the runner sees no NVIDIA device: $(cat "$out/devices.json")"
+if ! "$runner" devices --select "$gpu" >>"$out/device.log" 2>&1; then
+  log "the runner sees no device '$gpu': $(cat "$out/devices.json")"
   exit 3
 fi
-gpu=NVIDIA # the runner's --device: a name substring
 
 step golden 120 "$python" bench/golden.py --device-a "$gpu" --device-b llvmpipe --size 256 \
   --out "$out/golden"
