@@ -11,8 +11,9 @@
 # Every step has a time limit taken from what is left of the 8 minutes; a step that fails or
 # runs out of time is logged and the next one runs, so OUT always holds what was measured:
 # device.log, devices.json, golden/golden.md (cross-driver FLIP and GPU times per scene),
-# sweeps-gpu/sweeps.md (one process against 64, Pareto gain, throughput on the GPU),
-# throughput-lavapipe/sweeps.md (the same throughput on lavapipe, side by side) and summary.md.
+# processes-gpu/, throughput-gpu/, throughput-lavapipe/ and gain-gpu/ (each a sweeps.md: one
+# process against 64, throughput on the GPU and on lavapipe side by side, the Pareto gain on the
+# GPU) and summary.md.
 # Needs what `make` needs (the runner built, or cmake, ninja and the Debian -dev packages to
 # build it) and a Python with the pipeline's requirements (.venv, else python3).
 set -uo pipefail
@@ -70,17 +71,29 @@ if ! "$runner" devices --select "$gpu" >>"$out/device.log" 2>&1; then
   exit 3
 fi
 
+# The quick parts first, the Pareto gain (fp64 references: about 1.5 min of numpy unless this
+# checkout's bench/out/sweeps/gain/*-references came along) last, with what is left.
 step golden 120 "$python" bench/golden.py --device-a "$gpu" --device-b llvmpipe --size 256 \
   --out "$out/golden"
-step sweeps-gpu 180 "$python" bench/sweeps.py --device "$gpu" --repeat 5 --out "$out/sweeps-gpu"
+step processes-gpu 90 "$python" bench/sweeps.py --device "$gpu" --only processes \
+  --out "$out/processes-gpu"
+step throughput-gpu 60 "$python" bench/sweeps.py --device "$gpu" --repeat 5 --only throughput \
+  --out "$out/throughput-gpu"
 step throughput-lavapipe 90 "$python" bench/sweeps.py --device llvmpipe --repeat 3 --only throughput \
   --out "$out/throughput-lavapipe"
+mkdir -p "$out/gain-gpu/gain"
+for cached in bench/out/sweeps/gain/*-references; do
+  [[ -d $cached ]] && cp -r "$cached" "$out/gain-gpu/gain/"
+done
+step gain-gpu 400 "$python" bench/sweeps.py --device "$gpu" --repeat 5 --only gain \
+  --out "$out/gain-gpu"
 
 {
   echo "# bench/device.sh on $(nvidia-smi -L 2>/dev/null | head -n 1 || echo 'an unnamed GPU')"
   echo
   echo "Run $(date -u +%FT%TZ), ${SECONDS} s in all."
-  for part in golden/golden.md sweeps-gpu/sweeps.md throughput-lavapipe/sweeps.md; do
+  for part in golden/golden.md processes-gpu/sweeps.md throughput-gpu/sweeps.md \
+    throughput-lavapipe/sweeps.md gain-gpu/sweeps.md; do
     if [[ -f $out/$part ]]; then
       echo
       echo "## $part"

@@ -149,6 +149,9 @@ def throughput(work: Path, repeat: int, device: str | None) -> dict[str, Any]:
         FIREBALL, out, params=["render.technique=compute,fragment,slices"], repeat=repeat,
         overrides=["image.width=256", "image.height=256", "render.steps=128"], device=device,
     )  # fmt: skip
+    # Only the times count here: a converged render at 256 and 512 steps as the reference takes
+    # seconds, where the fp64 integration takes a minute of numpy.
+    config.reference, config.reference_steps = "converged", 256
     outcome = run_sweep(config, say=lambda line: print(f"  {line}", flush=True))
     assert outcome.summary is not None
     return {
