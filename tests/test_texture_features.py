@@ -62,7 +62,10 @@ def test_gradients_need_lighting() -> None:
 
 
 def test_skipping_renders_the_same_smoke_with_fewer_samples(render_scene: RenderScene) -> None:
-    small = ["image.width=96", "image.height=96"]
+    # With a step length the samples stay where they were (with a step count the chord is cut
+    # to its occupied cells instead: tests/test_texture_volume.py).
+    small = ["image.width=96", "image.height=96", 'render.step_mode="length"']
+    small += ["render.step_length=0.02", "render.steps=512"]
     plain = render_scene(SMOKE, *small)
     skipping = render_scene(SMOKE, *small, "volume.empty_space_skipping=true")
     assert skipping.image()["samples"] < plain.image()["samples"]

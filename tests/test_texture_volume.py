@@ -186,9 +186,9 @@ def test_bad_volume_files_are_named(runner: Path, tmp_path: Path) -> None:
     assert "expected a .raw, .vdb, .tif or .tiff file, got notes.txt" in wrong_kind.stderr
 
 
-def test_empty_space_skipping_gives_the_same_image_with_fewer_samples(
-    runner: Path, tmp_path: Path
-) -> None:
+def _blob_and_grid(tmp_path: Path) -> dict[str, Any]:
+    """A blob of density in one corner of a 64^3 grid and its coarse max grid (8^3 blocks with
+    a one-voxel apron, as `vkvol bake` makes it): most of the box is empty."""
     n, block = 64, 8
     centres = (np.arange(n) + 0.5) / n * 2 - 1
     z, y, x = np.meshgrid(centres, centres, centres, indexing="ij")  # x fastest in memory
@@ -196,7 +196,6 @@ def test_empty_space_skipping_gives_the_same_image_with_fewer_samples(
     blob = blob.astype(np.float32)
     raw = tmp_path / "blob.raw"
     blob.tofile(raw)
-    # The coarse grid: the maximum over each 8^3 block and a one-voxel apron around it.
     widened = blob.copy()
     for axis in range(3):
         for shift in (1, -1):
@@ -206,22 +205,63 @@ def test_empty_space_skipping_gives_the_same_image_with_fewer_samples(
     assert (grid == 0).mean() > 0.5  # most of the box is empty
     grid_raw = tmp_path / "grid.raw"
     grid.astype(np.float32).tofile(grid_raw)
-    textures = {
+    return {
         "blob": {"path": str(raw), "dims": [n, n, n], "type": "f32"},
         "grid": {"path": str(grid_raw), "dims": [cells] * 3, "type": "f32"},
     }
-    plain = texture_image("plain", "blob", [[-1, -1, -1], [1, 1, 1]])
-    skipping = texture_image("skipping", "blob", [[-1, -1, -1], [1, 1, 1]])
-    skipping["shader"]["defines"]["VKVOL_FEATURE_EMPTY_SPACE_SKIP"] = "1"
-    skipping["volume"]["skip_grid"] = "grid"
-    job = {"version": 1, "textures": textures, "images": [plain, skipping]}
+
+
+def _blob_image(name: str, skipping: bool, steps: int, length: bool = False) -> dict[str, Any]:
+    image = texture_image(name, "blob", [[-1, -1, -1], [1, 1, 1]])
+    image["render"]["steps"] = steps
+    if length:
+        image["shader"]["defines"]["VKVOL_STEP_BY_LENGTH"] = "1"
+        image["render"]["step_length"] = 2.0 / 256
+    if skipping:
+        image["shader"]["defines"]["VKVOL_FEATURE_EMPTY_SPACE_SKIP"] = "1"
+        image["volume"]["skip_grid"] = "grid"
+    return image
+
+
+def test_empty_space_skipping_with_a_step_length_gives_the_same_image_with_fewer_samples(
+    runner: Path, tmp_path: Path
+) -> None:
+    images = [_blob_image("plain", False, 1024, True), _blob_image("skipping", True, 1024, True)]
+    job = {"version": 1, "textures": _blob_and_grid(tmp_path), "images": images}
     out = render_job(runner, tmp_path, job)
     manifest = {e["name"]: e for e in json.loads((out / "manifest.json").read_text())["images"]}
     with_skip = read_exr(out / "skipping.exr")
     without = read_exr(out / "plain.exr")
     assert (without[..., 0] < 0.9).sum() > 100  # the blob is visible
-    assert np.array_equal(with_skip, without)
+    assert np.array_equal(with_skip, without)  # the same sample positions, the empty ones left out
     assert manifest["skipping"]["samples"] < 0.5 * manifest["plain"]["samples"]
+
+
+def test_empty_space_skipping_with_a_step_count_puts_the_steps_where_the_density_is(
+    runner: Path, tmp_path: Path
+) -> None:
+    """With a step count the chord is cut to its occupied cells: the same count of steps over a
+    shorter stretch, so a more exact image than plain stepping at that count, with fewer
+    samples; a ray that meets only empty cells takes none and shows the background exactly."""
+    images = [
+        _blob_image("converged", False, 4096),
+        _blob_image("plain", False, 24),
+        _blob_image("skipping", True, 24),
+    ]
+    job = {"version": 1, "textures": _blob_and_grid(tmp_path), "images": images}
+    out = render_job(runner, tmp_path, job)
+    manifest = {e["name"]: e for e in json.loads((out / "manifest.json").read_text())["images"]}
+    converged = read_exr(out / "converged.exr")
+    plain, skipping = read_exr(out / "plain.exr"), read_exr(out / "skipping.exr")
+    plain_error = np.abs(plain - converged).max()
+    skipping_error = np.abs(skipping - converged).max()
+    assert plain_error > 1e-3, plain_error  # 24 steps over the whole box are visibly off
+    assert skipping_error < 0.5 * plain_error, (skipping_error, plain_error)
+    assert manifest["skipping"]["samples"] < 0.5 * manifest["plain"]["samples"]
+    # Absorption mode over a white background: a ray through empty cells only is exactly 1.
+    untouched = converged[..., 0] == 1.0
+    assert untouched.mean() > 0.3
+    assert np.all(skipping[untouched][:, :3] == 1.0) and np.all(skipping[untouched][:, 3] == 0)
 
 
 def test_baked_gradients_shade_by_lamberts_law(runner: Path, tmp_path: Path) -> None:

@@ -104,7 +104,8 @@ json device_json(const DeviceInfo& device) {
 // Loop iterations (back-edges) one shader invocation of the image takes at most: the march,
 // unrolled by VKVOL_MARCH_UNROLL, the octave loops of the noise volumes in every evaluation, and
 // the shadow marches. User volume functions may loop too; that the runner cannot see.
-std::uint64_t loop_iterations(const ImageJob& image) {
+// `grid_cells`: the empty-space grid's cells along x, y and z together (0 without one).
+std::uint64_t loop_iterations(const ImageJob& image, std::uint64_t grid_cells) {
   const std::uint64_t unroll = VKVOL_MARCH_UNROLL;
   const auto kind_define = image.shader.defines.find("VKVOL_VOLUME_KIND");
   const std::string kind = kind_define == image.shader.defines.end() ? "" : kind_define->second;
@@ -116,6 +117,11 @@ std::uint64_t loop_iterations(const ImageJob& image) {
   const std::uint64_t shadows =
       image.shader.defines.contains("VKVOL_FEATURE_SHADOWS") ? image.lighting.shadow_steps : 0;
   std::uint64_t total = (samples + unroll - 1) / unroll + samples * per_evaluation;
+  // With a step count, skipping walks the grid from both ends of the chord (march.glsl).
+  if (image.shader.defines.contains("VKVOL_FEATURE_EMPTY_SPACE_SKIP") &&
+      !image.shader.defines.contains("VKVOL_STEP_BY_LENGTH")) {
+    total += 2 * (grid_cells + 1);
+  }
   if (shadows > 0) total += samples * ((shadows + unroll - 1) / unroll + shadows * per_evaluation);
   return total + 2 * unroll;  // the loops' own exits
 }
@@ -315,7 +321,9 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
   if (engine.device().driver_name == "llvmpipe") {
     for (std::size_t i = 0; i < job.images.size(); ++i) {
       const ImageJob& image = job.images[i];
-      const std::uint64_t needed = loop_iterations(image);
+      const auto& grid = requests[i].frame.skip_grid;
+      const auto cells = static_cast<std::uint64_t>(grid.x + grid.y + grid.z);
+      const std::uint64_t needed = loop_iterations(image, cells);
       if (needed > VKVOL_LAVAPIPE_LOOP_LIMIT) {
         return vulkan_error(
             "images[" + std::to_string(i) + "] (" + image.name +

@@ -12,7 +12,9 @@
 //   VKVOL_FEATURE_DEPTH_IMAGE    rays end at the view depth of a depth image
 //   VKVOL_FEATURE_BACKGROUND_IMAGE  the volume composites over a per-pixel background image
 //   VKVOL_FEATURE_EMPTY_SPACE_SKIP  skip the samples in cells of a coarse max-density grid that
-//                                   hold no density (front to back; same sample positions)
+//                                   hold no density (front to back); with a step count the chord
+//                                   is first cut to its first and last occupied cells, with a
+//                                   step length the sample positions stay the same
 #ifndef VKVOL_MARCH_GLSL
 #define VKVOL_MARCH_GLSL
 
@@ -186,6 +188,43 @@ bool vkvol_empty_cell(Ray ray, vec3 position, out float t_exit) {
   }
   return texelFetch(skip_grid, cell, 0).r <= 0.0;
 }
+
+// The distance along a ray from `start` (inside the box) to the first coarse cell that is not
+// empty, walking the grid cell by cell (Amanatides and Woo, "A Fast Voxel Traversal Algorithm
+// for Ray Tracing", 1987) for at most `length`; `length` when every cell on the way is empty.
+float vkvol_distance_to_occupied(vec3 start, vec3 direction, float length) {
+  vec3 cells = frame.skip_grid.xyz;
+  vec3 to_grid = cells / (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  vec3 origin = (start - pc.bounds_min.xyz) * to_grid;  // in cells
+  vec3 d = direction * to_grid;
+  ivec3 last = ivec3(cells) - 1;
+  ivec3 cell = clamp(ivec3(floor(origin)), ivec3(0), last);
+  ivec3 step_to = ivec3(sign(d));
+  // The ray distance to the next boundary on each axis, and between boundaries (1e30: never).
+  vec3 boundary = vec3(cell) + vec3(greaterThan(d, vec3(0.0)));
+  vec3 safe_d = mix(d, vec3(1.0), equal(d, vec3(0.0)));
+  vec3 t_max = mix((boundary - origin) / safe_d, vec3(1e30), equal(d, vec3(0.0)));
+  vec3 t_delta = mix(abs(1.0 / safe_d), vec3(1e30), equal(d, vec3(0.0)));
+  float t = 0.0;
+  uint limit = uint(cells.x + cells.y + cells.z) + 1u;
+  for (uint n = 0u; n < limit; ++n) {
+    if (texelFetch(skip_grid, cell, 0).r > 0.0) return t;
+    t = min(t_max.x, min(t_max.y, t_max.z));
+    if (t >= length) break;
+    if (t == t_max.x) {
+      cell.x += step_to.x;
+      t_max.x += t_delta.x;
+    } else if (t == t_max.y) {
+      cell.y += step_to.y;
+      t_max.y += t_delta.y;
+    } else {
+      cell.z += step_to.z;
+      t_max.z += t_delta.z;
+    }
+    if (any(lessThan(cell, ivec3(0))) || any(greaterThan(cell, last))) break;
+  }
+  return length;
+}
 #endif
 
 vec4 vkvol_background(uvec2 pixel) {
@@ -214,6 +253,23 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   if (hit) {
     t_far = min(t_far, vkvol_surface_distance(ray, pixel));
     hit = t_far > t_near;
+  }
+#endif
+#if VKVOL_FEATURE_EMPTY_SPACE_SKIP && !VKVOL_STEP_BY_LENGTH
+  // With a step count, the steps go where there is something: the chord is cut to its first
+  // and last cells that are not empty, so the same count samples only that part of it. What is
+  // cut off holds no density at all (the grid's maxima include the filter's reach).
+  if (hit) {
+    float chord = t_far - t_near;
+    float front = vkvol_distance_to_occupied(ray.origin + t_near * ray.dir, ray.dir, chord);
+    if (front >= chord) {
+      hit = false;
+    } else {
+      float back = vkvol_distance_to_occupied(ray.origin + t_far * ray.dir, -ray.dir, chord);
+      t_far -= back;
+      t_near += front;
+      hit = t_far > t_near;
+    }
   }
 #endif
   float span = hit ? t_far - t_near : 0.0;

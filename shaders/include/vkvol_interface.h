@@ -45,7 +45,7 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // 1: uniform buffer FrameUniform
 // 2: sampler1D colour ramp (only modules that use one)
 // 3: storage buffer, samples taken, one uint per workgroup
-// 4: uniform buffer, Perlin's permutation as ivec4[64] (only modules with noise)
+// 4: uniform buffer, Perlin's permutation as pairs perm[i] | perm[i + 1] << 8, ivec4[64] (noise)
 // 5: sampler3D, a static volume (only the texture kind)
 // 6: sampler2D, per-pixel view depth of opaque geometry, channel 0 (VKVOL_FEATURE_DEPTH_IMAGE)
 // 7: sampler2D, per-pixel background colour (VKVOL_FEATURE_BACKGROUND_IMAGE)
