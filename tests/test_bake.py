@@ -16,6 +16,7 @@ import pytest
 from support import REPO_ROOT, SCENES, run_cli
 from vkvol.bake import (
     MANIFEST_NAME,
+    MAX_GRID_BLOCK,
     NOISE_CELLS,
     NOISE_SIZE,
     BakeError,
@@ -452,3 +453,10 @@ def test_cli_bake_errors(runner: Path, tmp_path: Path) -> None:
     no_runner = run_cli("bake", SMOKE, "--out", tmp_path / "d", runner=tmp_path / "none")
     assert no_runner.returncode == 1, no_runner.describe()
     assert "volume.file: reading it needs the runner: the runner" in no_runner.stderr
+
+
+def test_the_max_grid_block_is_the_shaders_block() -> None:
+    # The runner and march.glsl map skip-grid cells by VKVOL_SKIP_GRID_BLOCK voxels.
+    header = (REPO_ROOT / "shaders" / "include" / "vkvol_interface.h").read_text()
+    match = re.search(r"#define VKVOL_SKIP_GRID_BLOCK (\d+)", header)
+    assert match is not None and int(match.group(1)) == MAX_GRID_BLOCK

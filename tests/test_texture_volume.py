@@ -264,6 +264,88 @@ def test_empty_space_skipping_with_a_step_count_puts_the_steps_where_the_density
     assert np.all(skipping[untouched][:, :3] == 1.0) and np.all(skipping[untouched][:, 3] == 0)
 
 
+def _skip_job(
+    tmp_path: Path,
+    volume: np.ndarray,
+    camera: dict[str, Any],
+    steps: int,
+    size: int = 16,
+    **render: Any,
+) -> dict[str, Any]:
+    """Two images of `volume` (z, y, x), plain and skipping over its baked max grid."""
+    from vkvol.bake import max_grid
+
+    volume.astype(np.float32).tofile(tmp_path / "v.raw")
+    grid = max_grid(volume)
+    grid.astype(np.float32).tofile(tmp_path / "g.raw")
+    images = []
+    for name, skipping in (("plain", False), ("skipping", True)):
+        image = texture_image(name, "v", [[-1, -1, -1], [1, 1, 1]])
+        image.update(width=size, height=size, camera=camera)
+        image["render"].update(steps=steps, **render)
+        if "step_length" in render:
+            image["shader"]["defines"]["VKVOL_STEP_BY_LENGTH"] = "1"
+        if skipping:
+            image["shader"]["defines"]["VKVOL_FEATURE_EMPTY_SPACE_SKIP"] = "1"
+            image["volume"]["skip_grid"] = "g"
+        images.append(image)
+    textures = {
+        "v": {"path": str(tmp_path / "v.raw"), "dims": list(volume.shape[::-1]), "type": "f32"},
+        "g": {"path": str(tmp_path / "g.raw"), "dims": list(grid.shape[::-1]), "type": "f32"},
+    }
+    return {"version": 1, "textures": textures, "images": images}
+
+
+def _plain_and_skipping(runner: Path, tmp_path: Path, job: dict[str, Any]) -> tuple[Any, Any]:
+    out = render_job(runner, tmp_path, job)
+    return read_exr(out / "plain.exr"), read_exr(out / "skipping.exr")
+
+
+def test_skipping_keeps_the_density_of_rays_that_graze_a_face(runner: Path, tmp_path: Path) -> None:
+    # The near half of a cube of density, the far half empty; the middle row of the image runs
+    # (an odd height: a row through the centre) along the box's top face, tilted down by about
+    # a float's rounding of it: the walk from the far end starts on the face, and must not call
+    # the whole chord empty.
+    volume = np.ones((32, 32, 32), np.float32)
+    volume[:16] = 0  # z < 0
+    for dy in (0.0, 1.2e-7, 1e-6):
+        camera = {"eye": [0.3, 1.0, 4.0], "target": [0.3, 1.0 - dy, -100.0], "fov_y_deg": 20}
+        work = tmp_path / f"dy{dy:g}"
+        work.mkdir()
+        job = _skip_job(work, volume, camera, 64, size=9)
+        plain, skipping = _plain_and_skipping(runner, work, job)
+        assert plain[:, :, 3].max() > 0.8  # the rays cross the density
+        assert np.abs(plain - skipping).max() < 1e-3, dy
+
+
+def test_skipping_maps_a_partial_last_block_by_voxels(runner: Path, tmp_path: Path) -> None:
+    # 12 voxels per axis: two cells of 8 and 4 voxels. One slab of density at x voxel 6 lies in
+    # the first cell; a world-space split into equal halves would put it in the second, empty.
+    volume = np.zeros((12, 12, 12), np.float32)
+    volume[:, :, 6] = 1.0
+    camera = {"eye": [-4.0, 0.05, 0.03], "target": [0.0, 0.05, 0.03], "fov_y_deg": 10}
+    by_length = _skip_job(tmp_path, volume, camera, 1024, step_length=2.0 / 256)
+    plain, skipping = _plain_and_skipping(runner, tmp_path, by_length)
+    assert plain[8, 8, 0] < 0.9  # the slab absorbs
+    assert np.array_equal(plain, skipping)
+    counted = tmp_path / "count"
+    counted.mkdir()
+    plain, skipping = _plain_and_skipping(runner, counted, _skip_job(counted, volume, camera, 256))
+    assert np.abs(plain - skipping).max() < 1e-3
+
+
+def test_a_skip_grid_that_does_not_fit_its_texture_is_refused(runner: Path, tmp_path: Path) -> None:
+    job = _skip_job(tmp_path, np.ones((12, 12, 12), np.float32), {"eye": [0, 0, 4],
+                    "target": [0, 0, 0], "fov_y_deg": 30}, 16)  # fmt: skip
+    job["textures"]["g"]["dims"] = [1, 1, 8]
+    np.zeros(8, np.float32).tofile(job["textures"]["g"]["path"])
+    (tmp_path / "job.json").write_text(json.dumps(job))
+    done = run_runner(runner, "render", tmp_path / "job.json", "--out", tmp_path / "out")
+    assert done.returncode == 2, done.stderr
+    assert 'volume.skip_grid "g" has 1x1x8 cells, but the 12x12x12 texture needs' in done.stderr
+    assert not (tmp_path / "out" / "skipping.exr").exists()
+
+
 def test_baked_gradients_shade_by_lamberts_law(runner: Path, tmp_path: Path) -> None:
     # Density rising along +x: its gradient points to +x, so the normal -gradient faces -x.
     n = 16

@@ -66,7 +66,7 @@ __all__ = [
 # are not taken for new ones.
 BAKE_VERSION = 1
 MANIFEST_NAME = "bake.json"
-MAX_GRID_BLOCK = 8
+MAX_GRID_BLOCK = 8  # VKVOL_SKIP_GRID_BLOCK in shaders/include/vkvol_interface.h (a test checks)
 MAX_GRID_APRON = 1  # trilinear filtering reads the neighbouring voxel on each side
 NOISE_SIZE = 64
 NOISE_CELLS = 8

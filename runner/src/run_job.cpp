@@ -236,10 +236,30 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     volumes.emplace(name, std::move(volume).value());
   }
   for (std::size_t i = 0; i < job.images.size(); ++i) {
-    const std::string& grid = job.images[i].volume.skip_grid;
-    if (grid.empty()) continue;
-    const auto& dims = volumes.at(grid).dims;
-    requests[i].frame.skip_grid = {float(dims[0]), float(dims[1]), float(dims[2]), 0.0f};
+    const ImageJob& image = job.images[i];
+    if (image.volume.skip_grid.empty()) continue;
+    const auto& cells = volumes.at(image.volume.skip_grid).dims;
+    const auto texture = volumes.find(image.volume.texture);
+    if (texture == volumes.end()) {
+      return input_error("images[" + std::to_string(i) + "] (" + image.name +
+                         "): volume.skip_grid needs the volume.texture it covers");
+    }
+    const auto& voxels = texture->second.dims;
+    // The shader maps cells by voxels: cell k holds voxels [kB, (k + 1)B) of each axis.
+    constexpr std::uint32_t block = VKVOL_SKIP_GRID_BLOCK;
+    for (int axis = 0; axis < 3; ++axis) {
+      if (cells[axis] != (voxels[axis] + block - 1) / block) {
+        return input_error("images[" + std::to_string(i) + "] (" + image.name +
+                           "): volume.skip_grid \"" + image.volume.skip_grid + "\" has " +
+                           std::to_string(cells[0]) + "x" + std::to_string(cells[1]) + "x" +
+                           std::to_string(cells[2]) + " cells, but the " +
+                           std::to_string(voxels[0]) + "x" + std::to_string(voxels[1]) + "x" +
+                           std::to_string(voxels[2]) + " texture needs ceil(voxels / " +
+                           std::to_string(block) + ") per axis");
+      }
+    }
+    requests[i].frame.skip_grid = {float(voxels[0]) / block, float(voxels[1]) / block,
+                                   float(voxels[2]) / block, 0.0f};
   }
   std::map<std::string, ImageRGBA> pictures;  // job pictures by name; depth, background by path
   for (const auto& [name, path] : job.pictures) {
@@ -322,7 +342,8 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
     for (std::size_t i = 0; i < job.images.size(); ++i) {
       const ImageJob& image = job.images[i];
       const auto& grid = requests[i].frame.skip_grid;
-      const auto cells = static_cast<std::uint64_t>(grid.x + grid.y + grid.z);
+      const auto cells =
+          static_cast<std::uint64_t>(std::ceil(grid.x) + std::ceil(grid.y) + std::ceil(grid.z));
       const std::uint64_t needed = loop_iterations(image, cells);
       if (needed > VKVOL_LAVAPIPE_LOOP_LIMIT) {
         return vulkan_error(

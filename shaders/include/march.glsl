@@ -171,16 +171,23 @@ float vkvol_surface_distance(Ray ray, uvec2 pixel) {
 #if VKVOL_FEATURE_EMPTY_SPACE_SKIP
 layout(binding = VKVOL_BINDING_SKIP_GRID) uniform sampler3D skip_grid;
 
+// The grid's cells are blocks of VKVOL_SKIP_GRID_BLOCK voxels from the box's minimum corner, so
+// the bounds span frame.skip_grid.xyz cells per axis, the last one partial when the voxels do
+// not divide by the block.
+ivec3 vkvol_last_cell() {
+  return ivec3(ceil(frame.skip_grid.xyz)) - 1;
+}
+
 // The coarse cell holding `position`: whether it is empty (its maximum, which includes a
 // one-voxel apron for the trilinear filter's reach, is 0), and the ray distance where the ray
 // leaves it (0 when the slab test misses it, which only a ray grazing the cell can).
 bool vkvol_empty_cell(Ray ray, vec3 position, out float t_exit) {
   vec3 size = pc.bounds_max.xyz - pc.bounds_min.xyz;
-  vec3 cells = frame.skip_grid.xyz;
-  ivec3 cell = clamp(ivec3(floor((position - pc.bounds_min.xyz) / size * cells)), ivec3(0),
-                     ivec3(cells) - 1);
-  vec3 cell_min = pc.bounds_min.xyz + vec3(cell) / cells * size;
-  vec3 cell_max = pc.bounds_min.xyz + vec3(cell + 1) / cells * size;
+  vec3 extent = frame.skip_grid.xyz;
+  ivec3 cell = clamp(ivec3(floor((position - pc.bounds_min.xyz) / size * extent)), ivec3(0),
+                     vkvol_last_cell());
+  vec3 cell_min = pc.bounds_min.xyz + vec3(cell) / extent * size;
+  vec3 cell_max = pc.bounds_min.xyz + min(vec3(cell + 1), extent) / extent * size;
   float t_enter;
   if (!vkvol_intersect_box(ray.origin, ray.dir, cell_min, cell_max, t_enter, t_exit)) {
     t_exit = 0.0;
@@ -192,12 +199,13 @@ bool vkvol_empty_cell(Ray ray, vec3 position, out float t_exit) {
 // The distance along a ray from `start` (inside the box) to the first coarse cell that is not
 // empty, walking the grid cell by cell (Amanatides and Woo, "A Fast Voxel Traversal Algorithm
 // for Ray Tracing", 1987) for at most `length`; `length` when every cell on the way is empty.
+// Conservative: a walk that leaves the grid before `length` (a ray grazing a face, rounded onto
+// it) claims only the distance it walked.
 float vkvol_distance_to_occupied(vec3 start, vec3 direction, float length) {
-  vec3 cells = frame.skip_grid.xyz;
-  vec3 to_grid = cells / (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  vec3 to_grid = frame.skip_grid.xyz / (pc.bounds_max.xyz - pc.bounds_min.xyz);
   vec3 origin = (start - pc.bounds_min.xyz) * to_grid;  // in cells
   vec3 d = direction * to_grid;
-  ivec3 last = ivec3(cells) - 1;
+  ivec3 last = vkvol_last_cell();
   ivec3 cell = clamp(ivec3(floor(origin)), ivec3(0), last);
   ivec3 step_to = ivec3(sign(d));
   // The ray distance to the next boundary on each axis, and between boundaries (1e30: never).
@@ -206,11 +214,12 @@ float vkvol_distance_to_occupied(vec3 start, vec3 direction, float length) {
   vec3 t_max = mix((boundary - origin) / safe_d, vec3(1e30), equal(d, vec3(0.0)));
   vec3 t_delta = mix(abs(1.0 / safe_d), vec3(1e30), equal(d, vec3(0.0)));
   float t = 0.0;
-  uint limit = uint(cells.x + cells.y + cells.z) + 1u;
+  uint limit = uint(last.x + last.y + last.z) + 4u;
   for (uint n = 0u; n < limit; ++n) {
     if (texelFetch(skip_grid, cell, 0).r > 0.0) return t;
-    t = min(t_max.x, min(t_max.y, t_max.z));
-    if (t >= length) break;
+    float t_next = min(t_max.x, min(t_max.y, t_max.z));
+    if (t_next >= length) return length;  // every cell up to the chord's end is empty
+    t = max(t_next, 0.0);
     if (t == t_max.x) {
       cell.x += step_to.x;
       t_max.x += t_delta.x;
@@ -221,9 +230,9 @@ float vkvol_distance_to_occupied(vec3 start, vec3 direction, float length) {
       cell.z += step_to.z;
       t_max.z += t_delta.z;
     }
-    if (any(lessThan(cell, ivec3(0))) || any(greaterThan(cell, last))) break;
+    if (any(lessThan(cell, ivec3(0))) || any(greaterThan(cell, last))) return t;
   }
-  return length;
+  return t;
 }
 #endif
 
@@ -255,7 +264,7 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     hit = t_far > t_near;
   }
 #endif
-#if VKVOL_FEATURE_EMPTY_SPACE_SKIP && !VKVOL_STEP_BY_LENGTH
+#if VKVOL_FEATURE_EMPTY_SPACE_SKIP && !VKVOL_STEP_BY_LENGTH && !VKVOL_COMPOSITING_CLASSIC
   // With a step count, the steps go where there is something: the chord is cut to its first
   // and last cells that are not empty, so the same count samples only that part of it. What is
   // cut off holds no density at all (the grid's maxima include the filter's reach).

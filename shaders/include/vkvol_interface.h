@@ -79,6 +79,9 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // runner refuses jobs that would still pass it on lavapipe.
 #define VKVOL_LAVAPIPE_LOOP_LIMIT 65535
 #define VKVOL_MARCH_UNROLL 4
+// Voxels per cell of the empty-space max grid along each axis (pipeline/vkvol/bake.py
+// MAX_GRID_BLOCK): the grid holds ceil(voxels / VKVOL_SKIP_GRID_BLOCK) cells per axis.
+#define VKVOL_SKIP_GRID_BLOCK 8
 
 // Noise lattice period: noise coordinates may be wrapped by this without changing the noise,
 // which keeps large times precise (the host wraps time * time_scale in fp64).
@@ -122,7 +125,8 @@ struct FrameUniform {
   vec4 planes[2];
   vec4 opaque_box_min;
   vec4 opaque_box_max;
-  // xyz: cells of the max-density grid per axis over the bounds; w: unused
+  // xyz: the bounds' extent in cells of the max-density grid, the texture's voxels per axis over
+  // VKVOL_SKIP_GRID_BLOCK (12 voxels: 1.5 cells, the last one partial); w: unused
   vec4 skip_grid;
 };
 
