@@ -83,7 +83,7 @@ step throughput-lavapipe 90 "$python" bench/sweeps.py --device llvmpipe --repeat
   --out "$out/throughput-lavapipe"
 mkdir -p "$out/gain-gpu/gain"
 for cached in bench/out/sweeps/gain/*-references; do
-  [[ -d $cached ]] && cp -r "$cached" "$out/gain-gpu/gain/"
+  [[ -d $cached ]] && cp -rT "$cached" "$out/gain-gpu/gain/$(basename "$cached")"
 done
 step gain-gpu 400 "$python" bench/sweeps.py --device "$gpu" --repeat 5 --only gain \
   --out "$out/gain-gpu"

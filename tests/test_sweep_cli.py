@@ -201,7 +201,14 @@ def test_bad_sweeps_are_named_before_anything_renders(tmp_path: Path) -> None:
         done = run_cli("sweep", FIREBALL, "--out", out, *extra, "--set", "sweep.params={}")
         assert done.returncode == 2, (extra, done.describe())
         assert message in done.stderr, (extra, done.stderr)
-        assert not (out / "points").exists() or not list((out / "points").iterdir()), extra
+        assert not out.exists(), extra  # refused before the output folder is made
+    # A --device that names no device: the runner's exit status and one clear line, before
+    # anything is made.
+    done = run_cli("sweep", BOX, "--out", out, "--param", "render.steps=4,8", "--device", "nodev")
+    assert done.returncode == 3, done.describe()
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "--device nodev: no such Vulkan device" in lines[0], done.stderr
+    assert "kept in" not in done.stderr and not out.exists()
 
 
 def test_an_image_equal_to_its_reference_and_a_changed_include(tmp_path: Path) -> None:

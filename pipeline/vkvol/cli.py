@@ -417,9 +417,9 @@ def _sweep(args: argparse.Namespace) -> int:
         )
         outcome = run_sweep(config)
     except _PIPELINE_ERRORS as error:
-        return _failure(
-            error, args.scene, f"; the points rendered before it are kept in {args.out}"
-        )
+        kept = Path(args.out) / "points"
+        after = f"; the points rendered before it are kept in {args.out}"
+        return _failure(error, args.scene, after if kept.is_dir() else "")
     except SweepInterrupted as error:
         _error(str(error), sys.stderr)
         return error.exit_code

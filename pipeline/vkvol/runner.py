@@ -104,9 +104,8 @@ def chosen_device(selector: str | None, runner: Path | None = None) -> dict[str,
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         message = done.stderr.strip() or f"{command[0]} devices exited {done.returncode}"
-        raise RunnerError(
-            message.removeprefix("vkvol-runner: error: "), done.returncode, done.stderr
-        )
+        # The message is the whole report: no stderr to print beside it.
+        raise RunnerError(message.removeprefix("vkvol-runner: error: "), done.returncode, "")
     try:
         (device,) = json.loads(done.stdout)
     except ValueError as error:

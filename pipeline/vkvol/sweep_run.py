@@ -693,8 +693,20 @@ LOCK_NAME = ".lock"
 
 def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepOutcome:
     """Expand, render what is not rendered yet, score, and report. Raises SceneError (bad
-    sweep), RunnerError (the runner failed; the points it rendered are kept), SweepInterrupted
-    (Ctrl-C; likewise) and SweepBusy (another sweep holds the output folder)."""
+    sweep), RunnerError (the runner failed, or --device names no device; the points it rendered
+    are kept), SweepInterrupted (Ctrl-C; likewise) and SweepBusy (another sweep holds the output
+    folder). A bad sweep or device is refused before the output folder is made."""
+    skipped: list[str] = []
+    points = expand(config.scene_path, config.params, config.zip, config.overrides, skipped)
+    for point in points:  # a reference the scene cannot have is named before anything renders
+        _reference_method(point.scene, config.reference)
+    runner = find_runner()
+    # Keys name the device itself, not the selector: "lavapipe", "llvmpipe", "0" and the
+    # default are one device (its index is left out: it moves when a device is added).
+    chosen = chosen_device(config.device, runner)
+    device = " | ".join(str(chosen.get(k, "")) for k in ("name", "type", "driver_info"))
+    for line in skipped:
+        say(f"vkvol: skipped {line}")
     config.out.mkdir(parents=True, exist_ok=True)
     # One sweep at a time per folder: the lock goes with the process, however it ends.
     with open(config.out / LOCK_NAME, "a+b") as lock:
@@ -705,21 +717,17 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
                 f"another vkvol sweep is writing into {config.out} (it holds "
                 f"{config.out / LOCK_NAME}); wait for it, or sweep into another folder"
             ) from None
-        return _run_sweep_locked(config, say)
+        return _run_sweep_locked(config, say, points, skipped, runner, device)
 
 
-def _run_sweep_locked(config: SweepConfig, say: Callable[[str], None]) -> SweepOutcome:
-    skipped: list[str] = []
-    points = expand(config.scene_path, config.params, config.zip, config.overrides, skipped)
-    for line in skipped:
-        say(f"vkvol: skipped {line}")
-    for point in points:  # a reference the scene cannot have is named before anything renders
-        _reference_method(point.scene, config.reference)
-    runner = find_runner()
-    # Keys name the device itself, not the selector: "lavapipe", "llvmpipe", "0" and the
-    # default are one device (its index is left out: it moves when a device is added).
-    chosen = chosen_device(config.device, runner)
-    device = " | ".join(str(chosen.get(k, "")) for k in ("name", "type", "driver_info"))
+def _run_sweep_locked(
+    config: SweepConfig,
+    say: Callable[[str], None],
+    points: list[SweepPoint],
+    skipped: list[str],
+    runner: Path,
+    device: str,
+) -> SweepOutcome:
     digests = _Digests()
     out = config.out
     points_dir = out / POINTS_DIR

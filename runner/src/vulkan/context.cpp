@@ -167,7 +167,8 @@ Result<std::uint32_t> choose_device(const std::vector<DeviceInfo>& devices,
     }
     return devices.front().index;
   }
-  if (std::all_of(selector.begin(), selector.end(), ::isdigit)) {
+  if (std::all_of(selector.begin(), selector.end(),
+                  [](unsigned char c) { return std::isdigit(c) != 0; })) {
     if (selector.size() < 10) {
       const auto index = static_cast<std::uint32_t>(std::stoul(selector));
       if (index < devices.size()) return index;
