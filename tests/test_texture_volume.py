@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import tifffile
 from support import REPO_ROOT, read_exr
+from vkvol.bake import max_grid
 
 SHADERS = REPO_ROOT / "shaders"
 SYSTEM_PYTHON = "/usr/bin/python3"  # python3-openvdb imports under Debian's Python only
@@ -188,7 +189,7 @@ def test_bad_volume_files_are_named(runner: Path, tmp_path: Path) -> None:
 
 def _blob_and_grid(tmp_path: Path) -> dict[str, Any]:
     """A blob of density in one corner of a 64^3 grid and its coarse max grid (8^3 blocks with
-    a one-voxel apron, as `vkvol bake` makes it): most of the box is empty."""
+    a one-voxel apron, `vkvol bake`'s): most of the box is empty."""
     n, block = 64, 8
     centres = (np.arange(n) + 0.5) / n * 2 - 1
     z, y, x = np.meshgrid(centres, centres, centres, indexing="ij")  # x fastest in memory
@@ -196,13 +197,9 @@ def _blob_and_grid(tmp_path: Path) -> dict[str, Any]:
     blob = blob.astype(np.float32)
     raw = tmp_path / "blob.raw"
     blob.tofile(raw)
-    widened = blob.copy()
-    for axis in range(3):
-        for shift in (1, -1):
-            np.maximum(widened, np.roll(widened, shift, axis), out=widened)
+    grid = max_grid(blob, block)
     cells = n // block
-    grid = widened.reshape(cells, block, cells, block, cells, block).max(axis=(1, 3, 5))
-    assert (grid == 0).mean() > 0.5  # most of the box is empty
+    assert grid.shape == (cells,) * 3 and (grid == 0).mean() > 0.5  # most of the box is empty
     grid_raw = tmp_path / "grid.raw"
     grid.astype(np.float32).tofile(grid_raw)
     return {
@@ -273,8 +270,6 @@ def _skip_job(
     **render: Any,
 ) -> dict[str, Any]:
     """Two images of `volume` (z, y, x), plain and skipping over its baked max grid."""
-    from vkvol.bake import max_grid
-
     volume.astype(np.float32).tofile(tmp_path / "v.raw")
     grid = max_grid(volume)
     grid.astype(np.float32).tofile(tmp_path / "g.raw")
