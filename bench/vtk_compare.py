@@ -212,42 +212,26 @@ def vkvol_variants(raw_file: Path, n: int, size: int) -> list[Variant]:
     cap = math.ceil(2 * math.sqrt(3) / step) + 4  # the box's diagonal: every ray fits
     length = {"step_mode": "length", "step_length": step, "steps": cap}
     slices = slice_count(step)
+    # At VTK's sample distance: each technique plain, with skipping, and with early exit too.
+    features: list[tuple[str, dict[str, Any], bool]] = [
+        ("", {}, False),
+        (" + empty-space skipping", {}, True),
+        (" + skipping + early exit", {"early_exit": EARLY_EXIT}, True),
+    ]
     return [
-        Variant("vkvol compute", scene_for(raw_file, n, size, {"technique": "compute", **length})),
-        Variant(
-            "vkvol fragment", scene_for(raw_file, n, size, {"technique": "fragment", **length})
-        ),
-        Variant(
-            "vkvol compute + empty-space skipping",
-            scene_for(
-                raw_file, n, size, {"technique": "compute", **length}, empty_space_skipping=True
-            ),
-        ),
-        Variant(
-            "vkvol fragment + empty-space skipping",
-            scene_for(
-                raw_file, n, size, {"technique": "fragment", **length}, empty_space_skipping=True
-            ),
-        ),
-        Variant(
-            "vkvol compute + skipping + early exit",
-            scene_for(
-                raw_file,
-                n,
-                size,
-                {"technique": "compute", "early_exit": EARLY_EXIT, **length},
-                empty_space_skipping=True,
-            ),
-        ),
-        Variant(
-            "vkvol fragment + skipping + early exit",
-            scene_for(
-                raw_file,
-                n,
-                size,
-                {"technique": "fragment", "early_exit": EARLY_EXIT, **length},
-                empty_space_skipping=True,
-            ),
+        *(
+            Variant(
+                f"vkvol {technique}{label}",
+                scene_for(
+                    raw_file,
+                    n,
+                    size,
+                    {"technique": technique, **render, **length},
+                    empty_space_skipping=skipping,
+                ),
+            )
+            for label, render, skipping in features
+            for technique in ("compute", "fragment")
         ),
         Variant(
             f"vkvol slices ({slices})",

@@ -63,19 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
         "DIR/manifest.json, NAME being the scene file's stem.",
     )
     render.add_argument("scene", type=Path, metavar="SCENE.toml")
-    render.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    render.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scene value, e.g. --set render.steps=64 (VALUE is TOML; repeatable)",
-    )
-    render.add_argument(
-        "--validation", action="store_true", help="enable the Vulkan validation layers"
-    )
-    render.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
+    _add_out(render)
+    _add_overrides(render)
+    _add_device_options(render)
 
     bake = commands.add_parser(
         "bake",
@@ -84,15 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
         "(an asset already there is not recomputed), and list them in DIR/bake.json.",
     )
     bake.add_argument("scene", type=Path, metavar="SCENE.toml")
-    bake.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    bake.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scene value (VALUE is TOML; repeatable)",
-    )
+    _add_out(bake)
+    _add_overrides(bake)
     bake.add_argument(
         "--noise", action="store_true", help="also bake a tileable 64^3 Improved Noise texture"
     )
@@ -112,11 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
         "table of the scenes, their pictures, techniques, sizes and GPU times.",
     )
     gallery.add_argument("scenes", type=Path, nargs="*", metavar="SCENE.toml")
-    gallery.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    gallery.add_argument(
-        "--validation", action="store_true", help="enable the Vulkan validation layers"
-    )
-    gallery.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
+    _add_out(gallery)
+    _add_device_options(gallery)
 
     reference = commands.add_parser(
         "reference",
@@ -125,10 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
         "in fp64 from the scene conventions, as the runner would write it (render.mode).",
     )
     reference.add_argument("scene", type=Path, metavar="SCENE.toml")
-    reference.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    reference.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE"
-    )
+    _add_out(reference)
+    _add_overrides(reference)
 
     sweep = commands.add_parser(
         "sweep",
@@ -141,7 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
         "points already rendered.",
     )
     sweep.add_argument("scene", type=Path, metavar="SCENE.toml")
-    sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    _add_out(sweep)
     sweep.add_argument(
         "--param",
         dest="params",
@@ -163,11 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="the error budget of the recommendation: flip=V, rmse=V or max_abs=V "
         "(default: [sweep], flip=0.01)",
     )
-    sweep.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    sweep.add_argument(
-        "--validation", action="store_true", help="enable the Vulkan validation layers"
-    )
-    sweep.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
+    _add_overrides(sweep, " of every point")
+    _add_device_options(sweep)
 
     stability = commands.add_parser(
         "stability",
@@ -176,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
         "the runner's probe mode, each case against an fp64 reference and its bound, and write "
         "DIR/stability.md. Exits 1 when a case fails.",
     )
-    stability.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    _add_out(stability)
     stability.add_argument(
         "--random-rays",
         type=int,
@@ -186,6 +161,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     stability.add_argument("--no-validation", action="store_true", help="skip validation layers")
     return parser
+
+
+def _add_out(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+
+
+def _add_overrides(command: argparse.ArgumentParser, of: str = "") -> None:
+    command.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=f"override a scene value{of}, e.g. --set render.steps=64 (VALUE is TOML; repeatable)",
+    )
+
+
+def _add_device_options(command: argparse.ArgumentParser) -> None:
+    command.add_argument(
+        "--validation", action="store_true", help="enable the Vulkan validation layers"
+    )
+    command.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
 
 
 def _error(message: str, stream: TextIO) -> None:

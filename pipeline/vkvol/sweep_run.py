@@ -641,14 +641,9 @@ def _pipelines(
         entry = entries.setdefault(which, {"shader": which[0], "technique": which[1], "images": 0})
         entry["images"] += 1
     for which, entry in entries.items():
-        if which in this_run:
-            runner_entry = this_run[which]
-            entry["images_this_run"] = runner_entry.get("images", 0)
-            entry.update(
-                {k: runner_entry[k] for k in ("compile_ms", "cached") if k in runner_entry}
-            )
-        else:
-            entry["images_this_run"] = 0
+        runner_entry = this_run.get(which, {})
+        entry["images_this_run"] = runner_entry.get("images", 0)
+        entry.update({k: runner_entry[k] for k in ("compile_ms", "cached") if k in runner_entry})
     return sorted(entries.values(), key=lambda e: (e["technique"], e["shader"]))
 
 
