@@ -23,11 +23,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pipeline"))
 
 from vkvol.files import read_rgba  # noqa: E402
-from vkvol.job import build_job, write_job  # noqa: E402
+from vkvol.job.build import build_job, write_job  # noqa: E402
 from vkvol.metrics import compare  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
 from vkvol.scene import load_scene  # noqa: E402
-from vkvol.sweep_run import merge_jobs  # noqa: E402
+from vkvol.sweep import merge_jobs  # noqa: E402
 
 
 def _render(job: Path, out: Path, device: str) -> dict[str, Any]:

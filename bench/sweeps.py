@@ -30,10 +30,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pipeline"))
 
 import numpy as np  # noqa: E402
-from vkvol.job import build_job, write_job  # noqa: E402
+from vkvol.job.build import build_job, write_job  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
-from vkvol.sweep import expand, parse_param  # noqa: E402
-from vkvol.sweep_run import config_from, merge_jobs, run_sweep  # noqa: E402
+from vkvol.sweep import config_from, expand, merge_jobs, parse_param, run_sweep  # noqa: E402  # noqa: E402
 
 FIREBALL = ROOT / "scenes" / "fireball.toml"
 SMOKE = ROOT / "bench" / "scenes" / "smoke-unlit.toml"

@@ -24,7 +24,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pipeline"))
 
-from vkvol.job import build_job  # noqa: E402
+from vkvol.job.build import build_job  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
 from vkvol.scene import load_scene, parse_scene  # noqa: E402
 

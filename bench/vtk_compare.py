@@ -22,7 +22,7 @@ OUT/vtk/cloud-N-v1.raw) and the image size, it renders the same emission-absorpt
 - both `--rounds` times, interleaved (runner process, VTK renders, runner process, ...): each
   time reported is the least of the rounds' medians, as other work on a shared machine only
   ever adds time;
-- the fp64 reference (`vkvol.reference.procedural_reference`, converged to `--tolerance`),
+- the fp64 reference (`vkvol.cpu.reference.integrated_reference`, converged to `--tolerance`),
   cached in OUT/vtk under a key of everything it depends on;
 
 and scores every image against the reference with `vkvol.metrics.compare` (RMSE, max abs and
@@ -81,11 +81,12 @@ from PIL import Image  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pipeline"))
 
+from vkvol.cpu.filters import read_lut  # noqa: E402
+from vkvol.cpu.reference import integrated_reference  # noqa: E402
 from vkvol.files import read_rgba, write_rgba  # noqa: E402
-from vkvol.job import build_job  # noqa: E402
+from vkvol.job.build import build_job  # noqa: E402
 from vkvol.lut import bake_gradient  # noqa: E402
 from vkvol.metrics import Errors, compare, linear_to_srgb  # noqa: E402
-from vkvol.reference import _read_lut, procedural_reference  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
 from vkvol.scene import Scene, parse_scene  # noqa: E402
 
@@ -338,7 +339,7 @@ def reference_image(scene: Scene, raw_file: Path, out: Path, tolerance: float) -
     if path.is_file() and meta.is_file():
         return read_rgba(path), json.loads(meta.read_text())["how"] + " (cached)"
     start = time.perf_counter()
-    converged = procedural_reference(scene, tolerance=tolerance, max_steps=8192)
+    converged = integrated_reference(scene, tolerance=tolerance, max_steps=8192)
     seconds = time.perf_counter() - start
     how = (
         f"fp64, {converged.steps} steps per ray, last doubling changed {converged.change:.1e} "
@@ -359,7 +360,7 @@ def transfer_functions(step: float) -> tuple[Any, Any]:
     import vtk  # noqa: PLC0415
 
     v = np.linspace(0.0, 1.0, TF_NODES)
-    rgba = _read_lut(bake_gradient(RAMP), v)
+    rgba = read_lut(bake_gradient(RAMP), v)
     colour, opacity = vtk.vtkColorTransferFunction(), vtk.vtkPiecewiseFunction()
     for value, (r, g, b, a) in zip(v, rgba, strict=True):
         colour.AddRGBPoint(float(value), float(r), float(g), float(b))

@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import RenderScene
+from oracle import chord, scene_rays
 from support import SCENES, read_exr, run_cli
-from vkvol.reference import box_interval, camera_rays, optical_depth, reference_image
+from vkvol.cpu.closed_form import closed_form_image, optical_depth
 from vkvol.scene import load_scene
 
 ANALYTIC = SCENES / "analytic"
@@ -27,8 +28,8 @@ def depths(render_scene: RenderScene, shape: str, steps: int) -> tuple[np.ndarra
 def step_length(shape: str, steps: int) -> np.ndarray:
     scene = load_scene(ANALYTIC / f"{shape}.toml")
     lo, hi = (np.array(c) for c in scene.volume.bounds)
-    eye, d = camera_rays(scene)
-    t0, t1 = box_interval(eye, d, lo, hi)
+    eye, d = scene_rays(scene)
+    t0, t1 = chord(eye, d, lo, hi)
     return np.maximum(t1 - t0, 0.0) / steps
 
 
@@ -42,15 +43,15 @@ def test_the_linear_ramp_is_exact(render_scene: RenderScene) -> None:
 def test_the_quadratic_ramp_converges_as_h_squared(render_scene: RenderScene) -> None:
     scene = load_scene(ANALYTIC / "quadratic-ramp.toml")
     lo, hi = (np.array(c) for c in scene.volume.bounds)
-    eye, d = camera_rays(scene)
-    t0, t1 = box_interval(eye, d, lo, hi)
-    chord = np.maximum(t1 - t0, 0.0)
+    eye, d = scene_rays(scene)
+    t0, t1 = chord(eye, d, lo, hi)
+    length = np.maximum(t1 - t0, 0.0)
     rate_x = d[..., 0] / ((hi[0] - lo[0]) / 2)
     errors = []
     for steps in (16, 64):
         measured, exact = depths(render_scene, "quadratic-ramp", steps)
         # The midpoint rule's error for sigma (a + b t)^2 is chord h^2 f'' / 24, f'' = 2 sigma b^2.
-        predicted = scene.volume.density * rate_x**2 * chord**3 / (12 * steps**2)
+        predicted = scene.volume.density * rate_x**2 * length**3 / (12 * steps**2)
         error = exact - measured
         assert np.all(np.abs(error - predicted) <= 0.02 * predicted + 5e-6)  # + fp32 rounding
         errors.append(np.abs(error).max())
@@ -80,7 +81,7 @@ def test_vkvol_reference_writes_the_closed_form(runner: Path, tmp_path: Path) ->
     done = run_cli("reference", ANALYTIC / "sphere.toml", "--out", tmp_path, runner=runner)
     assert done.returncode == 0, done.describe()
     written = read_exr(tmp_path / "sphere.exr")
-    assert np.array_equal(written, reference_image(load_scene(ANALYTIC / "sphere.toml")))
+    assert np.array_equal(written, closed_form_image(load_scene(ANALYTIC / "sphere.toml")))
     not_analytic = run_cli(
         "reference", SCENES / "user-volume.toml", "--out", tmp_path, runner=runner
     )

@@ -25,12 +25,12 @@ from vkvol.bake import (
     asset_file_name,
     bake_scene,
     gradients,
-    improved_noise,
     max_grid,
     noise_coordinates,
     noise_texture,
-    perlin_permutation,
 )
+from vkvol.cpu.noise import improved_noise
+from vkvol.interface import InterfaceError, perlin_permutation
 from vkvol.lut import bake_gradient
 from vkvol.scene import load_scene, parse_scene
 
@@ -42,7 +42,7 @@ ASSET_NAME = re.compile(r"(ramp|volume|gradient|maxgrid|noise)-[0-9a-f]{16}\.raw
 
 
 def test_permutation_is_read_from_the_shader_header() -> None:
-    perm = perlin_permutation()
+    perm = np.array(perlin_permutation())
     assert perm.shape == (256,) and sorted(perm.tolist()) == list(range(256))
     assert perm[:4].tolist() == [151, 160, 137, 91]  # Perlin's table starts so
     header = (REPO_ROOT / "shaders" / "include" / "perlin_permutation.h").read_text()
@@ -59,12 +59,12 @@ def test_permutation_parser_follows_the_macro(tmp_path: Path) -> None:
         + ", \\\n".join(rows)
         + "\n#define OTHER 1, 2, 3\n"
     )
-    assert perlin_permutation(tmp_path).tolist() == values
+    assert list(perlin_permutation(tmp_path)) == values
     header.write_text("#define VKVOL_PERLIN_PERMUTATION 1, 2, 3\n")
-    with pytest.raises(BakeError, match="not a permutation of 0..255"):
+    with pytest.raises(InterfaceError, match="not a permutation of 0..255"):
         perlin_permutation(tmp_path)
     header.write_text("// nothing\n")
-    with pytest.raises(BakeError, match="no #define VKVOL_PERLIN_PERMUTATION"):
+    with pytest.raises(InterfaceError, match="no #define VKVOL_PERLIN_PERMUTATION"):
         perlin_permutation(tmp_path)
 
 

@@ -11,15 +11,10 @@ import numpy as np
 import pytest
 from conftest import RenderScene
 from support import SCENES, read_exr, run_cli
+from vkvol.cpu.assets import volume_assets
+from vkvol.cpu.closed_form import NoClosedFormError
+from vkvol.cpu.reference import integrated_reference, march_scene
 from vkvol.metrics import compare
-from vkvol.reference import (
-    NoClosedFormError,
-    _Assets,
-    _flame_assets,
-    _march_fp64,
-    _texture_assets,
-    procedural_reference,
-)
 from vkvol.scene import load_scene
 
 SMALL = ["image.width=40", "image.height=40", "volume.time=12.5"]
@@ -27,7 +22,7 @@ SMALL = ["image.width=40", "image.height=40", "volume.time=12.5"]
 
 def test_the_fp64_integrator_converges_to_its_tolerance() -> None:
     scene = load_scene(SCENES / "fireball.toml", SMALL)
-    converged = procedural_reference(scene, tolerance=1e-3)
+    converged = integrated_reference(scene, tolerance=1e-3)
     assert converged.change <= 1e-3
     assert converged.image[..., 3].max() > 0.9  # a real fireball, not an empty box
     assert np.isfinite(converged.image).all()
@@ -43,15 +38,15 @@ def test_the_shader_matches_the_fp64_port_at_equal_steps(
     sets = ["image.width=40", "image.height=40", f"render.steps={steps}"]
     rendered = render_scene(SCENES / f"{name}.toml", *sets)
     scene = load_scene(SCENES / f"{name}.toml", sets)
-    assets = _flame_assets(scene, rendered.out_dir / "assets") if name == "flame" else _Assets()
-    cpu = _march_fp64(scene, steps, assets)
+    assets = volume_assets(scene, rendered.out_dir / "assets")
+    cpu = march_scene(scene, steps, assets)
     assert cpu[..., 3].max() > 0.5
     assert np.max(np.abs(rendered.pixels() - cpu)) < 2e-5
 
 
 def test_renders_converge_to_the_reference(render_scene: RenderScene) -> None:
     scene = load_scene(SCENES / "fireball.toml", SMALL)
-    reference = procedural_reference(scene, tolerance=1e-3).image.astype(np.float32)
+    reference = integrated_reference(scene, tolerance=1e-3).image.astype(np.float32)
     errors = []
     for steps in (16, 64, 256):
         pixels = render_scene(SCENES / "fireball.toml", *SMALL, f"render.steps={steps}").pixels()
@@ -139,7 +134,7 @@ def test_the_shader_matches_the_fp64_texture_volume_at_equal_steps(
     path = _texture_scene(tmp_path, voxel_type, ramp)
     rendered = render_scene(path)
     scene = load_scene(path)
-    cpu = _march_fp64(scene, 96, _texture_assets(scene))
+    cpu = march_scene(scene, 96, volume_assets(scene))
     assert cpu[..., 3].max() > 0.5  # rays do cross the medium
     difference = rendered.pixels() - cpu
     assert np.max(np.abs(difference)) < EQUAL_STEPS_BOUND[voxel_type]
@@ -153,7 +148,7 @@ def test_texture_renders_converge_to_the_fp64_reference(
     renders by length steps: the error falls as h^2 (x16 per 4x smaller step; measured RMSE
     8.4e-4, 5.3e-5, 3.2e-6), and at 1/800 of the box's width it is under 2e-4 everywhere."""
     path = _texture_scene(tmp_path, "f32", ramp=True)
-    converged = procedural_reference(load_scene(path), tolerance=1e-4)
+    converged = integrated_reference(load_scene(path), tolerance=1e-4)
     assert converged.change <= 1e-4
     reference = converged.image.astype(np.float32)
     errors = []
@@ -172,7 +167,7 @@ def test_a_lit_texture_volume_is_refused(runner: Path, tmp_path: Path) -> None:
     (the smoke) has no fp64 reference, and `vkvol reference` says so and why."""
     scene = load_scene(SCENES / "smoke-texture.toml")
     with pytest.raises(NoClosedFormError, match=r"\[lighting\]"):
-        procedural_reference(scene)
+        integrated_reference(scene)
     done = run_cli("reference", SCENES / "smoke-texture.toml", "--out", tmp_path, runner=runner)
     assert done.returncode != 0
     assert "[lighting]" in done.stderr and "scattered light" in done.stderr, done.describe()

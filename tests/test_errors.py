@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 from support import DATA, REPO_ROOT, SCENES, Completed, outputs_in, run, run_cli
-from vkvol.job import build_job, write_job
+from vkvol.job.build import build_job, write_job
 from vkvol.scene import load_scene
 
 EXIT_BAD_INPUT = 2

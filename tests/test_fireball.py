@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from conftest import RenderScene
 from support import SCENES, assert_validation_clean, png_size, read_exr_header, run
-from vkvol.job import build_job, write_job
+from vkvol.job.build import build_job, write_job
 from vkvol.scene import load_scene
 
 SCENE = SCENES / "fireball.toml"

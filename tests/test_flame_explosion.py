@@ -88,7 +88,7 @@ def test_the_profile_is_read_as_the_contract_says(
     profile[:32, :16] = [2.0, 1.0, 0.5, 1.0]
     path = write_profile(tmp_path / "upper.exr", profile)
     pixels = render_scene(
-        FLAME, f'volume.profile="{path}"', "volume.noise_strength=0.0", "camera.eye=[0, 0, 6]",
+        FLAME, f'volume.profile="{path}"', "volume.noise_amp=0.0", "camera.eye=[0, 0, 6]",
         "camera.fov_y_deg=30", "image.width=96", "image.height=96", "render.steps=128",
     ).pixels()  # fmt: skip
     alpha = pixels[..., 3]

@@ -4,6 +4,7 @@ jobs they make, and the flame's baked assets (the teardrop profile and the tilea
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,7 @@ from vkvol.bake import (
     flame_profile,
     noise_texture,
 )
-from vkvol.job import VOLUME_KIND_DEFINES, build_job, shader_defines
+from vkvol.job.build import build_job, shader_defines
 from vkvol.lut import bake_gradient
 from vkvol.scene import (
     DEFAULT_EXPLOSION_GRADIENT,
@@ -64,10 +65,11 @@ def write_profile(path: Path, rgba: np.ndarray) -> Path:
 
 
 def test_the_new_kinds_have_their_defines() -> None:
-    assert VOLUME_KIND_DEFINES["flame"] == "5"
-    assert VOLUME_KIND_DEFINES["explosion"] == "6"
-    assert shader_defines(parse_scene(flame_raw())) == {"VKVOL_VOLUME_KIND": "5"}
-    assert shader_defines(parse_scene(explosion_raw())) == {"VKVOL_VOLUME_KIND": "6"}
+    header = (REPO_ROOT / "shaders" / "include" / "vkvol_interface.h").read_text()
+    for kind, raw in (("flame", flame_raw()), ("explosion", explosion_raw())):
+        define = f"VKVOL_VOLUME_{kind.upper()}"
+        (value,) = re.findall(rf"#define {define} (\d+)", header)
+        assert shader_defines(parse_scene(raw)) == {"VKVOL_VOLUME_KIND": value}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -77,7 +79,7 @@ def test_the_new_kinds_have_their_defines() -> None:
 def test_flame_defaults() -> None:
     volume = parse_scene(flame_raw()).volume
     assert isinstance(volume, Flame)
-    assert (volume.noise_freq, volume.noise_strength, volume.octaves) == (1.5, 0.2, 4)
+    assert (volume.noise_freq, volume.noise_amp, volume.octaves) == (1.5, 0.2, 4)
     assert (volume.time, volume.time_scale) == (0.0, [0.0, -1.0, 0.0])
     assert volume.profile is None and volume.gradient is None
     assert volume.noise_cells == 8
@@ -87,13 +89,13 @@ def test_flame_defaults() -> None:
 def test_flame_accepted(tmp_path: Path) -> None:
     write_profile(tmp_path / "p.exr", np.ones((4, 2, 4)))
     raw = flame_raw(
-        noise_freq=3, noise_strength=0.5, octaves=8, time=-2.5, time_scale=[0, -2, 0.5],
+        noise_freq=3, noise_amp=0.5, octaves=8, time=-2.5, time_scale=[0, -2, 0.5],
         profile="p.exr", noise_cells=64,
     )  # fmt: skip
     volume = parse_scene(raw, ORIGIN, base_dir=tmp_path).volume
     assert isinstance(volume, Flame)
     assert volume.profile == (tmp_path / "p.exr").resolve()
-    assert (volume.noise_freq, volume.noise_strength, volume.octaves) == (3.0, 0.5, 8)
+    assert (volume.noise_freq, volume.noise_amp, volume.octaves) == (3.0, 0.5, 8)
     assert (volume.time, volume.time_scale, volume.noise_cells) == (-2.5, [0, -2, 0.5], 64)
     stops = [[0, 1, 1, 1, 1], [1, 0, 0, 0, 0]]
     volume = parse_scene(flame_raw(gradient=stops)).volume
@@ -118,7 +120,7 @@ def test_flame_noise_cells_are_powers_of_two(cells: int) -> None:
         ("octaves", 0, "must be >= 1"),
         ("octaves", 9, "must be <= 8"),
         ("density", -1, "must be >= 0"),
-        ("noise_strength", "0.2", "must be a number"),
+        ("noise_amp", "0.2", "must be a number"),
         ("time_scale", [0, 1], "must be a list of 3 finite numbers"),
         ("gradient", [[0, 1, 1, 1, 1]], "needs at least 2 items, has 1"),
         ("profile", 7, "must be a string"),
@@ -130,7 +132,7 @@ def test_bad_flame_values(key: str, value: Any, message: str) -> None:
     assert line.endswith(f": {message}"), line
 
 
-@pytest.mark.parametrize("key", ["noise_amp", "distance_scale", "thickness", "ramp"])
+@pytest.mark.parametrize("key", ["distance_scale", "thickness", "ramp"])
 def test_keys_of_other_kinds_are_unknown_to_the_flame(key: str) -> None:
     assert only_problem(flame_raw(**{key: 1})) == f"{ORIGIN}: volume.{key}: unknown key"
 
@@ -178,7 +180,6 @@ def test_explosion_defaults() -> None:
     assert (volume.start_radius, volume.final_radius, volume.expansion_time) == (0.15, 0.75, 0.5)
     assert (volume.thickness, volume.cooling_time, volume.fade_time) == (0.4, 1.2, 6.0)
     assert volume.gradient == DEFAULT_EXPLOSION_GRADIENT
-    assert volume.params == [0.15, 0.75, 0.5, 0.4, 1.2, 6.0, 1.0, 0.0]
 
 
 def test_the_default_explosion_ramp_is_fire_then_opaque_smoke() -> None:
@@ -201,7 +202,9 @@ def test_explosion_accepted() -> None:
     )  # fmt: skip
     volume = parse_scene(raw).volume
     assert isinstance(volume, Explosion)
-    assert volume.params == [0.5, 0.2, 2.0, 0.1, 0.3, 100.0, 0.0, 0.0]
+    named = ("start_radius", "final_radius", "expansion_time", "thickness", "cooling_time")
+    assert [getattr(volume, key) for key in named] == [0.5, 0.2, 2.0, 0.1, 0.3]
+    assert (volume.fade_time, volume.time) == (100.0, 0.0)
 
 
 @pytest.mark.parametrize(
@@ -232,7 +235,7 @@ def test_bad_explosion_values(key: str, value: Any, message: str) -> None:
     assert line.endswith(f": {message}"), line
 
 
-@pytest.mark.parametrize("key", ["noise_strength", "distance_scale", "profile", "noise_cells"])
+@pytest.mark.parametrize("key", ["distance_scale", "profile", "noise_cells"])
 def test_keys_of_other_kinds_are_unknown_to_the_explosion(key: str) -> None:
     assert only_problem(explosion_raw(**{key: 1})) == f"{ORIGIN}: volume.{key}: unknown key"
 
@@ -292,7 +295,7 @@ def test_flame_job(tmp_path: Path) -> None:
         "profile": "profile",
         "noise_texture": "noise",
         "noise_freq": volume.noise_freq,
-        "noise_amp": volume.noise_strength,
+        "noise_amp": volume.noise_amp,
         "octaves": volume.octaves,
         "time": volume.time,
         "time_scale": volume.time_scale,
@@ -434,7 +437,7 @@ def test_the_flame_bake_is_content_addressed(tmp_path: Path) -> None:
     changed = names(noise_cells=4)
     assert changed[0] == base[0] and changed[1] != base[1], "another period, another noise"
     # Neither the density nor the time change an asset.
-    assert names(density=3, time=5, noise_strength=0.4) == base
+    assert names(density=3, time=5, noise_amp=0.4) == base
 
 
 def test_bake_with_noise_lists_the_flames_noise_once(tmp_path: Path) -> None:

@@ -7,7 +7,7 @@ import re
 from pathlib import Path
 
 from support import REPO_ROOT, SCENES, png_size, run_cli
-from vkvol.gallery import GalleryEntry, default_scenes, gallery_markdown, index_page
+from vkvol.report.gallery import GalleryEntry, default_scenes, gallery_markdown, index_page
 
 GALLERY = REPO_ROOT / "docs" / "images" / "gallery"
 ROW = re.compile(

@@ -11,7 +11,7 @@ import OpenEXR
 import pytest
 from support import REPO_ROOT, SCENES
 from test_scene import ORIGIN, box_raw, only_problem, problems
-from vkvol.job import TECHNIQUE_SOURCES, build_job, shader_defines
+from vkvol.job.build import TECHNIQUE_SOURCES, build_job, shader_defines
 from vkvol.scene import TECHNIQUES, Geometry, load_scene, parse_scene
 
 TECHNIQUE_DIR = REPO_ROOT / "shaders" / "techniques"

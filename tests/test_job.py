@@ -9,15 +9,10 @@ from typing import Any
 import numpy as np
 import pytest
 from support import DATA, REPO_ROOT, SCENES
-from vkvol.job import (
-    USER_VOLUME_INCLUDE,
-    VOLUME_KIND_DEFINES,
-    build_job,
-    repo_root,
-    shader_defines,
-    write_job,
-)
+from vkvol.interface import interface
+from vkvol.job.build import USER_VOLUME_INCLUDE, build_job, shader_defines, write_job
 from vkvol.lut import bake_gradient
+from vkvol.paths import repo_root
 from vkvol.scene import VOLUME_KINDS, SceneError, UserVolume, load_scene, parse_scene
 
 IMAGE_KEYS = {
@@ -134,7 +129,7 @@ def test_write_job_leaves_nothing_on_failure(tmp_path: Path) -> None:
 
 
 def test_every_volume_kind_has_a_define() -> None:
-    assert set(VOLUME_KIND_DEFINES) == set(VOLUME_KINDS)
+    assert set(interface().volume_kinds) == set(VOLUME_KINDS)
 
 
 # ---------------------------------------------------------------------------------------------

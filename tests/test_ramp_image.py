@@ -9,7 +9,7 @@ import OpenEXR
 import pytest
 import tifffile
 from support import SCENES
-from vkvol.job import build_job
+from vkvol.job.build import build_job
 from vkvol.lut import bake_gradient, stops_from_image
 from vkvol.scene import SceneError, load_scene
 

@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import pytest
 from support import SCENES
-from vkvol.job import build_job
+from vkvol.job.build import build_job
 from vkvol.scene import SceneError, load_scene
-from vkvol.sweep import Param, cheapest_within, expand, pareto_front, parse_param
-from vkvol.sweep_run import merge_jobs, reference_scene
+from vkvol.sweep import (
+    Param,
+    cheapest_within,
+    expand,
+    merge_jobs,
+    pareto_front,
+    parse_param,
+    reference_scene,
+)
 
 FIREBALL = SCENES / "fireball.toml"
 

@@ -16,16 +16,9 @@ import numpy.typing as npt
 import OpenEXR
 import pytest
 from PIL import Image
-from vkvol.sweep import cheapest_within, pareto_front
-from vkvol.sweep_report import (
-    CONTACT_BORDER,
-    CONTACT_LABEL_HEIGHT,
-    CONTACT_PAD,
-    CONTACT_RECOMMENDED_RGB,
+from vkvol.report import (
     PointResult,
     SweepSummary,
-    contact_layout,
-    contact_origin,
     error_floor,
     format_value,
     recommendation_text,
@@ -37,6 +30,15 @@ from vkvol.sweep_report import (
     write_report,
     write_results_csv,
 )
+from vkvol.report.contact import (
+    CONTACT_BORDER,
+    CONTACT_LABEL_HEIGHT,
+    CONTACT_PAD,
+    CONTACT_RECOMMENDED_RGB,
+    contact_layout,
+    contact_origin,
+)
+from vkvol.sweep import cheapest_within, pareto_front
 
 W, H = 16, 12
 F32 = npt.NDArray[np.float32]

@@ -21,7 +21,7 @@ import flip_evaluator
 import numpy as np
 import pytest
 from support import RENDER_TIMEOUT_S, REPO_ROOT, SCENES, read_exr
-from vkvol.job import build_job, write_job
+from vkvol.job.build import build_job, write_job
 from vkvol.scene import TECHNIQUES, parse_scene
 
 EXAMPLES = sorted(SCENES.glob("*.toml"))

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from conftest import RenderScene
 from support import SCENES
-from vkvol.job import GRADIENTS_NAME, SKIP_GRID_NAME, build_job, shader_defines
+from vkvol.job.build import GRADIENTS_NAME, SKIP_GRID_NAME, build_job, shader_defines
 from vkvol.scene import SceneError, load_scene, parse_scene
 
 SMOKE = SCENES / "smoke-texture.toml"

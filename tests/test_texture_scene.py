@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import tifffile
 from support import REPO_ROOT, SCENES, run_cli
-from vkvol.job import TEXTURE_NAME, build_job, shader_defines
+from vkvol.job.build import TEXTURE_NAME, build_job, shader_defines
 from vkvol.lut import bake_gradient
 from vkvol.runner import RunnerNotFoundError
 from vkvol.scene import SceneError, TextureVolume, load_scene, parse_scene

@@ -1,4 +1,6 @@
-"""Writing outputs atomically, and RGBA EXR images in and out, for every module that writes."""
+"""The one way the pipeline writes a file: to a temporary name beside it, flushed to disk, then
+renamed over it, so that a reader (or a resumed run) never sees a half-written file. Also RGBA
+EXR images in and out, for every module that reads or writes one."""
 
 from __future__ import annotations
 
@@ -6,6 +8,7 @@ import contextlib
 import json
 import os
 import secrets
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -14,18 +17,33 @@ import numpy as np
 import numpy.typing as npt
 import OpenEXR
 
-__all__ = ["atomic_path", "read_rgba", "write_json", "write_rgba", "write_text"]
+__all__ = [
+    "atomic_path",
+    "copy_file",
+    "read_rgba",
+    "write_array",
+    "write_bytes",
+    "write_json",
+    "write_rgba",
+    "write_text",
+]
+
+
+def _sync(path: Path) -> None:
+    with open(path, "rb") as file:
+        os.fsync(file.fileno())
 
 
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """A temporary path beside `path` (same suffix, so that writers that go by the extension
-    pick the right format), renamed onto `path` when the block succeeds and removed when it
-    fails; folders are made. A reader never sees a half-written file."""
+    pick the right format) for the block to write; flushed to disk and renamed onto `path` when
+    the block succeeds, removed when it fails. Folders are made."""
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.stem}.{secrets.token_hex(6)}.tmp{path.suffix}")
     try:
         yield temporary
+        _sync(temporary)
         os.replace(temporary, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -33,18 +51,35 @@ def atomic_path(path: Path) -> Iterator[Path]:
         raise
 
 
-def write_text(path: Path, text: str) -> Path:
+def write_bytes(path: Path, data: bytes) -> Path:
     with atomic_path(path) as temporary:
-        temporary.write_text(text, encoding="utf-8")
+        temporary.write_bytes(data)
     return path
+
+
+def write_text(path: Path, text: str) -> Path:
+    return write_bytes(path, text.encode("utf-8"))
 
 
 def write_json(path: Path, value: Any) -> Path:
     return write_text(path, json.dumps(value, indent=2, allow_nan=False) + "\n")
 
 
+def write_array(path: Path, values: npt.ArrayLike, dtype: str = "<f4") -> Path:
+    """An array's C-order bytes as `dtype` (little-endian f32 by default): a raw volume file."""
+    with atomic_path(path) as temporary:
+        np.ascontiguousarray(values, dtype=dtype).tofile(temporary)
+    return path
+
+
+def copy_file(source: Path, path: Path) -> Path:
+    with atomic_path(path) as temporary:
+        shutil.copyfile(source, temporary)
+    return path
+
+
 def write_rgba(path: Path, rgba: npt.NDArray[Any]) -> Path:
-    """A (H, W, 4) image as a 32-bit float RGBA EXR, ZIP-compressed."""
+    """A (H, W, 4) image as a 32-bit float RGBA EXR, ZIP-compressed, top row first."""
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     pixels = np.ascontiguousarray(rgba, dtype=np.float32)
     with atomic_path(path) as temporary, OpenEXR.File(header, {"RGBA": pixels}) as exr:

@@ -29,12 +29,25 @@ struct alignas(16) mat4 {
 #define VKVOL_VOLUME_EXPLOSION 6  // a fireball with a displaced, expanding, cooling shell
 #define VKVOL_VOLUME_ANALYTIC 7   // closed-form references, shape by VKVOL_ANALYTIC_SHAPE
 
-// VKVOL_ANALYTIC_SHAPE, in box coordinates u in [-1, 1]^3 (extinction = density * s(u)):
-#define VKVOL_SHAPE_SPHERE 1     // s = 1 inside |u| <= 1 (the ellipsoid inscribed in the box)
-#define VKVOL_SHAPE_LINEAR 2     // s = (1 + u.x) / 2
-#define VKVOL_SHAPE_QUADRATIC 3  // s = u.x^2
-#define VKVOL_SHAPE_GAUSSIAN 4   // s = exp(-|u|^2 / (2 w^2)), w = volume.params[0]
-#define VKVOL_SHAPE_STEP 5       // s = 1 where u.x > 0
+// VKVOL_ANALYTIC_SHAPE, in box coordinates u in [-1, 1]^3 (extinction = density * s(u)); the
+// names are the scene's `volume.shape` values (pipeline/vkvol/interface.py maps them):
+#define VKVOL_SHAPE_SPHERE 1          // s = 1 inside |u| <= 1 (the ellipsoid inscribed in the box)
+#define VKVOL_SHAPE_LINEAR_RAMP 2     // s = (1 + u.x) / 2
+#define VKVOL_SHAPE_QUADRATIC_RAMP 3  // s = u.x^2
+#define VKVOL_SHAPE_GAUSSIAN 4        // s = exp(-|u|^2 / (2 w^2)), w = volume.width
+#define VKVOL_SHAPE_STEP_EDGE 5       // s = 1 where u.x > 0
+
+// Bounds of a job's inputs: the pipeline's job schema reads them from here, the runner's parser
+// checks them, and a test holds the two to each other.
+#define VKVOL_MAX_IMAGE_SIZE 16384   // pixels along each side of an image
+#define VKVOL_MAX_STEPS 1000000      // render.steps
+#define VKVOL_MAX_SHADOW_STEPS 4096  // lighting.shadow_steps
+#define VKVOL_MAX_OCTAVES 8          // volume.octaves
+#define VKVOL_MAX_USER_PARAMS 8      // volume.params of a user function
+#define VKVOL_MAX_RAW_DIM 4096       // voxels along each axis of a .raw texture
+#define VKVOL_MAX_LUT_ENTRIES 65536  // entries of a colour ramp
+#define VKVOL_MAX_PLANES 2           // surfaces.planes
+#define VKVOL_MAX_BOXES 1            // surfaces.boxes
 
 // render.mode
 VKVOL_CONST uint kModeAbsorption = 0u;

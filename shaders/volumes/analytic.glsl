@@ -1,5 +1,5 @@
-// Analytic media whose images have closed forms (issue #4's references, pipeline/vkvol/
-// reference.py): a homogeneous sphere, linear and quadratic ramps, a Gaussian blob and a step
+// Analytic media whose images have closed forms (the references of pipeline/vkvol/cpu/
+// closed_form.py): a homogeneous sphere, linear and quadratic ramps, a Gaussian blob and a step
 // edge, in box coordinates. Midpoint sampling integrates the linear ramp exactly, the quadratic
 // one with O(h^2) error, and the discontinuous sphere and step to within one step per crossing.
 #ifndef VKVOL_VOLUME_GLSL
@@ -13,14 +13,14 @@ VolumeSample vkvol_volume(vec3 position) {
   vec3 u = vkvol_box_coordinates(position);
 #if VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_SPHERE
   float s = dot(u, u) <= 1.0 ? 1.0 : 0.0;
-#elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_LINEAR
+#elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_LINEAR_RAMP
   float s = 0.5 * (1.0 + u.x);
-#elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_QUADRATIC
+#elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_QUADRATIC_RAMP
   float s = u.x * u.x;
 #elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_GAUSSIAN
   float w = frame.user_params[0].x;
   float s = exp(-dot(u, u) / (2.0 * w * w));
-#elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_STEP
+#elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_STEP_EDGE
   float s = u.x > 0.0 ? 1.0 : 0.0;
 #else
 #error "unknown VKVOL_ANALYTIC_SHAPE"

@@ -2,29 +2,26 @@
 
 The pipeline never parses OpenVDB or TIFF volumes itself: the runner, which loads them for
 rendering, also reports their dimensions and world bounds and converts them to raw f32 for baking
-(docs/job-format.md, "Volume files"), so both sides see the same voxels.
+and for the fp64 references (docs/job-format.md, "Volume files"), so every side sees the same
+voxels.
 """
 
 from __future__ import annotations
 
 import json
 import subprocess
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .runner import find_runner
+import numpy as np
+import numpy.typing as npt
 
-__all__ = [
-    "RAW_SUFFIXES",
-    "VOLUME_SUFFIXES",
-    "VolumeFileError",
-    "volume_info",
-    "world_bounds",
-]
+from ..scene import SceneError, TextureVolume
+from .locate import RunnerNotFoundError, find_runner
 
-VOLUME_SUFFIXES: tuple[str, ...] = (".vdb", ".tif", ".tiff", ".raw")
-RAW_SUFFIXES: tuple[str, ...] = (".raw",)
+__all__ = ["VolumeFileError", "read_voxels", "texture_bounds", "volume_info", "world_bounds"]
 
 # Reading a large VDB is slow on a small machine, but never this slow.
 VOLUME_INFO_TIMEOUT_S = 300
@@ -113,3 +110,58 @@ def _is_dims(value: Any) -> bool:
         and len(value) == 3
         and all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in value)
     )
+
+
+def texture_bounds(
+    volume: TextureVolume, origin: str | None = None, runner: Path | None = None
+) -> list[list[float]]:
+    """A texture volume's bounds: its own, else (an OpenVDB file) the file's world bounds, which
+    `vkvol-runner volume-info` reads. A file the runner cannot read is a SceneError naming
+    volume.file (and `origin`, the scene file, when given)."""
+    if volume.bounds is not None:
+        return [list(corner) for corner in volume.bounds]
+    prefix = f"{origin}: " if origin else ""
+    where = f"volume.file = {json.dumps(str(volume.file))}"
+    try:
+        bounds = world_bounds(volume_info(volume.file, runner=runner))
+    except VolumeFileError as error:
+        raise SceneError([f"{prefix}{where}: cannot read its world bounds: {error}"]) from None
+    except RunnerNotFoundError as error:
+        raise RunnerNotFoundError(
+            f"{prefix}{where}: its world bounds (volume.bounds is not set) need the runner: {error}"
+        ) from None
+    if bounds is None:  # pragma: no cover - the schema asks .raw and TIFF files for bounds
+        raise SceneError([f"{prefix}{where}: has no world bounds; set volume.bounds"])
+    return bounds
+
+
+_RAW_TYPES = {"u8": ("<u1", 255.0), "u16": ("<u2", 65535.0), "f32": ("<f4", None)}
+
+
+def read_voxels(volume: TextureVolume, runner: Path | None = None) -> npt.NDArray[np.float64]:
+    """A texture volume's voxels, (D, H, W) in fp64, as the runner uploads them: a .raw file
+    read here (x fastest, little-endian, u8 and u16 scaled to [0, 1]); a TIFF or OpenVDB file
+    converted to raw f32 by `vkvol-runner volume-info --f32`. Raises VolumeFileError saying why
+    a file cannot be read."""
+    if volume.file.suffix.lower() == ".raw":
+        assert volume.dims is not None and volume.type is not None  # the schema asks for them
+        dtype, scale = _RAW_TYPES[volume.type]
+        width, height, depth = volume.dims
+        expected = width * height * depth * np.dtype(dtype).itemsize
+        size = volume.file.stat().st_size
+        if size != expected:
+            raise VolumeFileError(
+                f"is {size} bytes, {width}x{height}x{depth} {volume.type} voxels need {expected}"
+            )
+        values = np.fromfile(volume.file, dtype=dtype).astype(np.float64)
+        return (values / scale if scale else values).reshape(depth, height, width)
+    with tempfile.TemporaryDirectory(prefix="vkvol-voxels-") as temporary:
+        converted = Path(temporary) / "voxels.f32"
+        info = volume_info(volume.file, f32_out=converted, runner=runner)
+        width, height, depth = (int(n) for n in info["dims"])
+        values = np.fromfile(converted, dtype="<f4").astype(np.float64)
+    if values.size != width * height * depth:
+        raise VolumeFileError(
+            f"the runner converted {values.size} voxels, expected {width}x{height}x{depth}"
+        )
+    return values.reshape(depth, height, width)

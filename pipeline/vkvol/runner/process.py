@@ -1,9 +1,9 @@
-"""Driving `vkvol-runner`: find it, run a job, follow its JSON-lines events, collect the result."""
+"""Running `vkvol-runner render`: follow its JSON-lines events with a progress bar, collect the
+result, and turn a failure into a RunnerError with the runner's own words."""
 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import threading
 from collections.abc import Callable, Sequence
@@ -22,21 +22,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from .paths import repo_root
+from .locate import RunnerNotFoundError, find_runner
 
-__all__ = [
-    "RenderResult",
-    "RunnerError",
-    "RunnerNotFoundError",
-    "find_runner",
-    "images_in",
-    "render_command",
-    "run_render",
-]
-
-
-class RunnerNotFoundError(Exception):
-    """No runner binary where it should be."""
+__all__ = ["RenderResult", "RunnerError", "images_in", "render_command", "run_render"]
 
 
 class RunnerError(Exception):
@@ -55,22 +43,6 @@ class RenderResult:
     manifest: dict[str, Any]
     events: list[dict[str, Any]] = field(default_factory=list)
     stderr: str = ""
-
-
-def find_runner(root: Path | None = None) -> Path:
-    """`$VKVOL_RUNNER`, else `<repo>/build/runner/vkvol-runner`."""
-    override = os.environ.get("VKVOL_RUNNER")
-    if override:
-        path = Path(override)
-        hint = "unset VKVOL_RUNNER to use the one `make` builds"
-    else:
-        path = (repo_root() if root is None else root) / "build" / "runner" / "vkvol-runner"
-        hint = "run `make` in the vkvol checkout to build it"
-    if not path.is_file():
-        raise RunnerNotFoundError(f"the runner {path} does not exist; {hint}")
-    if not os.access(path, os.X_OK):
-        raise RunnerNotFoundError(f"the runner {path} is not executable; {hint}")
-    return path
 
 
 def render_command(
@@ -93,27 +65,6 @@ def render_command(
     if warm_up:
         command.append("--warm-up")
     return command
-
-
-def chosen_device(selector: str | None, runner: Path | None = None) -> dict[str, Any]:
-    """The device `vkvol-runner render --device SELECTOR` renders on (None: the default), as
-    `vkvol-runner devices --json --select` describes it: so that selectors naming one device
-    ("lavapipe", "llvmpipe", "0", none) are known to be one. Raises RunnerError when the
-    selector names no device."""
-    command = [str(runner or find_runner()), "devices", "--json", "--select", selector or ""]
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        message = done.stderr.strip() or f"{command[0]} devices exited {done.returncode}"
-        # The message is the whole report: no stderr to print beside it.
-        raise RunnerError(message.removeprefix("vkvol-runner: error: "), done.returncode, "")
-    try:
-        (device,) = json.loads(done.stdout)
-    except ValueError as error:
-        message = f"{command[0]} devices: unreadable output ({error})"
-        raise RunnerError(message, 1, done.stderr) from error
-    if not isinstance(device, dict):
-        raise RunnerError(f"{command[0]} devices: unreadable output", 1, done.stderr)
-    return device
 
 
 def _drain(stream: IO[str], into: list[str]) -> None:

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from .paths import repo_root
+from ..paths import repo_root
 
 __all__ = ["INDEX_NAME", "GalleryEntry", "default_scenes", "gallery_markdown", "index_page"]
 

@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
-import contextlib
-import json
-import os
 import re
-import tempfile
 from pathlib import Path
 from typing import Any
 
-from .bake import NOISE_SIZE, bake_scene, flame_assets
-from .lut import bake_gradient
-from .paths import repo_root
-from .runner import RunnerNotFoundError
-from .scene import (
-    ANALYTIC_SHAPES,
+from ..bake import NOISE_SIZE, bake_scene, flame_assets
+from ..files import write_json
+from ..interface import interface
+from ..lut import bake_gradient
+from ..paths import repo_root
+from ..runner.volume_files import texture_bounds
+from ..scene import (
     AnalyticVolume,
     Explosion,
     Fireball,
@@ -26,7 +23,6 @@ from .scene import (
     TextureVolume,
     UserVolume,
 )
-from .volume_files import VolumeFileError, volume_info, world_bounds
 
 __all__ = [
     "ASSETS_DIR",
@@ -37,26 +33,14 @@ __all__ = [
     "TEXTURE_NAME",
     "TEXTURE_RAMP_LUT",
     "USER_VOLUME_INCLUDE",
-    "VOLUME_KIND_DEFINES",
     "build_job",
-    "repo_root",
     "shader_defines",
-    "texture_bounds",
     "write_job",
 ]
 
 JOB_VERSION = 1
 
-# The value of VKVOL_VOLUME_KIND that selects the volume function in march.comp.glsl.
-VOLUME_KIND_DEFINES: dict[str, str] = {
-    "homogeneous-box": "1",
-    "fireball": "2",
-    "user": "3",
-    "texture": "4",
-    "flame": "5",
-    "explosion": "6",
-    "analytic": "7",
-}
+_INTERFACE = interface()
 
 # The shader files of each technique, in shaders/techniques (docs/job-format.md, `technique`).
 TECHNIQUE_SOURCES: dict[str, tuple[str, ...]] = {
@@ -81,29 +65,6 @@ TEXTURE_RAMP_LUT = "ramp"
 USER_VOLUME_INCLUDE = "vkvol_user_volume.glsl"
 
 _IMAGE_NAME = re.compile(r"[A-Za-z0-9._-]+")
-
-
-def texture_bounds(
-    volume: TextureVolume, origin: str | None = None, runner: Path | None = None
-) -> list[list[float]]:
-    """A texture volume's bounds: its own, else (an OpenVDB file) the file's world bounds, which
-    `vkvol-runner volume-info` reads. A file the runner cannot read is a SceneError naming
-    volume.file (and `origin`, the scene file, when given)."""
-    if volume.bounds is not None:
-        return [list(corner) for corner in volume.bounds]
-    prefix = f"{origin}: " if origin else ""
-    where = f"volume.file = {json.dumps(str(volume.file))}"
-    try:
-        bounds = world_bounds(volume_info(volume.file, runner=runner))
-    except VolumeFileError as error:
-        raise SceneError([f"{prefix}{where}: cannot read its world bounds: {error}"]) from None
-    except RunnerNotFoundError as error:
-        raise RunnerNotFoundError(
-            f"{prefix}{where}: its world bounds (volume.bounds is not set) need the runner: {error}"
-        ) from None
-    if bounds is None:  # pragma: no cover - the schema asks .raw and TIFF files for bounds
-        raise SceneError([f"{prefix}{where}: has no world bounds; set volume.bounds"])
-    return bounds
 
 
 def _volume(scene: Scene, bounds: list[list[float]]) -> dict[str, Any]:
@@ -142,7 +103,7 @@ def _volume(scene: Scene, bounds: list[list[float]]) -> dict[str, Any]:
             profile=PROFILE_PICTURE,
             noise_texture=NOISE_TEXTURE_NAME,
             noise_freq=volume.noise_freq,
-            noise_amp=volume.noise_strength,
+            noise_amp=volume.noise_amp,
             octaves=volume.octaves,
             time=volume.time,
             time_scale=list(volume.time_scale),
@@ -155,7 +116,16 @@ def _volume(scene: Scene, bounds: list[list[float]]) -> dict[str, Any]:
             octaves=volume.octaves,
             time=volume.time,
             time_scale=list(volume.time_scale),
-            params=volume.params,
+            params=[
+                volume.start_radius,
+                volume.final_radius,
+                volume.expansion_time,
+                volume.thickness,
+                volume.cooling_time,
+                volume.fade_time,
+                volume.time,
+                0.0,
+            ],
         )
     else:  # pragma: no cover - the schema's union has exactly these kinds
         raise AssertionError(f"unhandled volume kind {volume.kind!r}")
@@ -166,7 +136,7 @@ def shader_defines(scene: Scene) -> dict[str, str]:
     """The preprocessor defines of the scene's module (docs/job-format.md, "Features"): a feature
     that is off has no define at all, so that a scene compiles only the features it uses."""
     render, lighting = scene.render, scene.lighting
-    defines = {"VKVOL_VOLUME_KIND": VOLUME_KIND_DEFINES[scene.volume.kind]}
+    defines = {"VKVOL_VOLUME_KIND": str(_INTERFACE.volume_kinds[scene.volume.kind])}
     if isinstance(scene.volume, TextureVolume):
         if scene.volume.ramp is not None:
             defines["VKVOL_TEXTURE_RAMP"] = "1"
@@ -175,7 +145,7 @@ def shader_defines(scene: Scene) -> dict[str, str]:
         if scene.volume.gradients:
             defines["VKVOL_FEATURE_GRADIENTS"] = "1"
     if isinstance(scene.volume, AnalyticVolume):
-        defines["VKVOL_ANALYTIC_SHAPE"] = ANALYTIC_SHAPES[scene.volume.shape]
+        defines["VKVOL_ANALYTIC_SHAPE"] = str(_INTERFACE.analytic_shapes[scene.volume.shape])
     if render.step_mode == "length":
         defines["VKVOL_STEP_BY_LENGTH"] = "1"
     if render.jitter:
@@ -370,19 +340,5 @@ def build_job(
 
 
 def write_job(job: dict[str, Any], out_dir: Path) -> Path:
-    """Write `out_dir/job.json` atomically (temporary file in the same folder, then rename)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / "job.json"
-    text = json.dumps(job, indent=2, allow_nan=False) + "\n"
-    fd, temporary = tempfile.mkstemp(dir=out_dir, prefix=".job-", suffix=".json.tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as file:
-            file.write(text)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(temporary)
-        raise
-    return path
+    """Write `out_dir/job.json` atomically."""
+    return write_json(out_dir / "job.json", job)

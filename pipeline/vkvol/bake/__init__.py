@@ -1,0 +1,55 @@
+"""`vkvol bake`: a scene's assets, precomputed on the host and stored content-addressed.
+
+The talk's "Future Work" for static volumes: precalculate gradients (lighting) and store them in
+RGB; a coarse maximum-density grid lets a marcher skip empty space; a tileable noise texture is
+the talk's "noise stored in a 3D texture"; a flame without a profile image gets a procedural
+teardrop profile (the talk's flame "cross-section" texture). Each asset is a little-endian raw
+file, x fastest (the profile: an RGBA float EXR), its name `<kind>-<16 hex of the sha256 of its
+inputs and parameters>.<raw|exr>`, written atomically (temporary file, then rename); a file that
+already exists is the asset and is not recomputed. `DIR/bake.json` lists the assets: kind, file,
+dims, dtype, channels and what each was made from. `vkvol render` bakes a flame's assets the same
+way into `DIR/assets/`, so that a second render reuses them.
+
+Array conventions: a volume of dims [x, y, z] is a numpy array of shape (z, y, x), so that its
+C-order bytes are x fastest.
+"""
+
+from .grids import MAX_GRID_APRON, MAX_GRID_BLOCK, gradients, max_grid, max_grid_dims
+from .noise import NOISE_CELLS, NOISE_SIZE, check_noise_parameters, noise_coordinates, noise_texture
+from .profile import PROFILE_HEIGHT, PROFILE_WIDTH, flame_profile
+from .scene import FlameAssets, bake_scene, flame_assets
+from .store import (
+    BAKE_VERSION,
+    MANIFEST_NAME,
+    Asset,
+    BakeError,
+    BakeResult,
+    asset_digest,
+    asset_file_name,
+)
+
+__all__ = [
+    "BAKE_VERSION",
+    "MANIFEST_NAME",
+    "MAX_GRID_APRON",
+    "MAX_GRID_BLOCK",
+    "NOISE_CELLS",
+    "NOISE_SIZE",
+    "PROFILE_HEIGHT",
+    "PROFILE_WIDTH",
+    "Asset",
+    "BakeError",
+    "BakeResult",
+    "FlameAssets",
+    "asset_digest",
+    "asset_file_name",
+    "bake_scene",
+    "check_noise_parameters",
+    "flame_assets",
+    "flame_profile",
+    "gradients",
+    "max_grid",
+    "max_grid_dims",
+    "noise_coordinates",
+    "noise_texture",
+]

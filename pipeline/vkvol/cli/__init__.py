@@ -1,0 +1,43 @@
+"""The `vkvol` command line.
+
+vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...] [--validation] [--device SEL]
+vkvol bake SCENE.toml --out DIR [--set KEY=VALUE ...] [--noise [--noise-cells N]]
+vkvol gallery --out DIR [SCENE.toml ...] [--validation] [--device SEL]
+vkvol sweep SCENE.toml --out DIR [--param KEY=V1,V2,... | KEY=START:STOP:COUNT ...] [--zip]
+            [--repeat N] [--budget METRIC=VALUE] [--set KEY=VALUE ...]
+vkvol reference SCENE.toml --out DIR
+vkvol stability --out DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+from .. import __version__
+from . import bake, gallery, reference, render, stability, sweep
+from .common import EXIT_ENVIRONMENT, EXIT_SCENE, exit_on_sigterm
+
+__all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="vkvol", description="Render and test Vulkan GLSL volume shaders."
+    )
+    parser.add_argument("--version", action="version", version=f"vkvol {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in (render, bake, gallery, reference, sweep, stability):
+        command.add_parser(commands)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_request:  # --help, --version, usage errors
+        code = exit_request.code
+        return code if isinstance(code, int) else (0 if code is None else 2)
+    with exit_on_sigterm():
+        return int(args.run(args))

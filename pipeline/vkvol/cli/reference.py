@@ -1,0 +1,40 @@
+"""`vkvol reference SCENE.toml --out DIR`: a scene's exact (closed-form or converged fp64) image."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from ..cpu.closed_form import NoClosedFormError
+from ..cpu.reference import write_reference
+from ..scene import SceneError, load_scene
+from .common import EXIT_SCENE, add_out, add_overrides, error
+
+
+def add_parser(commands: Any) -> None:
+    reference = commands.add_parser(
+        "reference",
+        help="write the exact (closed-form, fp64) image of an analytic scene",
+        description="Write DIR/NAME.exr, the exact image of a homogeneous-box or analytic scene "
+        "in fp64 from the scene conventions, as the runner would write it (render.mode).",
+    )
+    reference.add_argument("scene", type=Path, metavar="SCENE.toml")
+    add_out(reference)
+    add_overrides(reference)
+    reference.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        scene = load_scene(args.scene, args.overrides)
+        path = args.out / f"{args.scene.stem}.exr"
+        how = write_reference(scene, path)
+    except SceneError as problem:
+        error(str(problem))
+        return EXIT_SCENE
+    except NoClosedFormError as problem:
+        error(f"{args.scene}: {problem}")
+        return EXIT_SCENE
+    print(f"vkvol: reference {path} ({how})")
+    return 0

@@ -1,0 +1,49 @@
+"""`vkvol stability --out DIR`: the shaders' hard-case suites on the device, as markdown."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..files import write_text
+from ..runner import RunnerError, RunnerNotFoundError, chosen_device, find_runner
+from ..stability import ProbeError, report_markdown, run_suites
+from .common import EXIT_ENVIRONMENT, add_out, error
+
+
+def add_parser(commands: Any) -> None:
+    stability = commands.add_parser(
+        "stability",
+        help="run the hard-case suites of the shaders on the device and report them",
+        description="Run the slab-test, integrator and noise suites on the Vulkan device through "
+        "the runner's probe mode, each case against an fp64 reference and its bound, and write "
+        "DIR/stability.md. Exits 1 when a case fails.",
+    )
+    add_out(stability)
+    stability.add_argument(
+        "--random-rays",
+        type=int,
+        default=1_000_000,
+        metavar="N",
+        help="random rays aimed at box edges and corners (default 1,000,000)",
+    )
+    stability.add_argument("--no-validation", action="store_true", help="skip validation layers")
+    stability.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        runner = find_runner()
+        # The probes run on the runner's default device.
+        device = str(chosen_device(None, runner).get("name", "unknown device"))
+        rows = run_suites(runner, args.random_rays, validation=not args.no_validation)
+    except (RunnerNotFoundError, RunnerError, ProbeError) as problem:
+        error(str(problem))
+        return EXIT_ENVIRONMENT
+    report = args.out / "stability.md"
+    write_text(report, report_markdown(rows, device))
+    failed = [r for r in rows if not r.passed]
+    for r in failed:
+        error(f"{r.suite}: {r.case}: {r.measured} (bound {r.bound})")
+    print(f"vkvol: {len(rows) - len(failed)} of {len(rows)} stability cases pass; {report}")
+    return 1 if failed else 0

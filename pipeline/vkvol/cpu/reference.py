@@ -1,0 +1,97 @@
+"""The reference image of a scene in fp64: its closed form where it has one (the homogeneous
+box and the analytic media), else the converged integration of its ported volume function (the
+procedural volumes and unlit texture volumes)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from ..files import write_rgba
+from ..scene import Scene
+from .assets import volume_assets
+from .closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
+from .integrator import Converged, View, converge, march
+from .volumes import VolumeAssets, bounds_of, volume_samples
+
+__all__ = [
+    "CLOSED_FORM_KINDS",
+    "INTEGRATED_KINDS",
+    "PROCEDURAL_KINDS",
+    "integrated_reference",
+    "march_scene",
+    "write_reference",
+]
+
+# The procedural volumes, whose shader functions are ported to fp64, and every kind the fp64
+# integrator renders: those and the (unlit) texture volumes, read from their files.
+PROCEDURAL_KINDS = ("fireball", "explosion", "flame")
+INTEGRATED_KINDS = (*PROCEDURAL_KINDS, "texture")
+
+
+def integrated_reference(
+    scene: Scene,
+    tolerance: float = 1e-3,
+    start: int = 64,
+    max_steps: int = 4096,
+    assets_dir: Path | None = None,
+    runner: Path | None = None,
+) -> Converged:
+    """A procedural or texture volume's image in fp64, converged to `tolerance` by step
+    doubling. The flame reads its baked profile and noise, made in `assets_dir` as a render
+    makes them; a texture volume reads its voxels (TIFF and OpenVDB files through `runner`).
+
+    Emission and absorption only: a scene with [lighting] or [geometry] is a NoClosedFormError
+    (the integrator has no scattering and no opaque surfaces). Empty-space skipping does not
+    change the image, so it does not matter here."""
+    kind = scene.volume.kind
+    if kind not in INTEGRATED_KINDS:
+        raise NoClosedFormError(
+            f"volume.kind = {kind!r}: the fp64 integrator ports " + ", ".join(INTEGRATED_KINDS)
+        )
+    if scene.lighting is not None:
+        raise NoClosedFormError(
+            f"volume.kind = {kind!r} with [lighting]: the fp64 integrator renders emission and "
+            "absorption only (no scattered light); remove the [lighting] table"
+        )
+    if scene.geometry is not None:
+        raise NoClosedFormError(
+            f"volume.kind = {kind!r} with [geometry]: the fp64 integrator has no opaque "
+            "surfaces, depth or background images; remove the [geometry] table"
+        )
+    assets = volume_assets(scene, assets_dir, runner)
+    return converge(lambda steps: march_scene(scene, steps, assets), tolerance, start, max_steps)
+
+
+def march_scene(scene: Scene, steps: int, assets: VolumeAssets) -> npt.NDArray[np.float64]:
+    """The scene's image marched in fp64 at `steps` samples per ray (its volume's assets read)."""
+    box_min, box_max = bounds_of(scene.volume, assets)
+    view = View(
+        camera=scene.camera,
+        width=scene.image.width,
+        height=scene.image.height,
+        box_min=box_min,
+        box_max=box_max,
+        absorption=scene.render.mode == "absorption",
+        background=tuple(scene.render.background[:3]),
+    )
+    return march(view, lambda p: volume_samples(scene.volume, p, assets), steps)
+
+
+def write_reference(scene: Scene, path: Path, tolerance: float = 1e-3) -> str:
+    """Write the reference EXR: closed form where there is one, else the converged fp64
+    integration. Returns how it was made."""
+    if scene.volume.kind in INTEGRATED_KINDS:
+        converged = integrated_reference(scene, tolerance, assets_dir=path.parent / "assets")
+        image = converged.image.astype(np.float32)
+        how = (
+            f"fp64 integration, {converged.steps} steps, last doubling changed "
+            f"{converged.change:.2e} (tolerance {tolerance:g})"
+        )
+    else:
+        image = closed_form_image(scene)
+        how = "closed form"
+    write_rgba(path, image)
+    return how

@@ -1,0 +1,229 @@
+"""References of a sweep's points: the closed form, the fp64 integration or a converged render,
+one per distinct reference scene, cached in `DIR/references/` by what they depend on."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from ..cpu.closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
+from ..cpu.reference import INTEGRATED_KINDS, integrated_reference
+from ..files import read_rgba, write_json, write_rgba
+from ..job.build import ASSETS_DIR, build_job, write_job
+from ..paths import repo_root
+from ..runner import run_render
+from ..scene import Scene, SceneError, parse_scene
+from .config import SweepConfig
+from .keys import Digests, canonical, file_digests, portable, sha256
+from .merge import merge_jobs
+from .plan import Planned
+
+__all__ = ["Reference", "make_references", "reference_method", "reference_scene"]
+
+
+_QUALITY_KEYS = (
+    "technique",
+    "steps",
+    "step_mode",
+    "step_length",
+    "jitter",
+    "seed",
+    "early_exit",
+    "compositing",
+    "opacity_correction",
+    "fp16",
+    "reference_step",
+)
+
+
+def reference_scene(
+    scene: Scene, steps: int, origin: str, shadow_steps: int | None = None
+) -> Scene:
+    """The scene as its reference renders it: the compute marcher at `steps` equal steps, with
+    none of the approximations a point may sweep (jitter, early exit, length steps, the classic
+    loop, empty-space skipping) and, given `shadow_steps`, shadow rays of that many steps.
+    Everything the image depends on otherwise stays."""
+    raw = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
+    render = raw.setdefault("render", {})
+    for key in _QUALITY_KEYS:
+        render.pop(key, None)
+    render["steps"] = steps
+    raw["volume"].pop("empty_space_skipping", None)
+    if shadow_steps is not None and "lighting" in raw:
+        raw["lighting"]["shadow_steps"] = shadow_steps
+    return parse_scene(raw, origin)
+
+
+def reference_method(scene: Scene, declared: str) -> str:
+    plain = scene.lighting is None and scene.geometry is None
+    if declared != "auto":
+        if declared == "closed-form" and scene.volume.kind not in CLOSED_FORM_KINDS:
+            raise SceneError(
+                [
+                    f'sweep.reference = "closed-form": volume.kind = {scene.volume.kind!r} has '
+                    f"none (closed forms exist for {' and '.join(CLOSED_FORM_KINDS)})"
+                ]
+            )
+        if declared != "converged" and not plain:
+            raise SceneError(
+                [
+                    f'sweep.reference = "{declared}": it models neither [lighting] nor [geometry]; '
+                    'use "converged"'
+                ]
+            )
+        if declared == "fp64" and scene.volume.kind not in INTEGRATED_KINDS:
+            raise SceneError(
+                [
+                    f'sweep.reference = "fp64": volume.kind = {scene.volume.kind!r} is not '
+                    f"ported to the fp64 integrator ({', '.join(INTEGRATED_KINDS)} are)"
+                ]
+            )
+        return declared
+    if not plain:
+        return "converged"
+    if scene.volume.kind in CLOSED_FORM_KINDS:
+        return "closed-form"
+    if scene.volume.kind in INTEGRATED_KINDS:
+        return "fp64"
+    return "converged"
+
+
+@dataclass
+class Reference:
+    key: str
+    image: npt.NDArray[np.float32]
+    how: str
+    exr: str  # relative to the output folder
+
+
+def make_references(
+    planned: Sequence[Planned],
+    config: SweepConfig,
+    runner: Path,
+    digests: Digests,
+    device: str,
+    say: Callable[[str], None],
+) -> dict[str, Reference]:
+    """The reference of each point (by point key), made once per distinct reference scene and
+    cached in DIR/references."""
+    origin = str(config.scene_path)
+    folder = config.references
+    wanted: dict[str, tuple[str, Scene]] = {}  # reference key -> (method, scene)
+    of_point: dict[str, str] = {}
+    # Shadow rays converge too: when any point has them, every reference has many.
+    shadowed = any(
+        p.point.scene.lighting is not None and p.point.scene.lighting.shadow_steps > 0
+        for p in planned
+    )
+    shadow_steps = config.reference_shadow_steps if shadowed else None
+    code = digests.tree(Path(__file__).parent, ".py")  # integrators, closed forms, metrics
+    for item in planned:
+        method = reference_method(item.point.scene, config.reference)
+        steps = config.reference_steps
+        scene = reference_scene(item.point.scene, steps, origin, shadow_steps)
+        dump = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
+        if method != "converged":
+            del dump["render"]["steps"]  # the closed form and the integrator pick their own
+        content = {
+            "method": method,
+            "scene": portable(dump, config.out),
+            # The point's files, less its baked assets (a skip grid is the point's, not the
+            # reference's; the flame's profile and noise follow from the scene).
+            "files": file_digests(item.job, digests, derived=config.out / ASSETS_DIR),
+            "tolerance": config.reference_tolerance,
+            "code": code,
+        }
+        if method == "converged":
+            content["shaders"] = digests.tree(repo_root() / "shaders")
+            content["runner"] = digests.file(runner)
+            content["device"] = device
+        key = sha256(canonical(content))[:16]
+        wanted[key] = (method, scene)
+        of_point[item.key] = key
+
+    made: dict[str, Reference] = {}
+    to_render: dict[str, Scene] = {}
+    for key, (method, scene) in wanted.items():
+        exr, meta = folder / f"{key}.exr", folder / f"{key}.json"
+        if exr.is_file() and meta.is_file():
+            with contextlib.suppress(OSError, ValueError, KeyError):
+                how = json.loads(meta.read_text(encoding="utf-8"))["how"]
+                made[key] = Reference(key, read_rgba(exr), how, os.path.relpath(exr, config.out))
+                continue
+        if method == "converged":
+            to_render[key] = scene
+            continue
+        say(f"vkvol: reference {key} ({method}) ...")
+        if method == "closed-form":
+            image = closed_form_image(scene)
+            how = "closed form, fp64"
+        else:
+            try:
+                converged = integrated_reference(
+                    scene, config.reference_tolerance, assets_dir=config.out / ASSETS_DIR
+                )
+            except NoClosedFormError as error:
+                raise SceneError([f'{origin}: sweep.reference = "fp64": {error}']) from None
+            image = converged.image.astype(np.float32)
+            state = "within" if converged.change <= config.reference_tolerance else "NOT within"
+            how = (
+                f"fp64 CPU integration, {converged.steps} steps; the last doubling changed "
+                f"{converged.change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
+            )
+        write_rgba(exr, image)
+        write_json(meta, {"how": how, "method": method})
+        made[key] = Reference(key, image, how, os.path.relpath(exr, config.out))
+    if to_render:
+        made.update(converged_references(to_render, config, runner, say))
+    return {point: made[key] for point, key in of_point.items()}
+
+
+def converged_references(
+    scenes: dict[str, Scene], config: SweepConfig, runner: Path, say: Callable[[str], None]
+) -> dict[str, Reference]:
+    """Converged renders: each reference scene at N and 2N steps in one runner process; the
+    2N image is the reference, and how much it changed says how converged it is."""
+    folder = config.references
+    origin = str(config.scene_path)
+    jobs = []
+    steps = config.reference_steps
+    for key, scene in scenes.items():
+        shadows = scene.lighting.shadow_steps if scene.lighting is not None else None
+        for label, count in (("a", steps), ("b", 2 * steps)):
+            twin = reference_scene(scene, count, origin, shadows)
+            jobs.append(
+                build_job(
+                    twin,
+                    f"{key}-{label}",
+                    origin=origin,
+                    runner=runner,
+                    assets_dir=config.out / ASSETS_DIR,
+                )
+            )
+    say(f"vkvol: rendering {len(scenes)} converged reference(s) at {steps} and {2 * steps} steps")
+    with tempfile.TemporaryDirectory(dir=config.out, prefix=".references-") as work:
+        job_path = write_job(merge_jobs(jobs), Path(work))
+        run_render(job_path, Path(work), validation=config.validation, device=config.device)
+        made = {}
+        for key in scenes:
+            coarse = read_rgba(Path(work) / f"{key}-a.exr")
+            fine = read_rgba(Path(work) / f"{key}-b.exr")
+            change = float(np.max(np.abs(fine - coarse)))
+            state = "within" if change <= config.reference_tolerance else "NOT within"
+            how = (
+                f"converged compute render, {2 * steps} steps; {steps} steps differ by "
+                f"{change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
+            )
+            exr = folder / f"{key}.exr"
+            write_rgba(exr, fine)
+            write_json(folder / f"{key}.json", {"how": how, "method": "converged"})
+            made[key] = Reference(key, fine, how, os.path.relpath(exr, config.out))
+    return made

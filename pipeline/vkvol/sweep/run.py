@@ -1,0 +1,281 @@
+"""`vkvol sweep`: render every point not rendered yet in one runner process, score every point
+against its reference after the renders, and write the report and the manifest.
+
+The output folder holds:
+- `points/NAME.exr`, `.png` and `.json`: one image per point and its record (timings, errors),
+  written as each image arrives, so an interrupted sweep keeps what it rendered;
+- `references/KEY.exr` and `.json`: the reference images, cached by what they depend on;
+- `assets/`: baked assets shared by the points;
+- `manifest.json`, `results.csv`, `report.md`, `report.html`, `pareto.png`, `contact.png` and
+  for sweeps over `volume.time` a flipbook atlas (`vkvol.report`).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..files import read_rgba, write_json
+from ..job.build import write_job
+from ..metrics import compare
+from ..report import PointResult, SweepSummary, recommendation_text, write_report
+from ..runner import chosen_device, find_runner, run_render
+from .config import POINTS_DIR, SweepConfig
+from .expand import SweepPoint, expand
+from .keys import Digests
+from .manifest import sweep_manifest
+from .merge import merge_jobs
+from .pareto import cheapest_within, pareto_front
+from .plan import Planned, plan
+from .records import RECORD_FIELDS, load_records, record_from_event, remove_leftovers
+from .references import Reference, make_references, reference_method
+
+__all__ = ["LOCK_NAME", "SweepBusy", "SweepInterrupted", "SweepOutcome", "run_sweep"]
+
+LOCK_NAME = ".lock"
+
+
+class SweepInterrupted(Exception):
+    """Ctrl-C (or SIGTERM) stopped the sweep; what was rendered is kept."""
+
+    def __init__(self, message: str, exit_code: int = 130) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code  # 130 for SIGINT, 128 + N for a signal SystemExit reports
+
+
+class SweepBusy(OSError):
+    """Another sweep is writing into the same output folder."""
+
+
+@dataclass
+class SweepOutcome:
+    summary: SweepSummary | None  # None when interrupted
+    manifest_path: Path
+    files: dict[str, Any]
+    rendered: int  # points rendered by this run
+    reused: int  # points an earlier run had rendered
+    recommendation: str = ""
+
+
+def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepOutcome:
+    """Expand, render what is not rendered yet, score, and report. Raises SceneError (bad
+    sweep), RunnerError (the runner failed, or --device names no device; the points it rendered
+    are kept), SweepInterrupted (Ctrl-C; likewise) and SweepBusy (another sweep holds the output
+    folder). A bad sweep or device is refused before the output folder is made."""
+    skipped: list[str] = []
+    points = expand(config.scene_path, config.params, config.zip, config.overrides, skipped)
+    for point in points:  # a reference the scene cannot have is named before anything renders
+        reference_method(point.scene, config.reference)
+    runner = find_runner()
+    # Keys name the device itself, not the selector: "lavapipe", "llvmpipe", "0" and the
+    # default are one device (its index is left out: it moves when a device is added).
+    chosen = chosen_device(config.device, runner)
+    device = " | ".join(str(chosen.get(k, "")) for k in ("name", "type", "driver_info"))
+    for line in skipped:
+        say(f"vkvol: skipped {line}")
+    config.out.mkdir(parents=True, exist_ok=True)
+    # One sweep at a time per folder: the lock goes with the process, however it ends.
+    with open(config.out / LOCK_NAME, "a+b") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise SweepBusy(
+                f"another vkvol sweep is writing into {config.out} (it holds "
+                f"{config.out / LOCK_NAME}); wait for it, or sweep into another folder"
+            ) from None
+        sweep = _Sweep(config, say, points, skipped, runner, device)
+        return sweep.run()
+
+
+@dataclass
+class _Sweep:
+    """One run of a sweep into its (locked) output folder."""
+
+    config: SweepConfig
+    say: Callable[[str], None]
+    points: list[SweepPoint]
+    skipped: list[str]
+    runner: Path
+    device: str
+    digests: Digests = field(default_factory=Digests)
+    planned: list[Planned] = field(default_factory=list)
+    records: dict[str, dict[str, Any]] = field(default_factory=dict)
+    built: list[dict[str, Any]] = field(default_factory=list)  # this run's runner pipelines
+    rendered: int = 0
+
+    @property
+    def points_dir(self) -> Path:
+        return self.config.out / POINTS_DIR
+
+    @property
+    def manifest_path(self) -> Path:
+        return self.config.out / "manifest.json"
+
+    def run(self) -> SweepOutcome:
+        self.points_dir.mkdir(parents=True, exist_ok=True)
+        remove_leftovers(self.config.out)
+        self.planned = plan(self.points, self.config, self.runner, self.digests, self.device)
+        self.records = load_records(self.points_dir)
+        todo = [p for p in self.planned if p.key not in self.records]
+        reused = len(self.planned) - len(todo)
+        swept = ", ".join(p.key for p in self.config.params)
+        self.say(
+            f"vkvol: sweep of {len(self.planned)} point(s) over {swept}; {reused} already "
+            f"rendered, {len(todo)} to render"
+        )
+        try:
+            if todo:
+                self._render(todo)
+            # Scoring comes after the renders: on lavapipe it would compete with them for the CPU.
+            references = make_references(
+                self.planned, self.config, self.runner, self.digests, self.device, self.say
+            )
+            rendered_now = {p.key for p in todo}
+            results = [
+                self._score(item, references[item.key], rendered_now) for item in self.planned
+            ]
+            summary = self._summary(results, references)
+            files = write_report(self.config.out, summary)
+            recommendation = recommendation_text(summary)
+            self._write_manifest(True, self._summary_fields(summary, results, references, files))
+        except (KeyboardInterrupt, SystemExit) as stop:
+            self._write_manifest(False)
+            code = stop.code if isinstance(stop, SystemExit) and isinstance(stop.code, int) else 130
+            raise SweepInterrupted(
+                f"interrupted: {len(self.records)} of {len(self.planned)} points are rendered (in "
+                f"{self.points_dir}); run the same command again to render the rest",
+                code,
+            ) from stop
+        except BaseException:
+            # The runner failed, or scoring or the report did: the manifest says what there is.
+            self._write_manifest(False)
+            raise
+        return SweepOutcome(
+            summary, self.manifest_path, files, self.rendered, reused, recommendation
+        )
+
+    def _render(self, todo: list[Planned]) -> None:
+        """Every point not rendered yet, in one runner process; each record is written as soon as
+        the runner reports its image."""
+        by_name = {p.name: p for p in todo}
+        device: dict[str, str] = {}
+
+        def record(event: dict[str, Any]) -> None:
+            if event.get("event") == "start":
+                device.update(
+                    name=str(event.get("device", "")), driver=str(event.get("driver", ""))
+                )
+            elif event.get("event") == "image" and event.get("name") in by_name:
+                item = by_name[event["name"]]
+                entry = record_from_event(event, item, device)
+                write_json(self.points_dir / f"{item.name}.json", entry)
+                self.records[item.key] = entry
+                self.rendered += 1
+
+        job_path = write_job(merge_jobs([p.job for p in todo]), self.config.out)
+        result = run_render(
+            job_path,
+            self.points_dir,
+            validation=self.config.validation,
+            device=self.config.device,
+            repeat=self.config.repeat,
+            warm_up=self.config.warm_up,
+            on_event=record,
+        )
+        self.built = list(result.manifest.get("pipelines", []))
+
+    def _score(self, item: Planned, reference: Reference, rendered_now: set[str]) -> PointResult:
+        """The point's errors against its reference (kept in its record, computed again only when
+        the reference changed)."""
+        entry = self.records[item.key]
+        errors = entry.get("errors")
+        if not isinstance(errors, dict) or errors.get("reference") != reference.key:
+            measured = compare(reference.image, read_rgba(self.config.out / entry["exr"]), "hdr")
+            # JSON has no infinity: an image equal to its reference has PSNR null.
+            errors = {
+                "reference": reference.key,
+                **{
+                    k: None if isinstance(v, float) and not math.isfinite(v) else v
+                    for k, v in measured.as_dict().items()
+                },
+            }
+            entry["errors"] = errors
+            write_json(self.points_dir / f"{item.name}.json", entry)
+        return PointResult(
+            index=item.point.index,
+            name=item.name,
+            values=item.point.values,
+            key=item.key,
+            resumed=item.key not in rendered_now,
+            **{k: entry[k] for k in RECORD_FIELDS},
+            **{k: errors[k] for k in ("rmse", "max_abs", "flip")},
+        )
+
+    def _summary(
+        self, results: list[PointResult], references: dict[str, Reference]
+    ) -> SweepSummary:
+        config = self.config
+        rows = [{"gpu_ms": r.gpu_ms, "error": getattr(r, config.budget_metric)} for r in results]
+        first = self.records[self.planned[0].key]
+        methods = sorted({r.how for r in references.values()})
+        return SweepSummary(
+            scene=str(config.scene_path),
+            device=first.get("device", ""),
+            driver=first.get("driver", ""),
+            params=[p.key for p in config.params],
+            zip=config.zip,
+            repeat=config.repeat,
+            budget_metric=config.budget_metric,
+            budget=config.budget,
+            reference=methods[0]
+            if len(methods) == 1
+            else f"{len(methods)} references: " + "; ".join(methods),
+            reference_exr=next(iter(references.values())).exr if len(references) else None,
+            points=results,
+            skipped=self.skipped,
+            pareto=pareto_front(rows, time="gpu_ms", error="error"),
+            recommended=cheapest_within(rows, config.budget, time="gpu_ms", error="error"),
+        )
+
+    def _summary_fields(
+        self,
+        summary: SweepSummary,
+        results: list[PointResult],
+        references: dict[str, Reference],
+        files: dict[str, Any],
+    ) -> dict[str, Any]:
+        """What a complete sweep's manifest adds: devices, references, front, recommendation."""
+        devices = sorted({self.records[p.key].get("device", "") for p in self.planned})
+        if len(devices) > 1:
+            self.say(f"vkvol: warning: the points were rendered on different devices: {devices}")
+        best = summary.recommended
+        return {
+            "device": summary.device,
+            "driver": summary.driver,
+            "devices": devices,
+            "references": {r.key: {"how": r.how, "exr": r.exr} for r in references.values()},
+            "pareto": [results[i].name for i in summary.pareto],
+            "recommended": results[best].name if best is not None else None,
+            "recommendation": recommendation_text(summary),
+            "report": {
+                k: (str(v) if isinstance(v, Path) else [str(x) for x in v])
+                for k, v in files.items()
+            },
+        }
+
+    def _write_manifest(self, complete: bool, extra: dict[str, Any] | None = None) -> None:
+        manifest = sweep_manifest(
+            self.config,
+            self.planned,
+            self.records,
+            self.skipped,
+            complete=complete,
+            built=self.built,
+            rendered=self.rendered,
+            extra=extra,
+        )
+        write_json(self.manifest_path, manifest)
