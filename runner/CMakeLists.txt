@@ -3,9 +3,16 @@
 add_library(vkvol_core STATIC
   src/camera.cpp
   src/image_io.cpp
+  src/events.cpp
   src/interface.cpp
   src/job.cpp
+  src/job_inputs.cpp
+  src/loop_budget.cpp
+  src/manifest.cpp
+  src/permutations.cpp
   src/reflection.cpp
+  src/render_loop.cpp
+  src/render_request.cpp
   src/run_job.cpp
   src/shader_compiler.cpp
   src/slices.cpp
@@ -33,6 +40,7 @@ if(VKVOL_BUILD_TESTS)
     src/device_select_test.cpp
     src/image_io_test.cpp
     src/job_test.cpp
+    src/loop_budget_test.cpp
     src/shader_compiler_test.cpp
     src/slices_test.cpp)
   target_compile_definitions(vkvol_unit_tests PRIVATE VKVOL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

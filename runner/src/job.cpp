@@ -504,6 +504,18 @@ Result<TextureSpec> parse_texture_spec(const json& entry, const std::string& pat
   }
 }
 
+const char* technique_name(Technique technique) {
+  switch (technique) {
+    case Technique::kCompute:
+      return "compute";
+    case Technique::kFragment:
+      return "fragment";
+    case Technique::kSlices:
+      return "slices";
+  }
+  return "?";
+}
+
 std::string ShaderSpec::key() const {
   std::string key;
   for (const auto& source : sources) key += source.string() + "\n";

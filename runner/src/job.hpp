@@ -74,9 +74,12 @@ struct VolumeSpec {
 
 enum class RenderMode : std::uint32_t { kAbsorption = 0, kEmissionAbsorption = 1 };
 
-// How the rays are driven (issue #3): a compute ray marcher, the talk's RayMarchPS on the
-// box's back faces, or view-aligned slices blended back to front.
+// How the rays are driven: a compute ray marcher, the talk's RayMarchPS on the box's back faces,
+// or view-aligned slices blended back to front.
 enum class Technique { kCompute, kFragment, kSlices };
+
+// The job's name of a technique ("compute", "fragment", "slices"), as in events and the manifest.
+const char* technique_name(Technique technique);
 
 struct RenderSpec {
   std::uint32_t steps = 0;

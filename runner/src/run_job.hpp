@@ -1,5 +1,7 @@
-// The job loop: compile each shader permutation once, build its pipeline, render every image,
-// write EXR, PNG and the manifest, and report progress as JSON lines. Engine-neutral.
+// The job loop: load the inputs and compile each shader permutation once (job_inputs,
+// permutations), check lavapipe's loop budget (loop_budget), build the pipelines, render every
+// image (render_loop), write the manifest (manifest), and report progress as JSON lines (events).
+// Engine-neutral.
 #pragma once
 
 #include <cstdint>
@@ -8,6 +10,7 @@
 
 #include "engine.hpp"
 #include "job.hpp"
+#include "render_request.hpp"  // make_render_request, part of this header's interface
 #include "result.hpp"
 
 namespace vkvol {
@@ -28,8 +31,5 @@ using EngineFactory = std::function<Result<std::unique_ptr<Engine>>(const Engine
 // Runs a whole job on an engine made by the factory (create_vulkan_engine in the runner); the
 // returned error's kind gives the process exit code.
 Status run_render(const RenderOptions& options, const EngineFactory& make_engine);
-
-// Packs one image's parameters into the interface structs (fp64 maths on the host).
-Result<RenderRequest> make_render_request(const ImageJob& image);
 
 }  // namespace vkvol

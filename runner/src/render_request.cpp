@@ -1,0 +1,135 @@
+#include "render_request.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "camera.hpp"
+#include "slices.hpp"
+
+namespace vkvol {
+
+namespace {
+
+gpu::vec4 to_vec4(const Vec3& v, double w) {
+  return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]),
+          static_cast<float>(w)};
+}
+
+// The camera's basis, and the direction towards the light normalised in fp64.
+void set_camera_and_light(gpu::FrameUniform& frame, const CameraBasis& b, const LightingSpec& l) {
+  frame.eye = to_vec4(b.eye, 1);
+  frame.forward = to_vec4(b.forward, 0);
+  frame.right = to_vec4(b.right, 0);
+  frame.up = to_vec4(b.up, 0);
+  const double light_length =
+      std::sqrt(l.direction[0] * l.direction[0] + l.direction[1] * l.direction[1] +
+                l.direction[2] * l.direction[2]);
+  frame.light_direction = to_vec4(
+      {l.direction[0] / light_length, l.direction[1] / light_length, l.direction[2] / light_length},
+      l.ambient);
+  frame.light_color = to_vec4(l.color, l.albedo);
+}
+
+// Up to 8 numbers for a user volume function, four to a vec4.
+void set_user_params(gpu::FrameUniform& frame, const std::vector<double>& params) {
+  for (std::size_t i = 0; i < params.size() && i < 8; ++i) {
+    gpu::vec4& slot = frame.user_params[i / 4];
+    float* components[] = {&slot.x, &slot.y, &slot.z, &slot.w};
+    *components[i % 4] = static_cast<float>(params[i]);
+  }
+}
+
+// time * time_scale grows without bound; wrapped by the noise period in fp64 it stays exact
+// enough in fp32 for any time (DESIGN.md: wrap coordinates so large times stay precise).
+Vec3 noise_offset(const VolumeSpec& v) {
+  Vec3 offset{};
+  for (int axis = 0; axis < 3; ++axis) {
+    double wrapped = std::fmod(v.time * v.time_scale[axis], double(gpu::kNoisePeriod));
+    offset[axis] = wrapped < 0 ? wrapped + gpu::kNoisePeriod : wrapped;
+  }
+  return offset;
+}
+
+gpu::MarchPush make_push(const ImageJob& image) {
+  const VolumeSpec& v = image.volume;
+  const RenderSpec& r = image.render;
+  gpu::MarchPush push{};
+  push.bounds_min = to_vec4(v.bounds_min, v.density);
+  push.bounds_max = to_vec4(v.bounds_max, r.step_length);
+  const Vec4& bg = r.background;
+  push.background = {static_cast<float>(bg[0]), static_cast<float>(bg[1]),
+                     static_cast<float>(bg[2]), static_cast<float>(bg[3])};
+  push.color = to_vec4(v.color, r.early_exit);
+  push.noise = {static_cast<float>(v.noise_freq), static_cast<float>(v.noise_amp),
+                static_cast<float>(v.distance_scale), static_cast<float>(v.octaves)};
+  push.noise_offset = to_vec4(noise_offset(v), r.reference_step);
+  push.steps = r.steps;
+  push.mode = static_cast<gpu::uint>(r.mode);
+  push.width = image.width;
+  push.height = image.height;
+  push.seed = r.seed;
+  push.shadow_steps = image.lighting.shadow_steps;
+  return push;
+}
+
+// Up to two planes and one opaque box.
+void set_surfaces(gpu::FrameUniform& frame, const SurfacesSpec& surfaces) {
+  for (std::size_t i = 0; i < surfaces.planes.size(); ++i) {
+    const auto& p = surfaces.planes[i];
+    frame.planes[i] = to_vec4({p[0], p[1], p[2]}, p[3]);
+  }
+  if (!surfaces.boxes.empty()) {
+    frame.opaque_box_min = to_vec4(surfaces.boxes[0][0], 1);
+    frame.opaque_box_max = to_vec4(surfaces.boxes[0][1], 1);
+  }
+}
+
+// The raster techniques' view-projection, and the slices' triangles with their spacing.
+void set_raster_geometry(RenderRequest& request, const ImageJob& image, const CameraBasis& b) {
+  const VolumeSpec& v = image.volume;
+  // Far beyond the box and near enough for a camera next to a face; depth is not tested.
+  const auto [nearest, farthest] = depth_range(b, v.bounds_min, v.bounds_max);
+  (void)nearest;
+  const double far = std::max(farthest, 1e-6) * 2.0;
+  const double near = far * 1e-7;
+  const auto m = view_projection(b, near, far);
+  for (int col = 0; col < 4; ++col) {
+    request.frame.view_projection.columns[col] = {
+        static_cast<float>(m[col * 4 + 0]), static_cast<float>(m[col * 4 + 1]),
+        static_cast<float>(m[col * 4 + 2]), static_cast<float>(m[col * 4 + 3])};
+  }
+  if (image.technique == Technique::kSlices) {
+    SliceGeometry slices =
+        make_slices(b, v.bounds_min, v.bounds_max, image.render.steps, near * 10);
+    request.slice_positions = std::move(slices.positions);
+    request.push.bounds_max.w = static_cast<float>(slices.spacing);  // the slices' step length
+  }
+}
+
+}  // namespace
+
+Result<RenderRequest> make_render_request(const ImageJob& image) {
+  auto basis = make_camera_basis(image.camera, image.width, image.height);
+  if (!basis) return input_error(image.name + ": " + basis.error().message);
+  const CameraBasis& b = basis.value();
+  const VolumeSpec& v = image.volume;
+  RenderRequest request;
+  request.width = image.width;
+  request.height = image.height;
+  request.lut = v.lut;
+  request.texture = v.texture;
+  request.profile = v.profile;
+  request.noise_texture = v.noise_texture;
+  request.skip_grid = v.skip_grid;
+  request.gradients = v.gradients;
+  request.depth_image = image.depth_image.string();
+  request.background_image = image.background_image.string();
+  set_camera_and_light(request.frame, b, image.lighting);
+  set_user_params(request.frame, v.params);
+  set_surfaces(request.frame, image.surfaces);
+  request.push = make_push(image);
+  if (image.technique != Technique::kCompute) set_raster_geometry(request, image, b);
+  return request;
+}
+
+}  // namespace vkvol
