@@ -25,8 +25,18 @@ target_link_libraries(vkvol_core
           SPIRV-Tools-static spirv-cross-core OpenEXR::OpenEXR PkgConfig::OIIO)
 
 add_library(vkvol_vulkan STATIC
+  src/vulkan/buffers.cpp
+  src/vulkan/commands.cpp
   src/vulkan/context.cpp
-  src/vulkan/engine.cpp)
+  src/vulkan/descriptors.cpp
+  src/vulkan/engine.cpp
+  src/vulkan/frame.cpp
+  src/vulkan/images.cpp
+  src/vulkan/pipeline_cache.cpp
+  src/vulkan/pipelines.cpp
+  src/vulkan/probe.cpp
+  src/vulkan/render_target.cpp
+  src/vulkan/textures.cpp)
 target_link_libraries(vkvol_vulkan PUBLIC vkvol_core Vulkan::Vulkan PRIVATE vkvol_warnings)
 
 add_executable(vkvol-runner src/main.cpp)

@@ -1,0 +1,120 @@
+#include "vulkan/frame.hpp"
+
+#include <array>
+#include <span>
+
+#include "vulkan/images.hpp"
+
+namespace vkvol::vulkan {
+
+namespace {
+
+using Stage = vk::PipelineStageFlagBits;
+using Access = vk::AccessFlagBits;
+
+// Opens the command buffer: the timestamps reset, the sample counters zeroed before `stage`.
+void begin_frame(const Frame& frame, vk::PipelineStageFlags stage) {
+  const auto& cmd = frame.commands.buffer();
+  const HostBuffer& stats = *frame.target.stats;
+  frame.commands.begin();
+  cmd.resetQueryPool(*frame.commands.timestamps(), 0, 2);
+  cmd.fillBuffer(*stats.buffer, 0, VK_WHOLE_SIZE, 0);
+  vk::BufferMemoryBarrier stats_ready(
+      Access::eTransferWrite, Access::eShaderWrite | Access::eShaderRead, VK_QUEUE_FAMILY_IGNORED,
+      VK_QUEUE_FAMILY_IGNORED, *stats.buffer, 0, VK_WHOLE_SIZE);
+  cmd.pipelineBarrier(Stage::eTransfer, stage, {}, {}, stats_ready, {});
+}
+
+// Copies the target, already in TRANSFER_SRC layout, to the readback buffer, makes it and the
+// sample counters written by `stage` visible to the host, and closes the command buffer.
+void end_frame(const Frame& frame, const RenderRequest& request, vk::PipelineStageFlags stage) {
+  const auto& cmd = frame.commands.buffer();
+  const RenderTarget& target = frame.target;
+  vk::BufferImageCopy region(0, 0, 0, {vk::ImageAspectFlagBits::eColor, 0, 0, 1}, {0, 0, 0},
+                             {request.width, request.height, 1});
+  cmd.copyImageToBuffer(*target.output->image, vk::ImageLayout::eTransferSrcOptimal,
+                        *target.readback->buffer, region);
+  std::array<vk::BufferMemoryBarrier, 2> to_host{
+      vk::BufferMemoryBarrier(Access::eTransferWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
+                              VK_QUEUE_FAMILY_IGNORED, *target.readback->buffer, 0, VK_WHOLE_SIZE),
+      vk::BufferMemoryBarrier(Access::eShaderWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
+                              VK_QUEUE_FAMILY_IGNORED, *target.stats->buffer, 0, VK_WHOLE_SIZE)};
+  cmd.pipelineBarrier(Stage::eTransfer | stage, Stage::eHost, {}, {}, to_host, {});
+  cmd.end();
+}
+
+// Pixels no fragment covers keep the value of a ray that misses the box.
+vk::ClearValue miss_colour(const RenderRequest& request) {
+  const bool absorption = request.push.mode == gpu::kModeAbsorption;
+  const auto& bg = request.push.background;
+  return vk::ClearColorValue(std::array<float, 4>{
+      absorption ? bg.x : 0.0f, absorption ? bg.y : 0.0f, absorption ? bg.z : 0.0f, 0.0f});
+}
+
+}  // namespace
+
+void record_dispatch(const Frame& frame, const Pipeline& p, const RenderRequest& request,
+                     std::uint32_t groups_x, std::uint32_t groups_y) {
+  const auto& cmd = frame.commands.buffer();
+  const auto& timestamps = frame.commands.timestamps();
+  const vk::Image output = *frame.target.output->image;
+  begin_frame(frame, Stage::eComputeShader);
+  image_barrier(cmd, output, vk::ImageLayout::eUndefined, vk::ImageLayout::eGeneral, {},
+                Access::eShaderWrite, Stage::eTopOfPipe, Stage::eComputeShader);
+  cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
+  cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
+  cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, request.push);
+  cmd.writeTimestamp(Stage::eTopOfPipe, *timestamps, 0);
+  cmd.dispatch(groups_x, groups_y, 1);
+  cmd.writeTimestamp(Stage::eBottomOfPipe, *timestamps, 1);
+  image_barrier(cmd, output, vk::ImageLayout::eGeneral, vk::ImageLayout::eTransferSrcOptimal,
+                Access::eShaderWrite, Access::eTransferRead, Stage::eComputeShader,
+                Stage::eTransfer);
+  end_frame(frame, request, Stage::eComputeShader);
+}
+
+void record_draw(const Frame& frame, const Pipeline& p, const RenderRequest& request,
+                 const HostBuffer* vertices) {
+  const auto& cmd = frame.commands.buffer();
+  const auto& timestamps = frame.commands.timestamps();
+  begin_frame(frame, Stage::eFragmentShader);
+  const vk::ClearValue clear = miss_colour(request);
+  vk::Rect2D area({0, 0}, {request.width, request.height});
+  cmd.writeTimestamp(Stage::eTopOfPipe, *timestamps, 0);
+  cmd.beginRenderPass(
+      vk::RenderPassBeginInfo(frame.render_pass, *frame.target.framebuffer, area, clear),
+      vk::SubpassContents::eInline);
+  cmd.setViewport(0, vk::Viewport(0, 0, float(request.width), float(request.height), 0, 1));
+  cmd.setScissor(0, area);
+  cmd.bindPipeline(vk::PipelineBindPoint::eGraphics, *p.pipeline);
+  if (*p.set) {
+    cmd.bindDescriptorSets(vk::PipelineBindPoint::eGraphics, *p.layout, 0, *p.set, {});
+  }
+  cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, request.push);
+  if (p.technique == Technique::kSlices) {
+    if (!request.slice_positions.empty()) {
+      VKVOL_ASSERT(vertices != nullptr);
+      cmd.bindVertexBuffers(0, *vertices->buffer, {0});
+      cmd.draw(static_cast<std::uint32_t>(request.slice_positions.size() / 3), 1, 0, 0);
+    }
+  } else {
+    cmd.draw(36, 1, 0, 0);  // the box's 12 triangles
+  }
+  cmd.endRenderPass();  // leaves the target in TRANSFER_SRC layout
+  cmd.writeTimestamp(Stage::eBottomOfPipe, *timestamps, 1);
+  end_frame(frame, request, Stage::eFragmentShader);
+}
+
+void write_slice_vertices(const Context& ctx, std::optional<HostBuffer>& vertices,
+                          const std::vector<float>& positions) {
+  if (positions.empty()) return;
+  const vk::DeviceSize bytes = positions.size() * sizeof(float);
+  if (!vertices || vertices->size < bytes) {
+    vertices.reset();
+    vertices = make_host_buffer(ctx, bytes, vk::BufferUsageFlagBits::eVertexBuffer,
+                                "vkvol.slice_vertices");
+  }
+  write_bytes(ctx, *vertices, std::as_bytes(std::span(positions)));
+}
+
+}  // namespace vkvol::vulkan
