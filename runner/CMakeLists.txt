@@ -30,6 +30,7 @@ add_library(vkvol_vulkan STATIC
   src/vulkan/context.cpp
   src/vulkan/descriptors.cpp
   src/vulkan/engine.cpp
+  src/vulkan/errors.cpp
   src/vulkan/frame.cpp
   src/vulkan/images.cpp
   src/vulkan/pipeline_cache.cpp
@@ -52,7 +53,8 @@ if(VKVOL_BUILD_TESTS)
     src/job_test.cpp
     src/loop_budget_test.cpp
     src/shader_compiler_test.cpp
-    src/slices_test.cpp)
+    src/slices_test.cpp
+    src/vulkan/errors_test.cpp)
   target_compile_definitions(vkvol_unit_tests PRIVATE VKVOL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(vkvol_unit_tests PRIVATE vkvol_vulkan GTest::gtest_main OpenEXR::OpenEXR
                                                  PkgConfig::OIIO vkvol_warnings)

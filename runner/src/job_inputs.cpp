@@ -111,7 +111,7 @@ Status upload_job_inputs(Engine& engine, const Job& job, const JobInputs& inputs
   }
   for (const auto& [name, volume] : inputs.volumes) {
     if (Status ok = engine.upload_volume(name, volume); !ok) {
-      return Error{ok.error().kind, "textures." + name + ": " + ok.error().message};
+      return ok.error().within("textures." + name);
     }
   }
   return ok_status();

@@ -103,8 +103,7 @@ Status render_image(LoopState& loop, const ImageJob& image, std::size_t index,
                     const RenderRequest& request, const Permutation& permutation) {
   const auto failed = [&](const Error& error) {
     (void)loop.writer.finish();  // images 0 ... index - 1 stay complete
-    return Error{error.kind,
-                 "images[" + std::to_string(index) + "] (" + image.name + "): " + error.message};
+    return error.within("images[" + std::to_string(index) + "] (" + image.name + ")");
   };
   if (loop.options.warm_up) {
     if (auto warm = loop.engine.render(permutation.pipeline, request); !warm) {

@@ -2,8 +2,10 @@
 // states abort loudly with file, line and expression.
 #pragma once
 
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string>
 #include <utility>
 #include <variant>
@@ -27,9 +29,23 @@ enum class ErrorKind {
   kValidation = 4,  // the validation layer reported messages
 };
 
+// The result code of a failed Vulkan call, kept in this Vulkan-free header as VkResult's value
+// and its Vulkan-Hpp name (-2, "ErrorOutOfDeviceMemory"), as vk-bootstrap keeps the VkResult.
+struct VulkanResult {
+  std::int32_t code = 0;
+  std::string name;
+};
+
 struct Error {
+  Error(ErrorKind error_kind, std::string text, std::optional<VulkanResult> result = std::nullopt)
+      : kind(error_kind), message(std::move(text)), vk_result(std::move(result)) {}
+
   ErrorKind kind;
-  std::string message;
+  std::string message;  // the reason, and for a failed Vulkan call also the result's name
+  std::optional<VulkanResult> vk_result;  // when a Vulkan call failed
+
+  // The same error in a caller's context: "where: message", the kind and result kept.
+  Error within(const std::string& where) const { return {kind, where + ": " + message, vk_result}; }
 };
 
 inline Error input_error(std::string message) { return {ErrorKind::kInput, std::move(message)}; }

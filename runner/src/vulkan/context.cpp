@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <vector>
 
+#include "vulkan/errors.hpp"
+
 namespace vkvol::vulkan {
 
 namespace {
@@ -79,8 +81,9 @@ Result<vk::raii::Instance> make_instance(Context& context, bool validation) {
   try {
     return vk::raii::Instance(context.loader, create_info);
   } catch (const vk::SystemError& e) {
-    return vulkan_error(std::string("no Vulkan driver could create an instance (") + e.what() +
-                        "); for lavapipe install mesa-vulkan-drivers");
+    return with_result(vulkan_error(std::string("no Vulkan driver could create an instance (") +
+                                    e.what() + "); for lavapipe install mesa-vulkan-drivers"),
+                       e);
   }
 }
 
@@ -192,6 +195,10 @@ Result<std::uint32_t> choose_device(const std::vector<DeviceInfo>& devices,
 }
 
 Result<std::vector<DeviceInfo>> list_vulkan_devices() {
+  const auto cannot_list = [](const std::exception& e) {
+    return vulkan_error(std::string("cannot list Vulkan devices: ") + e.what() +
+                        "; for lavapipe install mesa-vulkan-drivers");
+  };
   try {
     vk::raii::Context loader;
     vk::ApplicationInfo app("vkvol-runner", 1, "vkvol", 1, VK_API_VERSION_1_2);
@@ -202,9 +209,10 @@ Result<std::vector<DeviceInfo>> list_vulkan_devices() {
       infos.push_back(vulkan::describe_device(devices[i], i));
     }
     return infos;
+  } catch (const vk::SystemError& e) {
+    return vulkan::with_result(cannot_list(e), e);
   } catch (const std::exception& e) {
-    return vulkan_error(std::string("cannot list Vulkan devices: ") + e.what() +
-                        "; for lavapipe install mesa-vulkan-drivers");
+    return cannot_list(e);
   }
 }
 
