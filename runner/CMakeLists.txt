@@ -40,7 +40,12 @@ add_library(vkvol_vulkan STATIC
   src/vulkan/textures.cpp)
 target_link_libraries(vkvol_vulkan PUBLIC vkvol_core Vulkan::Vulkan PRIVATE vkvol_warnings)
 
-add_executable(vkvol-runner src/main.cpp)
+add_executable(vkvol-runner
+  src/main.cpp
+  src/cli_devices.cpp
+  src/cli_render.cpp
+  src/cli_shaders.cpp
+  src/cli_volume_info.cpp)
 target_link_libraries(vkvol-runner PRIVATE vkvol_vulkan CLI11::CLI11 vkvol_warnings)
 add_dependencies(vkvol-runner vkvol_shaders)
 

@@ -1,0 +1,28 @@
+// The subcommands of vkvol-runner (devices, render, compile, probe, volume-info): each adds its
+// options to the command line and runs once the line is parsed. The process's exit code is 0 or
+// an ErrorKind's (result.hpp).
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+#include "result.hpp"
+
+namespace vkvol::cli {
+
+struct Subcommand {
+  CLI::App* command;         // true once parsed when it was the one given
+  std::function<int()> run;  // returns the exit code
+};
+
+// Prints "vkvol-runner: error: MESSAGE" to stderr and returns the error's exit code.
+int report(const Error& error);
+
+Subcommand add_devices(CLI::App& app);
+Subcommand add_render(CLI::App& app);
+Subcommand add_compile(CLI::App& app);
+Subcommand add_probe(CLI::App& app);
+Subcommand add_volume_info(CLI::App& app);
+
+}  // namespace vkvol::cli
