@@ -5,7 +5,7 @@ VENV  := .venv
 PY    := $(VENV)/bin/python
 RUNNER := $(BUILD)/runner/vkvol-runner
 
-.PHONY: all setup build demo test test-slow bench lint format clean
+.PHONY: all setup build demo test bench lint format clean
 
 all: build
 
@@ -24,12 +24,10 @@ demo: build
 	$(VENV)/bin/vkvol sweep scenes/fireball.toml --out out/demo \
 	  --set image.width=256 --set image.height=256
 
+# The C++ unit tests, then every pytest suite (tests/unit and tests/device).
 test: build lint
 	ctest --test-dir $(BUILD) --output-on-failure
-	$(PY) -m pytest -m "not slow"
-
-test-slow: build
-	$(PY) -m pytest -m slow
+	$(PY) -m pytest
 
 # Measurements, not tests (bench/RESULTS.md): the sweep tool's ratios, VTK, each technique.
 bench: build

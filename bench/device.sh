@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The prepared GPU check (issue #5): on a machine with an NVIDIA GPU, build if needed, then run
+# The prepared GPU check: on a machine with an NVIDIA GPU, build if needed, then run
 # the sweep benchmarks on the GPU and the golden scenes on the GPU and on lavapipe, and write the
 # timings and the cross-driver FLIP into OUT, all within 8 minutes.
 #

@@ -24,6 +24,8 @@ sys.path.insert(0, str(ROOT / "pipeline"))
 
 from vkvol.files import read_rgba  # noqa: E402
 from vkvol.job.build import build_job, write_job  # noqa: E402
+from vkvol.job.manifest import read_manifest  # noqa: E402
+from vkvol.job.stage import Stager  # noqa: E402
 from vkvol.metrics import compare  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
 from vkvol.scene import load_scene  # noqa: E402
@@ -36,7 +38,7 @@ def _render(job: Path, out: Path, device: str) -> dict[str, Any]:
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise SystemExit(f"the runner failed on {device}: {done.stderr.strip()}")
-    manifest = json.loads((out / "manifest.json").read_text())
+    manifest = read_manifest(out)
     manifest["process_s"] = time.perf_counter() - start
     return manifest
 
@@ -54,9 +56,12 @@ def main() -> int:
     overrides = [f"image.width={args.size}", f"image.height={args.size}"] if args.size else []
     args.out.mkdir(parents=True, exist_ok=True)
     jobs = []
+    stager = Stager(args.out)
     for path in scenes:
         scene = load_scene(path, overrides)
-        jobs.append(build_job(scene, path.stem, origin=str(path), assets_dir=args.out / "assets"))
+        jobs.append(
+            build_job(scene, path.stem, stager, origin=str(path), assets_dir=args.out / "assets")
+        )
     write_job(merge_jobs(jobs), args.out)
     manifests = {}
     for label, device in (("a", args.device_a), ("b", args.device_b)):

@@ -1,4 +1,4 @@
-"""Issue #5's sweep benchmarks, each a ratio measured side by side in one run:
+"""The sweep tool's benchmarks, each a ratio measured side by side in one run:
 
 1. one sweep against one process per image: 64 fireball images at 256x256 and 32 steps (a
    sweep over `volume.time`), as one `vkvol-runner` process against 64 separate runs of the
@@ -31,6 +31,8 @@ sys.path.insert(0, str(ROOT / "pipeline"))
 
 import numpy as np  # noqa: E402
 from vkvol.job.build import build_job, write_job  # noqa: E402
+from vkvol.job.manifest import read_manifest  # noqa: E402
+from vkvol.job.stage import Stager  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
 from vkvol.sweep import config_from, expand, merge_jobs, parse_param, run_sweep  # noqa: E402  # noqa: E402
 
@@ -55,20 +57,22 @@ def one_process_against_many(work: Path, device: str | None) -> dict[str, Any]:
     runner = find_runner()
     size = ["image.width=256", "image.height=256", "render.steps=32"]
     points = expand(FIREBALL, [parse_param("volume.time=0:6.3:64")], overrides=size)
-    jobs = []
-    for point in points:
-        job = build_job(point.scene, f"t{point.index:02d}", origin=str(FIREBALL))
-        jobs.append(job)
     single = work / "single"
+    stager = Stager(single)
+    jobs = [
+        build_job(point.scene, f"t{point.index:02d}", stager, origin=str(FIREBALL))
+        for point in points
+    ]
     write_job(merge_jobs(jobs), single)
     # Warm the caches (both ways use them) and the file system once.
     _runner(runner, single / "job.json", single / "warm", device)
     sweep_s = _runner(runner, single / "job.json", single / "out", device)
-    manifest = json.loads((single / "out" / "manifest.json").read_text())
+    manifest = read_manifest(single / "out")
     gpu_s = sum(image["gpu_ms"] for image in manifest["images"]) / 1e3
     separate_s = 0.0
-    for index, job in enumerate(jobs):
+    for index, point in enumerate(points):
         folder = work / f"separate-{index:02d}"
+        job = build_job(point.scene, f"t{point.index:02d}", Stager(folder), origin=str(FIREBALL))
         write_job(job, folder)
         separate_s += _runner(runner, folder / "job.json", folder / "out", device)
     return {

@@ -24,7 +24,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pipeline"))
 
-from vkvol.job.build import build_job  # noqa: E402
+from vkvol.job.build import build_job, job_json  # noqa: E402
+from vkvol.job.manifest import read_manifest  # noqa: E402
+from vkvol.job.stage import Stager  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
 from vkvol.scene import load_scene, parse_scene  # noqa: E402
 
@@ -66,7 +68,7 @@ def run_job(runner: Path, job: dict[str, Any], work: Path) -> dict[str, Any]:
     )
     if done.returncode != 0:
         raise SystemExit(f"runner failed: {done.stderr}")
-    return json.loads((work / "out" / "manifest.json").read_text())
+    return read_manifest(work / "out")
 
 
 def measure(
@@ -85,7 +87,11 @@ def measure(
             scene = parse_scene(raw, str(scene_path), overrides, base_dir=scene_path.parent)
         else:
             scene = load_scene(scene_path, overrides)
-        job = build_job(scene, f"v{index}", origin=str(scene_path), assets_dir=work / "assets")
+        job = job_json(
+            build_job(
+                scene, f"v{index}", Stager(work), origin=str(scene_path), assets_dir=work / "assets"
+            )
+        )
         if merged is None:
             merged = copy.deepcopy(job)
             merged["images"] = []

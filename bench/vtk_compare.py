@@ -84,7 +84,9 @@ sys.path.insert(0, str(ROOT / "pipeline"))
 from vkvol.cpu.filters import read_lut  # noqa: E402
 from vkvol.cpu.reference import integrated_reference  # noqa: E402
 from vkvol.files import read_rgba, write_rgba  # noqa: E402
-from vkvol.job.build import build_job  # noqa: E402
+from vkvol.job.build import build_job, job_json  # noqa: E402
+from vkvol.job.manifest import read_manifest  # noqa: E402
+from vkvol.job.stage import Stager  # noqa: E402
 from vkvol.lut import bake_gradient  # noqa: E402
 from vkvol.metrics import Errors, compare, linear_to_srgb  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
@@ -277,7 +279,11 @@ def run_vkvol(variants: list[Variant], work: Path, repeat: int) -> dict[str, Any
     runner = find_runner()
     merged: dict[str, Any] | None = None
     for index, variant in enumerate(variants):
-        job = build_job(variant.scene, f"v{index}", assets_dir=work / "assets", runner=runner)
+        job = job_json(
+            build_job(
+                variant.scene, f"v{index}", Stager(work), assets_dir=work / "assets", runner=runner
+            )
+        )
         if merged is None:
             merged = {k: v for k, v in job.items() if k != "images"}
             merged["images"] = []
@@ -303,7 +309,7 @@ def run_vkvol(variants: list[Variant], work: Path, repeat: int) -> dict[str, Any
     wall_s = time.perf_counter() - start
     if done.returncode != 0:
         raise SystemExit(f"runner failed ({done.returncode}): {done.stderr.strip()}")
-    manifest = json.loads((out / "manifest.json").read_text())
+    manifest = read_manifest(out)
     for index, variant in enumerate(variants):
         entry = next(e for e in manifest["images"] if e["name"] == f"v{index}")
         variant.rounds_gpu_ms.append(statistics.median(entry["gpu_ms_runs"]))

@@ -6,6 +6,7 @@ add_library(vkvol_core STATIC
   src/events.cpp
   src/interface.cpp
   src/job.cpp
+  src/job_json.cpp
   src/job_inputs.cpp
   src/loop_budget.cpp
   src/manifest.cpp
@@ -43,6 +44,7 @@ target_link_libraries(vkvol_vulkan PUBLIC vkvol_core Vulkan::Vulkan PRIVATE vkvo
 add_executable(vkvol-runner
   src/main.cpp
   src/cli_devices.cpp
+  src/cli_check.cpp
   src/cli_render.cpp
   src/cli_shaders.cpp
   src/cli_volume_info.cpp)

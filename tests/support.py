@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import struct
 import subprocess
@@ -17,6 +18,8 @@ import numpy as np
 import numpy.typing as npt
 import OpenEXR
 import pytest
+from vkvol.job.build import build_job, job_json
+from vkvol.job.stage import Stager
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENES = REPO_ROOT / "scenes"
@@ -86,6 +89,28 @@ def assert_validation_clean(manifest: dict[str, Any]) -> None:
     validation = manifest["validation"]
     assert validation["enabled"] is True, validation
     assert validation["messages"] == 0, validation
+
+
+def job_dict(scene: Any, name: str, job_dir: Path, **options: Any) -> dict[str, Any]:
+    """The JSON of the job `build_job` makes for a scene, its files staged into job_dir."""
+    return job_json(build_job(scene, name, Stager(job_dir), **options))
+
+
+# The volume keys every job carries, at their defaults (docs/job-format.md).
+VOLUME_DEFAULTS: dict[str, Any] = {
+    "color": [1.0, 1.0, 1.0], "noise_freq": 2.0, "noise_amp": 0.5, "distance_scale": 1.0,
+    "octaves": 4, "time": 0.0, "time_scale": [0.0, 0.0, 0.0], "width": 0.4, "params": [],
+}  # fmt: skip
+STAGED_FILE = re.compile(r"inputs/[0-9a-f]{16}/[^/]+")
+STAGED_SHADERS = re.compile(r"inputs/shaders-[0-9a-f]{16}")
+
+
+def staged_shader_tree(shader: dict[str, Any]) -> str:
+    """The staged shader tree (inputs/shaders-HASH) a job's shader names, checked to be one."""
+    tree = shader["include_dirs"][1]
+    assert STAGED_SHADERS.fullmatch(tree), tree
+    assert shader["include_dirs"] == [f"{tree}/include", tree], shader
+    return tree
 
 
 def read_exr(path: Path) -> npt.NDArray[np.float32]:

@@ -1,4 +1,4 @@
-"""Analytic media against their closed forms (issue #4): midpoint sampling is exact on the
+"""Analytic media against their closed forms: midpoint sampling is exact on the
 linear ramp, O(h^2) on the quadratic ramp and the Gaussian, and within one step per crossing on
 the discontinuous sphere (grazing rays included) and step edge."""
 

@@ -16,7 +16,7 @@ from support import REPO_ROOT
 def job(shaders: Path, kind: str = "2") -> dict[str, Any]:
     ramp = [[1.0, 0.5, 0.1, 1.0], [0.0, 0.0, 0.0, 0.0]]
     return {
-        "version": 1,
+        "version": 2,
         "luts": {"gradient": ramp},
         "images": [
             {

@@ -37,23 +37,35 @@ if mode == "no-done":
     print("not json at all", flush=True)
     sys.exit(0)
 job = json.loads(pathlib.Path(args[1]).read_text())
-print(json.dumps({{"event": "start", "images": len(job["images"])}}), flush=True)
-print(json.dumps({{"event": "compiled", "shader_hash": "abc"}}), flush=True)
+count = len(job["images"])
+print(json.dumps({{"event": "start", "images": count, "device": "Fake GPU", "driver": "fake"}}),
+      flush=True)
+print(json.dumps({{"event": "compiled", "shader": "abc", "technique": "compute",
+                  "source": "march.comp.glsl", "defines": {{}}, "cached": False, "ms": 1.0}}),
+      flush=True)
 images = []
 for index, image in enumerate(job["images"]):
     name = image["name"]
     (out / (name + ".exr")).write_bytes(b"exr")
     (out / (name + ".png")).write_bytes(b"png")
-    images.append({{"name": name, "exr": name + ".exr", "png": name + ".png",
-                   "width": image["width"], "height": image["height"], "gpu_ms": 1.25,
-                   "samples": 10}})
-    print(json.dumps({{"event": "image", "index": index, "images": len(job["images"]),
-                      "name": name, "gpu_ms": 1.25}}), flush=True)
-manifest = {{"device": {{"name": "Fake GPU", "driver_name": "fake"}},
+    times = {{"name": name, "index": index, "exr": name + ".exr", "png": name + ".png",
+             "width": image["width"], "height": image["height"], "gpu_ms": 1.25,
+             "gpu_ms_runs": [1.25], "cpu_ms": 2.0, "samples": 10, "samples_per_second": 8000.0,
+             "shader_hash": "abc", "technique": "compute"}}
+    images.append({{**times, "defines": {{}}, "metadata": image.get("metadata", {{}})}})
+    print(json.dumps({{**times, "event": "image", "images": count}}), flush=True)
+manifest = {{"version": 1, "runner": "vkvol-runner fake",
+            "device": {{"index": 0, "name": "Fake GPU", "type": "cpu", "driver_name": "fake",
+                       "driver_info": "fake 1", "api_version": "1.3.0", "vendor_id": 0,
+                       "device_id": 0}},
             "validation": {{"enabled": "--validation" in args, "messages": 0}},
+            "wall_ms": 3.0, "repeat": 1, "warm_up": False,
+            "pipelines": [{{"shader": "abc", "technique": "compute", "images": count,
+                           "compile_ms": 1.0, "cached": False}}],
             "images": images}}
 (out / "manifest.json").write_text(json.dumps(manifest))
-print(json.dumps({{"event": "done", "manifest": str(out / "manifest.json")}}), flush=True)
+print(json.dumps({{"event": "done", "manifest": str(out / "manifest.json"),
+                  "validation_messages": 0, "wall_ms": 3.0}}), flush=True)
 """
 
 
@@ -120,7 +132,7 @@ def test_runner_failure_passes_exit_code_and_stderr(
 def test_runner_without_done_event_is_an_error(tmp_path: Path) -> None:
     path, _ = fake_runner(tmp_path, "no-done")
     job = tmp_path / "job.json"
-    job.write_text('{"version": 1, "images": []}')
+    job.write_text('{"version": 2, "images": []}')
     with pytest.raises(RunnerError, match="without a 'done' event.*not json at all"):
         run_render(job, tmp_path, runner=path)
 

@@ -13,8 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from support import DATA, REPO_ROOT, SCENES, Completed, outputs_in, run, run_cli
-from vkvol.job.build import build_job, write_job
+from support import DATA, REPO_ROOT, SCENES, Completed, job_dict, outputs_in, run, run_cli
 from vkvol.scene import load_scene
 
 EXIT_BAD_INPUT = 2
@@ -100,7 +99,7 @@ def test_runner_failure_passes_through_the_cli(runner: Path, tmp_path: Path) -> 
 def test_bad_device_exit_code_passes_through(runner: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
     args = ["--validation", "--device", "no-such-device-anywhere"]
-    job_path = write_job(small_job(), tmp_path / "direct")
+    job_path = write_job_file(small_job(tmp_path / "direct"), tmp_path / "direct")
     direct = run([runner, "render", job_path, "--out", tmp_path / "direct", *args])
     assert direct.returncode not in (0, 1, 2), direct.describe()
     completed = run_cli("render", SCENES / "homogeneous-box.toml", "--out", out, *args,
@@ -114,11 +113,19 @@ def test_bad_device_exit_code_passes_through(runner: Path, tmp_path: Path) -> No
 # The runner directly: bad jobs, exit 2, a message naming the fault
 
 
-def small_job(**shader: Any) -> dict[str, Any]:
+def small_job(job_dir: Path, **shader: Any) -> dict[str, Any]:
+    """The box's job, small, its files staged into job_dir (where its job.json goes)."""
     scene = load_scene(SCENES / "homogeneous-box.toml", ["image.width=16", "image.height=12"])
-    job = build_job(scene, "homogeneous-box")
+    job = job_dict(scene, "homogeneous-box", job_dir)
     job["images"][0]["shader"].update(shader)
     return job
+
+
+def write_job_file(job: dict[str, Any], job_dir: Path) -> Path:
+    job_dir.mkdir(parents=True, exist_ok=True)
+    path = job_dir / "job.json"
+    path.write_text(json.dumps(job))
+    return path
 
 
 def render_job(runner: Path, tmp_path: Path, job: dict[str, Any] | str) -> Completed:
@@ -141,33 +148,33 @@ def assert_bad_input(completed: Completed, *fragments: str) -> None:
 def test_valid_small_job_renders(runner: Path, tmp_path: Path) -> None:
     # The positive twin of the tests below, so that they fail for the reason they claim.
     out = tmp_path / "out"
-    job_path = write_job(small_job(), out)
+    job_path = write_job_file(small_job(out), out)
     completed = run([runner, "render", job_path, "--out", out, "--validation"])
     assert completed.returncode == 0, completed.describe()
     assert outputs_in(out) == ["homogeneous-box.exr", "homogeneous-box.png", "manifest.json"]
 
 
 def test_invalid_json(runner: Path, tmp_path: Path) -> None:
-    completed = render_job(runner, tmp_path, '{"version": 1, "images": [')
+    completed = render_job(runner, tmp_path, '{"version": 2, "images": [')
     assert_bad_input(completed)
     assert "json" in completed.stderr.lower(), completed.describe()
 
 
 def test_unknown_key_names_json_path(runner: Path, tmp_path: Path) -> None:
-    job = small_job()
+    job = small_job(tmp_path)
     job["images"][0]["volume"]["densty"] = 1.0
     assert_bad_input(render_job(runner, tmp_path, job), "images[0].volume.densty")
 
 
 def test_bad_value_names_json_path(runner: Path, tmp_path: Path) -> None:
-    job = small_job()
+    job = small_job(tmp_path)
     job["images"][0]["render"]["steps"] = 0
     assert_bad_input(render_job(runner, tmp_path, job), "images[0].render.steps")
 
 
 def test_missing_shader_names_file(runner: Path, tmp_path: Path) -> None:
     missing = tmp_path / "no_such_shader.comp.glsl"
-    job = small_job(source=str(missing))
+    job = small_job(tmp_path, source=str(missing))
     assert_bad_input(render_job(runner, tmp_path, job), "no_such_shader.comp.glsl")
 
 
@@ -178,19 +185,19 @@ def syntax_error_line() -> int:
 
 
 def test_shader_syntax_error_names_file_and_line(runner: Path, tmp_path: Path) -> None:
-    job = small_job(source=str(DATA / "syntax_error.comp.glsl"))
+    job = small_job(tmp_path, source=str(DATA / "syntax_error.comp.glsl"))
     completed = render_job(runner, tmp_path, job)
     assert_bad_input(completed, f"syntax_error.comp.glsl:{syntax_error_line()}")
 
 
 def test_missing_include_names_it(runner: Path, tmp_path: Path) -> None:
-    job = small_job(source=str(DATA / "missing_include.comp.glsl"))
+    job = small_job(tmp_path, source=str(DATA / "missing_include.comp.glsl"))
     assert_bad_input(render_job(runner, tmp_path, job), "vkvol_no_such_header.glsl")
 
 
 def test_second_image_failing_writes_nothing(runner: Path, tmp_path: Path) -> None:
     # Inputs are all checked before anything is written: a bad second image leaves no first.
-    job = small_job()
+    job = small_job(tmp_path)
     broken = json.loads(json.dumps(job["images"][0]))
     broken["name"] = "broken"
     broken["shader"]["source"] = str(DATA / "syntax_error.comp.glsl")

@@ -50,8 +50,8 @@ def test_user_volume_renders(render_scene: RenderScene) -> None:
 
     image = rendered.image()
     assert image["name"] == "user-volume"
-    assert image["params"]["volume"]["kind"] == "user"
-    assert image["params"]["volume"]["source"] == str(
+    assert image["metadata"]["volume"]["kind"] == "user"
+    assert image["metadata"]["volume"]["source"] == str(
         SCENES.resolve() / "user" / "soft_sphere.glsl"
     )
 

@@ -9,6 +9,7 @@ import numpy as np
 from conftest import RenderScene
 from support import SCENES, assert_validation_clean, png_size, read_exr_header, run
 from vkvol.job.build import build_job, write_job
+from vkvol.job.stage import Stager
 from vkvol.scene import load_scene
 
 SCENE = SCENES / "fireball.toml"
@@ -42,7 +43,7 @@ def test_fireball(render_scene: RenderScene) -> None:
     assert image["gpu_ms"] > 0
     assert image["samples"] > 0
     assert isinstance(image["shader_hash"], str) and image["shader_hash"]
-    assert image["params"]["image"]["width"] == SIZE
+    assert image["metadata"]["image"]["width"] == SIZE
     device = rendered.manifest["device"]
     assert isinstance(device["name"], str) and device["name"]
     assert isinstance(device["driver_name"], str) and device["driver_name"]
@@ -53,10 +54,10 @@ def test_fireball(render_scene: RenderScene) -> None:
 
     header = read_exr_header(rendered.path("exr"))
     assert header["vkvol:shader_hash"] == image["shader_hash"]
-    params = json.loads(header["vkvol:params"])
-    assert params["volume"]["kind"] == "fireball"
-    assert params["image"] == {"width": SIZE, "height": SIZE}
-    assert params["render"]["steps"] == 128
+    metadata = json.loads(header["vkvol:metadata"])
+    assert metadata["volume"]["kind"] == "fireball"
+    assert metadata["image"] == {"width": SIZE, "height": SIZE}
+    assert metadata["render"]["steps"] == 128
 
     assert str(rendered.out_dir / "fireball.exr") in rendered.completed.stdout
     assert str(rendered.out_dir / "fireball.png") in rendered.completed.stdout
@@ -67,7 +68,7 @@ def test_runner_event_protocol(runner: Path, tmp_path: Path) -> None:
     one image event per image, in order, and done last."""
     scene = load_scene(SCENE, ["image.width=32", "image.height=24", "render.steps=16"])
     out = tmp_path / "out"
-    job_path = write_job(build_job(scene, "fireball"), out)
+    job_path = write_job(build_job(scene, "fireball", Stager(out)), out)
     completed = run([runner, "render", job_path, "--out", out, "--validation"])
     assert completed.returncode == 0, completed.describe()
     events = [json.loads(line) for line in completed.stdout.splitlines() if line.strip()]

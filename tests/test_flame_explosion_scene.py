@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import OpenEXR
 import pytest
-from support import REPO_ROOT, SCENES
+from support import REPO_ROOT, SCENES, STAGED_FILE, VOLUME_DEFAULTS, job_dict
 from test_scene import ORIGIN, box_raw, only_problem
 from vkvol.bake import (
     NOISE_SIZE,
@@ -24,6 +24,7 @@ from vkvol.bake import (
     noise_texture,
 )
 from vkvol.job.build import build_job, shader_defines
+from vkvol.job.stage import Stager
 from vkvol.lut import bake_gradient
 from vkvol.scene import (
     DEFAULT_EXPLOSION_GRADIENT,
@@ -244,16 +245,18 @@ def test_keys_of_other_kinds_are_unknown_to_the_explosion(key: str) -> None:
 # Jobs
 
 
-def test_explosion_job() -> None:
+def test_explosion_job(tmp_path: Path) -> None:
     scene = load_scene(SCENES / "explosion.toml")
     volume = scene.volume
     assert isinstance(volume, Explosion)
-    job = build_job(scene, "explosion", root=REPO_ROOT)
-    assert set(job) == {"version", "luts", "images"}
+    job = job_dict(scene, "explosion", tmp_path, root=REPO_ROOT)
+    assert set(job) == {"version", "luts", "textures", "pictures", "images"}
+    assert list(job["luts"]) == ["gradient"] and (job["textures"], job["pictures"]) == ({}, {})
     np.testing.assert_array_equal(np.array(job["luts"]["gradient"]), bake_gradient(volume.gradient))
     (image,) = job["images"]
     assert image["shader"]["defines"] == {"VKVOL_VOLUME_KIND": "6"}
     assert image["volume"] == {
+        **VOLUME_DEFAULTS,
         "bounds_min": volume.bounds[0],
         "bounds_max": volume.bounds[1],
         "density": volume.density,
@@ -263,10 +266,11 @@ def test_explosion_job() -> None:
         "octaves": volume.octaves,
         "time": volume.time,
         "time_scale": volume.time_scale,
-        "params": [
-            volume.start_radius, volume.final_radius, volume.expansion_time, volume.thickness,
-            volume.cooling_time, volume.fade_time, volume.time, 0.0,
-        ],
+        "explosion": {
+            "start_radius": volume.start_radius, "final_radius": volume.final_radius,
+            "expansion_time": volume.expansion_time, "thickness": volume.thickness,
+            "cooling_time": volume.cooling_time, "fade_time": volume.fade_time,
+        },
     }  # fmt: skip
 
 
@@ -275,20 +279,23 @@ def test_flame_job(tmp_path: Path) -> None:
     volume = scene.volume
     assert isinstance(volume, Flame) and volume.profile is None
     assets = tmp_path / "assets"
-    job = build_job(scene, "flame", root=REPO_ROOT, assets_dir=assets)
-    assert set(job) == {"version", "pictures", "textures", "images"}, "no ramp: the profile"
+    job = job_dict(scene, "flame", tmp_path, root=REPO_ROOT, assets_dir=assets)
+    assert set(job) == {"version", "luts", "pictures", "textures", "images"}
+    assert job["luts"] == {}, "no ramp: the profile"
     profile = Path(job["pictures"]["profile"])
     assert set(job["pictures"]) == {"profile"}
-    assert profile.is_absolute() and profile.parent == assets.absolute()
+    # Inside the job's folder: named relative to it.
+    assert not profile.is_absolute() and profile.parent == Path("assets")
     assert profile.name.startswith("profile-") and profile.suffix == ".exr"
     (noise,) = job["textures"].values()
     assert set(job["textures"]) == {"noise"}
     assert noise["dims"] == [64, 64, 64] and noise["type"] == "f32"
-    assert Path(noise["path"]).parent == assets.absolute()
-    assert Path(noise["path"]).stat().st_size == 64**3 * 4
+    assert Path(noise["path"]).parent == Path("assets")
+    assert (tmp_path / noise["path"]).stat().st_size == 64**3 * 4
     (image,) = job["images"]
     assert image["shader"]["defines"] == {"VKVOL_VOLUME_KIND": "5"}
     assert image["volume"] == {
+        **VOLUME_DEFAULTS,
         "bounds_min": volume.bounds[0],
         "bounds_max": volume.bounds[1],
         "density": volume.density,
@@ -308,18 +315,23 @@ def test_flame_job(tmp_path: Path) -> None:
 def test_a_flame_with_its_own_profile_bakes_only_the_noise(tmp_path: Path) -> None:
     mine = write_profile(tmp_path / "mine.exr", np.ones((8, 4, 4)))
     scene = parse_scene(flame_raw(profile=str(mine), noise_cells=2), ORIGIN)
-    job = build_job(scene, "x", root=REPO_ROOT, assets_dir=tmp_path / "assets")
-    assert job["pictures"] == {"profile": str(mine.resolve())}
-    (asset,) = [p for p in (tmp_path / "assets").iterdir() if p.suffix == ".raw"]
-    assert job["textures"]["noise"]["path"] == str(asset)
+    job_dir = tmp_path / "job"
+    job = job_dict(scene, "x", job_dir, root=REPO_ROOT, assets_dir=job_dir / "assets")
+    # The user's own profile, outside the job's folder: staged into it.
+    assert set(job["pictures"]) == {"profile"}
+    assert STAGED_FILE.fullmatch(job["pictures"]["profile"]), job["pictures"]
+    assert job["pictures"]["profile"].endswith("/mine.exr")
+    assert (job_dir / job["pictures"]["profile"]).read_bytes() == mine.read_bytes()
+    (asset,) = [p for p in (job_dir / "assets").iterdir() if p.suffix == ".raw"]
+    assert job["textures"]["noise"]["path"] == f"assets/{asset.name}"
     data = np.fromfile(asset, dtype="<f4").reshape(64, 64, 64)
     np.testing.assert_array_equal(data, noise_texture(NOISE_SIZE, 2))
-    assert not list((tmp_path / "assets").glob("profile-*"))
+    assert not list((job_dir / "assets").glob("profile-*"))
 
 
-def test_a_flame_job_needs_an_assets_folder() -> None:
+def test_a_flame_job_needs_an_assets_folder(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="assets_dir"):
-        build_job(parse_scene(flame_raw()), "x", root=REPO_ROOT)
+        build_job(parse_scene(flame_raw()), "x", Stager(tmp_path), root=REPO_ROOT)
 
 
 def test_flame_assets_are_only_for_flames(tmp_path: Path) -> None:

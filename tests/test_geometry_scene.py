@@ -3,15 +3,16 @@ slices and the fragment technique cannot do), the shader defines and the job key
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import OpenEXR
 import pytest
-from support import REPO_ROOT, SCENES
+from support import REPO_ROOT, SCENES, job_dict, staged_shader_tree
 from test_scene import ORIGIN, box_raw, only_problem, problems
-from vkvol.job.build import TECHNIQUE_SOURCES, build_job, shader_defines
+from vkvol.job.build import TECHNIQUE_SOURCES, shader_defines
 from vkvol.scene import TECHNIQUES, Geometry, load_scene, parse_scene
 
 TECHNIQUE_DIR = REPO_ROOT / "shaders" / "techniques"
@@ -64,25 +65,24 @@ def test_each_technique_is_accepted(technique: str) -> None:
 @pytest.mark.parametrize(
     ("technique", "source"),
     [
-        ("compute", str(TECHNIQUE_DIR / "march.comp.glsl")),
-        (
-            "fragment",
-            [
-                str(TECHNIQUE_DIR / "box_proxy.vert.glsl"),
-                str(TECHNIQUE_DIR / "box_proxy.frag.glsl"),
-            ],
-        ),
-        (
-            "slices",
-            [str(TECHNIQUE_DIR / "slices.vert.glsl"), str(TECHNIQUE_DIR / "slices.frag.glsl")],
-        ),
+        ("compute", "techniques/march.comp.glsl"),
+        ("fragment", ["techniques/box_proxy.vert.glsl", "techniques/box_proxy.frag.glsl"]),
+        ("slices", ["techniques/slices.vert.glsl", "techniques/slices.frag.glsl"]),
     ],
 )
-def test_the_job_names_the_technique_and_its_shaders(technique: str, source: Any) -> None:
+def test_the_job_names_the_technique_and_its_shaders(
+    tmp_path: Path, technique: str, source: Any
+) -> None:
     scene = parse(box_raw(), f"render.technique={technique}", "render.steps=300")
-    (image,) = build_job(scene, "x", root=REPO_ROOT)["images"]
+    (image,) = job_dict(scene, "x", tmp_path, root=REPO_ROOT)["images"]
     assert image["technique"] == technique
-    assert image["shader"]["source"] == source
+    tree = staged_shader_tree(image["shader"])
+    staged = f"{tree}/{source}" if isinstance(source, str) else [f"{tree}/{s}" for s in source]
+    assert image["shader"]["source"] == staged
+    for name in [staged] if isinstance(staged, str) else staged:
+        assert (tmp_path / name).read_bytes() == (
+            REPO_ROOT / "shaders" / name[len(tree) + 1 :]
+        ).read_bytes()
     assert image["render"]["steps"] == 300  # for slices, the slice count
     # The technique is no feature of the marcher: the defines do not change.
     assert image["shader"]["defines"] == {"VKVOL_VOLUME_KIND": "1"}
@@ -274,9 +274,9 @@ def test_a_background_image_only_with_compute(tmp_path: Path, technique: str, wh
 # Defines and job keys
 
 
-def defines(raw: dict[str, Any], base: Path | None = None) -> dict[str, str]:
+def defines(raw: dict[str, Any], job_dir: Path, base: Path | None = None) -> dict[str, str]:
     scene = parse(raw, base=base)
-    (image,) = build_job(scene, "x", root=REPO_ROOT)["images"]
+    (image,) = job_dict(scene, "x", job_dir, root=REPO_ROOT)["images"]
     assert image["shader"]["defines"] == shader_defines(scene)
     return image["shader"]["defines"]
 
@@ -299,7 +299,10 @@ def defines(raw: dict[str, Any], base: Path | None = None) -> dict[str, str]:
 )  # fmt: skip
 def test_geometry_defines(tmp_path: Path, geometry: dict[str, Any], extra: dict[str, str]) -> None:
     write_exr(tmp_path / "i.exr", 32, 16)
-    assert defines(with_geometry(geometry), tmp_path) == {"VKVOL_VOLUME_KIND": "1", **extra}
+    assert defines(with_geometry(geometry), tmp_path / "job", tmp_path) == {
+        "VKVOL_VOLUME_KIND": "1",
+        **extra,
+    }
 
 
 def test_geometry_defines_with_the_other_features(tmp_path: Path) -> None:
@@ -307,7 +310,7 @@ def test_geometry_defines_with_the_other_features(tmp_path: Path) -> None:
     raw = with_geometry({"boxes": [[[0, 0, 0], [1, 1, 1]]], "depth_image": "i.exr"})
     raw["render"].update(technique="slices", mode="emission-absorption")
     raw["lighting"] = {"direction": [0, 1, 0], "shadow_steps": 2}
-    assert defines(raw, tmp_path) == {
+    assert defines(raw, tmp_path / "job", tmp_path) == {
         "VKVOL_VOLUME_KIND": "1", "VKVOL_FEATURE_LIGHTING": "1", "VKVOL_FEATURE_SHADOWS": "1",
         "VKVOL_FEATURE_SURFACES": "1", "VKVOL_FEATURE_DEPTH_IMAGE": "1",
     }  # fmt: skip
@@ -324,24 +327,29 @@ def test_geometry_job_keys(tmp_path: Path) -> None:
             "background_image": "back.exr",
         }
     )
-    (image,) = build_job(parse(raw, base=tmp_path), "x", root=REPO_ROOT)["images"]
+    job_dir = tmp_path / "job"
+    (image,) = job_dict(parse(raw, base=tmp_path), "x", job_dir, root=REPO_ROOT)["images"]
     # Not normalised: the runner normalises the normal.
     assert image["surfaces"] == {
         "planes": [[0.0, 2.0, 0.0, 0.5]],
         "boxes": [[[0.0] * 3, [1.0] * 3]],
     }
-    assert image["depth_image"] == str(depth.resolve())
-    assert image["background_image"] == str(back.resolve())
-    assert Path(image["depth_image"]).is_absolute()
-    assert image["params"]["geometry"]["planes"] == [[0.0, 2.0, 0.0, 0.5]]
+    # Staged into the job's folder as inputs/HASH/NAME, named relative to it.
+    assert re.fullmatch(r"inputs/[0-9a-f]{16}/depth\.exr", image["depth_image"])
+    assert re.fullmatch(r"inputs/[0-9a-f]{16}/back\.exr", image["background_image"])
+    assert (job_dir / image["depth_image"]).read_bytes() == depth.read_bytes()
+    assert (job_dir / image["background_image"]).read_bytes() == back.read_bytes()
+    assert not Path(image["depth_image"]).is_absolute()
+    assert image["metadata"]["geometry"]["planes"] == [[0.0, 2.0, 0.0, 0.5]]
 
 
 def test_only_what_the_geometry_has_reaches_the_job(tmp_path: Path) -> None:
-    (image,) = build_job(parse(box_raw()), "x", root=REPO_ROOT)["images"]
+    (image,) = job_dict(parse(box_raw()), "x", tmp_path, root=REPO_ROOT)["images"]
     assert not {"surfaces", "depth_image", "background_image"} & set(image)
-    (image,) = build_job(parse(with_geometry({})), "x", root=REPO_ROOT)["images"]
+    (image,) = job_dict(parse(with_geometry({})), "x", tmp_path, root=REPO_ROOT)["images"]
     assert not {"surfaces", "depth_image", "background_image"} & set(image)
-    (image,) = build_job(parse(with_geometry({"boxes": [[[0, 0, 0], [1, 1, 1]]]})), "x")["images"]
+    boxed = parse(with_geometry({"boxes": [[[0, 0, 0], [1, 1, 1]]]}))
+    (image,) = job_dict(boxed, "x", tmp_path)["images"]
     assert image["surfaces"] == {"planes": [], "boxes": [[[0.0] * 3, [1.0] * 3]]}
     assert not {"depth_image", "background_image"} & set(image)
 

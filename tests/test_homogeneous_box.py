@@ -136,4 +136,4 @@ def test_density_override_follows_the_formula(render_scene: RenderScene) -> None
     deep = chord > 0.8
     transmittance = pixels[deep][:, 0].astype(np.float64) / raw["render"]["background"][0]
     np.testing.assert_allclose(-np.log(transmittance) / chord[deep], density, rtol=1e-4)
-    assert rendered.image()["params"]["volume"]["density"] == density
+    assert rendered.image()["metadata"]["volume"]["density"] == density

@@ -61,7 +61,7 @@ def render(
     runner: Path, tmp_path: Path, images: list[dict[str, Any]]
 ) -> tuple[dict[str, npt.NDArray[np.float32]], dict[str, Any]]:
     job = tmp_path / "job.json"
-    job.write_text(json.dumps({"version": 1, "images": images}))
+    job.write_text(json.dumps({"version": 2, "images": images}))
     out = tmp_path / "out"
     done = subprocess.run(
         [str(runner), "render", str(job), "--out", str(out), "--validation"],
@@ -288,7 +288,7 @@ def test_features_copy_nothing_between_images(runner: Path, tmp_path: Path) -> N
     second["volume"]["density"] = 0.4  # a push constant: same module
     third = box_image("three", {"VKVOL_FEATURE_JITTER": "1"})
     job = tmp_path / "job.json"
-    job.write_text(json.dumps({"version": 1, "images": [first, second, third]}))
+    job.write_text(json.dumps({"version": 2, "images": [first, second, third]}))
     done = subprocess.run(
         [str(runner), "render", str(job), "--out", str(tmp_path / "out"), "--validation"],
         capture_output=True,

@@ -8,8 +8,7 @@ import numpy as np
 import OpenEXR
 import pytest
 import tifffile
-from support import SCENES
-from vkvol.job.build import build_job
+from support import SCENES, job_dict
 from vkvol.lut import bake_gradient, stops_from_image
 from vkvol.scene import SceneError, load_scene
 
@@ -36,7 +35,7 @@ def test_an_exr_ramp_becomes_the_fireball_gradient(tmp_path: Path) -> None:
     write_exr(tmp_path / "ramp.exr", image)
     scene = load_scene(SCENES / "fireball.toml", [f'volume.gradient="{tmp_path / "ramp.exr"}"'])
     assert scene.volume.gradient[0] == pytest.approx([0.5 / width, 4.0, 2.0, 0.0, 1.0])
-    lut = np.array(build_job(scene, "fireball")["luts"]["gradient"])
+    lut = np.array(job_dict(scene, "fireball", tmp_path / "job")["luts"]["gradient"])
     # Texel centres of the LUT between pixel centres interpolate the row linearly.
     u = (np.arange(256) + 0.5) / 256
     centres = (np.arange(width) + 0.5) / width

@@ -16,7 +16,7 @@ SHADERS = REPO_ROOT / "shaders"
 
 def box_job(tmp_path: Path) -> Path:
     job = {
-        "version": 1,
+        "version": 2,
         "images": [
             {
                 "name": "box",

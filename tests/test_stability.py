@@ -37,7 +37,7 @@ def test_a_long_march_is_exact_on_lavapipe(render_scene: RenderScene) -> None:
     rendered = render_scene(
         SCENES / "homogeneous-box.toml", "render.steps=200000", "image.width=24", "image.height=16"
     )
-    expected, _, _ = reference(rendered.manifest["images"][0]["params"])
+    expected, _, _ = reference(rendered.manifest["images"][0]["metadata"])
     got = rendered.pixels()
     rgb = expected[..., :3]
     assert np.max(np.abs(got[..., :3] - rgb) / rgb) < 1e-5

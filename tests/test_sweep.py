@@ -1,10 +1,13 @@
-"""Sweep expansion and the Pareto front (issue #5's first tests)."""
+"""Sweep expansion and the Pareto front."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 from support import SCENES
 from vkvol.job.build import build_job
+from vkvol.job.stage import Stager
 from vkvol.scene import SceneError, load_scene
 from vkvol.sweep import (
     Param,
@@ -104,30 +107,31 @@ def test_grid_points_that_conflict_are_skipped_and_listed() -> None:
         )
 
 
-def test_no_early_exit_is_a_value_beside_thresholds() -> None:
+def test_no_early_exit_is_a_value_beside_thresholds(tmp_path: Path) -> None:
     points = expand(FIREBALL, [parse_param("render.early_exit=false,0.99")])
     assert [p.scene.render.early_exit for p in points] == [None, 0.99]
-    jobs = [build_job(p.scene, "p", origin=str(FIREBALL)) for p in points]
-    defines = [job["images"][0]["shader"]["defines"] for job in jobs]
+    jobs = [build_job(p.scene, "p", Stager(tmp_path), origin=str(FIREBALL)) for p in points]
+    defines = [job.images[0].shader.defines for job in jobs]
     assert "VKVOL_FEATURE_EARLY_EXIT" not in defines[0]
     assert defines[1]["VKVOL_FEATURE_EARLY_EXIT"] == "1"
     with pytest.raises(SceneError, match="true is not a threshold"):
         expand(FIREBALL, [parse_param("render.early_exit=true")])
 
 
-def test_merged_jobs_share_equal_ramps_and_keep_different_ones_apart() -> None:
-    plain = build_job(load_scene(FIREBALL), "a")
-    same = build_job(load_scene(FIREBALL, ["volume.density=2.0"]), "b")
+def test_merged_jobs_share_equal_ramps_and_keep_different_ones_apart(tmp_path: Path) -> None:
+    stager = Stager(tmp_path)
+    plain = build_job(load_scene(FIREBALL), "a", stager)
+    same = build_job(load_scene(FIREBALL, ["volume.density=2.0"]), "b", stager)
     other = build_job(
-        load_scene(FIREBALL, ["volume.gradient=[[0, 1, 1, 1, 1], [1, 0, 0, 0, 0]]"]), "c"
+        load_scene(FIREBALL, ["volume.gradient=[[0, 1, 1, 1, 1], [1, 0, 0, 0, 0]]"]), "c", stager
     )
     merged = merge_jobs([plain, same, other])
-    assert [image["name"] for image in merged["images"]] == ["a", "b", "c"]
-    luts = [image["volume"]["lut"] for image in merged["images"]]
+    assert [image.name for image in merged.images] == ["a", "b", "c"]
+    luts = [image.volume.lut for image in merged.images]
     assert luts[0] == luts[1] != luts[2]
-    assert set(merged["luts"]) == set(luts)
-    assert merged["luts"][luts[0]] == plain["luts"]["gradient"]
-    assert merged["luts"][luts[2]] == other["luts"]["gradient"]
+    assert set(merged.luts) == set(luts)
+    assert merged.luts[luts[0]] == plain.luts["gradient"]
+    assert merged.luts[luts[2]] == other.luts["gradient"]
 
 
 def test_the_reference_scene_drops_only_the_approximations() -> None:

@@ -1,4 +1,4 @@
-"""`vkvol sweep` end to end on lavapipe (issue #5): one runner process for the whole sweep, one
+"""`vkvol sweep` end to end on lavapipe: one runner process for the whole sweep, one
 pipeline per permutation, the scores against the reference, the report files, and the resume
 after an interruption."""
 
@@ -58,12 +58,14 @@ def test_a_sweep_builds_each_pipeline_once_and_scores_every_point(tmp_path: Path
     points = {p["name"]: p for p in manifest["points"]}
     assert len(points) == 8
     for point in points.values():
-        assert point["gpu_ms"] > 0 and point["cpu_ms"] > 0 and point["samples"] > 0
-        assert sorted(point["gpu_ms_runs"])[0] <= point["gpu_ms"] <= max(point["gpu_ms_runs"])
+        image = point["image"]  # the runner's image event
+        assert image["gpu_ms"] > 0 and image["cpu_ms"] > 0 and image["samples"] > 0
+        assert sorted(image["gpu_ms_runs"])[0] <= image["gpu_ms"] <= max(image["gpu_ms_runs"])
+        assert point["exr"] == f"points/{image['exr']}" and point["name"] == image["name"]
         assert np.isfinite(read_exr(out / point["exr"])).all()
     # The closed form of the box: compute is exact to fp32 at any step count; 32 slices are not.
-    compute = [p for p in points.values() if p["technique"] == "compute"]
-    slices = [p for p in points.values() if p["technique"] == "slices"]
+    compute = [p for p in points.values() if p["image"]["technique"] == "compute"]
+    slices = [p for p in points.values() if p["image"]["technique"] == "slices"]
     assert max(p["errors"]["max_abs"] for p in compute) < 1e-4, compute
     assert min(p["errors"]["rmse"] for p in slices) > 10 * max(p["errors"]["rmse"] for p in compute)
     # Denser boxes are harder for the slices: their error grows with the density.
@@ -230,7 +232,7 @@ def test_an_image_equal_to_its_reference_and_a_changed_include(tmp_path: Path) -
         '#include "helper.glsl"\n'
         "VolumeSample vkvol_volume(vec3 position) {\n"
         "  float r2 = dot(position, position);\n"
-        "  return VolumeSample(VKVOL_TEST_SCALE * pc.bounds_min.w * exp(-4.0 * r2), vec3(1.0));\n"
+        "  return VolumeSample(VKVOL_TEST_SCALE * pc.density * exp(-4.0 * r2), vec3(1.0));\n"
         "}\n"
     )
     scene = folder / "ball.toml"

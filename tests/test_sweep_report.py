@@ -1,4 +1,4 @@
-"""The sweep report writer (issue #5) on a small sweep of real EXR and PNG files."""
+"""The sweep report writer on a small sweep of real EXR and PNG files."""
 
 from __future__ import annotations
 

@@ -21,7 +21,8 @@ import flip_evaluator
 import numpy as np
 import pytest
 from support import RENDER_TIMEOUT_S, REPO_ROOT, SCENES, read_exr
-from vkvol.job.build import build_job, write_job
+from vkvol.job.build import build_job, job_json
+from vkvol.job.stage import Stager
 from vkvol.scene import TECHNIQUES, parse_scene
 
 EXAMPLES = sorted(SCENES.glob("*.toml"))
@@ -60,11 +61,14 @@ def test_the_three_techniques_agree(runner: Path, tmp_path: Path, path: Path) ->
         raw = tomllib.load(file)
     job: dict[str, Any] = {}
     images = []
+    stager = Stager(tmp_path)
     for technique in TECHNIQUES:
         scene = parse_scene(comparable(raw, technique), str(path), base_dir=path.parent)
-        one = build_job(
-            scene, technique, REPO_ROOT, origin=str(path), runner=runner,
-            assets_dir=tmp_path / "assets",
+        one = job_json(
+            build_job(
+                scene, technique, stager, root=REPO_ROOT, origin=str(path), runner=runner,
+                assets_dir=tmp_path / "assets",
+            )
         )  # fmt: skip
         (image,) = one.pop("images")
         assert image["technique"] == technique
@@ -72,9 +76,10 @@ def test_the_three_techniques_agree(runner: Path, tmp_path: Path, path: Path) ->
         job = one
         images.append(image)
     job["images"] = images
+    (tmp_path / "job.json").write_text(json.dumps(job))
     out = tmp_path / "out"
     done = subprocess.run(
-        [str(runner), "render", str(write_job(job, tmp_path)), "--out", str(out), "--validation"],
+        [str(runner), "render", str(tmp_path / "job.json"), "--out", str(out), "--validation"],
         capture_output=True,
         text=True,
         timeout=RENDER_TIMEOUT_S,

@@ -56,7 +56,7 @@ def image(name: str, technique: str, eye: list[float], **changes: Any) -> dict[s
 def render(
     runner: Path, tmp_path: Path, images: list[dict[str, Any]], luts: dict[str, Any] | None = None
 ) -> tuple[dict[str, npt.NDArray[np.float32]], dict[str, Any]]:
-    job: dict[str, Any] = {"version": 1, "images": images}
+    job: dict[str, Any] = {"version": 2, "images": images}
     if luts:
         job["luts"] = luts
     (tmp_path / "job.json").write_text(json.dumps(job))
@@ -193,7 +193,7 @@ def test_the_three_techniques_agree_on_the_fireball(runner: Path, tmp_path: Path
 def test_a_technique_with_the_wrong_stages_is_named(runner: Path, tmp_path: Path) -> None:
     spec = image("bad", "fragment", [2.6, 1.4, 3.3])
     spec["shader"]["source"] = SOURCES["compute"]
-    (tmp_path / "job.json").write_text(json.dumps({"version": 1, "images": [spec]}))
+    (tmp_path / "job.json").write_text(json.dumps({"version": 2, "images": [spec]}))
     done = subprocess.run(
         [str(runner), "render", str(tmp_path / "job.json"), "--out", str(tmp_path / "out")],
         capture_output=True,

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 from conftest import RenderScene
-from support import SCENES
-from vkvol.job.build import GRADIENTS_NAME, SKIP_GRID_NAME, build_job, shader_defines
+from support import SCENES, job_dict
+from vkvol.job.build import GRADIENTS_NAME, SKIP_GRID_NAME, shader_defines
 from vkvol.scene import SceneError, load_scene, parse_scene
 
 SMOKE = SCENES / "smoke-texture.toml"
@@ -20,14 +20,14 @@ def test_features_bake_their_assets_into_the_job(tmp_path: Path) -> None:
     defines = shader_defines(scene)
     assert defines["VKVOL_FEATURE_EMPTY_SPACE_SKIP"] == "1"
     assert defines["VKVOL_FEATURE_GRADIENTS"] == "1"
-    job = build_job(scene, "smoke", assets_dir=tmp_path)
+    job = job_dict(scene, "smoke", tmp_path, assets_dir=tmp_path)
     grid, gradients = job["textures"][SKIP_GRID_NAME], job["textures"][GRADIENTS_NAME]
     assert grid["dims"] == [8, 8, 8]  # 64^3 voxels in 8^3 blocks
     assert gradients["dims"] == [64, 64, 64] and gradients["channels"] == 3
-    assert Path(gradients["path"]).stat().st_size == 64**3 * 12
+    assert (tmp_path / gradients["path"]).stat().st_size == 64**3 * 12
     assert job["images"][0]["volume"]["skip_grid"] == SKIP_GRID_NAME
     assert job["images"][0]["volume"]["gradients"] == GRADIENTS_NAME
-    plain = build_job(load_scene(SMOKE), "smoke", assets_dir=tmp_path)
+    plain = job_dict(load_scene(SMOKE), "smoke", tmp_path, assets_dir=tmp_path)
     assert set(plain["textures"]) == {"volume"}
     assert "VKVOL_FEATURE_EMPTY_SPACE_SKIP" not in shader_defines(load_scene(SMOKE))
 

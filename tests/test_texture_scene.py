@@ -11,8 +11,9 @@ from typing import Any
 import numpy as np
 import pytest
 import tifffile
-from support import REPO_ROOT, SCENES, run_cli
+from support import REPO_ROOT, SCENES, STAGED_FILE, VOLUME_DEFAULTS, job_dict, run_cli
 from vkvol.job.build import TEXTURE_NAME, build_job, shader_defines
+from vkvol.job.stage import Stager
 from vkvol.lut import bake_gradient
 from vkvol.runner import RunnerNotFoundError
 from vkvol.scene import SceneError, TextureVolume, load_scene, parse_scene
@@ -230,20 +231,21 @@ def test_dump_round_trips(files: Path) -> None:
 # Job
 
 
-def test_smoke_scene_job() -> None:
+def test_smoke_scene_job(tmp_path: Path) -> None:
     scene = load_scene(SMOKE)
-    job = build_job(scene, "smoke-texture", root=REPO_ROOT)
-    assert set(job) == {"version", "textures", "images"}, "no LUT without a ramp"
+    job = job_dict(scene, "smoke-texture", tmp_path, root=REPO_ROOT)
+    assert set(job) == {"version", "luts", "textures", "pictures", "images"}
+    assert (job["luts"], job["pictures"]) == ({}, {}), "no LUT without a ramp"
     assert TEXTURE_NAME == "volume"
+    staged = job["textures"]["volume"]["path"]
+    assert STAGED_FILE.fullmatch(staged) and staged.endswith("/smoke64.raw"), staged
+    assert (tmp_path / staged).read_bytes() == (SCENES / "data" / "smoke64.raw").read_bytes()
     assert job["textures"] == {
-        "volume": {
-            "path": str((SCENES / "data" / "smoke64.raw").resolve()),
-            "dims": [64, 64, 64],
-            "type": "u8",
-        }
+        "volume": {"path": staged, "dims": [64, 64, 64], "type": "u8", "channels": 1}
     }
     (image,) = job["images"]
     assert image["volume"] == {
+        **VOLUME_DEFAULTS,
         "bounds_min": [-1.0, -1.0, -1.0],
         "bounds_max": [1.0, 1.0, 1.0],
         "density": scene.volume.density,
@@ -261,63 +263,75 @@ def test_smoke_scene_job() -> None:
     assert json.loads(json.dumps(job, allow_nan=False)) == job
 
 
-def test_ramp_job(files: Path) -> None:
+def test_ramp_job(files: Path, tmp_path: Path) -> None:
     scene = parse_scene(texture_raw(ramp=RAMP), ORIGIN, base_dir=files)
-    job = build_job(scene, "t", root=REPO_ROOT)
-    assert list(job) == ["version", "luts", "textures", "images"]
+    job = job_dict(scene, "t", tmp_path, root=REPO_ROOT)
+    assert list(job) == ["version", "luts", "textures", "pictures", "images"]
     np.testing.assert_array_equal(np.array(job["luts"]["ramp"]), bake_gradient(RAMP))
     assert len(job["luts"]["ramp"]) == 256
     (image,) = job["images"]
-    assert image["volume"]["lut"] == "ramp" and image["volume"]["texture"] == "volume"
-    assert "color" not in image["volume"], "the ramp gives the colour"
+    # The ramp gives the colour: volume.color stays at its default, unread.
+    assert image["volume"] == {
+        **VOLUME_DEFAULTS,
+        "bounds_min": BOUNDS[0],
+        "bounds_max": BOUNDS[1],
+        "density": 3.0,
+        "lut": "ramp",
+        "texture": "volume",
+    }
     assert image["shader"]["defines"] == {"VKVOL_VOLUME_KIND": "4", "VKVOL_TEXTURE_RAMP": "1"}
     assert shader_defines(scene) == image["shader"]["defines"]
 
 
-def test_default_colour_without_ramp(files: Path) -> None:
-    job = build_job(parse_scene(texture_raw(), ORIGIN, base_dir=files), "t", root=REPO_ROOT)
+def test_default_colour_without_ramp(files: Path, tmp_path: Path) -> None:
+    job = job_dict(parse_scene(texture_raw(), ORIGIN, base_dir=files), "t", tmp_path)
     assert job["images"][0]["volume"]["color"] == [1.0, 1.0, 1.0]
     assert job["images"][0]["shader"]["defines"] == {"VKVOL_VOLUME_KIND": "4"}
 
 
-def test_tiff_job_has_only_the_path(files: Path) -> None:
+def test_tiff_job_has_only_the_path(files: Path, tmp_path: Path) -> None:
     scene = parse_scene(texture_raw("v.tif", bounds=BOUNDS), ORIGIN, base_dir=files)
-    job = build_job(scene, "t", root=REPO_ROOT)
-    assert job["textures"] == {"volume": {"path": str((files / "v.tif").resolve())}}
+    job = job_dict(scene, "t", tmp_path, root=REPO_ROOT)
+    staged = job["textures"]["volume"]["path"]
+    assert STAGED_FILE.fullmatch(staged) and staged.endswith("/v.tif"), staged
+    assert (tmp_path / staged).read_bytes() == (files / "v.tif").read_bytes()
+    assert job["textures"] == {"volume": {"path": staged, "channels": 1}}
 
 
-def test_vdb_bounds_come_from_the_runner(runner: Path, files: Path) -> None:
+def test_vdb_bounds_come_from_the_runner(runner: Path, files: Path, tmp_path: Path) -> None:
     info = subprocess.run(
         [str(runner), "volume-info", str(files / "v.vdb")], capture_output=True, text=True
     )
     expected = json.loads(info.stdout)["world_bounds"]
     scene = parse_scene(texture_raw("v.vdb"), ORIGIN, base_dir=files)
-    (image,) = build_job(scene, "t", root=REPO_ROOT, runner=runner)["images"]
+    (image,) = job_dict(scene, "t", tmp_path, root=REPO_ROOT, runner=runner)["images"]
     assert [image["volume"]["bounds_min"], image["volume"]["bounds_max"]] == expected
-    assert "bounds" not in image["params"]["volume"], "params are the scene as written"
+    assert "bounds" not in image["metadata"]["volume"], "metadata is the scene as written"
 
 
-def test_explicit_vdb_bounds_need_no_runner(files: Path) -> None:
+def test_explicit_vdb_bounds_need_no_runner(files: Path, tmp_path: Path) -> None:
     scene = parse_scene(texture_raw("v.vdb", bounds=BOUNDS), ORIGIN, base_dir=files)
-    job = build_job(scene, "t", root=REPO_ROOT, runner=files / "no-such-runner")
+    job = job_dict(scene, "t", tmp_path, root=REPO_ROOT, runner=files / "no-such-runner")
     assert job["images"][0]["volume"]["bounds_max"] == BOUNDS[1]
 
 
-def test_unreadable_vdb_names_volume_file(runner: Path, files: Path) -> None:
+def test_unreadable_vdb_names_volume_file(runner: Path, files: Path, tmp_path: Path) -> None:
     scene = parse_scene(texture_raw("broken.vdb"), ORIGIN, base_dir=files)
     with pytest.raises(SceneError) as caught:
-        build_job(scene, "t", root=REPO_ROOT, origin=ORIGIN, runner=runner)
+        build_job(scene, "t", Stager(tmp_path), root=REPO_ROOT, origin=ORIGIN, runner=runner)
     (line,) = caught.value.problems
     path = (files / "broken.vdb").resolve()
     assert line.startswith(f'{ORIGIN}: volume.file = "{path}": cannot read its world bounds: ')
     assert "broken.vdb" in line.split("world bounds: ")[1], line
 
 
-def test_vdb_bounds_without_a_runner(files: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_vdb_bounds_without_a_runner(
+    files: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setenv("VKVOL_RUNNER", str(files / "no-such-runner"))
     scene = parse_scene(texture_raw("v.vdb"), ORIGIN, base_dir=files)
     with pytest.raises(RunnerNotFoundError, match=r"volume\.file = .*v\.vdb.*need the runner"):
-        build_job(scene, "t", root=REPO_ROOT)
+        build_job(scene, "t", Stager(tmp_path), root=REPO_ROOT)
 
 
 def test_cli_render_of_an_unreadable_vdb(runner: Path, files: Path, tmp_path: Path) -> None:

@@ -97,7 +97,7 @@ def test_openvdb_fog_sphere_matches_the_analytic_chord(runner: Path, tmp_path: P
     assert np.allclose(size / described["dims"], 2.0 / n)
     assert np.all(np.array(bounds[0]) < -RADIUS) and np.all(np.array(bounds[1]) > RADIUS)
     job = {
-        "version": 1,
+        "version": 2,
         "textures": {"sphere": {"path": str(vdb)}},
         "images": [texture_image("sphere", "sphere", bounds)],
     }
@@ -139,7 +139,7 @@ def box_transmittance() -> np.ndarray:
 
 def render_constant(runner: Path, tmp_path: Path, texture: dict[str, Any]) -> None:
     """A constant full-scale volume in a box is the homogeneous box: T = exp(-density * chord)."""
-    job = {"version": 1, "textures": {"c": texture}, "images": [texture_image("c", "c", BOX)]}
+    job = {"version": 2, "textures": {"c": texture}, "images": [texture_image("c", "c", BOX)]}
     got = read_exr(render_job(runner, tmp_path, job) / "c.exr")[..., 0]
     expected = box_transmittance()
     assert (expected < 0.5).sum() > 100
@@ -224,7 +224,7 @@ def test_empty_space_skipping_with_a_step_length_gives_the_same_image_with_fewer
     runner: Path, tmp_path: Path
 ) -> None:
     images = [_blob_image("plain", False, 1024, True), _blob_image("skipping", True, 1024, True)]
-    job = {"version": 1, "textures": _blob_and_grid(tmp_path), "images": images}
+    job = {"version": 2, "textures": _blob_and_grid(tmp_path), "images": images}
     out = render_job(runner, tmp_path, job)
     manifest = {e["name"]: e for e in json.loads((out / "manifest.json").read_text())["images"]}
     with_skip = read_exr(out / "skipping.exr")
@@ -245,7 +245,7 @@ def test_empty_space_skipping_with_a_step_count_puts_the_steps_where_the_density
         _blob_image("plain", False, 24),
         _blob_image("skipping", True, 24),
     ]
-    job = {"version": 1, "textures": _blob_and_grid(tmp_path), "images": images}
+    job = {"version": 2, "textures": _blob_and_grid(tmp_path), "images": images}
     out = render_job(runner, tmp_path, job)
     manifest = {e["name"]: e for e in json.loads((out / "manifest.json").read_text())["images"]}
     converged = read_exr(out / "converged.exr")
@@ -288,7 +288,7 @@ def _skip_job(
         "v": {"path": str(tmp_path / "v.raw"), "dims": list(volume.shape[::-1]), "type": "f32"},
         "g": {"path": str(tmp_path / "g.raw"), "dims": list(grid.shape[::-1]), "type": "f32"},
     }
-    return {"version": 1, "textures": textures, "images": images}
+    return {"version": 2, "textures": textures, "images": images}
 
 
 def _plain_and_skipping(runner: Path, tmp_path: Path, job: dict[str, Any]) -> tuple[Any, Any]:
@@ -373,7 +373,7 @@ def test_baked_gradients_shade_by_lamberts_law(runner: Path, tmp_path: Path) -> 
             spec["shader"]["defines"]["VKVOL_FEATURE_GRADIENTS"] = "1"
             spec["volume"]["gradients"] = "gradient"
         images.append(spec)
-    out = render_job(runner, tmp_path, {"version": 1, "textures": textures, "images": images})
+    out = render_job(runner, tmp_path, {"version": 2, "textures": textures, "images": images})
     facing, behind, unshaded = (
         read_exr(out / f"{k}.exr") for k in ("facing", "behind", "unshaded")
     )

@@ -1,4 +1,4 @@
-"""Image error metrics (issue #4), for linear HDR images and for their sRGB LDR previews: RMSE,
+"""Image error metrics, for linear HDR images and for their sRGB LDR previews: RMSE,
 max abs, PSNR, relative MSE, NVIDIA FLIP (flip-evaluator), NaN and Inf counts, and error
 heatmap PNGs."""
 

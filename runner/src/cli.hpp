@@ -1,5 +1,5 @@
-// The subcommands of vkvol-runner (devices, render, compile, probe, volume-info): each adds its
-// options to the command line and runs once the line is parsed. The process's exit code is 0 or
+// The subcommands of vkvol-runner (devices, render, check, compile, probe, volume-info): each adds
+// its options to the command line and runs once the line is parsed. The process's exit code is 0 or
 // an ErrorKind's (result.hpp).
 #pragma once
 
@@ -21,6 +21,7 @@ int report(const Error& error);
 
 Subcommand add_devices(CLI::App& app);
 Subcommand add_render(CLI::App& app);
+Subcommand add_check(CLI::App& app);
 Subcommand add_compile(CLI::App& app);
 Subcommand add_probe(CLI::App& app);
 Subcommand add_volume_info(CLI::App& app);

@@ -51,9 +51,10 @@ void flatten_into(const nlohmann::json& value, const std::string& prefix,
 
 }  // namespace
 
-std::vector<std::pair<std::string, nlohmann::json>> flatten_params(const nlohmann::json& params) {
+std::vector<std::pair<std::string, nlohmann::json>> flatten_metadata(
+    const nlohmann::json& metadata) {
   std::vector<std::pair<std::string, nlohmann::json>> out;
-  flatten_into(params, "", out);
+  flatten_into(metadata, "", out);
   return out;
 }
 
@@ -73,7 +74,7 @@ Status write_text_atomically(const fs::path& path, const std::string& text) {
 }
 
 Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string& shader_hash,
-                 const nlohmann::json& params) {
+                 const nlohmann::json& metadata) {
   fs::path temporary = temporary_name(path);
   try {
     Imf::Header header(static_cast<int>(image.width), static_cast<int>(image.height));
@@ -91,9 +92,9 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
       header.channels().insert(channel, Imf::Channel(Imf::FLOAT));
     }
     header.insert("vkvol:shader_hash", Imf::StringAttribute(shader_hash));
-    header.insert("vkvol:params", Imf::StringAttribute(params.dump()));
-    for (const auto& [key, value] : flatten_params(params)) {
-      const std::string name = "vkvol:param:" + key;
+    header.insert("vkvol:metadata", Imf::StringAttribute(metadata.dump()));
+    for (const auto& [key, value] : flatten_metadata(metadata)) {
+      const std::string name = "vkvol:metadata:" + key;
       if (value.is_number_integer() || value.is_boolean()) {
         header.insert(name, Imf::IntAttribute(value.is_boolean() ? int(value.get<bool>())
                                                                  : value.get<int>()));

@@ -21,7 +21,7 @@ struct ImageRGBA {
 };
 
 Status write_exr(const std::filesystem::path& path, const ImageRGBA& image,
-                 const std::string& shader_hash, const nlohmann::json& params);
+                 const std::string& shader_hash, const nlohmann::json& metadata);
 
 // How the RGBA of an image is to be read.
 enum class AlphaMeaning {
@@ -41,6 +41,7 @@ Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t 
 Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
 
 // Flattens nested objects to dotted keys: {"a": {"b": 1}} -> {"a.b": 1}; arrays stay whole.
-std::vector<std::pair<std::string, nlohmann::json>> flatten_params(const nlohmann::json& params);
+std::vector<std::pair<std::string, nlohmann::json>> flatten_metadata(
+    const nlohmann::json& metadata);
 
 }  // namespace vkvol

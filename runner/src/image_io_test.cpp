@@ -33,17 +33,19 @@ ImageRGBA gradient_image() {
 TEST(ImageIO, ExrKeepsFloatPixelsTopRowFirstAndTheParameters) {
   fs::path dir = fresh_dir("vkvol_exr_test");
   ImageRGBA image = gradient_image();
-  nlohmann::json params = {{"volume", {{"density", 1.5}, {"kind", "box"}}}, {"steps", 64}};
-  ASSERT_TRUE(write_exr(dir / "a.exr", image, "0123456789abcdef", params).ok());
+  nlohmann::json metadata = {{"volume", {{"density", 1.5}, {"kind", "box"}}}, {"steps", 64}};
+  ASSERT_TRUE(write_exr(dir / "a.exr", image, "0123456789abcdef", metadata).ok());
   Imf::RgbaInputFile file((dir / "a.exr").c_str());
   const Imf::Header& header = file.header();
   EXPECT_EQ(header.typedAttribute<Imf::StringAttribute>("vkvol:shader_hash").value(),
             "0123456789abcdef");
-  EXPECT_EQ(header.typedAttribute<Imf::DoubleAttribute>("vkvol:param:volume.density").value(), 1.5);
-  EXPECT_EQ(header.typedAttribute<Imf::StringAttribute>("vkvol:param:volume.kind").value(), "box");
+  EXPECT_EQ(header.typedAttribute<Imf::DoubleAttribute>("vkvol:metadata:volume.density").value(),
+            1.5);
+  EXPECT_EQ(header.typedAttribute<Imf::StringAttribute>("vkvol:metadata:volume.kind").value(),
+            "box");
   EXPECT_EQ(
-      nlohmann::json::parse(header.typedAttribute<Imf::StringAttribute>("vkvol:params").value()),
-      params);
+      nlohmann::json::parse(header.typedAttribute<Imf::StringAttribute>("vkvol:metadata").value()),
+      metadata);
   Imf::Array2D<Imf::Rgba> pixels(2, 3);
   file.setFrameBuffer(&pixels[0][0], 1, 3);
   file.readPixels(0, 1);
@@ -94,7 +96,7 @@ TEST(ImageIO, FailedWritesLeaveNothingBehind) {
 }
 
 TEST(ImageIO, ParametersFlattenToDottedKeys) {
-  auto flat = flatten_params({{"a", {{"b", 1}, {"c", {{"d", "x"}}}}}, {"e", {1, 2}}});
+  auto flat = flatten_metadata({{"a", {{"b", 1}, {"c", {{"d", "x"}}}}}, {"e", {1, 2}}});
   ASSERT_EQ(flat.size(), 3u);
   EXPECT_EQ(flat[0].first, "a.b");
   EXPECT_EQ(flat[1].first, "a.c.d");

@@ -15,11 +15,13 @@ struct ExpectedMember {
   ExpectedMember { "pc." #field, static_cast<std::uint32_t>(offsetof(gpu::MarchPush, field)) }
 
 constexpr ExpectedMember kPushMembers[] = {
-    VKVOL_MEMBER(bounds_min), VKVOL_MEMBER(bounds_max), VKVOL_MEMBER(background),
-    VKVOL_MEMBER(color),      VKVOL_MEMBER(noise),      VKVOL_MEMBER(noise_offset),
-    VKVOL_MEMBER(steps),      VKVOL_MEMBER(mode),       VKVOL_MEMBER(width),
-    VKVOL_MEMBER(height),     VKVOL_MEMBER(seed),       VKVOL_MEMBER(shadow_steps),
-    VKVOL_MEMBER(reserved0),  VKVOL_MEMBER(reserved1),
+    VKVOL_MEMBER(bounds_min),     VKVOL_MEMBER(density),       VKVOL_MEMBER(bounds_max),
+    VKVOL_MEMBER(step_length),    VKVOL_MEMBER(background),    VKVOL_MEMBER(color),
+    VKVOL_MEMBER(early_exit),     VKVOL_MEMBER(noise_freq),    VKVOL_MEMBER(noise_amp),
+    VKVOL_MEMBER(distance_scale), VKVOL_MEMBER(octaves),       VKVOL_MEMBER(noise_offset),
+    VKVOL_MEMBER(reference_step), VKVOL_MEMBER(steps),         VKVOL_MEMBER(mode),
+    VKVOL_MEMBER(width),          VKVOL_MEMBER(height),        VKVOL_MEMBER(seed),
+    VKVOL_MEMBER(shadow_steps),   VKVOL_MEMBER(slice_spacing), VKVOL_MEMBER(reserved),
 };
 #undef VKVOL_MEMBER
 

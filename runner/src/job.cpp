@@ -7,6 +7,8 @@
 #include <set>
 #include <sstream>
 
+#include "vkvol_interface.h"
+
 namespace vkvol {
 
 namespace {
@@ -195,11 +197,25 @@ CameraSpec parse_camera(const json& j, const std::string& path) {
   return camera;
 }
 
+ExplosionSpec parse_explosion(const json& j, const std::string& path) {
+  check_keys(
+      j, path,
+      {"start_radius", "final_radius", "expansion_time", "thickness", "cooling_time", "fade_time"});
+  ExplosionSpec e;
+  for (auto [key, target] :
+       {std::pair{"start_radius", &e.start_radius}, std::pair{"final_radius", &e.final_radius},
+        std::pair{"expansion_time", &e.expansion_time}, std::pair{"thickness", &e.thickness},
+        std::pair{"cooling_time", &e.cooling_time}, std::pair{"fade_time", &e.fade_time}}) {
+    *target = positive(require(j, path, key), path + "." + key);
+  }
+  return e;
+}
+
 VolumeSpec parse_volume(const json& j, const std::string& path) {
   check_keys(j, path,
              {"bounds_min", "bounds_max", "density", "color", "lut", "noise_freq", "noise_amp",
-              "distance_scale", "octaves", "time", "time_scale", "params", "texture", "profile",
-              "noise_texture", "skip_grid", "gradients"});
+              "distance_scale", "octaves", "time", "time_scale", "width", "params", "explosion",
+              "texture", "profile", "noise_texture", "skip_grid", "gradients"});
   VolumeSpec volume;
   volume.bounds_min = vec<3>(require(j, path, "bounds_min"), path + ".bounds_min");
   volume.bounds_max = vec<3>(require(j, path, "bounds_max"), path + ".bounds_max");
@@ -225,12 +241,18 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
     volume.distance_scale = number(*v, path + ".distance_scale");
   }
   if (const json* v = find(j, "octaves")) {
-    volume.octaves = static_cast<int>(integer_in(*v, path + ".octaves", 1, 8));
+    volume.octaves = static_cast<int>(integer_in(*v, path + ".octaves", 1, VKVOL_MAX_OCTAVES));
   }
   if (const json* v = find(j, "time")) volume.time = number(*v, path + ".time");
   if (const json* v = find(j, "time_scale")) volume.time_scale = vec<3>(*v, path + ".time_scale");
+  if (const json* v = find(j, "width")) volume.width = positive(*v, path + ".width");
+  if (const json* v = find(j, "explosion"))
+    volume.explosion = parse_explosion(*v, path + ".explosion");
   if (const json* v = find(j, "params")) {
-    if (!v->is_array() || v->size() > 8) fail(path + ".params", "expected up to 8 numbers");
+    if (!v->is_array() || v->size() > VKVOL_MAX_USER_PARAMS) {
+      fail(path + ".params", "expected up to " + std::to_string(VKVOL_MAX_USER_PARAMS) +
+                                 " numbers (VKVOL_MAX_USER_PARAMS)");
+    }
     for (std::size_t i = 0; i < v->size(); ++i) {
       volume.params.push_back(number((*v)[i], path + ".params[" + std::to_string(i) + "]"));
     }
@@ -244,7 +266,7 @@ RenderSpec parse_render(const json& j, const std::string& path) {
       {"steps", "mode", "background", "step_length", "early_exit", "seed", "reference_step"});
   RenderSpec render;
   render.steps = static_cast<std::uint32_t>(
-      integer_in(require(j, path, "steps"), path + ".steps", 1, 1000000));
+      integer_in(require(j, path, "steps"), path + ".steps", 1, VKVOL_MAX_STEPS));
   if (const json* v = find(j, "mode")) {
     std::string mode = string(*v, path + ".mode");
     if (mode == "absorption") {
@@ -284,15 +306,16 @@ LightingSpec parse_lighting(const json& j, const std::string& path) {
   if (const json* v = find(j, "ambient")) lighting.ambient = number(*v, path + ".ambient");
   if (const json* v = find(j, "albedo")) lighting.albedo = number(*v, path + ".albedo");
   if (const json* v = find(j, "shadow_steps")) {
-    lighting.shadow_steps =
-        static_cast<std::uint32_t>(integer_in(*v, path + ".shadow_steps", 0, 4096));
+    lighting.shadow_steps = static_cast<std::uint32_t>(
+        integer_in(*v, path + ".shadow_steps", 0, VKVOL_MAX_SHADOW_STEPS));
   }
   return lighting;
 }
 
 std::vector<RGBA32F> parse_lut(const json& j, const std::string& path) {
-  if (!j.is_array() || j.size() < 2 || j.size() > 65536) {
-    fail(path, "expected an array of 2 to 65536 RGBA entries");
+  if (!j.is_array() || j.size() < 2 || j.size() > VKVOL_MAX_LUT_ENTRIES) {
+    fail(path,
+         "expected an array of 2 to " + std::to_string(VKVOL_MAX_LUT_ENTRIES) + " RGBA entries");
   }
   std::vector<RGBA32F> lut;
   for (std::size_t i = 0; i < j.size(); ++i) {
@@ -307,8 +330,9 @@ SurfacesSpec parse_surfaces(const json& j, const std::string& path) {
   check_keys(j, path, {"planes", "boxes"});
   SurfacesSpec surfaces;
   if (const json* planes = find(j, "planes")) {
-    if (!planes->is_array() || planes->size() > 2)
-      fail(path + ".planes", "expected up to 2 planes");
+    if (!planes->is_array() || planes->size() > VKVOL_MAX_PLANES) {
+      fail(path + ".planes", "expected up to " + std::to_string(VKVOL_MAX_PLANES) + " planes");
+    }
     for (std::size_t i = 0; i < planes->size(); ++i) {
       std::string where = path + ".planes[" + std::to_string(i) + "]";
       auto plane = vec<4>((*planes)[i], where);
@@ -319,7 +343,9 @@ SurfacesSpec parse_surfaces(const json& j, const std::string& path) {
     }
   }
   if (const json* boxes = find(j, "boxes")) {
-    if (!boxes->is_array() || boxes->size() > 1) fail(path + ".boxes", "expected up to 1 box");
+    if (!boxes->is_array() || boxes->size() > VKVOL_MAX_BOXES) {
+      fail(path + ".boxes", "expected up to " + std::to_string(VKVOL_MAX_BOXES) + " box");
+    }
     for (std::size_t i = 0; i < boxes->size(); ++i) {
       std::string where = path + ".boxes[" + std::to_string(i) + "]";
       const json& box = (*boxes)[i];
@@ -365,7 +391,7 @@ TextureSpec parse_texture(const json& j, const std::string& path,
   if (!dims->is_array() || dims->size() != 3) fail(path + ".dims", "expected [x, y, z]");
   for (std::size_t i = 0; i < 3; ++i) {
     texture.dims[i] = static_cast<std::uint32_t>(
-        integer_in((*dims)[i], path + ".dims[" + std::to_string(i) + "]", 1, 4096));
+        integer_in((*dims)[i], path + ".dims[" + std::to_string(i) + "]", 1, VKVOL_MAX_RAW_DIM));
   }
   if (type == nullptr) fail(path + ".type", "missing (u8, u16 or f32)");
   std::string name = string(*type, path + ".type");
@@ -384,10 +410,77 @@ TextureSpec parse_texture(const json& j, const std::string& path,
   return texture;
 }
 
-Job parse_root(const json& root, const std::filesystem::path& base) {
-  check_keys(root, "job", {"version", "luts", "textures", "pictures", "images"});
-  if (integer_in(require(root, "job", "version"), "job.version", 1, 1) != 1) fail("job", "?");
-  Job job;
+Technique parse_technique(const json& value, const std::string& path) {
+  std::string name = string(value, path);
+  for (Technique technique : {Technique::kCompute, Technique::kFragment, Technique::kSlices}) {
+    if (name == technique_name(technique)) return technique;
+  }
+  fail(path, "= " + describe(value) + ": expected \"compute\", \"fragment\" or \"slices\"");
+}
+
+// A file the image reads: `depth_image` or `background_image`.
+std::filesystem::path parse_image_file(const json& value, const std::string& path,
+                                       const std::filesystem::path& base) {
+  auto file = resolve(base, string(value, path));
+  if (!std::filesystem::is_regular_file(file)) fail(path, "image not found: " + file.string());
+  return file;
+}
+
+ImageJob parse_image(const json& j, const std::string& path, const std::filesystem::path& base) {
+  check_keys(j, path,
+             {"name", "technique", "shader", "width", "height", "camera", "volume", "render",
+              "lighting", "surfaces", "depth_image", "background_image", "metadata"});
+  ImageJob image;
+  image.name = string(require(j, path, "name"), path + ".name");
+  if (!valid_name(image.name)) {
+    fail(path + ".name",
+         "= " + describe(j["name"]) + ": use letters, digits, '.', '_' and '-' (not first '.')");
+  }
+  if (const json* v = find(j, "technique"))
+    image.technique = parse_technique(*v, path + ".technique");
+  image.shader = parse_shader(require(j, path, "shader"), path + ".shader", base);
+  image.width = static_cast<std::uint32_t>(
+      integer_in(require(j, path, "width"), path + ".width", 1, VKVOL_MAX_IMAGE_SIZE));
+  image.height = static_cast<std::uint32_t>(
+      integer_in(require(j, path, "height"), path + ".height", 1, VKVOL_MAX_IMAGE_SIZE));
+  image.camera = parse_camera(require(j, path, "camera"), path + ".camera");
+  image.volume = parse_volume(require(j, path, "volume"), path + ".volume");
+  image.render = parse_render(require(j, path, "render"), path + ".render");
+  if (const json* v = find(j, "lighting")) image.lighting = parse_lighting(*v, path + ".lighting");
+  if (const json* v = find(j, "surfaces")) image.surfaces = parse_surfaces(*v, path + ".surfaces");
+  if (const json* v = find(j, "depth_image")) {
+    image.depth_image = parse_image_file(*v, path + ".depth_image", base);
+  }
+  if (const json* v = find(j, "background_image")) {
+    image.background_image = parse_image_file(*v, path + ".background_image", base);
+  }
+  if (const json* metadata = find(j, "metadata")) {
+    if (!metadata->is_object()) fail(path + ".metadata", "expected an object");
+    image.metadata = *metadata;
+  }
+  return image;
+}
+
+// Every table an image's volume names has the entry.
+void check_references(const Job& job, const ImageJob& image, const std::string& path) {
+  const VolumeSpec& v = image.volume;
+  const auto check = [&](const char* key, const std::string& name, bool found, const char* what,
+                         const char* table) {
+    if (!name.empty() && !found) {
+      fail(path + ".volume." + key,
+           std::string("no ") + what + " named \"" + name + "\" in " + table);
+    }
+  };
+  const auto& textures = job.textures;
+  check("noise_texture", v.noise_texture, textures.contains(v.noise_texture), "volume", "textures");
+  check("gradients", v.gradients, textures.contains(v.gradients), "volume", "textures");
+  check("skip_grid", v.skip_grid, textures.contains(v.skip_grid), "volume", "textures");
+  check("profile", v.profile, job.pictures.contains(v.profile), "image", "pictures");
+  check("texture", v.texture, textures.contains(v.texture), "volume", "textures");
+  check("lut", v.lut, job.luts.contains(v.lut), "ramp", "luts");
+}
+
+void parse_tables(const json& root, const std::filesystem::path& base, Job& job) {
   if (const json* luts = find(root, "luts")) {
     if (!luts->is_object()) fail("luts", "expected an object");
     for (const auto& [name, value] : luts->items()) {
@@ -403,91 +496,28 @@ Job parse_root(const json& root, const std::filesystem::path& base) {
   if (const json* pictures = find(root, "pictures")) {
     if (!pictures->is_object()) fail("pictures", "expected an object of image paths");
     for (const auto& [name, value] : pictures->items()) {
-      auto file = resolve(base, string(value, "pictures." + name));
-      if (!std::filesystem::is_regular_file(file)) {
-        fail("pictures." + name, "image not found: " + file.string());
-      }
-      job.pictures[name] = file;
+      job.pictures[name] = parse_image_file(value, "pictures." + name, base);
     }
   }
+}
+
+Job parse_root(const json& root, const std::filesystem::path& base) {
+  check_keys(root, "job", {"version", "luts", "textures", "pictures", "images"});
+  const json& version = require(root, "job", "version");
+  if (!version.is_number_integer() || version.get<std::int64_t>() != kJobVersion) {
+    fail("job.version", "= " + describe(version) + ": this runner reads version " +
+                            std::to_string(kJobVersion) + " (docs/job-format.md)");
+  }
+  Job job;
+  parse_tables(root, base, job);
   const json& images = require(root, "job", "images");
   if (!images.is_array() || images.empty()) fail("images", "expected a non-empty array");
   std::set<std::string> names;
   for (std::size_t i = 0; i < images.size(); ++i) {
-    std::string path = "images[" + std::to_string(i) + "]";
-    const json& j = images[i];
-    check_keys(j, path,
-               {"name", "technique", "shader", "width", "height", "camera", "volume", "render",
-                "lighting", "surfaces", "depth_image", "background_image", "params"});
-    ImageJob image;
-    image.name = string(require(j, path, "name"), path + ".name");
-    if (!valid_name(image.name)) {
-      fail(path + ".name",
-           "= " + describe(j["name"]) + ": use letters, digits, '.', '_' and '-' (not first '.')");
-    }
+    const std::string path = "images[" + std::to_string(i) + "]";
+    ImageJob image = parse_image(images[i], path, base);
     if (!names.insert(image.name).second) fail(path + ".name", "duplicate name " + image.name);
-    if (const json* technique = find(j, "technique")) {
-      std::string name = string(*technique, path + ".technique");
-      if (name == "compute") {
-        image.technique = Technique::kCompute;
-      } else if (name == "fragment") {
-        image.technique = Technique::kFragment;
-      } else if (name == "slices") {
-        image.technique = Technique::kSlices;
-      } else {
-        fail(path + ".technique",
-             "= " + describe(*technique) + ": expected \"compute\", \"fragment\" or \"slices\"");
-      }
-    }
-    image.shader = parse_shader(require(j, path, "shader"), path + ".shader", base);
-    image.width = static_cast<std::uint32_t>(
-        integer_in(require(j, path, "width"), path + ".width", 1, 16384));
-    image.height = static_cast<std::uint32_t>(
-        integer_in(require(j, path, "height"), path + ".height", 1, 16384));
-    image.camera = parse_camera(require(j, path, "camera"), path + ".camera");
-    image.volume = parse_volume(require(j, path, "volume"), path + ".volume");
-    image.render = parse_render(require(j, path, "render"), path + ".render");
-    if (const json* lighting = find(j, "lighting")) {
-      image.lighting = parse_lighting(*lighting, path + ".lighting");
-    }
-    if (const json* surfaces = find(j, "surfaces")) {
-      image.surfaces = parse_surfaces(*surfaces, path + ".surfaces");
-    }
-    for (auto [key, target] : {std::pair{"depth_image", &image.depth_image},
-                               std::pair{"background_image", &image.background_image}}) {
-      if (const json* v = find(j, key)) {
-        *target = resolve(base, string(*v, path + "." + key));
-        if (!std::filesystem::is_regular_file(*target)) {
-          fail(path + "." + key, "image not found: " + target->string());
-        }
-      }
-    }
-    if (const json* params = find(j, "params")) {
-      if (!params->is_object()) fail(path + ".params", "expected an object");
-      image.params = *params;
-    }
-    if (!image.volume.noise_texture.empty() && !job.textures.contains(image.volume.noise_texture)) {
-      fail(path + ".volume.noise_texture",
-           "no volume named \"" + image.volume.noise_texture + "\" in textures");
-    }
-    if (!image.volume.gradients.empty() && !job.textures.contains(image.volume.gradients)) {
-      fail(path + ".volume.gradients",
-           "no volume named \"" + image.volume.gradients + "\" in textures");
-    }
-    if (!image.volume.skip_grid.empty() && !job.textures.contains(image.volume.skip_grid)) {
-      fail(path + ".volume.skip_grid",
-           "no volume named \"" + image.volume.skip_grid + "\" in textures");
-    }
-    if (!image.volume.profile.empty() && !job.pictures.contains(image.volume.profile)) {
-      fail(path + ".volume.profile", "no image named \"" + image.volume.profile + "\" in pictures");
-    }
-    if (!image.volume.texture.empty() && !job.textures.contains(image.volume.texture)) {
-      fail(path + ".volume.texture",
-           "no volume named \"" + image.volume.texture + "\" in textures");
-    }
-    if (!image.volume.lut.empty() && !job.luts.contains(image.volume.lut)) {
-      fail(path + ".volume.lut", "no ramp named \"" + image.volume.lut + "\" in luts");
-    }
+    check_references(job, image, path);
     job.images.push_back(std::move(image));
   }
   return job;

@@ -16,6 +16,9 @@
 
 namespace vkvol {
 
+// The job format's version (docs/job-format.md); the runner reads this one only.
+inline constexpr int kJobVersion = 2;
+
 using Vec3 = std::array<double, 3>;
 using Vec4 = std::array<double, 4>;
 using RGBA32F = std::array<float, 4>;
@@ -52,6 +55,16 @@ struct CameraSpec {
   double fov_y_deg = 45;
 };
 
+// The explosion's shape and timing (volume.explosion).
+struct ExplosionSpec {
+  double start_radius = 0;
+  double final_radius = 0;
+  double expansion_time = 0;
+  double thickness = 0;
+  double cooling_time = 0;
+  double fade_time = 0;
+};
+
 struct VolumeSpec {
   Vec3 bounds_min{};
   Vec3 bounds_max{};
@@ -69,7 +82,9 @@ struct VolumeSpec {
   int octaves = 4;
   double time = 0;
   Vec3 time_scale{0, 0, 0};
-  std::vector<double> params;  // up to 8 numbers for a user volume function
+  double width = 0.4;          // the analytic Gaussian's width
+  std::vector<double> params;  // up to VKVOL_MAX_USER_PARAMS numbers for a user volume function
+  ExplosionSpec explosion;
 };
 
 enum class RenderMode : std::uint32_t { kAbsorption = 0, kEmissionAbsorption = 1 };
@@ -117,9 +132,9 @@ struct ImageJob {
   RenderSpec render;
   LightingSpec lighting;
   SurfacesSpec surfaces;
-  std::filesystem::path depth_image;       // view depth of opaque geometry, channel 0
-  std::filesystem::path background_image;  // colour behind the volume
-  nlohmann::json params = nlohmann::json::object();
+  std::filesystem::path depth_image;                   // view depth of opaque geometry, channel 0
+  std::filesystem::path background_image;              // colour behind the volume
+  nlohmann::json metadata = nlohmann::json::object();  // copied to the manifest and the EXR
 };
 
 struct Job {

@@ -8,7 +8,7 @@ namespace {
 const std::filesystem::path kShaders = VKVOL_SOURCE_DIR "/shaders";
 
 nlohmann::json minimal_job() {
-  return {{"version", 1},
+  return {{"version", kJobVersion},
           {"images",
            {{{"name", "box"},
              {"shader",

@@ -1,6 +1,7 @@
 // vkvol-runner: the headless Vulkan runner. `render` runs a job file written by the pipeline,
-// `compile` checks one shader (glslang, spirv-val, interface), `probe` runs a probe shader over
-// cases, `devices` lists Vulkan devices, `volume-info` describes a volume file (cli_*.cpp).
+// `check` parses job files without a device, `compile` checks one shader (glslang, spirv-val,
+// interface), `probe` runs a probe shader over cases, `devices` lists Vulkan devices, `volume-info`
+// describes a volume file (cli_*.cpp).
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -26,8 +27,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   // In the order --help lists them.
   const std::vector<cli::Subcommand> subcommands{cli::add_devices(app), cli::add_render(app),
-                                                 cli::add_compile(app), cli::add_probe(app),
-                                                 cli::add_volume_info(app)};
+                                                 cli::add_check(app),   cli::add_compile(app),
+                                                 cli::add_probe(app),   cli::add_volume_info(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -60,12 +60,12 @@ json image_entry(const ImageJob& image, std::size_t index, const std::string& sh
           {"shader_hash", shader_hash},
           {"technique", technique_name(image.technique)},
           {"defines", image.shader.defines},
-          {"params", image.params}};
+          {"metadata", image.metadata}};
 }
 
 void emit_image_event(const json& entry, std::size_t image_count) {
   json event = entry;
-  event.erase("params");
+  event.erase("metadata");
   event.erase("defines");
   event.update({{"event", "image"}, {"images", image_count}});
   emit(event);

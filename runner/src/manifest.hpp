@@ -39,7 +39,7 @@ struct ImageTimes {
 nlohmann::json image_entry(const ImageJob& image, std::size_t index, const std::string& shader_hash,
                            const ImageTimes& times);
 
-// The `image` event: the entry without its params and defines, with the job's image count.
+// The `image` event: the entry without its metadata and defines, with the job's image count.
 void emit_image_event(const nlohmann::json& entry, std::size_t image_count);
 
 // Writes the manifest once every image is written and emits `done`; any validation message then

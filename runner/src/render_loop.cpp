@@ -38,9 +38,9 @@ class ImageWriter {
     const AlphaMeaning alpha = image.render.mode == RenderMode::kAbsorption
                                    ? AlphaMeaning::kComposited
                                    : AlphaMeaning::kPremultiplied;
-    auto write = [out = out_dir, files, hash = shader_hash, params = image.params, alpha,
+    auto write = [out = out_dir, files, hash = shader_hash, metadata = image.metadata, alpha,
                   pixels = std::move(pixels)]() -> Status {
-      if (Status ok = write_exr(out / files.exr, pixels, hash, params); !ok) return ok;
+      if (Status ok = write_exr(out / files.exr, pixels, hash, metadata); !ok) return ok;
       return write_png_preview(out / files.png, pixels, alpha);
     };
     pending_ = Pending{std::async(std::launch::async, std::move(write)), std::move(entry)};

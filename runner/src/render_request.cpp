@@ -15,6 +15,10 @@ gpu::vec4 to_vec4(const Vec3& v, double w) {
           static_cast<float>(w)};
 }
 
+gpu::vec3 to_vec3(const Vec3& v) {
+  return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
+}
+
 // The camera's basis, and the direction towards the light normalised in fp64.
 void set_camera_and_light(gpu::FrameUniform& frame, const CameraBasis& b, const LightingSpec& l) {
   frame.eye = to_vec4(b.eye, 1);
@@ -24,19 +28,28 @@ void set_camera_and_light(gpu::FrameUniform& frame, const CameraBasis& b, const 
   const double light_length =
       std::sqrt(l.direction[0] * l.direction[0] + l.direction[1] * l.direction[1] +
                 l.direction[2] * l.direction[2]);
-  frame.light_direction = to_vec4(
-      {l.direction[0] / light_length, l.direction[1] / light_length, l.direction[2] / light_length},
-      l.ambient);
-  frame.light_color = to_vec4(l.color, l.albedo);
+  frame.light_direction = to_vec3({l.direction[0] / light_length, l.direction[1] / light_length,
+                                   l.direction[2] / light_length});
+  frame.ambient = static_cast<float>(l.ambient);
+  frame.light_color = to_vec3(l.color);
+  frame.albedo = static_cast<float>(l.albedo);
 }
 
-// Up to 8 numbers for a user volume function, four to a vec4.
-void set_user_params(gpu::FrameUniform& frame, const std::vector<double>& params) {
-  for (std::size_t i = 0; i < params.size() && i < 8; ++i) {
+// The numbers of a user volume function, four to a vec4; the explosion's shape and clock; the
+// analytic Gaussian's width.
+void set_volume_uniforms(gpu::FrameUniform& frame, const VolumeSpec& v) {
+  const auto& params = v.params;
+  for (std::size_t i = 0; i < params.size() && i < VKVOL_MAX_USER_PARAMS; ++i) {
     gpu::vec4& slot = frame.user_params[i / 4];
     float* components[] = {&slot.x, &slot.y, &slot.z, &slot.w};
     *components[i % 4] = static_cast<float>(params[i]);
   }
+  const ExplosionSpec& e = v.explosion;
+  frame.explosion = {static_cast<float>(e.start_radius),   static_cast<float>(e.final_radius),
+                     static_cast<float>(e.expansion_time), static_cast<float>(e.thickness),
+                     static_cast<float>(e.cooling_time),   static_cast<float>(e.fade_time),
+                     static_cast<float>(v.time),           0.0f};
+  frame.analytic_width = static_cast<float>(v.width);
 }
 
 // time * time_scale grows without bound; wrapped by the noise period in fp64 it stays exact
@@ -54,15 +67,21 @@ gpu::MarchPush make_push(const ImageJob& image) {
   const VolumeSpec& v = image.volume;
   const RenderSpec& r = image.render;
   gpu::MarchPush push{};
-  push.bounds_min = to_vec4(v.bounds_min, v.density);
-  push.bounds_max = to_vec4(v.bounds_max, r.step_length);
+  push.bounds_min = to_vec3(v.bounds_min);
+  push.density = static_cast<float>(v.density);
+  push.bounds_max = to_vec3(v.bounds_max);
+  push.step_length = static_cast<float>(r.step_length);
   const Vec4& bg = r.background;
   push.background = {static_cast<float>(bg[0]), static_cast<float>(bg[1]),
                      static_cast<float>(bg[2]), static_cast<float>(bg[3])};
-  push.color = to_vec4(v.color, r.early_exit);
-  push.noise = {static_cast<float>(v.noise_freq), static_cast<float>(v.noise_amp),
-                static_cast<float>(v.distance_scale), static_cast<float>(v.octaves)};
-  push.noise_offset = to_vec4(noise_offset(v), r.reference_step);
+  push.color = to_vec3(v.color);
+  push.early_exit = static_cast<float>(r.early_exit);
+  push.noise_freq = static_cast<float>(v.noise_freq);
+  push.noise_amp = static_cast<float>(v.noise_amp);
+  push.distance_scale = static_cast<float>(v.distance_scale);
+  push.octaves = static_cast<gpu::uint>(v.octaves);
+  push.noise_offset = to_vec3(noise_offset(v));
+  push.reference_step = static_cast<float>(r.reference_step);
   push.steps = r.steps;
   push.mode = static_cast<gpu::uint>(r.mode);
   push.width = image.width;
@@ -102,7 +121,7 @@ void set_raster_geometry(RenderRequest& request, const ImageJob& image, const Ca
     SliceGeometry slices =
         make_slices(b, v.bounds_min, v.bounds_max, image.render.steps, near * 10);
     request.slice_positions = std::move(slices.positions);
-    request.push.bounds_max.w = static_cast<float>(slices.spacing);  // the slices' step length
+    request.push.slice_spacing = static_cast<float>(slices.spacing);
   }
 }
 
@@ -125,7 +144,7 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.depth_image = image.depth_image.string();
   request.background_image = image.background_image.string();
   set_camera_and_light(request.frame, b, image.lighting);
-  set_user_params(request.frame, v.params);
+  set_volume_uniforms(request.frame, v);
   set_surfaces(request.frame, image.surfaces);
   request.push = make_push(image);
   if (image.technique != Technique::kCompute) set_raster_geometry(request, image, b);

@@ -5,6 +5,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include <glslang/Public/ResourceLimits.h>
@@ -151,6 +152,25 @@ const char* to_string(ShaderStage stage) {
   return "?";
 }
 
+// The preprocessed text without the file names of its `#line` directives: the includer names
+// files by where they are, and the SPIR-V (built without debug information) does not depend on
+// it, so a job folder moved elsewhere still hits the cache.
+std::string without_file_names(const std::string& preprocessed) {
+  std::string out;
+  out.reserve(preprocessed.size());
+  std::istringstream lines(preprocessed);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.rfind("#line ", 0) == 0) {
+      const auto name = line.find(' ', 6);
+      if (name != std::string::npos) line.resize(name);
+    }
+    out += line;
+    out += '\n';
+  }
+  return out;
+}
+
 // The stage comes from the file name: name.stage.glsl (niagara's convention) or name.stage.
 Result<ShaderStage> stage_of(const fs::path& source) {
   const std::string name = source.filename().string();
@@ -168,103 +188,137 @@ Result<ShaderStage> stage_of(const fs::path& source) {
                      "name.vert.glsl or name.frag.glsl)");
 }
 
-Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& source,
-                                      const fs::path& cache_dir) {
-  initialize_glslang();
-  const std::string source_name = source.lexically_normal().string();
-  auto stage_result = stage_of(source);
-  if (!stage_result) return stage_result.error();
-  const EShLanguage stage = language_of(stage_result.value());
+namespace {
+
+constexpr auto kMessages = static_cast<EShMessages>(EShMsgSpvRules | EShMsgVulkanRules);
+
+// One stage's source set up for glslang: its text, the defines as a preamble, Vulkan 1.2 with
+// SPIR-V 1.5. glslang keeps pointers to the string arrays, so they are members, and a
+// StageSource must outlive the TShaders it configures.
+struct StageSource {
+  ShaderStage stage = ShaderStage::kCompute;
+  std::string name;  // as errors name it
   std::string text;
-  if (!read_file(source, text)) return input_error(source_name + ": cannot read the shader");
-
   std::string preamble;
-  for (const auto& [name, value] : spec.defines) preamble += "#define " + name + " " + value + "\n";
+  const char* texts[1] = {nullptr};
+  int lengths[1] = {0};
+  const char* names[1] = {nullptr};
 
-  glslang::TShader shader(stage);
-  const char* sources[] = {text.c_str()};
-  const int lengths[] = {static_cast<int>(text.size())};
-  const char* names[] = {source_name.c_str()};
-  shader.setStringsWithLengthsAndNames(sources, lengths, names, 1);
-  shader.setPreamble(preamble.c_str());
-  shader.setEnvInput(glslang::EShSourceGlsl, stage, glslang::EShClientVulkan, 100);
-  shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
-  shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
-  const auto messages = static_cast<EShMessages>(EShMsgSpvRules | EShMsgVulkanRules);
-
-  // The cache key: the preprocessed text is the source after include resolution and defines.
-  fs::path cached;
-  if (!cache_dir.empty()) {
-    glslang::TShader preprocessor(stage);
-    preprocessor.setStringsWithLengthsAndNames(sources, lengths, names, 1);
-    preprocessor.setPreamble(preamble.c_str());
-    preprocessor.setEnvInput(glslang::EShSourceGlsl, stage, glslang::EShClientVulkan, 100);
-    preprocessor.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
-    preprocessor.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
-    Includer key_includer(spec.include_dirs, spec.include_map);
-    std::string preprocessed;
-    if (preprocessor.preprocess(GetDefaultResources(), 460, ENoProfile, false, false, messages,
-                                &preprocessed, key_includer)) {
-      std::string key_text =
-          std::string("vkvol-runner " VKVOL_VERSION "\nglslang ") +
-          std::to_string(GLSLANG_VERSION_MAJOR) + "." + std::to_string(GLSLANG_VERSION_MINOR) +
-          "." + std::to_string(GLSLANG_VERSION_PATCH) + "\nstage " +
-          to_string(stage_result.value()) + "\n" + preamble + "\n" + preprocessed;
-      auto bytes = std::as_bytes(std::span(key_text));
-      cached = cache_dir / "spirv" /
-               (hex64(fnv1a64(bytes)) + hex64(fnv1a64(bytes, 0x84222325cbf29ce4ull)) + ".spv");
-      std::string data;
-      if (read_file(cached, data) && !data.empty() && data.size() % 4 == 0) {
-        CompiledShader hit;
-        hit.stage = stage_result.value();
-        hit.source = source.lexically_normal();
-        hit.spirv.resize(data.size() / 4);
-        std::memcpy(hit.spirv.data(), data.data(), data.size());
-        if (!hit.spirv.empty() && hit.spirv[0] == 0x07230203u) {
-          hit.hash = hex64(fnv1a64(std::as_bytes(std::span(hit.spirv))));
-          hit.files.push_back(source.lexically_normal());
-          hit.files.insert(hit.files.end(), key_includer.files.begin(), key_includer.files.end());
-          hit.from_cache = true;
-          return hit;
-        }
-      }
-    }
+  void configure(glslang::TShader& shader) {
+    texts[0] = text.c_str();
+    lengths[0] = static_cast<int>(text.size());
+    names[0] = name.c_str();
+    const EShLanguage language = language_of(stage);
+    shader.setStringsWithLengthsAndNames(texts, lengths, names, 1);
+    shader.setPreamble(preamble.c_str());
+    shader.setEnvInput(glslang::EShSourceGlsl, language, glslang::EShClientVulkan, 100);
+    shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
+    shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
   }
+};
 
+// The cache file of a stage: a hash of the preprocessed source (every include resolved, file
+// names dropped), the defines, the stage and the glslang and runner versions; empty when the
+// source does not preprocess (the compile then reports why). `files` gets what it included.
+fs::path cache_file(StageSource& source, const ShaderSpec& spec, const fs::path& cache_dir,
+                    std::vector<fs::path>& files) {
+  glslang::TShader preprocessor(language_of(source.stage));
+  source.configure(preprocessor);
   Includer includer(spec.include_dirs, spec.include_map);
-  if (!shader.parse(GetDefaultResources(), 460, false, messages, includer)) {
+  std::string preprocessed;
+  if (!preprocessor.preprocess(GetDefaultResources(), 460, ENoProfile, false, false, kMessages,
+                               &preprocessed, includer)) {
+    return {};
+  }
+  files = includer.files;
+  const std::string key =
+      std::string("vkvol-runner " VKVOL_VERSION "\nglslang ") +
+      std::to_string(GLSLANG_VERSION_MAJOR) + "." + std::to_string(GLSLANG_VERSION_MINOR) + "." +
+      std::to_string(GLSLANG_VERSION_PATCH) + "\nstage " + to_string(source.stage) + "\n" +
+      source.preamble + "\n" + without_file_names(preprocessed);
+  auto bytes = std::as_bytes(std::span(key));
+  return cache_dir / "spirv" /
+         (hex64(fnv1a64(bytes)) + hex64(fnv1a64(bytes, 0x84222325cbf29ce4ull)) + ".spv");
+}
+
+// The cached SPIR-V, when the file holds a module.
+std::optional<std::vector<std::uint32_t>> read_cached(const fs::path& cached) {
+  std::string data;
+  if (!read_file(cached, data) || data.empty() || data.size() % 4 != 0) return std::nullopt;
+  std::vector<std::uint32_t> spirv(data.size() / 4);
+  std::memcpy(spirv.data(), data.data(), data.size());
+  if (spirv[0] != 0x07230203u) return std::nullopt;  // the SPIR-V magic number
+  return spirv;
+}
+
+// glslang's parse, link and SPIR-V generation, then spirv-val.
+Result<std::vector<std::uint32_t>> compile_stage(StageSource& source, const ShaderSpec& spec,
+                                                 std::vector<fs::path>& files) {
+  glslang::TShader shader(language_of(source.stage));
+  source.configure(shader);
+  Includer includer(spec.include_dirs, spec.include_map);
+  if (!shader.parse(GetDefaultResources(), 460, false, kMessages, includer)) {
     return input_error("shader compile failed: " + errors_from_log(shader.getInfoLog()));
   }
+  files = includer.files;
   glslang::TProgram program;
   program.addShader(&shader);
-  if (!program.link(messages)) {
-    return input_error("shader link failed: " + source_name + ": " +
+  if (!program.link(kMessages)) {
+    return input_error("shader link failed: " + source.name + ": " +
                        errors_from_log(program.getInfoLog()));
   }
-
-  CompiledShader compiled;
-  compiled.stage = stage_result.value();
-  compiled.source = source.lexically_normal();
+  std::vector<std::uint32_t> spirv;
   spv::SpvBuildLogger logger;
   glslang::SpvOptions options;
   options.disableOptimizer = false;
-  glslang::GlslangToSpv(*program.getIntermediate(stage), compiled.spirv, &logger, &options);
+  glslang::GlslangToSpv(*program.getIntermediate(language_of(source.stage)), spirv, &logger,
+                        &options);
   if (std::string log = logger.getAllMessages(); log.find("error") != std::string::npos) {
-    return input_error(source_name + ": SPIR-V generation failed: " + log);
+    return input_error(source.name + ": SPIR-V generation failed: " + log);
   }
-  if (Status valid = validate_spirv(compiled.spirv, source_name); !valid) return valid.error();
+  if (Status valid = validate_spirv(spirv, source.name); !valid) return valid.error();
+  return spirv;
+}
 
-  compiled.hash = hex64(fnv1a64(std::as_bytes(std::span(compiled.spirv))));
-  compiled.files.push_back(source.lexically_normal());
-  compiled.files.insert(compiled.files.end(), includer.files.begin(), includer.files.end());
-  if (!cached.empty()) {
-    std::error_code error;
-    fs::create_directories(cached.parent_path(), error);
-    // A cache that cannot be written only costs time: the compile itself succeeded.
-    const auto& words = compiled.spirv;
-    (void)write_text_atomically(
-        cached, std::string(reinterpret_cast<const char*>(words.data()), words.size() * 4));
+}  // namespace
+
+Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& source,
+                                      const fs::path& cache_dir) {
+  initialize_glslang();
+  auto stage = stage_of(source);
+  if (!stage) return stage.error();
+  StageSource stage_source{stage.value(), source.lexically_normal().string(), {}, {}};
+  if (!read_file(source, stage_source.text)) {
+    return input_error(stage_source.name + ": cannot read the shader");
   }
+  for (const auto& [name, value] : spec.defines) {
+    stage_source.preamble += "#define " + name + " " + value + "\n";
+  }
+  CompiledShader compiled;
+  compiled.stage = stage.value();
+  compiled.source = source.lexically_normal();
+  std::vector<fs::path> included;
+  const fs::path cached =
+      cache_dir.empty() ? fs::path() : cache_file(stage_source, spec, cache_dir, included);
+  if (auto hit = cached.empty() ? std::nullopt : read_cached(cached)) {
+    compiled.spirv = std::move(*hit);
+    compiled.from_cache = true;
+  } else {
+    auto spirv = compile_stage(stage_source, spec, included);
+    if (!spirv) return spirv.error();
+    compiled.spirv = std::move(spirv).value();
+    if (!cached.empty()) {
+      std::error_code error;
+      fs::create_directories(cached.parent_path(), error);
+      // A cache that cannot be written only costs time: the compile itself succeeded.
+      const auto& words = compiled.spirv;
+      (void)write_text_atomically(
+          cached, std::string(reinterpret_cast<const char*>(words.data()), words.size() * 4));
+    }
+  }
+  compiled.hash = hex64(fnv1a64(std::as_bytes(std::span(compiled.spirv))));
+  compiled.files.push_back(compiled.source);
+  compiled.files.insert(compiled.files.end(), included.begin(), included.end());
   return compiled;
 }
 

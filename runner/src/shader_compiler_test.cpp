@@ -108,16 +108,40 @@ TEST(ShaderCompiler, UnknownStagesAreRejected) {
   EXPECT_NE(compiled.error().message.find("shader stage"), std::string::npos);
 }
 
+TEST(ShaderCompiler, TheCacheFollowsTheSourceNotWhereItIs) {
+  // The same shader tree in two folders (a job folder moved or copied) shares its cache entry.
+  const fs::path root = fs::temp_directory_path() / "vkvol_cache_test";
+  fs::remove_all(root);
+  for (const char* copy : {"a", "b"}) {
+    fs::create_directories(root / copy);
+    fs::copy(kShaders, root / copy / "shaders", fs::copy_options::recursive);
+  }
+  const fs::path cache = root / "cache";
+  std::vector<bool> hits;
+  for (const char* copy : {"a", "b"}) {
+    const fs::path shaders = root / copy / "shaders";
+    const fs::path source = shaders / "techniques/march.comp.glsl";
+    ShaderSpec spec{{source}, {shaders / "include", shaders}, {{"VKVOL_VOLUME_KIND", "1"}}, {}};
+    auto compiled = compile_shader(spec, source, cache);
+    ASSERT_TRUE(compiled.ok()) << compiled.error().message;
+    hits.push_back(compiled.value().from_cache);
+  }
+  EXPECT_EQ(hits, (std::vector<bool>{false, true}));
+  fs::remove_all(root);
+}
+
 TEST(Interface, DriftInThePushConstantLayoutIsNamed) {
   // MarchPush with `steps` and `mode` swapped: same size, different layout.
   fs::path source =
       write_temp("drift.comp.glsl",
                  "#version 460\n"
                  "layout(local_size_x = 8, local_size_y = 8) in;\n"
-                 "struct MarchPush { vec4 bounds_min; vec4 bounds_max;\n"
-                 "  vec4 background; vec4 color; vec4 noise; vec4 noise_offset;\n"
+                 "struct MarchPush { vec3 bounds_min; float density; vec3 bounds_max;\n"
+                 "  float step_length; vec4 background; vec3 color; float early_exit;\n"
+                 "  float noise_freq; float noise_amp; float distance_scale; uint octaves;\n"
+                 "  vec3 noise_offset; float reference_step;\n"
                  "  uint mode; uint steps; uint width; uint height;\n"
-                 "  uint seed; uint shadow_steps; uint reserved0; uint reserved1; };\n"
+                 "  uint seed; uint shadow_steps; float slice_spacing; uint reserved; };\n"
                  "layout(push_constant) uniform PushBlock { MarchPush pc; };\n"
                  "layout(binding = 0, rgba32f) uniform writeonly image2D img;\n"
                  "void main() { imageStore(img, ivec2(0), vec4(pc.steps)); }\n");

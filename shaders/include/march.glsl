@@ -1,8 +1,8 @@
 // Marching one eye ray through the bounding box, shared by the techniques. Each feature is a
 // define chosen by the pipeline from the scene: a feature left off is not in the module at all.
-//   VKVOL_STEP_BY_LENGTH         fixed world-space step (pc.bounds_max.w), pc.steps is the cap
+//   VKVOL_STEP_BY_LENGTH         fixed world-space step (pc.step_length), pc.steps is the cap
 //   VKVOL_FEATURE_JITTER         per-pixel start offset from a deterministic hash (pc.seed)
-//   VKVOL_FEATURE_EARLY_EXIT     stop once the opacity reaches pc.color.w
+//   VKVOL_FEATURE_EARLY_EXIT     stop once the opacity reaches pc.early_exit
 //   VKVOL_FEATURE_LIGHTING       single scattering of a directional light (frame.light_*)
 //   VKVOL_FEATURE_SHADOWS        a secondary march towards the light (pc.shadow_steps)
 //   VKVOL_COMPOSITING_CLASSIC    the talk's back-to-front loop c = s.a*s + (1 - s.a)*c
@@ -87,9 +87,9 @@ float vkvol_jitter(uvec2 pixel, uint seed) {
 #if VKVOL_FEATURE_SHADOWS
 // Transmittance from a point inside the box to the light, by pc.shadow_steps midpoint samples.
 float vkvol_light_transmittance(vec3 position, inout uint samples) {
-  vec3 towards_light = frame.light_direction.xyz;
+  vec3 towards_light = frame.light_direction;
   float t_near, t_far;
-  if (!vkvol_intersect_box(position, towards_light, pc.bounds_min.xyz, pc.bounds_max.xyz, t_near,
+  if (!vkvol_intersect_box(position, towards_light, pc.bounds_min, pc.bounds_max, t_near,
                            t_far) ||
       t_far <= t_near) {
     return 1.0;
@@ -120,10 +120,10 @@ vec3 vkvol_source(vec3 position, VolumeSample s, inout uint samples) {
   light_transmittance = vkvol_light_transmittance(position, samples);
 #endif
 #ifdef VKVOL_HAS_DIFFUSE
-  light_transmittance *= vkvol_diffuse(position, frame.light_direction.xyz);
+  light_transmittance *= vkvol_diffuse(position, frame.light_direction);
 #endif
-  source += frame.light_color.w *
-            (vec3(frame.light_direction.w) + frame.light_color.rgb * light_transmittance);
+  source += frame.albedo *
+            (vec3(frame.ambient) + frame.light_color * light_transmittance);
 #endif
   return source;
 }
@@ -182,12 +182,12 @@ ivec3 vkvol_last_cell() {
 // one-voxel apron for the trilinear filter's reach, is 0), and the ray distance where the ray
 // leaves it (0 when the slab test misses it, which only a ray grazing the cell can).
 bool vkvol_empty_cell(Ray ray, vec3 position, out float t_exit) {
-  vec3 size = pc.bounds_max.xyz - pc.bounds_min.xyz;
+  vec3 size = pc.bounds_max - pc.bounds_min;
   vec3 extent = frame.skip_grid.xyz;
-  ivec3 cell = clamp(ivec3(floor((position - pc.bounds_min.xyz) / size * extent)), ivec3(0),
+  ivec3 cell = clamp(ivec3(floor((position - pc.bounds_min) / size * extent)), ivec3(0),
                      vkvol_last_cell());
-  vec3 cell_min = pc.bounds_min.xyz + vec3(cell) / extent * size;
-  vec3 cell_max = pc.bounds_min.xyz + min(vec3(cell + 1), extent) / extent * size;
+  vec3 cell_min = pc.bounds_min + vec3(cell) / extent * size;
+  vec3 cell_max = pc.bounds_min + min(vec3(cell + 1), extent) / extent * size;
   float t_enter;
   if (!vkvol_intersect_box(ray.origin, ray.dir, cell_min, cell_max, t_enter, t_exit)) {
     t_exit = 0.0;
@@ -202,8 +202,8 @@ bool vkvol_empty_cell(Ray ray, vec3 position, out float t_exit) {
 // Conservative: a walk that leaves the grid before `length` (a ray grazing a face, rounded onto
 // it) claims only the distance it walked.
 float vkvol_distance_to_occupied(vec3 start, vec3 direction, float length) {
-  vec3 to_grid = frame.skip_grid.xyz / (pc.bounds_max.xyz - pc.bounds_min.xyz);
-  vec3 origin = (start - pc.bounds_min.xyz) * to_grid;  // in cells
+  vec3 to_grid = frame.skip_grid.xyz / (pc.bounds_max - pc.bounds_min);
+  vec3 origin = (start - pc.bounds_min) * to_grid;  // in cells
   vec3 d = direction * to_grid;
   ivec3 last = vkvol_last_cell();
   ivec3 cell = clamp(ivec3(floor(origin)), ivec3(0), last);
@@ -255,7 +255,7 @@ vec4 vkvol_round_to_half(vec4 c) {
 vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   samples = 0u;
   float t_near, t_far;
-  bool hit = vkvol_intersect_box(ray.origin, ray.dir, pc.bounds_min.xyz, pc.bounds_max.xyz,
+  bool hit = vkvol_intersect_box(ray.origin, ray.dir, pc.bounds_min, pc.bounds_max,
                                  t_near, t_far) &&
              t_far > t_near;
 #if VKVOL_FEATURE_SURFACES || VKVOL_FEATURE_DEPTH_IMAGE
@@ -283,7 +283,7 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 #endif
   float span = hit ? t_far - t_near : 0.0;
 #if VKVOL_STEP_BY_LENGTH
-  float dt = pc.bounds_max.w;
+  float dt = pc.step_length;
   float wanted = ceil(span / dt);
   uint count = hit ? (wanted >= float(pc.steps) ? pc.steps : max(uint(wanted), 1u)) : 0u;
 #else
@@ -298,7 +298,7 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 
 #if VKVOL_COMPOSITING_CLASSIC
   // The talk's RayMarchPS: back to front, each sample's opacity is that of the reference step.
-  float reference_step = pc.noise_offset.w;
+  float reference_step = pc.reference_step;
   vec4 c = vec4(0.0);
   uint i = 0u;
   bool marching = count > 0u;
@@ -341,7 +341,7 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 #if VKVOL_FEATURE_EARLY_EXIT
   // opacity >= threshold is optical depth >= -ln(1 - threshold): a compare, not an exp (a
   // threshold of 1 never stops a ray before its end).
-  float exit_depth = pc.color.w < 1.0 ? -log(1.0 - pc.color.w) : 3.0e38;
+  float exit_depth = pc.early_exit < 1.0 ? -log(1.0 - pc.early_exit) : 3.0e38;
 #endif
   uint k = 0u;
   bool marching = count > 0u;

@@ -9,6 +9,11 @@
 #include <cstdint>
 namespace vkvol::gpu {
 using uint = std::uint32_t;
+// GLSL's vec3 is 12 bytes, aligned to 16 where a member starts (std140 and std430); a scalar may
+// follow it in the same 16 bytes. VKVOL_ALIGN16 marks those members for C++.
+struct vec3 {
+  float x, y, z;
+};
 struct alignas(16) vec4 {
   float x, y, z, w;
 };
@@ -16,8 +21,10 @@ struct alignas(16) mat4 {
   vec4 columns[4];  // column-major, as GLSL's mat4 in std140
 };
 #define VKVOL_CONST inline constexpr
+#define VKVOL_ALIGN16 alignas(16)
 #else
 #define VKVOL_CONST const
+#define VKVOL_ALIGN16
 #endif
 
 // Volume kinds, chosen at compile time with -DVKVOL_VOLUME_KIND=...
@@ -92,8 +99,8 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // runner refuses jobs that would still pass it on lavapipe.
 #define VKVOL_LAVAPIPE_LOOP_LIMIT 65535
 #define VKVOL_MARCH_UNROLL 4
-// Voxels per cell of the empty-space max grid along each axis (pipeline/vkvol/bake.py
-// MAX_GRID_BLOCK): the grid holds ceil(voxels / VKVOL_SKIP_GRID_BLOCK) cells per axis.
+// Voxels per cell of the empty-space max grid along each axis (the pipeline's baker reads it
+// from here): the grid holds ceil(voxels / VKVOL_SKIP_GRID_BLOCK) cells per axis.
 #define VKVOL_SKIP_GRID_BLOCK 8
 
 // Noise lattice period: noise coordinates may be wrapped by this without changing the noise,
@@ -101,22 +108,43 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 VKVOL_CONST float kNoisePeriod = 256.0;
 
 // Push constants: the parameters a sweep changes most, without a recompile (128 bytes, the
-// guaranteed minimum of maxPushConstantsSize).
+// guaranteed minimum of maxPushConstantsSize). Members are named as the job's keys.
 struct MarchPush {
-  vec4 bounds_min;    // xyz: box minimum; w: density (extinction coefficient per world unit)
-  vec4 bounds_max;    // xyz: box maximum; w: step length (VKVOL_STEP_BY_LENGTH)
-  vec4 background;    // rgba behind the volume (absorption mode)
-  vec4 color;         // rgb: emitted colour (homogeneous box, user); w: early-exit opacity
-  vec4 noise;         // x: frequency, y: amplitude, z: distance scale, w: octaves
-  vec4 noise_offset;  // xyz: time * time_scale wrapped to [0, kNoisePeriod); w: reference step
-  uint steps;         // samples per ray (VKVOL_STEP_BY_LENGTH: the most samples per ray)
-  uint mode;          // kModeAbsorption or kModeEmissionAbsorption
-  uint width;
+  VKVOL_ALIGN16 vec3 bounds_min;  // volume.bounds_min
+  float density;                  // volume.density: extinction coefficient per world unit
+  VKVOL_ALIGN16 vec3 bounds_max;  // volume.bounds_max
+  float step_length;              // render.step_length (VKVOL_STEP_BY_LENGTH)
+  vec4 background;                // render.background: rgba behind the volume (absorption mode)
+  VKVOL_ALIGN16 vec3 color;       // volume.color: the emitted colour
+  float early_exit;               // render.early_exit: opacity (VKVOL_FEATURE_EARLY_EXIT)
+  float noise_freq;               // volume.noise_freq
+  float noise_amp;                // volume.noise_amp
+  float distance_scale;           // volume.distance_scale
+  uint octaves;                   // volume.octaves
+  // volume.time * volume.time_scale, wrapped to [0, kNoisePeriod) in fp64 on the host
+  VKVOL_ALIGN16 vec3 noise_offset;
+  float reference_step;  // render.reference_step (classic compositing)
+  uint steps;            // render.steps (VKVOL_STEP_BY_LENGTH: the most samples per ray)
+  uint mode;             // render.mode: kModeAbsorption or kModeEmissionAbsorption
+  uint width;            // the image's size in pixels
   uint height;
-  uint seed;          // jitter seed
-  uint shadow_steps;  // samples per shadow ray
-  uint reserved0;
-  uint reserved1;
+  uint seed;            // render.seed (VKVOL_FEATURE_JITTER)
+  uint shadow_steps;    // lighting.shadow_steps (VKVOL_FEATURE_SHADOWS)
+  float slice_spacing;  // the slices technique: the distance between slices, set by the host
+  uint reserved;
+};
+
+// volume.explosion: the explosion's shape and timing (shaders/volumes/explosion.glsl), with the
+// effect's clock, volume.time.
+struct VKVOL_ALIGN16 ExplosionUniform {
+  float start_radius;
+  float final_radius;
+  float expansion_time;
+  float thickness;
+  float cooling_time;
+  float fade_time;
+  float time;
+  float reserved;
 };
 
 // Per-image uniforms. The pinhole camera: the ray through image coordinates (u, v) in [0, 1]^2,
@@ -127,24 +155,32 @@ struct FrameUniform {
   vec4 forward;
   vec4 right;
   vec4 up;
-  vec4 light_direction;  // xyz: unit vector towards the light; w: ambient light
-  vec4 light_color;      // rgb: light radiance; w: scattering albedo
-  vec4 user_params[2];   // volume.params: of a user function, the explosion
+  VKVOL_ALIGN16 vec3 light_direction;           // a unit vector towards the light
+  float ambient;                                // lighting.ambient
+  VKVOL_ALIGN16 vec3 light_color;               // lighting.color: the light's radiance
+  float albedo;                                 // lighting.albedo: the scattering albedo
+  vec4 user_params[VKVOL_MAX_USER_PARAMS / 4];  // volume.params of a user function
   // World to Vulkan clip space for the raster techniques (y down, depth in [0, 1]), built from
   // the same basis, so a fragment's pixel-centre ray is the compute marcher's ray.
   mat4 view_projection;
   // Opaque geometry that ends the rays (VKVOL_FEATURE_SURFACES): planes dot(xyz, p) + w = 0
   // with xyz a unit normal towards the free side (all zero: no plane), and one box (w > 0: used).
-  vec4 planes[2];
+  vec4 planes[VKVOL_MAX_PLANES];
   vec4 opaque_box_min;
   vec4 opaque_box_max;
   // xyz: the bounds' extent in cells of the max-density grid, the texture's voxels per axis over
   // VKVOL_SKIP_GRID_BLOCK (12 voxels: 1.5 cells, the last one partial); w: unused
   vec4 skip_grid;
+  ExplosionUniform explosion;
+  float analytic_width;  // volume.width: the analytic Gaussian's width
+  float reserved0;
+  float reserved1;
+  float reserved2;
 };
 
 #ifdef __cplusplus
 }  // namespace vkvol::gpu
 #endif
 #undef VKVOL_CONST
+#undef VKVOL_ALIGN16
 #endif  // VKVOL_INTERFACE_H

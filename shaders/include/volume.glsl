@@ -11,8 +11,8 @@ struct VolumeSample {
 // A world position in the box's own coordinates, the box mapped to [-1, 1]^3 (the procedural
 // volumes are defined there, so that they follow the bounds).
 vec3 vkvol_box_coordinates(vec3 position) {
-  vec3 centre = 0.5 * (pc.bounds_min.xyz + pc.bounds_max.xyz);
-  vec3 half_extent = 0.5 * (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  vec3 centre = 0.5 * (pc.bounds_min + pc.bounds_max);
+  vec3 half_extent = 0.5 * (pc.bounds_max - pc.bounds_min);
   return (position - centre) / half_extent;
 }
 

@@ -19,6 +19,6 @@ const int kCorners[36] = int[36](0, 2, 3, 0, 3, 1,   // -z
 void main() {
   int corner = kCorners[gl_VertexIndex];
   vec3 t = vec3(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
-  vec3 position = mix(pc.bounds_min.xyz, pc.bounds_max.xyz, t);
+  vec3 position = mix(pc.bounds_min, pc.bounds_max, t);
   gl_Position = frame.view_projection * vec4(position, 1.0);
 }

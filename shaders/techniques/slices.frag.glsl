@@ -30,7 +30,7 @@ void main() {
 #if VKVOL_FEATURE_BACKGROUND_IMAGE
 #error "the slices technique composites in the framebuffer: no background image"
 #endif
-  float spacing = pc.bounds_max.w;  // the slice spacing, set by the host
+  float spacing = pc.slice_spacing;
   float segment = spacing / max(dot(dir, frame.forward.xyz), 1e-6);
   uint samples = 1u;
   VolumeSample s = vkvol_volume(world_position);

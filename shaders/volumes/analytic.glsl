@@ -18,14 +18,14 @@ VolumeSample vkvol_volume(vec3 position) {
 #elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_QUADRATIC_RAMP
   float s = u.x * u.x;
 #elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_GAUSSIAN
-  float w = frame.user_params[0].x;
+  float w = frame.analytic_width;
   float s = exp(-dot(u, u) / (2.0 * w * w));
 #elif VKVOL_ANALYTIC_SHAPE == VKVOL_SHAPE_STEP_EDGE
   float s = u.x > 0.0 ? 1.0 : 0.0;
 #else
 #error "unknown VKVOL_ANALYTIC_SHAPE"
 #endif
-  return VolumeSample(pc.bounds_min.w * s, pc.color.rgb);
+  return VolumeSample(pc.density * s, pc.color);
 }
 
 #endif

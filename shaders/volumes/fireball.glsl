@@ -11,9 +11,9 @@ layout(binding = VKVOL_BINDING_LUT) uniform sampler1D gradient_lut;
 VolumeSample vkvol_volume(vec3 position) {
   vec3 p = vkvol_box_coordinates(position);
   float distance = length(p);
-  distance += vkvol_turbulence(p * pc.noise.x, pc.noise_offset.xyz, int(pc.noise.w)) * pc.noise.y;
-  vec4 c = texture(gradient_lut, distance * pc.noise.z);
-  return VolumeSample(pc.bounds_min.w * c.a, c.rgb);
+  distance += vkvol_turbulence(p * pc.noise_freq, pc.noise_offset, int(pc.octaves)) * pc.noise_amp;
+  vec4 c = texture(gradient_lut, distance * pc.distance_scale);
+  return VolumeSample(pc.density * c.a, c.rgb);
 }
 
 #endif

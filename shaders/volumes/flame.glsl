@@ -23,11 +23,11 @@ float vkvol_texture_turbulence(vec3 p, int octaves) {
 
 VolumeSample vkvol_volume(vec3 position) {
   vec3 p = vkvol_box_coordinates(position);
-  vec3 noise_position = p * pc.noise.x + pc.noise_offset.xyz;
+  vec3 noise_position = p * pc.noise_freq + pc.noise_offset;
   float height = 0.5 * (p.y + 1.0) +
-                 vkvol_texture_turbulence(noise_position, int(pc.noise.w)) * pc.noise.y;
+                 vkvol_texture_turbulence(noise_position, int(pc.octaves)) * pc.noise_amp;
   vec4 c = texture(flame_profile, vec2(length(p.xz), 1.0 - height));
-  return VolumeSample(pc.bounds_min.w * c.a, c.rgb);
+  return VolumeSample(pc.density * c.a, c.rgb);
 }
 
 #endif

@@ -4,7 +4,7 @@
 #define VKVOL_VOLUME_GLSL
 
 VolumeSample vkvol_volume(vec3 position) {
-  return VolumeSample(pc.bounds_min.w, pc.color.rgb);
+  return VolumeSample(pc.density, pc.color);
 }
 
 #endif

@@ -28,7 +28,7 @@ layout(binding = VKVOL_BINDING_LUT) uniform sampler1D transfer_lut;
 layout(binding = VKVOL_BINDING_GRADIENTS) uniform sampler3D gradient_texture;
 #define VKVOL_HAS_DIFFUSE 1
 float vkvol_diffuse(vec3 position, vec3 towards_light) {
-  vec3 uvw = (position - pc.bounds_min.xyz) / (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  vec3 uvw = (position - pc.bounds_min) / (pc.bounds_max - pc.bounds_min);
   vec3 gradient = texture(gradient_texture, uvw).rgb;
   float length_squared = dot(gradient, gradient);
   if (length_squared < 1e-12) return 1.0;  // no surface here: scatter as a homogeneous medium
@@ -37,13 +37,13 @@ float vkvol_diffuse(vec3 position, vec3 towards_light) {
 #endif
 
 VolumeSample vkvol_volume(vec3 position) {
-  vec3 uvw = (position - pc.bounds_min.xyz) / (pc.bounds_max.xyz - pc.bounds_min.xyz);
+  vec3 uvw = (position - pc.bounds_min) / (pc.bounds_max - pc.bounds_min);
   float value = texture(volume_texture, uvw).r;
 #if VKVOL_TEXTURE_RAMP
   vec4 c = texture(transfer_lut, value);
-  return VolumeSample(pc.bounds_min.w * c.a, c.rgb);
+  return VolumeSample(pc.density * c.a, c.rgb);
 #else
-  return VolumeSample(pc.bounds_min.w * value, pc.color.rgb);
+  return VolumeSample(pc.density * value, pc.color);
 #endif
 }
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from ..cpu.noise import improved_noise
+from ..cpu.noise import PERIOD, improved_noise
 from ..files import write_array
 from ..interface import PERMUTATION_HEADER, perlin_permutation
 from .store import Asset, BakeError, Baker
@@ -33,10 +33,10 @@ def noise_coordinates(size: int = NOISE_SIZE, cells: int = NOISE_CELLS) -> Float
 def check_noise_parameters(size: int, cells: int) -> None:
     if size < 1:
         raise BakeError(f"the noise texture needs at least 1 voxel, got {size}")
-    if cells < 1 or 256 % cells or cells > size:
+    if cells < 1 or PERIOD % cells or cells > size:
         raise BakeError(
-            f"noise cells must be a divisor of 256 (1, 2, 4, ... 256) and at most the texture "
-            f"size {size}, got {cells}"
+            f"noise cells must be a divisor of {PERIOD} (1, 2, 4, ... {PERIOD}) and at most the "
+            f"texture size {size}, got {cells}"
         )
 
 

@@ -3,6 +3,7 @@ format reads the same), their gradients and their max grid, and the ramp of any 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,24 +39,51 @@ def bake_ramp(baker: Baker, key: str, stops: list[list[float]]) -> None:
     baker.add("ramp", inputs, entry, make, LUT_SIZE * 4 * 4)
 
 
-def bake_texture(baker: Baker, volume: TextureVolume, runner: Path | None) -> None:
+@dataclass
+class _Voxels:
+    """A texture volume's voxels converted to raw f32 in the bake folder, read once if needed."""
+
+    path: Path
+    name: str
+    digest: str
+    dims: list[int]
+    bounds: list[list[float]]
+    _values: npt.NDArray[np.float32] | None = None
+
+    @property
+    def voxel_size(self) -> list[float]:
+        lo, hi = self.bounds
+        return [(b - a) / n for a, b, n in zip(lo, hi, self.dims, strict=True)]
+
+    def values(self) -> npt.NDArray[np.float32]:
+        if self._values is None:
+            data = np.fromfile(self.path, dtype=F32)
+            self._values = data.reshape(self.dims[2], self.dims[1], self.dims[0])
+        return self._values
+
+    @property
+    def derived(self) -> dict[str, Any]:
+        """What an asset made from the voxels names them by."""
+        return {"volume": self.name, "volume_inputs_sha256": self.digest}
+
+
+def _convert(baker: Baker, volume: TextureVolume, runner: Path | None) -> tuple[_Voxels, bool]:
+    """The volume asset: the file's voxels as raw f32 (the runner reads the file either way,
+    since its dimensions and world bounds go into the entries; it converts the voxels only when
+    the converted file is not there yet). Returns it and whether it was there."""
     source_sha = file_sha256(volume.file)
     inputs: dict[str, Any] = {"file_sha256": source_sha, "format": volume.file.suffix.lower()}
     if volume.dims is not None:
         inputs.update(dims=list(volume.dims), type=volume.type)
-    volume_digest = asset_digest("volume", inputs)
-    volume_name = asset_file_name("volume", volume_digest)
+    digest = asset_digest("volume", inputs)
+    name = asset_file_name("volume", digest)
     raw_args = {"dims": volume.dims, "voxel_type": volume.type, "runner": runner}
-    # The runner reads the file either way, since the dimensions and world bounds go into the
-    # entries; it converts the voxels only when the converted file is not there yet.
-    info = None
-    if (baker.out_dir / volume_name).is_file():
+    cached = False
+    if (baker.out_dir / name).is_file():
         info = volume_info(volume.file, **raw_args)
-        cached = baker.is_made(volume_name, int(np.prod(info["dims"])) * 4)
-    else:
-        cached = False
+        cached = baker.is_made(name, int(np.prod(info["dims"])) * 4)
     if not cached:
-        with atomic_path(baker.out_dir / volume_name) as temporary:
+        with atomic_path(baker.out_dir / name) as temporary:
             info = volume_info(volume.file, f32_out=temporary, **raw_args)
             expected = int(np.prod(info["dims"])) * 4
             size = temporary.stat().st_size
@@ -64,9 +92,6 @@ def bake_texture(baker: Baker, volume: TextureVolume, runner: Path | None) -> No
                     f"volume.file {volume.file}: the runner wrote {size} bytes of f32, "
                     f"expected {expected} for dims {info['dims']}"
                 )
-    assert info is not None
-    dims = [int(n) for n in info["dims"]]
-    voxel_count = int(np.prod(dims))
     bounds = (
         [list(corner) for corner in volume.bounds]
         if volume.bounds is not None
@@ -74,8 +99,7 @@ def bake_texture(baker: Baker, volume: TextureVolume, runner: Path | None) -> No
     )
     if bounds is None:  # pragma: no cover - the schema asks .raw and TIFF files for bounds
         raise BakeError(f"volume.file {volume.file}: no world bounds; set volume.bounds")
-    voxel_size = [(hi - lo) / n for lo, hi, n in zip(bounds[0], bounds[1], dims, strict=True)]
-
+    voxels = _Voxels(baker.out_dir / name, name, digest, [int(n) for n in info["dims"]], bounds)
     source: dict[str, Any] = {
         "key": "volume.file",
         "file": str(volume.file),
@@ -84,65 +108,67 @@ def bake_texture(baker: Baker, volume: TextureVolume, runner: Path | None) -> No
     }
     if volume.dims is not None:
         source.update(dims=list(volume.dims), type=volume.type)
-    volume_entry = {
-        "dims": dims,
+    entry = {
+        "dims": voxels.dims,
         "dtype": "f32",
         "channels": 1,
         "layout": "x fastest; u8 and u16 voxels scaled to [0, 1]",
         "bounds": bounds,
-        "voxel_size": voxel_size,
+        "voxel_size": voxels.voxel_size,
         "from": source,
     }
+    baker.record("volume", digest, cached, entry)
+    return voxels, cached
 
-    baker.record("volume", volume_digest, cached, volume_entry)
-    # Cached or not, the voxels are read only if a derived asset needs computing.
-    values_cache: list[npt.NDArray[np.float32]] = []
 
-    def values() -> npt.NDArray[np.float32]:
-        if not values_cache:
-            data = np.fromfile(baker.out_dir / volume_name, dtype=F32)
-            values_cache.append(data.reshape(dims[2], dims[1], dims[0]))
-        return values_cache[0]
-
-    derived = {"volume": volume_name, "volume_inputs_sha256": volume_digest}
-    gradient_inputs = {**derived, "dims": dims, "bounds": bounds}
-    gradient_entry = {
-        "dims": dims,
+def _gradients(baker: Baker, voxels: _Voxels) -> None:
+    entry = {
+        "dims": voxels.dims,
         "dtype": "f32",
         "channels": 3,
         "layout": "x fastest, 3 floats per voxel: (d/dx, d/dy, d/dz) of the voxel value per "
         "world unit (times volume.density for the extinction's gradient)",
         "from": {
-            **derived,
+            **voxels.derived,
             "method": "central differences in voxel units, one-sided at the faces, divided by "
             "the voxel size of each axis",
-            "bounds": bounds,
-            "voxel_size": voxel_size,
+            "bounds": voxels.bounds,
+            "voxel_size": voxels.voxel_size,
         },
     }
     baker.add(
         "gradient",
-        gradient_inputs,
-        gradient_entry,
-        lambda path: write_array(path, gradients(values(), voxel_size)),
-        voxel_count * 12,
+        {**voxels.derived, "dims": voxels.dims, "bounds": voxels.bounds},
+        entry,
+        lambda path: write_array(path, gradients(voxels.values(), voxels.voxel_size)),
+        int(np.prod(voxels.dims)) * 12,
     )
 
+
+def _max_grid(baker: Baker, voxels: _Voxels) -> None:
     block, apron = MAX_GRID_BLOCK, MAX_GRID_APRON
-    grid_dims = max_grid_dims(dims, block)
-    grid_entry = {
+    grid_dims = max_grid_dims(voxels.dims, block)
+    entry = {
         "dims": grid_dims,
         "dtype": "f32",
         "channels": 1,
         "layout": f"x fastest; cell (i, j, k) is the maximum voxel value over the voxels "
         f"[{block}i - {apron}, {block}i + {block - 1 + apron}] (and likewise in y and z), "
         "clamped to the volume",
-        "from": {**derived, "volume_dims": dims, "block": block, "apron": apron},
+        "from": {**voxels.derived, "volume_dims": voxels.dims, "block": block, "apron": apron},
     }
     baker.add(
         "maxgrid",
-        {**derived, "dims": dims, "block": block, "apron": apron},
-        grid_entry,
-        lambda path: write_array(path, max_grid(values(), block, apron)),
+        {**voxels.derived, "dims": voxels.dims, "block": block, "apron": apron},
+        entry,
+        lambda path: write_array(path, max_grid(voxels.values(), block, apron)),
         int(np.prod(grid_dims)) * 4,
     )
+
+
+def bake_texture(baker: Baker, volume: TextureVolume, runner: Path | None) -> None:
+    """A texture volume's assets: its voxels as f32, their gradients and their max grid; the
+    voxels are read only if a derived asset needs computing."""
+    voxels, _ = _convert(baker, volume, runner)
+    _gradients(baker, voxels)
+    _max_grid(baker, voxels)

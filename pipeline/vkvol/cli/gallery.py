@@ -10,7 +10,7 @@ from typing import Any
 
 from ..files import copy_file, write_text
 from ..report.gallery import INDEX_NAME, GalleryEntry, default_scenes, index_page
-from ..runner import RenderResult, images_in
+from ..runner import RenderResult
 from .common import EXIT_ENVIRONMENT, EXIT_SCENE, add_device_options, add_out, error
 from .render import render_scene
 
@@ -40,15 +40,8 @@ def _unique_names(scenes: list[Path]) -> bool:
 
 
 def _entry(path: Path, result: RenderResult) -> GalleryEntry:
-    (image,) = images_in(result.manifest)
-    gpu_ms = image.get("gpu_ms")
-    return GalleryEntry(
-        name=path.stem,
-        technique=str(image.get("technique", "compute")),
-        width=int(image["width"]),
-        height=int(image["height"]),
-        gpu_ms=float(gpu_ms) if isinstance(gpu_ms, int | float) else None,
-    )
+    (image,) = result.manifest.images
+    return GalleryEntry(path.stem, image.technique, image.width, image.height, image.gpu_ms)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,20 +66,17 @@ def run(args: argparse.Namespace) -> int:
             if isinstance(result, int):
                 failed = failed or result
                 continue
-            (image,) = images_in(result.manifest)
-            png = Path(image["png"])
+            (image,) = result.manifest.images
             target = args.out / f"{path.stem}.png"
             try:
-                copy_file(png if png.is_absolute() else out / png, target)
+                copy_file(out / image.png, target)
             except OSError as problem:
                 error(f"cannot write {target}: {problem}")
                 return EXIT_ENVIRONMENT
             entry = _entry(path, result)
             entries.append(entry)
-            info = result.manifest.get("device", {})
-            if isinstance(info, dict) and isinstance(info.get("name"), str):
-                device = info["name"]
-            timing = f"{entry.gpu_ms:.1f} ms GPU" if entry.gpu_ms is not None else "no GPU time"
+            device = result.manifest.device.name
+            timing = f"{entry.gpu_ms:.1f} ms GPU"
             print(f"vkvol: {target} ({entry.width}x{entry.height}, {timing})", file=sys.stdout)
     if failed:
         error(

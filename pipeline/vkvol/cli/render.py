@@ -9,7 +9,9 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ..job.build import ASSETS_DIR, build_job, write_job
-from ..runner import RenderResult, images_in, run_render
+from ..job.manifest import Manifest
+from ..job.stage import StageError, Stager
+from ..runner import RenderResult, run_render
 from ..scene import load_scene
 from .common import (
     EXIT_ENVIRONMENT,
@@ -44,22 +46,15 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def report(manifest: dict[str, Any], manifest_path: Path, out_dir: Path, stream: TextIO) -> None:
-    device = manifest.get("device", {})
-    device_name = device.get("name", "unknown device") if isinstance(device, dict) else "?"
-    for image in images_in(manifest):
-        name = image.get("name", "?")
-        gpu_ms = image.get("gpu_ms")
-        timing = f"{gpu_ms:.3f} ms GPU" if isinstance(gpu_ms, int | float) else "no GPU time"
-        size = f"{image.get('width', '?')}x{image.get('height', '?')}"
-        print(f"vkvol: rendered {name} ({size}) in {timing} on {device_name}", file=stream)
-        for label in ("exr", "png"):
-            where = image.get(label)
-            if isinstance(where, str):
-                path = Path(where)
-                print(
-                    f"  {label}:      {path if path.is_absolute() else out_dir / path}", file=stream
-                )
+def report(manifest: Manifest, manifest_path: Path, out_dir: Path, stream: TextIO) -> None:
+    for image in manifest.images:
+        print(
+            f"vkvol: rendered {image.name} ({image.width}x{image.height}) in "
+            f"{image.gpu_ms:.3f} ms GPU on {manifest.device.name}",
+            file=stream,
+        )
+        print(f"  exr:      {out_dir / image.exr}", file=stream)
+        print(f"  png:      {out_dir / image.png}", file=stream)
     print(f"  manifest: {manifest_path}", file=stream)
 
 
@@ -72,11 +67,17 @@ def render_scene(
 ) -> RenderResult | int:
     """Render one scene into `out`: the runner's result, or the exit status of a failure (its
     errors written to stderr)."""
+    stager = Stager(out)
     try:
         scene = load_scene(scene_path, overrides)
-        job = build_job(scene, scene_path.stem, origin=str(scene_path), assets_dir=out / ASSETS_DIR)
+        job = build_job(
+            scene, scene_path.stem, stager, origin=str(scene_path), assets_dir=out / ASSETS_DIR
+        )
     except PIPELINE_ERRORS as problem:
         return failure(problem, scene_path)
+    except StageError as problem:
+        error(f"cannot stage the job's files into {stager.store}: {problem}")
+        return EXIT_ENVIRONMENT
     except OSError as problem:
         error(f"cannot bake the assets into {out / ASSETS_DIR}: {problem}")
         return EXIT_ENVIRONMENT
@@ -86,7 +87,9 @@ def render_scene(
         error(f"cannot write the job to {out}: {problem}")
         return EXIT_ENVIRONMENT
     try:
-        result = run_render(job_path, out, validation=validation, device=device)
+        result = run_render(
+            job_path, out, validation=validation, device=device, names=stager.original_names
+        )
     except PIPELINE_ERRORS as problem:
         return failure(problem, scene_path)
     if result.stderr:  # warnings of a successful run are still worth seeing

@@ -10,9 +10,11 @@ import numpy.typing as npt
 
 from ..interface import interface, perlin_permutation
 
-__all__ = ["NoiseError", "improved_noise", "permutation", "turbulence"]
+__all__ = ["PERIOD", "NoiseError", "improved_noise", "permutation", "turbulence"]
 
 Array = npt.NDArray[np.float64]
+# The lattice's period, the permutation table's length: noise(x + PERIOD) = noise(x).
+PERIOD = int(interface().noise_period)
 
 
 class NoiseError(ValueError):
@@ -43,16 +45,16 @@ def improved_noise(
     x: npt.ArrayLike,
     y: npt.ArrayLike,
     z: npt.ArrayLike,
-    period: int = 256,
+    period: int = PERIOD,
     table: npt.NDArray[np.int64] | None = None,
 ) -> Array:
     """`vkvol_noise` (Perlin's reference Improved Noise) in fp64, vectorised over arrays.
 
-    With `period` P (a divisor of 256) the lattice wraps every P cells, so that
-    noise(x + P, y, z) = noise(x, y, z); P = 256 is the reference noise itself.
+    With `period` P (a divisor of PERIOD, 256) the lattice wraps every P cells, so that
+    noise(x + P, y, z) = noise(x, y, z); P = PERIOD is the reference noise itself.
     """
-    if period < 1 or 256 % period:
-        raise NoiseError(f"a noise period must divide 256, got {period}")
+    if period < 1 or PERIOD % period:
+        raise NoiseError(f"a noise period must divide {PERIOD}, got {period}")
     perm = permutation() if table is None else table
     xs, ys, zs = np.broadcast_arrays(*(np.asarray(c, dtype=np.float64) for c in (x, y, z)))
     cells = [np.floor(c) for c in (xs, ys, zs)]
@@ -62,8 +64,8 @@ def improved_noise(
     u, v, w = _fade(fx), _fade(fy), _fade(fz)
 
     def hashed(i: Any, j: Any, k: Any) -> npt.NDArray[np.int64]:
-        # p[p[p[X] + Y] + Z] of the reference, its doubled table being indices mod 256.
-        return perm[(perm[(perm[i] + j) & 255] + k) & 255]
+        # p[p[p[X] + Y] + Z] of the reference, its doubled table being indices mod PERIOD.
+        return perm[(perm[(perm[i] + j) % PERIOD] + k) % PERIOD]
 
     return _lerp(
         w,
@@ -98,12 +100,11 @@ def turbulence(p: Array, offset: npt.ArrayLike, octaves: int, wrap: bool = True)
     """`vkvol_turbulence`: the sum over octaves of |noise(p * s + offset * s)| / s, s = 2^k, for
     points (N, 3). The shader wraps each octave's offset by the noise period (exact, the noise
     being periodic); `wrap=False` is the unwrapped truth that wrapping must agree with."""
-    period = interface().noise_period
     offset = np.asarray(offset, dtype=np.float64)
     total = np.zeros(len(p))
     scale = 1.0
     for _ in range(octaves):
-        shift = np.mod(offset * scale, period) if wrap else offset * scale
+        shift = np.mod(offset * scale, float(PERIOD)) if wrap else offset * scale
         q = p * scale + shift
         total += np.abs(improved_noise(q[:, 0], q[:, 1], q[:, 2])) / scale
         scale *= 2.0

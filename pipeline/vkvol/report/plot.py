@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ..files import atomic_path
 from .summary import SweepSummary, metric_label, point_error
@@ -31,76 +32,66 @@ def error_floor(errors: Sequence[float]) -> float:
     return min(positive) / 10 if positive else 1e-6
 
 
-def write_pareto_png(out_dir: Path, summary: SweepSummary) -> Path:
-    """out_dir/pareto.png (1200 x 800): log-log GPU ms against the budget metric, a marker
-    series per `series`, the Pareto front as a step line, the recommended point ringed, the
-    budget dashed; errors of 0 drawn at `error_floor`, which the legend names."""
-    # Imported here: matplotlib is slow to import, and only this function needs it.
-    from matplotlib.figure import Figure
-    from matplotlib.ticker import FuncFormatter, LogFormatter
+class _Plot:
+    """Where each point goes on the log-log axes: errors and times of 0 drawn at a floor a
+    decade below the smallest positive one."""
 
-    metric = summary.budget_metric
-    label = metric_label(metric)
-    width, height = PARETO_SIZE
-    fig = Figure(figsize=(width / 100, height / 100), dpi=100, layout="constrained")
-    ax = fig.add_subplot()
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.autoscale(enable=False)  # the limits are set below, from the points
-    errors = [point_error(p, metric) for p in summary.points]
-    times = [float(p.gpu_ms) for p in summary.points]
-    floor = error_floor(errors)
-    time_floor = min((t for t in times if t > 0 and math.isfinite(t)), default=1.0) / 10
+    def __init__(self, summary: SweepSummary) -> None:
+        self.summary = summary
+        self.label = metric_label(summary.budget_metric)
+        self.errors = [point_error(p, summary.budget_metric) for p in summary.points]
+        self.times = [float(p.gpu_ms) for p in summary.points]
+        self.floor = error_floor(self.errors)
+        positive = (t for t in self.times if t > 0 and math.isfinite(t))
+        self.time_floor = min(positive, default=1.0) / 10
+        self.drawable = [
+            i
+            for i in range(len(summary.points))
+            if math.isfinite(self.errors[i]) and math.isfinite(self.times[i])
+        ]
+        self.budget_y = summary.budget if summary.budget > 0 else self.floor
 
-    def xy(position: int) -> tuple[float, float]:
-        e, t = errors[position], times[position]
-        return (t if t > 0 else time_floor), (e if e > 0 else floor)
+    def xy(self, position: int) -> tuple[float, float]:
+        e, t = self.errors[position], self.times[position]
+        return (t if t > 0 else self.time_floor), (e if e > 0 else self.floor)
 
-    drawable = [
-        i
-        for i in range(len(summary.points))
-        if math.isfinite(errors[i]) and math.isfinite(times[i])
-    ]
-    series = list(dict.fromkeys(summary.points[i].series for i in drawable))
+
+def _points(ax: Any, plot: _Plot) -> None:
+    """A marker series per technique and feature set, the front as a step line with its names,
+    the recommended point ringed."""
+    summary = plot.summary
+    series = list(dict.fromkeys(summary.points[i].series for i in plot.drawable))
     for number, name in enumerate(series):
-        members = [i for i in drawable if summary.points[i].series == name]
-        xs, ys = zip(*(xy(i) for i in members), strict=True)
-        ax.scatter(
-            xs, ys, marker=_MARKERS[number % len(_MARKERS)], s=50, label=_mpl_text(name), zorder=3
-        )
-    front = [i for i in summary.pareto if i in drawable]
+        members = [i for i in plot.drawable if summary.points[i].series == name]
+        xs, ys = zip(*(plot.xy(i) for i in members), strict=True)
+        marker = _MARKERS[number % len(_MARKERS)]
+        ax.scatter(xs, ys, marker=marker, s=50, label=_mpl_text(name), zorder=3)
+    front = [i for i in summary.pareto if i in plot.drawable]
     if front:
-        xs, ys = zip(*(xy(i) for i in front), strict=True)
+        xs, ys = zip(*(plot.xy(i) for i in front), strict=True)
         ax.step(xs, ys, where="post", color="black", lw=1.2, alpha=0.7, label="Pareto front")
         for i in front:
-            ax.annotate(
-                _mpl_text(summary.points[i].name),
-                xy(i),
-                xytext=(6, 6),
-                textcoords="offset points",
-                fontsize=8,
-            )
-    if summary.recommended is not None and summary.recommended in drawable:
-        p = summary.points[summary.recommended]
-        x, y = xy(summary.recommended)
+            name = _mpl_text(summary.points[i].name)
+            ax.annotate(name, plot.xy(i), xytext=(6, 6), textcoords="offset points", fontsize=8)
+    if summary.recommended is not None and summary.recommended in plot.drawable:
+        x, y = plot.xy(summary.recommended)
+        label = _mpl_text(f"recommended: {summary.points[summary.recommended].name}")
         ax.scatter(
-            [x],
-            [y],
-            s=320,
-            facecolors="none",
-            edgecolors="red",
-            linewidths=2,
-            zorder=4,
-            label=_mpl_text(f"recommended: {p.name}"),
-        )
-    budget_y = summary.budget if summary.budget > 0 else floor
-    budget_label = f"budget: {label} <= {summary.budget:g}"
-    if summary.budget <= 0:
-        budget_label += f" (drawn at {floor:.1e})"
-    ax.axhline(budget_y, color="tab:red", ls="--", lw=1, label=budget_label)
+            [x], [y], s=320, facecolors="none", edgecolors="red", linewidths=2, zorder=4,
+            label=label,
+        )  # fmt: skip
+
+
+def _budget(ax: Any, plot: _Plot) -> None:
+    """The budget as a dashed line, named at its right end."""
+    budget = plot.summary.budget
+    text = f"budget: {plot.label} <= {budget:g}"
+    if budget <= 0:
+        text += f" (drawn at {plot.floor:.1e})"
+    ax.axhline(plot.budget_y, color="tab:red", ls="--", lw=1, label=text)
     ax.annotate(
-        budget_label,
-        (1.0, budget_y),
+        text,
+        (1.0, plot.budget_y),
         xycoords=("axes fraction", "data"),
         xytext=(-4, 3),
         textcoords="offset points",
@@ -109,29 +100,55 @@ def write_pareto_png(out_dir: Path, summary: SweepSummary) -> Path:
         fontsize=9,
         color="tab:red",
     )
-    ylabel = f"{label} against the reference"
-    if any(e == 0 for e in errors):
-        ax.axhline(floor, color="grey", ls=":", lw=1, label=f"{label} = 0, drawn at {floor:.1e}")
-        ylabel += f" (0 drawn at {floor:.1e})"
-    if not drawable:
+
+
+def _axes(ax: Any, plot: _Plot) -> None:
+    """Labels (naming the floors where zeros are drawn), limits, title, grid and tick format."""
+    from matplotlib.ticker import FuncFormatter, LogFormatter
+
+    ylabel = f"{plot.label} against the reference"
+    if any(e == 0 for e in plot.errors):
+        zero = f"{plot.label} = 0, drawn at {plot.floor:.1e}"
+        ax.axhline(plot.floor, color="grey", ls=":", lw=1, label=zero)
+        ylabel += f" (0 drawn at {plot.floor:.1e})"
+    if not plot.drawable:
         ax.text(0.5, 0.5, "no points", transform=ax.transAxes, ha="center", va="center")
     xlabel = "GPU ms (median of the repeats)"
-    if any(t <= 0 for t in times):
-        xlabel += f" (0 drawn at {time_floor:.1e})"
+    if any(t <= 0 for t in plot.times):
+        xlabel += f" (0 drawn at {plot.time_floor:.1e})"
     ax.set_xlabel(xlabel)
     # Limits set here rather than autoscaled: one point, or no point but the budget line, would
     # give matplotlib an empty range (and a warning).
-    drawn = [xy(i) for i in drawable]
+    drawn = [plot.xy(i) for i in plot.drawable]
     xs_all = [x for x, _ in drawn] or [1.0, 100.0]
-    ys_all = [y for _, y in drawn] + [budget_y]
+    ys_all = [y for _, y in drawn] + [plot.budget_y]
     ax.set_xlim(min(xs_all) / 1.5, max(xs_all) * 1.5)
     ax.set_ylim(min(ys_all) / 2, max(ys_all) * 2)
     ax.set_ylabel(ylabel)
-    ax.set_title(_mpl_text(f"{summary.scene} on {summary.device}"))
+    ax.set_title(_mpl_text(f"{plot.summary.scene} on {plot.summary.device}"))
     ax.grid(True, which="both", alpha=0.25)
     # Times as plain numbers (5, 10, 20), not 5 x 10^0.
     ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
     ax.xaxis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(2, 0.4)))
+
+
+def write_pareto_png(out_dir: Path, summary: SweepSummary) -> Path:
+    """out_dir/pareto.png (1200 x 800): log-log GPU ms against the budget metric, a marker
+    series per `series`, the Pareto front as a step line, the recommended point ringed, the
+    budget dashed; errors of 0 drawn at `error_floor`, which the legend names."""
+    # Imported here: matplotlib is slow to import, and only the plot needs it.
+    from matplotlib.figure import Figure
+
+    width, height = PARETO_SIZE
+    fig = Figure(figsize=(width / 100, height / 100), dpi=100, layout="constrained")
+    ax = fig.add_subplot()
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.autoscale(enable=False)  # the limits are set from the points
+    plot = _Plot(summary)
+    _points(ax, plot)
+    _budget(ax, plot)
+    _axes(ax, plot)
     fig.legend(loc="outside right upper", fontsize=9)
     path = Path(out_dir) / "pareto.png"
     with atomic_path(path) as temporary:

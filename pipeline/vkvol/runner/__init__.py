@@ -2,7 +2,7 @@
 
 from .devices import chosen_device
 from .locate import RunnerNotFoundError, find_runner
-from .process import RenderResult, RunnerError, images_in, render_command, run_render
+from .process import RenderResult, RunnerError, render_command, run_render
 
 __all__ = [
     "RenderResult",
@@ -10,7 +10,6 @@ __all__ = [
     "RunnerNotFoundError",
     "chosen_device",
     "find_runner",
-    "images_in",
     "render_command",
     "run_render",
 ]

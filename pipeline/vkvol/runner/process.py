@@ -1,16 +1,18 @@
-"""Running `vkvol-runner render`: follow its JSON-lines events with a progress bar, collect the
-result, and turn a failure into a RunnerError with the runner's own words."""
+"""Running `vkvol-runner render`: follow its JSON-lines events (`vkvol.job.manifest`) with a
+progress bar, read its manifest through the one model of it, and turn a failure into a
+RunnerError with the runner's own words."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO
 
+from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import (
     BarColumn,
@@ -22,9 +24,10 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from ..job.manifest import DoneEvent, Event, ImageEvent, Manifest, StartEvent, parse_event
 from .locate import RunnerNotFoundError, find_runner
 
-__all__ = ["RenderResult", "RunnerError", "images_in", "render_command", "run_render"]
+__all__ = ["RenderResult", "RunnerError", "render_command", "run_render"]
 
 
 class RunnerError(Exception):
@@ -40,8 +43,8 @@ class RunnerError(Exception):
 class RenderResult:
     out_dir: Path
     manifest_path: Path
-    manifest: dict[str, Any]
-    events: list[dict[str, Any]] = field(default_factory=list)
+    manifest: Manifest
+    events: list[Event] = field(default_factory=list)
     stderr: str = ""
 
 
@@ -72,9 +75,47 @@ def _drain(stream: IO[str], into: list[str]) -> None:
         into.append(line)
 
 
-def _exit_code(returncode: int) -> int:
-    # A signal (negative returncode) is reported the way shells do: 128 + signal number.
+def exit_code(returncode: int) -> int:
+    """A signal (negative returncode) reported the way shells do: 128 + signal number."""
     return 128 - returncode if returncode < 0 else returncode
+
+
+def _progress(console: Console) -> Progress:
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+        transient=True,
+        # Off when stderr is a file or a pipe: a log wants no redraws and no stray blank line.
+        disable=not console.is_terminal,
+    )
+
+
+def _start(command: list[str], runner: Path) -> subprocess.Popen[str]:
+    try:
+        return subprocess.Popen(
+            command,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            encoding="utf-8",
+            errors="replace",
+            bufsize=1,
+        )
+    except OSError as error:
+        raise RunnerNotFoundError(f"cannot start the runner {runner}: {error}") from None
+
+
+def _event(text: str) -> Event | str:
+    """A stdout line's event, or the line itself when it is not one."""
+    try:
+        return parse_event(json.loads(text))
+    except (ValueError, ValidationError):
+        return text
 
 
 def run_render(
@@ -87,77 +128,42 @@ def run_render(
     console: Console | None = None,
     repeat: int = 1,
     warm_up: bool = False,
-    on_event: Callable[[dict[str, Any]], None] | None = None,
+    on_event: Callable[[Event], None] | None = None,
+    names: Callable[[str], str] | None = None,
 ) -> RenderResult:
     """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr.
 
     `repeat` and `warm_up` are the runner's `--repeat N` and `--warm-up`; `on_event` sees each
-    JSON event as it arrives (a sweep records each image as soon as it is written). Raises
-    RunnerError with the runner's stderr and exit code when it fails.
+    event as it arrives (a sweep records each image as soon as it is written); `names` rewrites
+    the runner's messages (staged files back to the user's). Raises RunnerError with the
+    runner's stderr and exit code when it fails, or when its output breaks the protocol.
     """
     runner = find_runner() if runner is None else runner
     console = Console(stderr=True) if console is None else console
-    job = json.loads(job_path.read_text(encoding="utf-8"))
-    image_count = len(job.get("images", []))
     command = render_command(
-        runner,
-        job_path,
-        out_dir,
-        validation=validation,
-        device=device,
-        repeat=repeat,
+        runner, job_path, out_dir, validation=validation, device=device, repeat=repeat,
         warm_up=warm_up,
-    )
-
-    events: list[dict[str, Any]] = []
+    )  # fmt: skip
+    events: list[Event] = []
     stray: list[str] = []
-    seen: set[str] = set()
     stderr_lines: list[str] = []
-    progress = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=console,
-        transient=True,
-        # Off when stderr is a file or a pipe: a log wants no redraws and no stray blank line.
-        disable=not console.is_terminal,
-    )
-    try:
-        process = subprocess.Popen(
-            command,
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            encoding="utf-8",
-            errors="replace",
-            bufsize=1,
-        )
-    except OSError as error:
-        raise RunnerNotFoundError(f"cannot start the runner {runner}: {error}") from None
+    process = _start(command, runner)
     assert process.stdout is not None and process.stderr is not None
     # stderr is drained by a thread so that a chatty runner never blocks on a full pipe.
     drain = threading.Thread(target=_drain, args=(process.stderr, stderr_lines), daemon=True)
     drain.start()
     try:
-        with progress:
-            task = progress.add_task("starting", total=image_count or None)
+        with _progress(console) as progress:
+            task = progress.add_task("compiling", total=None)
             for line in process.stdout:
-                text = line.strip()
-                if not text:
+                if not line.strip():
                     continue
-                try:
-                    event = json.loads(text)
-                except json.JSONDecodeError:
-                    stray.append(text)
-                    continue
-                if not isinstance(event, dict):
-                    stray.append(text)
+                event = _event(line.strip())
+                if isinstance(event, str):
+                    stray.append(event)
                     continue
                 events.append(event)
-                _show(progress, task, event, seen)
+                _show(progress, task, event)
                 if on_event is not None:
                     on_event(event)
         returncode = process.wait()
@@ -168,55 +174,40 @@ def run_render(
         drain.join(timeout=5)
         process.stdout.close()
         process.stderr.close()
-
     stderr = "".join(stderr_lines)
-    code = _exit_code(returncode)
+    if names is not None:
+        stderr = names(stderr)
+    return _result(out_dir, exit_code(returncode), events, stray, stderr)
+
+
+def _result(
+    out_dir: Path, code: int, events: list[Event], stray: list[str], stderr: str
+) -> RenderResult:
     if code != 0:
         raise RunnerError(f"vkvol-runner failed with exit code {code}", code, stderr)
-    done = next((e for e in reversed(events) if e.get("event") == "done"), None)
+    done = next((e for e in reversed(events) if isinstance(e, DoneEvent)), None)
     if done is None:
         detail = f"; its stdout had: {stray[-1]}" if stray else ""
         raise RunnerError(f"vkvol-runner exited 0 without a 'done' event{detail}", 1, stderr)
-    manifest_path, manifest = _read_manifest(done.get("manifest"), out_dir, stderr)
-    return RenderResult(out_dir, manifest_path, manifest, events, stderr)
-
-
-def _show(progress: Progress, task: TaskID, event: dict[str, Any], seen: set[str]) -> None:
-    kind = event.get("event")
-    if kind == "start":
-        progress.update(task, description="rendering" if "compiled" in seen else "compiling")
-    elif kind == "compiled":
-        progress.update(task, description="rendering")
-    elif kind == "image":
-        total = event.get("images")
-        if isinstance(total, int) and total > 0:
-            progress.update(task, total=total)
-        progress.update(task, description=f"rendered {event.get('name', '')}", advance=1)
-    elif kind == "done":
-        progress.update(task, description="done")
-    if isinstance(kind, str):
-        seen.add(kind)
-
-
-def _read_manifest(reference: Any, out_dir: Path, stderr: str) -> tuple[Path, dict[str, Any]]:
-    """The `done` event's manifest: a path (absolute or relative to DIR), or the object itself."""
-    path = out_dir / "manifest.json"
-    if isinstance(reference, str):
-        candidate = Path(reference)
-        path = candidate if candidate.is_absolute() else out_dir / candidate
-        if not path.exists() and candidate.exists():
-            path = candidate
-    if isinstance(reference, dict):
-        return path, reference
+    path = Path(done.manifest)
     try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as error:
+        manifest = Manifest.model_validate_json(path.read_bytes())
+    except OSError as error:
         raise RunnerError(f"cannot read the runner's manifest {path}: {error}", 1, stderr) from None
-    if not isinstance(manifest, dict):
-        raise RunnerError(f"the runner's manifest {path} is not a JSON object", 1, stderr)
-    return path, manifest
+    except ValidationError as error:
+        raise RunnerError(
+            f"the runner's manifest {path} does not match docs/schema/manifest.schema.json: "
+            f"{error}",
+            1,
+            stderr,
+        ) from None
+    return RenderResult(out_dir, path, manifest, events, stderr)
 
 
-def images_in(manifest: dict[str, Any]) -> Sequence[dict[str, Any]]:
-    images = manifest.get("images", [])
-    return [image for image in images if isinstance(image, dict)]
+def _show(progress: Progress, task: TaskID, event: Event) -> None:
+    if isinstance(event, StartEvent):
+        progress.update(task, description="rendering", total=event.images)
+    elif isinstance(event, ImageEvent):
+        progress.update(task, description=f"rendered {event.name}", advance=1)
+    elif isinstance(event, DoneEvent):
+        progress.update(task, description="done")

@@ -5,46 +5,60 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from ..job.manifest import PipelineEntry
 from .config import SweepConfig
 from .plan import Planned
+from .records import PointRecord
 
 __all__ = ["pipelines", "sweep_manifest"]
 
 
 def pipelines(
-    planned: Sequence[Planned], records: dict[str, dict[str, Any]], built: list[dict[str, Any]]
+    planned: Sequence[Planned], records: dict[str, PointRecord], built: list[PipelineEntry]
 ) -> list[dict[str, Any]]:
     """One entry per pipeline (shader permutation and technique) the sweep's rendered points
     used, with how many images it served, whether rendered by this run or an earlier one; those
     this run's runner built also carry its `compile_ms`, `cached` and `images_this_run`."""
-    this_run = {(p.get("shader"), p.get("technique")): p for p in built}
+    this_run = {(p.shader, p.technique): p for p in built}
     entries: dict[tuple[str, str], dict[str, Any]] = {}
     for item in planned:
         record = records.get(item.key)
         if record is None:
             continue
-        which = (record.get("shader_hash", ""), record.get("technique", ""))
+        which = (record.image.shader_hash, record.image.technique)
         entry = entries.setdefault(which, {"shader": which[0], "technique": which[1], "images": 0})
         entry["images"] += 1
     for which, entry in entries.items():
-        runner_entry = this_run.get(which, {})
-        entry["images_this_run"] = runner_entry.get("images", 0)
-        entry.update({k: runner_entry[k] for k in ("compile_ms", "cached") if k in runner_entry})
+        built_here = this_run.get(which)
+        entry["images_this_run"] = built_here.images if built_here is not None else 0
+        if built_here is not None:
+            entry.update(compile_ms=built_here.compile_ms, cached=built_here.cached)
     return sorted(entries.values(), key=lambda e: (e["technique"], e["shader"]))
+
+
+def _point(record: PointRecord) -> dict[str, Any]:
+    """A point of the manifest: its record, with its name and files (relative to the sweep's
+    folder) on top."""
+    return {
+        "name": record.name,
+        "exr": record.exr,
+        "png": record.png,
+        **record.model_dump(mode="json"),
+    }
 
 
 def sweep_manifest(
     config: SweepConfig,
     planned: Sequence[Planned],
-    records: dict[str, dict[str, Any]],
+    records: dict[str, PointRecord],
     skipped: Sequence[str],
     *,
     complete: bool,
-    built: list[dict[str, Any]],
+    built: list[PipelineEntry],
     rendered: int,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    done = [records[p.key] for p in planned if p.key in records]
+    done = [_point(records[p.key]) for p in planned if p.key in records]
     return {
         "version": 1,
         "scene": str(config.scene_path),

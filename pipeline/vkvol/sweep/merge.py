@@ -3,10 +3,10 @@ name renamed by content, so that points sharing one upload it once."""
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from typing import Any
 
+from ..job.model import JOB_VERSION, Job
 from .keys import canonical, sha256
 
 __all__ = ["SHARED_TABLES", "merge_jobs"]
@@ -19,22 +19,27 @@ SHARED_TABLES: dict[str, tuple[str, ...]] = {
 }
 
 
-def merge_jobs(jobs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def _entry_json(entry: Any) -> Any:
+    return entry.model_dump(mode="json") if hasattr(entry, "model_dump") else entry
+
+
+def merge_jobs(jobs: Sequence[Job]) -> Job:
     """One job of every job's images. Their ramps, textures and pictures are renamed by content,
     so points that share one upload it once and points that differ cannot collide."""
-    merged: dict[str, Any] = {"version": jobs[0]["version"] if jobs else 1, "images": []}
+    tables: dict[str, dict[str, Any]] = {table: {} for table in SHARED_TABLES}
+    images = []
     for job in jobs:
-        for image in job["images"]:
-            image = copy.deepcopy(image)
+        for original in job.images:
+            image = original.model_copy(deep=True)
             for table, keys in SHARED_TABLES.items():
-                entries = job.get(table, {})
+                entries = getattr(job, table)
                 for key in keys:
-                    name = image["volume"].get(key)
+                    name = getattr(image.volume, key)
                     if name is None:
                         continue
                     entry = entries[name]
-                    renamed = f"{table[:-1]}-{sha256(canonical(entry))[:16]}"
-                    merged.setdefault(table, {})[renamed] = entry
-                    image["volume"][key] = renamed
-            merged["images"].append(image)
-    return merged
+                    renamed = f"{table[:-1]}-{sha256(canonical(_entry_json(entry)))[:16]}"
+                    tables[table][renamed] = entry
+                    setattr(image.volume, key, renamed)
+            images.append(image)
+    return Job(version=JOB_VERSION, images=images, **tables)

@@ -1,22 +1,22 @@
-"""Planning a sweep: each point's job, its content key and image name, and its plot series."""
+"""Planning a sweep: each point's job (its files staged into the sweep's folder), its content key,
+its image name and its plot series."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from ..job.build import ASSETS_DIR, build_job
-from ..paths import repo_root
+from ..job.model import Image, Job
+from ..job.stage import Stager
 from .config import SweepConfig
 from .expand import SweepPoint
-from .keys import Digests, canonical, file_digests, portable, sha256
-from .merge import SHARED_TABLES
+from .keys import canonical, sha256
 
-__all__ = ["Planned", "plan", "series"]
+__all__ = ["SERIES_FEATURES", "Planned", "plan", "series"]
 
-# Features of a module, as a plot series names them (vkvol.job.shader_defines).
+# Features of a module, as a plot series names them (vkvol.job.defines).
 SERIES_FEATURES: dict[str, str] = {
     "VKVOL_STEP_BY_LENGTH": "length-steps",
     "VKVOL_FEATURE_JITTER": "jitter",
@@ -30,57 +30,68 @@ SERIES_FEATURES: dict[str, str] = {
 }
 
 
-def series(image: dict[str, Any]) -> str:
-    defines = image["shader"].get("defines", {})
-    features = [name for define, name in SERIES_FEATURES.items() if define in defines]
-    return "+".join([image.get("technique", "compute"), *features])
+def series(image: Image) -> str:
+    features = [name for define, name in SERIES_FEATURES.items() if define in image.shader.defines]
+    return "+".join([image.technique, *features])
 
 
 @dataclass
 class Planned:
     point: SweepPoint
     key: str
-    name: str
-    job: dict[str, Any]  # the point's own job (one image, named `name`)
+    job: Job  # the point's own job (one image, named `name`)
+
+    @property
+    def image(self) -> Image:
+        return self.job.images[0]
+
+    @property
+    def name(self) -> str:
+        return self.image.name
+
+    @property
+    def series(self) -> str:
+        return series(self.image)
+
+
+def point_key(job: Job, runner_digest: str, device: str, config: SweepConfig) -> str:
+    """Everything the point's image depends on: its job (which names every file by content),
+    the runner binary (a rebuilt one may render or time otherwise), the device and the repeats."""
+    content = {
+        "image": job.images[0].model_dump(mode="json", exclude={"name", "metadata"}),
+        "tables": job.model_dump(mode="json", include={"luts", "textures", "pictures"}),
+        "runner": runner_digest,
+        "device": device,
+        "repeat": config.repeat,
+        "warm_up": config.warm_up,
+    }
+    return sha256(canonical(content))
 
 
 def plan(
     points: Sequence[SweepPoint],
     config: SweepConfig,
     runner: Path,
-    digests: Digests,
+    stager: Stager,
     device: str,
 ) -> list[Planned]:
-    shaders = digests.tree(repo_root() / "shaders")
-    version = digests.file(runner)  # the binary: a rebuilt runner may render or time otherwise
+    runner_digest = stager.digest(runner)
     planned = []
     for point in points:
         job = build_job(
             point.scene,
             "point",
+            stager,
             origin=str(config.scene_path),
             runner=runner,
             assets_dir=config.out / ASSETS_DIR,
         )
-        image = job["images"][0]
-        content = {
-            "image": portable(
-                {k: v for k, v in image.items() if k not in ("name", "params")}, config.out
-            ),
-            "tables": portable({t: job.get(t, {}) for t in SHARED_TABLES}, config.out),
-            "files": file_digests(job, digests),
-            "shaders": shaders,
-            "runner": version,
-            "device": device,
-            "repeat": config.repeat,
-            "warm_up": config.warm_up,
-        }
-        key = sha256(canonical(content))
-        name = f"p{point.index:04d}-{key[:8]}"
-        image["name"] = name
-        image["params"] = {
+        key = point_key(job, runner_digest, device, config)
+        image = job.images[0]
+        image.name = f"p{point.index:04d}-{key[:8]}"
+        image.metadata = {
             "sweep": {"point": point.index, "values": point.values},
-            **image["params"],
+            **image.metadata,
         }
-        planned.append(Planned(point, key, name, job))
+        planned.append(Planned(point, key, job))
     return planned

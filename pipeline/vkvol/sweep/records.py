@@ -3,37 +3,111 @@ that an interrupted sweep keeps what it rendered and a rerun finds it."""
 
 from __future__ import annotations
 
-import json
+import math
 import shutil
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
+from pydantic import Field, ValidationError
+
+from ..files import write_json
+from ..job.manifest import ImageEvent
+from ..job.model import Contract
+from ..metrics import Errors
 from .config import POINTS_DIR
-from .plan import Planned, series
+from .plan import Planned
 
-__all__ = ["RECORD_VERSION", "load_records", "record_from_event", "remove_leftovers"]
+__all__ = [
+    "PointErrors",
+    "PointRecord",
+    "load_records",
+    "record_from_event",
+    "remove_leftovers",
+    "write_record",
+]
 
-RECORD_VERSION = 1
+
+class PointErrors(Contract):
+    """A point's errors against its reference (vkvol.metrics.compare)."""
+
+    reference: str = Field(description="the reference's key")
+    rmse: float
+    max_abs: float
+    psnr_db: float | None = Field(description="null when the image equals its reference")
+    rel_mse: float
+    flip: float
+    nan: int
+    inf: int
+
+    @classmethod
+    def of(cls, reference: str, errors: Errors) -> PointErrors:
+        # JSON has no infinity: an image equal to its reference has PSNR null.
+        values = {
+            k: None if isinstance(v, float) and not math.isfinite(v) else v
+            for k, v in errors.as_dict().items()
+        }
+        return cls(reference=reference, **values)
 
 
-def load_records(points_dir: Path) -> dict[str, dict[str, Any]]:
-    """Complete records by key: a record whose EXR and PNG are there."""
-    records: dict[str, dict[str, Any]] = {}
+class PointRecord(Contract):
+    """`points/NAME.json`: a rendered point, its image as the runner reported it, and its
+    errors once scored."""
+
+    version: Literal[2] = 2
+    key: str = Field(description="the point's content key")
+    index: int = Field(ge=0)
+    values: dict[str, Any] = Field(description="the swept keys' values of this point")
+    series: str = Field(description="the plot series: technique and features")
+    image: ImageEvent = Field(description="the runner's event of the point's image")
+    device: str
+    driver: str
+    errors: PointErrors | None = None
+
+    @property
+    def name(self) -> str:
+        return self.image.name
+
+    @property
+    def exr(self) -> str:
+        """The image, relative to the sweep's folder."""
+        return f"{POINTS_DIR}/{self.image.exr}"
+
+    @property
+    def png(self) -> str:
+        return f"{POINTS_DIR}/{self.image.png}"
+
+
+def load_records(points_dir: Path) -> dict[str, PointRecord]:
+    """Complete records by key: a record that reads as one and whose EXR and PNG are there."""
+    records: dict[str, PointRecord] = {}
     for path in sorted(points_dir.glob("*.json")) if points_dir.is_dir() else []:
-        if path.name == "manifest.json" or path.name.startswith("."):
+        if path.name.startswith("."):
             continue
         try:
-            record = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            continue
-        if not isinstance(record, dict) or record.get("version") != RECORD_VERSION:
-            continue
+            record = PointRecord.model_validate_json(path.read_bytes())
+        except (OSError, ValidationError):
+            continue  # an older sweep's, or damaged: the point is rendered again
         out = points_dir.parent
-        if all(
-            isinstance(record.get(k), str) and (out / record[k]).is_file() for k in ("exr", "png")
-        ):
-            records[record["key"]] = record
+        if (out / record.exr).is_file() and (out / record.png).is_file():
+            records[record.key] = record
     return records
+
+
+def write_record(points_dir: Path, record: PointRecord) -> None:
+    write_json(points_dir / f"{record.name}.json", record.model_dump(mode="json"))
+
+
+def record_from_event(event: ImageEvent, item: Planned, device: tuple[str, str]) -> PointRecord:
+    """The record of a point the runner has just rendered (`device`: its name and driver)."""
+    return PointRecord(
+        key=item.key,
+        index=item.point.index,
+        values=item.point.values,
+        series=item.series,
+        image=event,
+        device=device[0],
+        driver=device[1],
+    )
 
 
 def remove_leftovers(out: Path) -> None:
@@ -48,42 +122,3 @@ def remove_leftovers(out: Path) -> None:
     for work in out.glob(".references-*"):
         if work.is_dir():
             shutil.rmtree(work, ignore_errors=True)
-
-
-RECORD_FIELDS = (
-    "series",
-    "technique",
-    "gpu_ms",
-    "gpu_ms_runs",
-    "cpu_ms",
-    "samples",
-    "samples_per_second",
-    "exr",
-    "png",
-    "shader_hash",
-)
-
-
-def record_from_event(
-    event: dict[str, Any], item: Planned, device: dict[str, str]
-) -> dict[str, Any]:
-    image = item.job["images"][0]
-    return {
-        "version": RECORD_VERSION,
-        "key": item.key,
-        "name": item.name,
-        "index": item.point.index,
-        "values": item.point.values,
-        "technique": image.get("technique", "compute"),
-        "series": series(image),
-        "gpu_ms": float(event["gpu_ms"]),
-        "gpu_ms_runs": [float(v) for v in event.get("gpu_ms_runs", [event["gpu_ms"]])],
-        "cpu_ms": float(event.get("cpu_ms", 0.0)),
-        "samples": int(event["samples"]),
-        "samples_per_second": float(event.get("samples_per_second", 0.0)),
-        "shader_hash": str(event.get("shader_hash", "")),
-        "exr": f"{POINTS_DIR}/{event['exr']}",
-        "png": f"{POINTS_DIR}/{event['png']}",
-        "device": device.get("name", ""),
-        "driver": device.get("driver", ""),
-    }

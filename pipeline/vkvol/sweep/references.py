@@ -18,11 +18,11 @@ from ..cpu.closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_
 from ..cpu.reference import INTEGRATED_KINDS, integrated_reference
 from ..files import read_rgba, write_json, write_rgba
 from ..job.build import ASSETS_DIR, build_job, write_job
-from ..paths import repo_root
+from ..job.stage import Stager
 from ..runner import run_render
 from ..scene import Scene, SceneError, parse_scene
 from .config import SweepConfig
-from .keys import Digests, canonical, file_digests, portable, sha256
+from .keys import canonical, scene_content, sha256, tree_digest
 from .merge import merge_jobs
 from .plan import Planned
 
@@ -104,19 +104,19 @@ class Reference:
     exr: str  # relative to the output folder
 
 
-def make_references(
+def _reference_keys(
     planned: Sequence[Planned],
     config: SweepConfig,
     runner: Path,
-    digests: Digests,
+    stager: Stager,
     device: str,
-    say: Callable[[str], None],
-) -> dict[str, Reference]:
-    """The reference of each point (by point key), made once per distinct reference scene and
-    cached in DIR/references."""
+) -> tuple[dict[str, tuple[str, Scene]], dict[str, str]]:
+    """The reference of each point: {reference key: (method, reference scene)} and {point key:
+    reference key}. A key covers the reference scene (its files by content), the method, the
+    tolerance and the pipeline's code; a converged one also the shaders, the runner and the
+    device."""
     origin = str(config.scene_path)
-    folder = config.references
-    wanted: dict[str, tuple[str, Scene]] = {}  # reference key -> (method, scene)
+    wanted: dict[str, tuple[str, Scene]] = {}
     of_point: dict[str, str] = {}
     # Shadow rays converge too: when any point has them, every reference has many.
     shadowed = any(
@@ -124,63 +124,86 @@ def make_references(
         for p in planned
     )
     shadow_steps = config.reference_shadow_steps if shadowed else None
-    code = digests.tree(Path(__file__).parent, ".py")  # integrators, closed forms, metrics
+    code = tree_digest(Path(__file__).resolve().parents[1], ".py", stager)  # the vkvol package
     for item in planned:
         method = reference_method(item.point.scene, config.reference)
-        steps = config.reference_steps
-        scene = reference_scene(item.point.scene, steps, origin, shadow_steps)
-        dump = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
+        scene = reference_scene(item.point.scene, config.reference_steps, origin, shadow_steps)
+        dump = scene.model_dump(exclude_none=True, exclude={"sweep"})
         if method != "converged":
             del dump["render"]["steps"]  # the closed form and the integrator pick their own
         content = {
             "method": method,
-            "scene": portable(dump, config.out),
-            # The point's files, less its baked assets (a skip grid is the point's, not the
-            # reference's; the flame's profile and noise follow from the scene).
-            "files": file_digests(item.job, digests, derived=config.out / ASSETS_DIR),
+            "scene": scene_content(dump, stager),
             "tolerance": config.reference_tolerance,
             "code": code,
         }
         if method == "converged":
-            content["shaders"] = digests.tree(repo_root() / "shaders")
-            content["runner"] = digests.file(runner)
+            # The point's staged shader tree and user function name their contents.
+            shader = item.image.shader
+            content["shaders"] = [shader.include_dirs, shader.include_map]
+            content["runner"] = stager.digest(runner)
             content["device"] = device
         key = sha256(canonical(content))[:16]
         wanted[key] = (method, scene)
         of_point[item.key] = key
+    return wanted, of_point
 
+
+def _cached(folder: Path, key: str, out: Path) -> Reference | None:
+    exr, meta = folder / f"{key}.exr", folder / f"{key}.json"
+    if exr.is_file() and meta.is_file():
+        with contextlib.suppress(OSError, ValueError, KeyError):
+            how = json.loads(meta.read_text(encoding="utf-8"))["how"]
+            return Reference(key, read_rgba(exr), how, os.path.relpath(exr, out))
+    return None
+
+
+def _fp64(key: str, method: str, scene: Scene, config: SweepConfig) -> Reference:
+    """A closed-form or fp64-integrated reference, written to the cache."""
+    if method == "closed-form":
+        image = closed_form_image(scene)
+        how = "closed form, fp64"
+    else:
+        try:
+            converged = integrated_reference(
+                scene, config.reference_tolerance, assets_dir=config.out / ASSETS_DIR
+            )
+        except NoClosedFormError as error:
+            raise SceneError([f'{config.scene_path}: sweep.reference = "fp64": {error}']) from None
+        image = converged.image.astype(np.float32)
+        state = "within" if converged.change <= config.reference_tolerance else "NOT within"
+        how = (
+            f"fp64 CPU integration, {converged.steps} steps; the last doubling changed "
+            f"{converged.change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
+        )
+    exr = config.references / f"{key}.exr"
+    write_rgba(exr, image)
+    write_json(config.references / f"{key}.json", {"how": how, "method": method})
+    return Reference(key, image, how, os.path.relpath(exr, config.out))
+
+
+def make_references(
+    planned: Sequence[Planned],
+    config: SweepConfig,
+    runner: Path,
+    stager: Stager,
+    device: str,
+    say: Callable[[str], None],
+) -> dict[str, Reference]:
+    """The reference of each point (by point key), made once per distinct reference scene and
+    cached in DIR/references."""
+    wanted, of_point = _reference_keys(planned, config, runner, stager, device)
     made: dict[str, Reference] = {}
     to_render: dict[str, Scene] = {}
     for key, (method, scene) in wanted.items():
-        exr, meta = folder / f"{key}.exr", folder / f"{key}.json"
-        if exr.is_file() and meta.is_file():
-            with contextlib.suppress(OSError, ValueError, KeyError):
-                how = json.loads(meta.read_text(encoding="utf-8"))["how"]
-                made[key] = Reference(key, read_rgba(exr), how, os.path.relpath(exr, config.out))
-                continue
-        if method == "converged":
+        cached = _cached(config.references, key, config.out)
+        if cached is not None:
+            made[key] = cached
+        elif method == "converged":
             to_render[key] = scene
-            continue
-        say(f"vkvol: reference {key} ({method}) ...")
-        if method == "closed-form":
-            image = closed_form_image(scene)
-            how = "closed form, fp64"
         else:
-            try:
-                converged = integrated_reference(
-                    scene, config.reference_tolerance, assets_dir=config.out / ASSETS_DIR
-                )
-            except NoClosedFormError as error:
-                raise SceneError([f'{origin}: sweep.reference = "fp64": {error}']) from None
-            image = converged.image.astype(np.float32)
-            state = "within" if converged.change <= config.reference_tolerance else "NOT within"
-            how = (
-                f"fp64 CPU integration, {converged.steps} steps; the last doubling changed "
-                f"{converged.change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
-            )
-        write_rgba(exr, image)
-        write_json(meta, {"how": how, "method": method})
-        made[key] = Reference(key, image, how, os.path.relpath(exr, config.out))
+            say(f"vkvol: reference {key} ({method}) ...")
+            made[key] = _fp64(key, method, scene, config)
     if to_render:
         made.update(converged_references(to_render, config, runner, say))
     return {point: made[key] for point, key in of_point.items()}
@@ -191,39 +214,48 @@ def converged_references(
 ) -> dict[str, Reference]:
     """Converged renders: each reference scene at N and 2N steps in one runner process; the
     2N image is the reference, and how much it changed says how converged it is."""
-    folder = config.references
     origin = str(config.scene_path)
-    jobs = []
     steps = config.reference_steps
-    for key, scene in scenes.items():
-        shadows = scene.lighting.shadow_steps if scene.lighting is not None else None
-        for label, count in (("a", steps), ("b", 2 * steps)):
-            twin = reference_scene(scene, count, origin, shadows)
-            jobs.append(
-                build_job(
-                    twin,
-                    f"{key}-{label}",
-                    origin=origin,
-                    runner=runner,
-                    assets_dir=config.out / ASSETS_DIR,
-                )
-            )
     say(f"vkvol: rendering {len(scenes)} converged reference(s) at {steps} and {2 * steps} steps")
     with tempfile.TemporaryDirectory(dir=config.out, prefix=".references-") as work:
+        stager = Stager(Path(work))
+        jobs = []
+        for key, scene in scenes.items():
+            shadows = scene.lighting.shadow_steps if scene.lighting is not None else None
+            for label, count in (("a", steps), ("b", 2 * steps)):
+                twin = reference_scene(scene, count, origin, shadows)
+                jobs.append(
+                    build_job(
+                        twin,
+                        f"{key}-{label}",
+                        stager,
+                        origin=origin,
+                        runner=runner,
+                        assets_dir=config.out / ASSETS_DIR,
+                    )
+                )
         job_path = write_job(merge_jobs(jobs), Path(work))
-        run_render(job_path, Path(work), validation=config.validation, device=config.device)
-        made = {}
-        for key in scenes:
-            coarse = read_rgba(Path(work) / f"{key}-a.exr")
-            fine = read_rgba(Path(work) / f"{key}-b.exr")
-            change = float(np.max(np.abs(fine - coarse)))
-            state = "within" if change <= config.reference_tolerance else "NOT within"
-            how = (
-                f"converged compute render, {2 * steps} steps; {steps} steps differ by "
-                f"{change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
-            )
-            exr = folder / f"{key}.exr"
-            write_rgba(exr, fine)
-            write_json(folder / f"{key}.json", {"how": how, "method": "converged"})
-            made[key] = Reference(key, fine, how, os.path.relpath(exr, config.out))
-    return made
+        run_render(
+            job_path,
+            Path(work),
+            validation=config.validation,
+            device=config.device,
+            names=stager.original_names,
+        )
+        return {key: _converged(Path(work), key, config) for key in scenes}
+
+
+def _converged(work: Path, key: str, config: SweepConfig) -> Reference:
+    steps = config.reference_steps
+    coarse = read_rgba(work / f"{key}-a.exr")
+    fine = read_rgba(work / f"{key}-b.exr")
+    change = float(np.max(np.abs(fine - coarse)))
+    state = "within" if change <= config.reference_tolerance else "NOT within"
+    how = (
+        f"converged compute render, {2 * steps} steps; {steps} steps differ by "
+        f"{change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
+    )
+    exr = config.references / f"{key}.exr"
+    write_rgba(exr, fine)
+    write_json(config.references / f"{key}.json", {"how": how, "method": "converged"})
+    return Reference(key, fine, how, os.path.relpath(exr, config.out))

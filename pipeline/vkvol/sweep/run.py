@@ -13,7 +13,6 @@ The output folder holds:
 from __future__ import annotations
 
 import fcntl
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,17 +20,25 @@ from typing import Any
 
 from ..files import read_rgba, write_json
 from ..job.build import write_job
+from ..job.manifest import Event, ImageEvent, PipelineEntry, StartEvent
+from ..job.stage import Stager
 from ..metrics import compare
 from ..report import PointResult, SweepSummary, recommendation_text, write_report
 from ..runner import chosen_device, find_runner, run_render
 from .config import POINTS_DIR, SweepConfig
 from .expand import SweepPoint, expand
-from .keys import Digests
 from .manifest import sweep_manifest
 from .merge import merge_jobs
 from .pareto import cheapest_within, pareto_front
 from .plan import Planned, plan
-from .records import RECORD_FIELDS, load_records, record_from_event, remove_leftovers
+from .records import (
+    PointErrors,
+    PointRecord,
+    load_records,
+    record_from_event,
+    remove_leftovers,
+    write_record,
+)
 from .references import Reference, make_references, reference_method
 
 __all__ = ["LOCK_NAME", "SweepBusy", "SweepInterrupted", "SweepOutcome", "run_sweep"]
@@ -101,11 +108,13 @@ class _Sweep:
     skipped: list[str]
     runner: Path
     device: str
-    digests: Digests = field(default_factory=Digests)
     planned: list[Planned] = field(default_factory=list)
-    records: dict[str, dict[str, Any]] = field(default_factory=dict)
-    built: list[dict[str, Any]] = field(default_factory=list)  # this run's runner pipelines
+    records: dict[str, PointRecord] = field(default_factory=dict)
+    built: list[PipelineEntry] = field(default_factory=list)  # this run's runner pipelines
     rendered: int = 0
+
+    def __post_init__(self) -> None:
+        self.stager = Stager(self.config.out)
 
     @property
     def points_dir(self) -> Path:
@@ -118,7 +127,7 @@ class _Sweep:
     def run(self) -> SweepOutcome:
         self.points_dir.mkdir(parents=True, exist_ok=True)
         remove_leftovers(self.config.out)
-        self.planned = plan(self.points, self.config, self.runner, self.digests, self.device)
+        self.planned = plan(self.points, self.config, self.runner, self.stager, self.device)
         self.records = load_records(self.points_dir)
         todo = [p for p in self.planned if p.key not in self.records]
         reused = len(self.planned) - len(todo)
@@ -130,24 +139,13 @@ class _Sweep:
         try:
             if todo:
                 self._render(todo)
-            # Scoring comes after the renders: on lavapipe it would compete with them for the CPU.
-            references = make_references(
-                self.planned, self.config, self.runner, self.digests, self.device, self.say
-            )
-            rendered_now = {p.key for p in todo}
-            results = [
-                self._score(item, references[item.key], rendered_now) for item in self.planned
-            ]
-            summary = self._summary(results, references)
-            files = write_report(self.config.out, summary)
-            recommendation = recommendation_text(summary)
-            self._write_manifest(True, self._summary_fields(summary, results, references, files))
+            summary, files = self._report({p.key for p in todo})
         except (KeyboardInterrupt, SystemExit) as stop:
             self._write_manifest(False)
             code = stop.code if isinstance(stop, SystemExit) and isinstance(stop.code, int) else 130
             raise SweepInterrupted(
-                f"interrupted: {len(self.records)} of {len(self.planned)} points are rendered (in "
-                f"{self.points_dir}); run the same command again to render the rest",
+                f"interrupted: {len(self.records)} of {len(self.planned)} points are rendered "
+                f"(in {self.points_dir}); run the same command again to render the rest",
                 code,
             ) from stop
         except BaseException:
@@ -155,24 +153,23 @@ class _Sweep:
             self._write_manifest(False)
             raise
         return SweepOutcome(
-            summary, self.manifest_path, files, self.rendered, reused, recommendation
+            summary, self.manifest_path, files, self.rendered, reused, recommendation_text(summary)
         )
 
     def _render(self, todo: list[Planned]) -> None:
-        """Every point not rendered yet, in one runner process; each record is written as soon as
-        the runner reports its image."""
+        """Every point not rendered yet, in one runner process; each record is written as soon
+        as the runner reports its image."""
         by_name = {p.name: p for p in todo}
-        device: dict[str, str] = {}
+        device = ("", "")
 
-        def record(event: dict[str, Any]) -> None:
-            if event.get("event") == "start":
-                device.update(
-                    name=str(event.get("device", "")), driver=str(event.get("driver", ""))
-                )
-            elif event.get("event") == "image" and event.get("name") in by_name:
-                item = by_name[event["name"]]
+        def record(event: Event) -> None:
+            nonlocal device
+            if isinstance(event, StartEvent):
+                device = (event.device, event.driver)
+            elif isinstance(event, ImageEvent) and event.name in by_name:
+                item = by_name[event.name]
                 entry = record_from_event(event, item, device)
-                write_json(self.points_dir / f"{item.name}.json", entry)
+                write_record(self.points_dir, entry)
                 self.records[item.key] = entry
                 self.rendered += 1
 
@@ -185,34 +182,50 @@ class _Sweep:
             repeat=self.config.repeat,
             warm_up=self.config.warm_up,
             on_event=record,
+            names=self.stager.original_names,
         )
-        self.built = list(result.manifest.get("pipelines", []))
+        self.built = list(result.manifest.pipelines)
+
+    def _report(self, rendered_now: set[str]) -> tuple[SweepSummary, dict[str, Any]]:
+        """Score every point after the renders (on lavapipe scoring would compete with them for
+        the CPU), then write the report and the complete manifest."""
+        references = make_references(
+            self.planned, self.config, self.runner, self.stager, self.device, self.say
+        )
+        results = [self._score(item, references[item.key], rendered_now) for item in self.planned]
+        summary = self._summary(results, references)
+        files = write_report(self.config.out, summary)
+        self._write_manifest(True, self._summary_fields(summary, results, references, files))
+        return summary, files
 
     def _score(self, item: Planned, reference: Reference, rendered_now: set[str]) -> PointResult:
-        """The point's errors against its reference (kept in its record, computed again only when
-        the reference changed)."""
-        entry = self.records[item.key]
-        errors = entry.get("errors")
-        if not isinstance(errors, dict) or errors.get("reference") != reference.key:
-            measured = compare(reference.image, read_rgba(self.config.out / entry["exr"]), "hdr")
-            # JSON has no infinity: an image equal to its reference has PSNR null.
-            errors = {
-                "reference": reference.key,
-                **{
-                    k: None if isinstance(v, float) and not math.isfinite(v) else v
-                    for k, v in measured.as_dict().items()
-                },
-            }
-            entry["errors"] = errors
-            write_json(self.points_dir / f"{item.name}.json", entry)
+        """The point's errors against its reference (kept in its record, computed again only
+        when the reference changed)."""
+        record = self.records[item.key]
+        if record.errors is None or record.errors.reference != reference.key:
+            measured = compare(reference.image, read_rgba(self.config.out / record.exr), "hdr")
+            record.errors = PointErrors.of(reference.key, measured)
+            write_record(self.points_dir, record)
+        image, errors = record.image, record.errors
         return PointResult(
-            index=item.point.index,
-            name=item.name,
-            values=item.point.values,
-            key=item.key,
+            index=record.index,
+            name=record.name,
+            values=record.values,
+            series=record.series,
+            technique=image.technique,
+            gpu_ms=image.gpu_ms,
+            gpu_ms_runs=image.gpu_ms_runs,
+            cpu_ms=image.cpu_ms,
+            samples=image.samples,
+            samples_per_second=image.samples_per_second,
+            rmse=errors.rmse,
+            max_abs=errors.max_abs,
+            flip=errors.flip,
+            exr=record.exr,
+            png=record.png,
+            shader_hash=image.shader_hash,
+            key=record.key,
             resumed=item.key not in rendered_now,
-            **{k: entry[k] for k in RECORD_FIELDS},
-            **{k: errors[k] for k in ("rmse", "max_abs", "flip")},
         )
 
     def _summary(
@@ -224,8 +237,8 @@ class _Sweep:
         methods = sorted({r.how for r in references.values()})
         return SweepSummary(
             scene=str(config.scene_path),
-            device=first.get("device", ""),
-            driver=first.get("driver", ""),
+            device=first.device,
+            driver=first.driver,
             params=[p.key for p in config.params],
             zip=config.zip,
             repeat=config.repeat,
@@ -249,7 +262,7 @@ class _Sweep:
         files: dict[str, Any],
     ) -> dict[str, Any]:
         """What a complete sweep's manifest adds: devices, references, front, recommendation."""
-        devices = sorted({self.records[p.key].get("device", "") for p in self.planned})
+        devices = sorted({self.records[p.key].device for p in self.planned})
         if len(devices) > 1:
             self.say(f"vkvol: warning: the points were rendered on different devices: {devices}")
         best = summary.recommended
