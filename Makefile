@@ -37,13 +37,13 @@ bench: build
 	$(PY) bench/techniques.py
 
 lint: setup
-	$(VENV)/bin/ruff check pipeline service tests bench
-	$(VENV)/bin/ruff format --check pipeline service tests bench
+	$(VENV)/bin/ruff check pipeline service tests bench scripts
+	$(VENV)/bin/ruff format --check pipeline service tests bench scripts
 	clang-format --dry-run -Werror $$(git ls-files 'runner/*.cpp' 'runner/*.hpp' 'shaders/include/*.h')
 
 format: setup
-	$(VENV)/bin/ruff format pipeline service tests bench
-	$(VENV)/bin/ruff check --fix pipeline service tests bench
+	$(VENV)/bin/ruff format pipeline service tests bench scripts
+	$(VENV)/bin/ruff check --fix pipeline service tests bench scripts
 	clang-format -i $$(git ls-files 'runner/*.cpp' 'runner/*.hpp' 'shaders/include/*.h')
 
 clean:
