@@ -19,6 +19,7 @@ __all__ = [
     "Event",
     "ImageEntry",
     "ImageEvent",
+    "ImageTimes",
     "Manifest",
     "PipelineEntry",
     "StartEvent",
@@ -54,7 +55,9 @@ class PipelineEntry(Contract):
     cached: bool = Field(description="whether every stage came from the SPIR-V cache")
 
 
-class _ImageTimes(Contract):
+class ImageTimes(Contract):
+    """An image the runner wrote: its files, size, times and samples."""
+
     name: str = Field(description="the job image's name")
     index: int = Field(ge=0, description="the image's position in the job")
     exr: str = Field(description="the EXR, relative to DIR")
@@ -70,7 +73,7 @@ class _ImageTimes(Contract):
     technique: Technique = Field(description="how the image was drawn")
 
 
-class ImageEntry(_ImageTimes):
+class ImageEntry(ImageTimes):
     defines: dict[str, str] = Field(description="the permutation's preprocessor definitions")
     metadata: dict[str, Any] = Field(description="the job image's `metadata`, as it was")
 
@@ -104,7 +107,7 @@ class StartEvent(Contract):
     driver: str
 
 
-class ImageEvent(_ImageTimes):
+class ImageEvent(ImageTimes):
     event: Literal["image"]
     images: int = Field(ge=1, description="how many images the job has")
 

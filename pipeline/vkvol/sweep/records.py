@@ -11,7 +11,7 @@ from typing import Any, Literal
 from pydantic import Field, ValidationError
 
 from ..files import write_json
-from ..job.manifest import ImageEvent
+from ..job.manifest import ImageEvent, ImageTimes
 from ..job.model import Contract
 from ..metrics import Errors
 from .config import POINTS_DIR
@@ -58,7 +58,7 @@ class PointRecord(Contract):
     index: int = Field(ge=0)
     values: dict[str, Any] = Field(description="the swept keys' values of this point")
     series: str = Field(description="the plot series: technique and features")
-    image: ImageEvent = Field(description="the runner's event of the point's image")
+    image: ImageTimes = Field(description="the point's image as the runner reported it")
     device: str
     driver: str
     errors: PointErrors | None = None
@@ -104,7 +104,7 @@ def record_from_event(event: ImageEvent, item: Planned, device: tuple[str, str])
         index=item.point.index,
         values=item.point.values,
         series=item.series,
-        image=event,
+        image=ImageTimes.model_validate(event.model_dump(exclude={"event", "images"})),
         device=device[0],
         driver=device[1],
     )
