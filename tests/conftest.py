@@ -1,29 +1,18 @@
-"""Shared fixtures. Nothing is skipped: without a built runner the end-to-end tests fail."""
+"""The fixtures every test folder shares, built on support.runner. Nothing is skipped: without a
+built runner the tests that need it fail, saying how to build it."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 import pytest
-from support import (
-    REPO_ROOT,
-    Completed,
-    assert_validation_clean,
-    load_manifest,
-    read_exr,
-    run_cli,
-    runner_path,
-)
-
-
-@pytest.fixture(scope="session")
-def repo_root() -> Path:
-    return REPO_ROOT
+import tifffile
+from support import runner as runs
+from support.runner import Render, RenderJob, RenderScene, runner_path
+from support.volumes import write_fog_sphere_vdb
+from vkvol.job.model import Job
 
 
 @pytest.fixture(scope="session")
@@ -34,41 +23,44 @@ def runner() -> Path:
     return path
 
 
-@dataclass
-class Rendered:
-    out_dir: Path
-    completed: Completed
-    manifest: dict[str, Any]
-
-    def image(self, index: int = 0) -> dict[str, Any]:
-        return self.manifest["images"][index]
-
-    def path(self, key: str, index: int = 0) -> Path:
-        """An output named by the manifest ("exr" or "png"), absolute or relative to DIR."""
-        where = Path(self.image(index)[key])
-        return where if where.is_absolute() else self.out_dir / where
-
-    def pixels(self, index: int = 0) -> npt.NDArray[np.float32]:
-        return read_exr(self.path("exr", index))
-
-
-RenderScene = Callable[..., Rendered]
-
-
 @pytest.fixture
 def render_scene(runner: Path, tmp_path: Path) -> RenderScene:
-    """Render a scene through the `vkvol` CLI with --validation; asserts success and no messages."""
+    """`render_scene(SCENE, "key=value", ...)`: `vkvol render` with --validation into a fresh
+    folder; asserts success, a manifest that reads as the model and no validation message."""
     count = 0
 
-    def render(scene: Path, *overrides: str) -> Rendered:
+    def render(scene: Path, *overrides: str, validation: bool = True) -> Render:
         nonlocal count
         count += 1
         out_dir = tmp_path / f"render{count}"
-        sets = [arg for value in overrides for arg in ("--set", value)]
-        completed = run_cli("render", scene, "--out", out_dir, "--validation", *sets, runner=runner)
-        assert completed.returncode == 0, completed.describe()
-        manifest = load_manifest(out_dir)
-        assert_validation_clean(manifest)
-        return Rendered(out_dir, completed, manifest)
+        return runs.render_scene(scene, out_dir, *overrides, validation=validation, runner=runner)
 
     return render
+
+
+@pytest.fixture
+def render_job(runner: Path, tmp_path: Path) -> RenderJob:
+    """`render_job(job, *runner_args)`: the job (a model or its JSON) rendered by the runner
+    with --validation in a fresh folder; asserts success and checks the events and manifest."""
+    count = 0
+
+    def render(job: Job | dict[str, Any], *args: str, **options: Any) -> Render:
+        nonlocal count
+        count += 1
+        return runs.render_job(job, tmp_path / f"job{count}", *args, runner=runner, **options)
+
+    return render
+
+
+@pytest.fixture(scope="session")
+def volume_files(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder with a small volume of every kind the runner reads: v.raw (4 x 3 x 2 u8), v.tif,
+    v.vdb (an OpenVDB fog sphere written by OpenVDB's own bindings), and broken.vdb and
+    folder.raw (a folder) for the errors."""
+    folder = tmp_path_factory.mktemp("volumes")
+    np.arange(4 * 3 * 2, dtype=np.uint8).tofile(folder / "v.raw")
+    tifffile.imwrite(folder / "v.tif", np.ones((2, 3, 4), np.float32), photometric="minisblack")
+    write_fog_sphere_vdb(folder / "v.vdb", 16, 0.8)
+    (folder / "broken.vdb").write_bytes(b"not an OpenVDB file")
+    (folder / "folder.raw").mkdir()
+    return folder

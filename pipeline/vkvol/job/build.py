@@ -153,9 +153,11 @@ def _baked_texture(path: Path, entry: dict[str, Any], stager: Stager) -> model.T
     )
 
 
-def _tables(scene: Scene, stager: Stager, assets_dir: Path | None, root: Path) -> dict[str, Any]:
+def _tables(
+    scene: Scene, stager: Stager, assets_dir: Path | None, root: Path, runner: Path | None
+) -> dict[str, Any]:
     """The job's `luts`, `textures` and `pictures` for the scene's volume, its assets baked
-    into `assets_dir`."""
+    into `assets_dir` (a texture's grids by `runner`)."""
     volume = scene.volume
     tables: dict[str, Any] = {"luts": {}, "textures": {}, "pictures": {}}
     if isinstance(volume, Fireball | Explosion):
@@ -175,7 +177,7 @@ def _tables(scene: Scene, stager: Stager, assets_dir: Path | None, root: Path) -
         if volume.empty_space_skipping or volume.gradients:
             if assets_dir is None:
                 raise ValueError("a texture's baked grid and gradients need assets_dir")
-            baked = bake_scene(scene, assets_dir, root=root)
+            baked = bake_scene(scene, assets_dir, root=root, runner=runner)
             files = {a.kind: (assets_dir.absolute() / a.file, a.entry) for a in baked.assets}
             if volume.empty_space_skipping:
                 tables["textures"][SKIP_GRID_NAME] = _baked_texture(*files["maxgrid"], stager)
@@ -217,7 +219,7 @@ def build_job(
         if isinstance(volume, TextureVolume)
         else volume.bounds
     )
-    tables = _tables(scene, stager, assets_dir, root)
+    tables = _tables(scene, stager, assets_dir, root, runner)
     volume_fields = _volume(scene, bounds)
     if isinstance(volume, TextureVolume):
         volume_fields.skip_grid = SKIP_GRID_NAME if volume.empty_space_skipping else None

@@ -1,0 +1,58 @@
+"""`vkvol reference` end to end: the closed form of an analytic scene (the oracle's, to fp32),
+the fp64 integration of the fireball, and the scenes it has no reference for refused, saying
+why, with nothing written."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from support.images import read_exr
+from support.oracle import analytic_optical_depth, scene_rays
+from support.paths import SCENES
+from support.runner import run_cli
+from vkvol.cpu.closed_form import closed_form_image
+from vkvol.scene import load_scene
+
+ANALYTIC = SCENES / "analytic"
+SMALL = ["--set", "image.width=40", "--set", "image.height=40", "--set", "volume.time=12.5"]
+
+
+def test_vkvol_reference_writes_the_closed_form(runner: Path, tmp_path: Path) -> None:
+    done = run_cli("reference", ANALYTIC / "sphere.toml", "--out", tmp_path, runner=runner)
+    assert done.returncode == 0, done.describe()
+    written = read_exr(tmp_path / "sphere.exr")
+    scene = load_scene(ANALYTIC / "sphere.toml")
+    assert np.array_equal(written, closed_form_image(scene))
+    # ... which is the oracle's: T x background in absorption mode, alpha 1 - T.
+    eye, directions = scene_rays(scene)
+    volume = scene.volume
+    tau = analytic_optical_depth(
+        volume.shape, volume.density, volume.width, eye, directions, *volume.bounds
+    )
+    background = np.array(scene.render.background[:3])
+    np.testing.assert_allclose(written[..., :3], np.exp(-tau)[..., None] * background, atol=1e-6)
+    np.testing.assert_allclose(written[..., 3], -np.expm1(-tau), atol=1e-6)
+    not_analytic = run_cli(
+        "reference", SCENES / "user-volume.toml", "--out", tmp_path / "user", runner=runner
+    )
+    assert not_analytic.returncode == 2, not_analytic.describe()
+    assert "closed forms exist for homogeneous-box and analytic" in not_analytic.stderr
+    assert not (tmp_path / "user" / "user-volume.exr").exists()
+
+
+def test_vkvol_reference_integrates_the_fireball(runner: Path, tmp_path: Path) -> None:
+    done = run_cli("reference", SCENES / "fireball.toml", "--out", tmp_path, *SMALL, runner=runner)
+    assert done.returncode == 0, done.describe()
+    assert "fp64 integration" in done.stdout and "tolerance 0.001" in done.stdout
+    image = read_exr(tmp_path / "fireball.exr")
+    assert image.shape == (40, 40, 4) and image[..., 3].max() > 0.9
+
+
+def test_a_lit_texture_volume_is_refused(runner: Path, tmp_path: Path) -> None:
+    """The integrator renders emission and absorption only: `vkvol reference` of the smoke (a
+    texture scene with [lighting]) says so and why."""
+    done = run_cli("reference", SCENES / "smoke-texture.toml", "--out", tmp_path, runner=runner)
+    assert done.returncode != 0
+    assert "[lighting]" in done.stderr and "scattered light" in done.stderr, done.describe()
+    assert not (tmp_path / "smoke-texture.exr").exists()

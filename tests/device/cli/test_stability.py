@@ -1,0 +1,29 @@
+"""`vkvol stability` end to end: the shaders' hard cases run on the device (`vkvol-runner probe`)
+against fp64 references, every one passing, and the report it writes naming each case."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from support.runner import run_cli
+
+
+def test_every_hard_case_passes_and_the_report_says_so(runner: Path, tmp_path: Path) -> None:
+    done = run_cli("stability", "--out", tmp_path, runner=runner)
+    assert done.returncode == 0, done.describe()
+    report = (tmp_path / "stability.md").read_text()
+    assert "**FAIL**" not in report
+    rows = [line for line in report.splitlines() if line.startswith("| ray-box")]
+    assert len(rows) >= 15
+    random_rays = next(r for r in rows if "random rays aimed at edges and corners" in r)
+    assert "1000000 rays, 0 false misses, 0 NaN outputs" in random_rays
+    for must in (
+        "noise(3.14, 42.0, 7.0) = 0.13691995878400012",
+        "tau = 10, 10000 steps",
+        "tau = 50, 100000 steps",
+        "sigma * dt = 1e-8",
+        "midpoint order on the quadratic ramp",
+        "turbulence at time 100000",
+        "NaN or Inf in the ray",
+    ):
+        assert must in report, must

@@ -1,0 +1,145 @@
+"""The fp64 references (`vkvol.cpu`) against the device: the shader's volume functions ported to
+fp64 (the same noise and time wrap, or the same voxels through the same trilinear filter) give
+the device's image at equal steps to within the GPU's arithmetic, and renders converge to the
+integrated reference as h^2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support.paths import SCENES
+from support.runner import RenderScene
+from vkvol.cpu.assets import volume_assets
+from vkvol.cpu.reference import integrated_reference, march_scene
+from vkvol.metrics import compare
+from vkvol.scene import load_scene
+
+SMALL = ["image.width=40", "image.height=40", "volume.time=12.5"]
+
+
+@pytest.mark.parametrize("name", ["fireball", "explosion", "flame"])
+def test_the_shader_matches_the_fp64_port_at_equal_steps(
+    render_scene: RenderScene, name: str
+) -> None:
+    """Same samples, fp32 on the device against fp64 on the CPU: noise (procedural, or the
+    flame's texture through a trilinear filter), ramps and profiles, the integral."""
+    steps = 96
+    sets = ["image.width=40", "image.height=40", f"render.steps={steps}"]
+    rendered = render_scene(SCENES / f"{name}.toml", *sets)
+    scene = load_scene(SCENES / f"{name}.toml", sets)
+    assets = volume_assets(scene, rendered.out_dir / "assets")
+    cpu = march_scene(scene, steps, assets)
+    assert cpu[..., 3].max() > 0.5
+    assert np.max(np.abs(rendered.pixels() - cpu)) < 2e-5
+
+
+def test_renders_converge_to_the_reference(render_scene: RenderScene) -> None:
+    scene = load_scene(SCENES / "fireball.toml", SMALL)
+    reference = integrated_reference(scene, tolerance=1e-3).image.astype(np.float32)
+    errors = []
+    for steps in (16, 64, 256):
+        pixels = render_scene(SCENES / "fireball.toml", *SMALL, f"render.steps={steps}").pixels()
+        errors.append(compare(reference, pixels, "hdr"))
+    rmse = [e.rmse for e in errors]
+    assert rmse[0] > 4 * rmse[1] > 16 * rmse[2] / 1.5  # about h^2: x16 per 4x the steps
+    assert errors[2].flip < 0.01
+    assert all(e.nan == 0 and e.inf == 0 for e in errors)
+
+
+# A small texture volume whose axes all differ (dims 12 x 9 x 7 in bounds that are neither cubic
+# nor centred), so that a swapped axis, a flipped one or an off-by-half-voxel convention shows.
+TEXTURE_DIMS = (12, 9, 7)
+# A transfer function: transparent at 0, kinks inside, HDR blue at the top.
+TEXTURE_RAMP = (
+    "[[0.0, 0.0, 0.0, 0.0, 0.0], [0.3, 1.0, 0.2, 0.1, 0.4], [0.7, 0.2, 1.0, 0.3, 0.8], "
+    "[1.0, 0.3, 0.3, 2.0, 1.0]]"
+)
+TEXTURE_SCENE = """
+[camera]
+eye = [0.6, 0.5, 3.0]
+target = [0.0, 0.0, 0.0]
+fov_y_deg = 45.0
+
+[image]
+width = 64
+height = 64
+
+[volume]
+kind = "texture"
+file = "{file}"
+dims = [12, 9, 7]
+type = "{type}"
+bounds = [[-1.0, -0.7, -0.5], [1.0, 0.8, 0.6]]
+density = 2.0
+{look}
+
+[render]
+steps = 96
+"""
+
+
+def _texture_scene(folder: Path, voxel_type: str, ramp: bool) -> Path:
+    """Random voxels (fixed seed) in [0, 1] written as `voxel_type`, and a scene of them."""
+    width, height, depth = TEXTURE_DIMS
+    values = np.random.default_rng(7).random((depth, height, width))
+    if voxel_type == "f32":
+        values.astype("<f4").tofile(folder / "voxels.raw")
+    else:
+        top = 255 if voxel_type == "u8" else 65535
+        np.round(values * top).astype("<u1" if voxel_type == "u8" else "<u2").tofile(
+            folder / "voxels.raw"
+        )
+    look = f"ramp = {TEXTURE_RAMP}" if ramp else "color = [0.5, 1.5, 0.25]"
+    path = folder / "texture.toml"
+    path.write_text(TEXTURE_SCENE.format(file="voxels.raw", type=voxel_type, look=look))
+    return path
+
+
+# Filtered f32 and u16 voxels are exact in fp32; u8 ones are good to about one 8-bit step of the
+# value (lavapipe, like GPUs whose filter weights have 8 fractional bits, interpolates 8-bit
+# texels in fixed point), which through this ramp's steepest alpha slope (1.33) and the density
+# moves a 96-sample ray's pixel by up to about 1e-2 (measured 3e-3, without bias).
+EQUAL_STEPS_BOUND = {"f32": 2e-5, "u16": 2e-5, "u8": 1e-2}
+
+
+@pytest.mark.parametrize(
+    ("voxel_type", "ramp"), [("f32", True), ("u16", False), ("u8", True)], ids=str
+)
+def test_the_shader_matches_the_fp64_texture_volume_at_equal_steps(
+    render_scene: RenderScene, tmp_path: Path, voxel_type: str, ramp: bool
+) -> None:
+    """The texture volume's fp64 port (voxels read as the runner reads them, voxel centres,
+    clamp to edge, trilinear, the transfer function's LUT) against the shader at the same 96
+    samples per ray: only the GPU's arithmetic differs (EQUAL_STEPS_BOUND; f32 and u16 measured
+    about 1.5e-6)."""
+    path = _texture_scene(tmp_path, voxel_type, ramp)
+    rendered = render_scene(path)
+    scene = load_scene(path)
+    cpu = march_scene(scene, 96, volume_assets(scene))
+    assert cpu[..., 3].max() > 0.5  # rays do cross the medium
+    difference = rendered.pixels() - cpu
+    assert np.max(np.abs(difference)) < EQUAL_STEPS_BOUND[voxel_type]
+    assert np.sqrt(np.mean(difference**2)) < EQUAL_STEPS_BOUND[voxel_type] / 10
+
+
+def test_texture_renders_converge_to_the_fp64_reference(
+    render_scene: RenderScene, tmp_path: Path
+) -> None:
+    """The converged reference (tolerance 1e-4, so within about 3e-5 of the limit) against
+    renders by length steps: the error falls as h^2 (x16 per 4x smaller step; measured RMSE
+    8.4e-4, 5.3e-5, 3.2e-6), and at 1/800 of the box's width it is under 2e-4 everywhere."""
+    path = _texture_scene(tmp_path, "f32", ramp=True)
+    converged = integrated_reference(load_scene(path), tolerance=1e-4)
+    assert converged.change <= 1e-4
+    reference = converged.image.astype(np.float32)
+    errors = []
+    for step in (0.04, 0.01, 0.0025):
+        sets = ['render.step_mode="length"', f"render.step_length={step}", "render.steps=4096"]
+        errors.append(compare(reference, render_scene(path, *sets).pixels(), "hdr"))
+    rmse = [e.rmse for e in errors]
+    assert rmse[0] > 8 * rmse[1] > 64 * rmse[2]
+    assert errors[2].max_abs < 2e-4
+    assert errors[2].flip < 1e-3
+    assert all(e.nan == 0 and e.inf == 0 for e in errors)
