@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "engine.hpp"
 #include "result.hpp"
 
 namespace vkvol::cli {
@@ -16,8 +17,12 @@ struct Subcommand {
   std::function<int()> run;  // returns the exit code
 };
 
-// Prints "vkvol-runner: error: MESSAGE" to stderr and returns the error's exit code.
+// Prints "vkvol-runner: error: MESSAGE" to stderr and returns the error's exit code; a timeout
+// ends the process at once (the device may still be busy with what timed out).
 int report(const Error& error);
+
+// --timeout SECONDS, the longest one submit may take (EngineOptions::timeout_s).
+void add_timeout_option(CLI::App& command, EngineOptions& engine);
 
 Subcommand add_devices(CLI::App& app);
 Subcommand add_render(CLI::App& app);

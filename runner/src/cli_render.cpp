@@ -59,6 +59,7 @@ Subcommand add_render(CLI::App& app) {
                    "Render each image N times and report the median times (default 1)")
       ->check(CLI::Range(1u, 1000u));
   render->add_flag("--warm-up", options.warm_up, "Render each image once, untimed, before timing");
+  add_timeout_option(*render, options.engine);
   return {render, [command] { return command->run(); }};
 }
 

@@ -2,11 +2,13 @@
 // compiled (no cache), validated, reflected and checked against the interface header; a probe
 // is then run on the device.
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <memory>
 #include <span>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -76,11 +78,40 @@ struct ProbeOptions {
   EngineOptions engine;
 };
 
+// The cases' sizes: every case has the same whole number of 4-byte words in and out, and the
+// buffers have a bound that names itself.
+constexpr std::uint32_t kMaxProbeCases = 1u << 24;
+constexpr std::size_t kMaxProbeBytes = std::size_t(1) << 30;
+
 Result<std::vector<char>> read_probe_input(const std::string& path) {
+  std::error_code error;
+  const auto size = std::filesystem::file_size(path, error);
+  if (!error && size > kMaxProbeBytes) {
+    return input_error(path + ": " + std::to_string(size) + " bytes, more than a probe's " +
+                       std::to_string(kMaxProbeBytes));
+  }
   std::ifstream file(path, std::ios::binary);
   if (!file) return input_error(path + ": cannot read the probe input");
   return std::vector<char>((std::istreambuf_iterator<char>(file)),
                            std::istreambuf_iterator<char>());
+}
+
+Status check_probe_sizes(const ProbeOptions& options, std::size_t input_bytes) {
+  const std::uint32_t cases = options.cases;
+  if (cases == 0 || cases > kMaxProbeCases) {
+    return input_error("--cases " + std::to_string(cases) + ": must be 1 to " +
+                       std::to_string(kMaxProbeCases));
+  }
+  const auto per_case = [&](std::size_t bytes, const std::string& what) -> Status {
+    if (bytes == 0 || bytes > kMaxProbeBytes || bytes % (std::size_t(cases) * 4) != 0) {
+      return input_error(what + " is " + std::to_string(bytes) + " bytes: it must hold the same " +
+                         "whole number of 4-byte words for each of the " + std::to_string(cases) +
+                         " cases, at most " + std::to_string(kMaxProbeBytes) + " bytes");
+    }
+    return ok_status();
+  };
+  if (Status ok = per_case(options.output_bytes, "--output-bytes"); !ok) return ok;
+  return per_case(input_bytes, options.input_path + " (--input)");
 }
 
 // Runs a probe: a compute shader that reads cases from the input buffer and writes results, so
@@ -96,6 +127,7 @@ int run_probe(const ProbeOptions& options) {
   }
   auto bytes = read_probe_input(options.input_path);
   if (!bytes) return report(bytes.error());
+  if (Status ok = check_probe_sizes(options, bytes.value().size()); !ok) return report(ok.error());
   auto engine = create_vulkan_engine(options.engine);
   if (!engine) return report(engine.error());
   StageModule stage{&compiled, &reflection};
@@ -103,7 +135,7 @@ int run_probe(const ProbeOptions& options) {
   if (!pipeline) return report(pipeline.error());
   auto result = engine.value()->run_probe(pipeline.value(), std::as_bytes(std::span(bytes.value())),
                                           options.output_bytes, options.cases);
-  if (!result) return report(result.error());
+  if (!result) return report(let_go_if_timed_out(engine.value(), result.error()).error());
   const auto& out = result.value();
   if (auto ok = write_text_atomically(
           options.output_path, std::string(reinterpret_cast<const char*>(out.data()), out.size()));
@@ -156,6 +188,7 @@ Subcommand add_probe(CLI::App& app) {
   probe->add_option("--device", options->engine.device_selector,
                     "Device index, or a substring of the device or driver name");
   probe->add_flag("--validation", options->engine.validation, "Fail on any validation message");
+  add_timeout_option(*probe, options->engine);
   return {probe, [options] { return run_probe(*options); }};
 }
 

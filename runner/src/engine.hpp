@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -46,10 +47,20 @@ struct RenderRequest {
   std::string background_image;
 };
 
+struct PixelCoords {
+  std::uint32_t x = 0;
+  std::uint32_t y = 0;
+};
+
 struct RenderResult {
   ImageRGBA image;
   double gpu_ms = 0;          // GPU timestamps around the dispatch
   std::uint64_t samples = 0;  // volume-function evaluations
+  // Invocations whose loops the driver cut short (lavapipe's loop limit), and one's pixel: the
+  // image is not what the shader computes.
+  std::uint32_t cut_invocations = 0;
+  std::optional<PixelCoords> cut_pixel;
+  std::uint64_t invalid_samples = 0;  // extinction NaN, infinite or negative, taken as 0
 };
 
 using PipelineHandle = std::uint32_t;
@@ -60,11 +71,17 @@ struct StageModule {
   const Reflection* reflection = nullptr;
 };
 
+inline constexpr double kDefaultTimeoutSeconds = VKVOL_DEFAULT_TIMEOUT_S;
+inline constexpr double kMaxTimeoutSeconds = VKVOL_MAX_TIMEOUT_S;
+
 struct EngineOptions {
   std::string device_selector;  // empty: lavapipe if present, else the first device
   bool validation = false;
   // The folder of the pipeline cache (pipelines/UUID-DRIVER.bin is loaded and saved); empty: none.
   std::filesystem::path cache_dir;
+  // The longest one submit (an upload, a render, a probe) may take: past it the runner stops
+  // with ErrorKind::kTimeout instead of waiting for ever.
+  double timeout_s = kDefaultTimeoutSeconds;
 };
 
 class Engine {
@@ -89,6 +106,16 @@ class Engine {
   // Writes the pipeline cache back, when there is one.
   virtual void save_caches() = 0;
 };
+
+// After a timeout the device may still be running what timed out, and destroying anything it
+// uses (or the device, which waits for it) is not allowed: the engine is let go without being
+// destroyed, and the process ends soon after (cli::report). Any other status passes through.
+inline Status let_go_if_timed_out(std::unique_ptr<Engine>& engine, Status status) {
+  if (!status && status.error().kind == ErrorKind::kTimeout) {
+    (void)engine.release();  // deliberately leaked, see above
+  }
+  return status;
+}
 
 Result<std::unique_ptr<Engine>> create_vulkan_engine(const EngineOptions& options);
 Result<std::vector<DeviceInfo>> list_vulkan_devices();

@@ -1,6 +1,7 @@
 #include "image_io.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <mutex>
 #include <thread>
@@ -71,6 +72,18 @@ Status write_text_atomically(const fs::path& path, const std::string& text) {
     }
   }
   return commit(temporary, path);
+}
+
+std::uint64_t count_nonfinite_pixels(const ImageRGBA& image) {
+  std::uint64_t count = 0;
+  for (std::size_t i = 0; i + 4 <= image.pixels.size(); i += 4) {
+    const float* p = &image.pixels[i];
+    if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]) &&
+          std::isfinite(p[3]))) {
+      ++count;
+    }
+  }
+  return count;
 }
 
 Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string& shader_hash,

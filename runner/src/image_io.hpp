@@ -20,6 +20,9 @@ struct ImageRGBA {
   std::vector<float> pixels;  // RGBA, row-major, top row first
 };
 
+// Pixels with a channel that is NaN or infinite.
+std::uint64_t count_nonfinite_pixels(const ImageRGBA& image);
+
 Status write_exr(const std::filesystem::path& path, const ImageRGBA& image,
                  const std::string& shader_hash, const nlohmann::json& metadata);
 

@@ -18,14 +18,15 @@ bool noisy_kind(const ShaderSpec& shader) {
 }
 
 Error over_budget(std::size_t index, const ImageJob& image, std::uint64_t needed) {
-  return vulkan_error("images[" + std::to_string(index) + "] (" + image.name +
-                      "): lavapipe ends a shader invocation's loops after " +
-                      std::to_string(VKVOL_LAVAPIPE_LOOP_LIMIT) +
-                      " iterations in all, and this image needs about " + std::to_string(needed) +
-                      " (render.steps " + std::to_string(image.render.steps) +
-                      ", lighting.shadow_steps " + std::to_string(image.lighting.shadow_steps) +
-                      ", volume.octaves " + std::to_string(image.volume.octaves) +
-                      "); lower them, or render on a GPU (--device)");
+  return Error(ErrorKind::kCut,
+               "images[" + std::to_string(index) + "] (" + image.name +
+                   "): lavapipe ends a shader invocation's loops after " +
+                   std::to_string(VKVOL_LAVAPIPE_LOOP_LIMIT) +
+                   " iterations in all, and this image needs about " + std::to_string(needed) +
+                   " (render.steps " + std::to_string(image.render.steps) +
+                   ", lighting.shadow_steps " + std::to_string(image.lighting.shadow_steps) +
+                   ", volume.octaves " + std::to_string(image.volume.octaves) +
+                   "); lower them, or render on a GPU (--device)");
 }
 
 }  // namespace

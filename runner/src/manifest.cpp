@@ -57,6 +57,8 @@ json image_entry(const ImageJob& image, std::size_t index, const std::string& sh
           {"cpu_ms", times.cpu_ms},
           {"samples", times.samples},
           {"samples_per_second", samples_per_second},
+          {"invalid_samples", times.invalid_samples},
+          {"nonfinite_pixels", times.nonfinite_pixels},
           {"shader_hash", shader_hash},
           {"technique", technique_name(image.technique)},
           {"defines", image.shader.defines},

@@ -33,6 +33,8 @@ struct ImageTimes {
   std::vector<double> gpu_ms_runs;
   double cpu_ms = 0;  // the median wall time of a render call
   std::uint64_t samples = 0;
+  std::uint64_t invalid_samples = 0;   // extinction NaN, infinite or negative (taken as 0)
+  std::uint64_t nonfinite_pixels = 0;  // pixels with a NaN or infinite channel
 };
 
 // The image's entry in the manifest's `images`.

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <future>
 #include <optional>
+#include <string>
 #include <utility>
 
 #include "events.hpp"
@@ -69,6 +70,24 @@ class ImageWriter {
   std::size_t image_count_;
 };
 
+// An image the driver cut short is refused: its pixels are not what the shader computes.
+Status check_not_cut(const RenderResult& result, const RenderRequest& request) {
+  if (result.cut_invocations == 0) return ok_status();
+  std::string where =
+      " (in a " + std::to_string(request.width) + "x" + std::to_string(request.height) + " image";
+  if (result.cut_pixel) {
+    where += ", pixel (" + std::to_string(result.cut_pixel->x) + ", " +
+             std::to_string(result.cut_pixel->y) + ") among them";
+  }
+  return Error{ErrorKind::kCut,
+               "the driver cut the loops of " + std::to_string(result.cut_invocations) +
+                   " shader invocation(s) short" + where + "): lavapipe ends an invocation's " +
+                   "loops after " + std::to_string(VKVOL_LAVAPIPE_LOOP_LIMIT) +
+                   " iterations in all, so the image is not what the shader computes; lower "
+                   "render.steps, lighting.shadow_steps or the volume function's own loops, or "
+                   "render on a GPU"};
+}
+
 struct TimedRender {
   RenderResult result;  // the last run's
   ImageTimes times;
@@ -83,12 +102,15 @@ Result<TimedRender> render_timed(Engine& engine, PipelineHandle pipeline,
     auto rendered = engine.render(pipeline, request);
     if (!rendered) return rendered.error();
     cpu_runs.push_back(since_ms(render_start));
+    if (Status ok = check_not_cut(rendered.value(), request); !ok) return ok.error();
     timed.times.gpu_ms_runs.push_back(rendered.value().gpu_ms);
     timed.result = std::move(rendered).value();
   }
   timed.times.gpu_ms = median(timed.times.gpu_ms_runs);
   timed.times.cpu_ms = median(cpu_runs);
   timed.times.samples = timed.result.samples;
+  timed.times.invalid_samples = timed.result.invalid_samples;
+  timed.times.nonfinite_pixels = count_nonfinite_pixels(timed.result.image);
   return timed;
 }
 
@@ -106,9 +128,9 @@ Status render_image(LoopState& loop, const ImageJob& image, std::size_t index,
     return error.within("images[" + std::to_string(index) + "] (" + image.name + ")");
   };
   if (loop.options.warm_up) {
-    if (auto warm = loop.engine.render(permutation.pipeline, request); !warm) {
-      return failed(warm.error());
-    }
+    auto warm = loop.engine.render(permutation.pipeline, request);
+    if (!warm) return failed(warm.error());
+    if (Status ok = check_not_cut(warm.value(), request); !ok) return failed(ok.error());
   }
   // On a CPU device (lavapipe) the writes would compete with the timed renders for the
   // cores: there they overlap the warm-up only. A GPU's timestamps do not feel them.

@@ -27,6 +27,8 @@ enum class ErrorKind {
   kInput = 2,       // bad job JSON, unknown keys, missing files, shader compile errors
   kVulkan = 3,      // no device, unsupported format, a failed Vulkan call
   kValidation = 4,  // the validation layer reported messages
+  kCut = 5,         // the driver cut a shader's loops short: the image is not what it computes
+  kTimeout = 6,     // a render did not finish within --timeout
 };
 
 // The result code of a failed Vulkan call, kept in this Vulkan-free header as VkResult's value

@@ -23,6 +23,7 @@
 #include "camera.glsl"
 #include "integrate.glsl"
 #include "ray_box.glsl"
+#include "stats.glsl"
 
 #ifndef VKVOL_STEP_BY_LENGTH
 #define VKVOL_STEP_BY_LENGTH 0
@@ -101,7 +102,7 @@ float vkvol_light_transmittance(vec3 position, inout uint samples) {
       uint k = base + n;
       if (k < pc.shadow_steps) {
         vec3 p = position + (t_near + (float(k) + 0.5) * ds) * towards_light;
-        optical_depth += vkvol_volume(p).extinction * ds;
+        optical_depth += vkvol_checked_extinction(vkvol_volume(p).extinction) * ds;
       }
     }
   }
@@ -315,7 +316,8 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
     VolumeSample s = vkvol_volume(position);
     ++samples;
-    float alpha = vkvol_one_minus_exp_neg(max(s.extinction, 0.0) * reference_step);
+    float alpha =
+        vkvol_one_minus_exp_neg(vkvol_checked_extinction(s.extinction) * reference_step);
 #if VKVOL_FEATURE_OPACITY_CORRECTION
     alpha = 1.0 - pow(1.0 - alpha, segment / reference_step);
 #endif
@@ -384,8 +386,9 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     vec3 position = ray.origin + (t0 + offset * segment) * ray.dir;
     VolumeSample s = vkvol_volume(position);
     ++samples;
-    if (s.extinction > 0.0) {
-      vkvol_integrate_segment(state, s.extinction, vkvol_source(position, s, samples), segment);
+    float extinction = vkvol_checked_extinction(s.extinction);
+    if (extinction > 0.0) {
+      vkvol_integrate_segment(state, extinction, vkvol_source(position, s, samples), segment);
     }
   }
 #if VKVOL_FEATURE_EARLY_EXIT

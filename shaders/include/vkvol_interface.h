@@ -55,6 +55,9 @@ struct alignas(16) mat4 {
 #define VKVOL_MAX_LUT_ENTRIES 65536  // entries of a colour ramp
 #define VKVOL_MAX_PLANES 2           // surfaces.planes
 #define VKVOL_MAX_BOXES 1            // surfaces.boxes
+// The runner's --timeout: the seconds one submit to the device (a render) may take.
+#define VKVOL_DEFAULT_TIMEOUT_S 300
+#define VKVOL_MAX_TIMEOUT_S 86400
 
 // render.mode
 VKVOL_CONST uint kModeAbsorption = 0u;
@@ -64,7 +67,8 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // 0: rgba32f storage image, premultiplied linear RGBA
 // 1: uniform buffer FrameUniform
 // 2: sampler1D colour ramp (only modules that use one)
-// 3: storage buffer, samples taken, one uint per workgroup
+// 3: storage buffer StatsBlock (stats.glsl): VKVOL_STATS_HEADER counters, then the samples taken
+//    in each VKVOL_WORKGROUP_SIZE^2 tile of pixels
 // 4: uniform buffer, Perlin's permutation as pairs perm[i] | perm[i + 1] << 8, ivec4[64] (noise)
 // 5: sampler3D, a static volume (only the texture kind)
 // 6: sampler2D, per-pixel view depth of opaque geometry, channel 0 (VKVOL_FEATURE_DEPTH_IMAGE)
@@ -95,10 +99,19 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 
 // lavapipe (gallivm) ends a shader invocation's loops after 65535 back-edges in all, counted
 // over every loop of the invocation (the stability suite found it: 100,000 steps integrated only
-// 65,535). The marcher's loops are unrolled by VKVOL_MARCH_UNROLL to stay under it, and the
-// runner refuses jobs that would still pass it on lavapipe.
+// 65,535). The marcher's loops are unrolled by VKVOL_MARCH_UNROLL to stay under it; the runner
+// refuses early the jobs its estimate puts past the limit, and every invocation checks at its
+// end whether its loops were cut (stats.glsl), which fails the image.
 #define VKVOL_LAVAPIPE_LOOP_LIMIT 65535
 #define VKVOL_MARCH_UNROLL 4
+
+// The stats buffer's counters, by index (shaders/include/stats.glsl writes them; the runner reads
+// them back after every render).
+#define VKVOL_STATS_CUT_INVOCATIONS 0  // invocations whose loops the driver cut short
+#define VKVOL_STATS_CUT_PIXEL 1        // 1 + y * width + x of one of them (the largest), or 0
+#define VKVOL_STATS_INVALID_SAMPLES 2  // samples whose extinction was NaN, infinite or negative
+#define VKVOL_STATS_HEADER 3           // the per-tile sample counts follow
+
 // Voxels per cell of the empty-space max grid along each axis (the pipeline's baker reads it
 // from here): the grid holds ceil(voxels / VKVOL_SKIP_GRID_BLOCK) cells per axis.
 #define VKVOL_SKIP_GRID_BLOCK 8

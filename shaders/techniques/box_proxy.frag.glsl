@@ -9,10 +9,6 @@
 
 layout(location = 0) out vec4 out_color;
 
-layout(binding = VKVOL_BINDING_STATS) buffer StatsBlock {
-  uint samples_per_tile[];  // the compute marcher's workgroup tiles
-};
-
 #include "volume.glsl"
 #include "march.glsl"
 
@@ -22,7 +18,6 @@ void main() {
   Ray ray = vkvol_camera_ray(frame, pixel, size);
   uint samples;
   out_color = vkvol_march(ray, pixel, samples);
-  uint tiles_x = (pc.width + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
-  uvec2 tile = pixel / VKVOL_WORKGROUP_SIZE;
-  atomicAdd(samples_per_tile[tile.y * tiles_x + tile.x], samples);
+  vkvol_report_invocation(pixel);
+  vkvol_count_fragment_samples(pixel, samples);
 }

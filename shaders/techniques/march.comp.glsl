@@ -11,10 +11,6 @@ layout(local_size_x = VKVOL_WORKGROUP_SIZE, local_size_y = VKVOL_WORKGROUP_SIZE)
 
 layout(binding = VKVOL_BINDING_OUTPUT, rgba32f) uniform writeonly image2D output_image;
 
-layout(binding = VKVOL_BINDING_STATS) buffer StatsBlock {
-  uint samples_per_workgroup[];
-};
-
 #include "volume.glsl"
 #include "march.glsl"
 
@@ -32,12 +28,13 @@ void main() {
   if (all(lessThan(pixel, size))) {
     Ray ray = vkvol_camera_ray(frame, pixel, size);
     imageStore(output_image, ivec2(pixel), vkvol_march(ray, pixel, samples));
+    vkvol_report_invocation(pixel);
   }
 
   atomicAdd(workgroup_samples, samples);
   barrier();
   if (gl_LocalInvocationIndex == 0) {
     uint index = gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x;
-    samples_per_workgroup[index] = workgroup_samples;
+    samples_per_tile[index] = workgroup_samples;
   }
 }

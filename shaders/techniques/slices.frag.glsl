@@ -11,10 +11,6 @@
 layout(location = 0) in vec3 world_position;
 layout(location = 0) out vec4 out_color;
 
-layout(binding = VKVOL_BINDING_STATS) buffer StatsBlock {
-  uint samples_per_tile[];
-};
-
 #include "volume.glsl"
 #include "march.glsl"
 
@@ -34,13 +30,12 @@ void main() {
   float segment = spacing / max(dot(dir, frame.forward.xyz), 1e-6);
   uint samples = 1u;
   VolumeSample s = vkvol_volume(world_position);
-  float alpha = vkvol_one_minus_exp_neg(max(s.extinction, 0.0) * segment);
+  float alpha = vkvol_one_minus_exp_neg(vkvol_checked_extinction(s.extinction) * segment);
   vec3 source = alpha > 0.0 ? vkvol_source(world_position, s, samples) : vec3(0.0);
   // Absorption mode composites onto the background in the framebuffer: no light of its own.
   out_color = pc.mode == kModeAbsorption ? vec4(0.0, 0.0, 0.0, alpha)
                                          : vec4(alpha * source, alpha);
   uvec2 pixel = uvec2(gl_FragCoord.xy);
-  uint tiles_x = (pc.width + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
-  uvec2 tile = pixel / VKVOL_WORKGROUP_SIZE;
-  atomicAdd(samples_per_tile[tile.y * tiles_x + tile.x], samples);
+  vkvol_report_invocation(pixel);
+  vkvol_count_fragment_samples(pixel, samples);
 }

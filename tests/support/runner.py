@@ -26,6 +26,7 @@ from vkvol.job.manifest import (
     Event,
     ImageEntry,
     ImageEvent,
+    ImageTimes,
     Manifest,
     StartEvent,
     parse_event,
@@ -38,11 +39,8 @@ from .paths import REPO_ROOT
 # Generous: lavapipe renders on the CPU, and the validation layers slow it further.
 RENDER_TIMEOUT_S = 240
 
-# The fields an image event and its manifest entry share (`_ImageTimes`).
-_SHARED_IMAGE_FIELDS = (
-    "name", "index", "exr", "png", "width", "height", "gpu_ms", "gpu_ms_runs", "cpu_ms",
-    "samples", "samples_per_second", "shader_hash", "technique",
-)  # fmt: skip
+# The fields an image event and its manifest entry share.
+_SHARED_IMAGE_FIELDS = tuple(ImageTimes.model_fields)
 
 
 def runner_path() -> Path:
@@ -188,8 +186,17 @@ class Render:
         return {entry.name: read_exr(self.out_dir / entry.exr) for entry in self.manifest.images}
 
 
-def checked_render(completed: Completed, out_dir: Path, *, validation: bool = True) -> Render:
-    """A runner render that succeeded, its events and manifest checked against the contract."""
+def assert_finite(manifest: Manifest) -> None:
+    """No image has a NaN or infinite pixel, and no sample an extinction the marches refused."""
+    for entry in manifest.images:
+        assert (entry.nonfinite_pixels, entry.invalid_samples) == (0, 0), entry
+
+
+def checked_render(
+    completed: Completed, out_dir: Path, *, validation: bool = True, finite: bool = True
+) -> Render:
+    """A runner render that succeeded, its events and manifest checked against the contract,
+    and (unless `finite` is off) every pixel finite and every sample valid."""
     assert completed.returncode == 0, completed.describe()
     events = parse_events(completed.stdout)
     manifest = read_manifest(out_dir)
@@ -200,6 +207,8 @@ def checked_render(completed: Completed, out_dir: Path, *, validation: bool = Tr
         assert manifest.validation.enabled is False, manifest.validation
     for entry in manifest.images:
         assert (out_dir / entry.exr).is_file() and (out_dir / entry.png).is_file(), entry.name
+    if finite:
+        assert_finite(manifest)
     return Render(out_dir, completed, manifest, events)
 
 
@@ -217,19 +226,20 @@ def render_job(
     folder: Path,
     *args: str | Path,
     validation: bool = True,
+    finite: bool = True,
     runner: Path | None = None,
     env: dict[str, str] | None = None,
 ) -> Render:
     """Write the job into FOLDER/job.json and render it into FOLDER/out with the runner,
     checking the events, the manifest and (by default) that the validation layers said
-    nothing."""
+    nothing and that every pixel is finite."""
     job_path = write_job_file(job, folder)
     out_dir = folder / "out"
     flags = ["--validation"] if validation else []
     completed = run_runner(
         "render", job_path, "--out", out_dir, *flags, *args, runner=runner, env=env
     )
-    return checked_render(completed, out_dir, validation=validation)
+    return checked_render(completed, out_dir, validation=validation, finite=finite)
 
 
 def render_scene(
@@ -248,6 +258,7 @@ def render_scene(
     manifest = read_manifest(out_dir)
     if validation:
         assert_validation_clean(manifest)
+    assert_finite(manifest)
     return Render(out_dir, completed, manifest)
 
 

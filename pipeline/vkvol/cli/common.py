@@ -14,11 +14,13 @@ from types import FrameType
 from typing import TextIO
 
 from ..bake import BakeError
-from ..runner import RunnerError, RunnerNotFoundError
+from ..job.manifest import Manifest
+from ..runner import DEFAULT_TIMEOUT_S, MAX_TIMEOUT_S, RunnerError, RunnerNotFoundError
 from ..scene import SceneError
 
 __all__ = [
     "EXIT_ENVIRONMENT",
+    "EXIT_NOT_FINITE",
     "EXIT_SCENE",
     "PIPELINE_ERRORS",
     "add_device_options",
@@ -27,10 +29,16 @@ __all__ = [
     "error",
     "exit_on_sigterm",
     "failure",
+    "not_finite_problems",
+    "report_not_finite",
+    "report_problems",
 ]
 
 EXIT_SCENE = 2  # the scene (or a --set) is invalid
 EXIT_ENVIRONMENT = 1  # no runner, cannot write the output folder
+# The runner's own failures pass through with its exit codes (docs/job-format.md): 3 Vulkan,
+# 4 validation messages, 5 loops cut by the driver, 6 timeout; a crash is 128 + its signal.
+EXIT_NOT_FINITE = 7  # --strict: an image has NaN or infinite pixels or refused samples
 
 PIPELINE_ERRORS = (SceneError, BakeError, RunnerNotFoundError, RunnerError)
 
@@ -55,6 +63,49 @@ def add_device_options(command: argparse.ArgumentParser) -> None:
         "--validation", action="store_true", help="enable the Vulkan validation layers"
     )
     command.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
+    command.add_argument(
+        "--timeout",
+        type=_timeout,
+        metavar="S",
+        help=f"seconds one render may take before the runner stops with exit code 6 (default "
+        f"{DEFAULT_TIMEOUT_S:g}, at most {MAX_TIMEOUT_S:g})",
+    )
+    command.add_argument(
+        "--strict",
+        action="store_true",
+        help=f"fail (exit code {EXIT_NOT_FINITE}) when an image has NaN or infinite pixels or "
+        "samples with NaN, infinite or negative extinction, instead of warning",
+    )
+
+
+def _timeout(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not 0.001 <= value <= MAX_TIMEOUT_S:  # also refuses NaN
+        raise argparse.ArgumentTypeError(f"{text}: must be 0.001 to {MAX_TIMEOUT_S:g} seconds")
+    return value
+
+
+def not_finite_problems(manifest: Manifest) -> list[str]:
+    """One line per image whose pixels are not all finite or whose samples were refused."""
+    return [f"{i.name}: {i.not_finite()}" for i in manifest.images if i.not_finite()]
+
+
+def report_not_finite(manifest: Manifest, strict: bool) -> int:
+    """Warn about (or with `strict`, fail on) images that are not all finite; the exit status."""
+    return report_problems(not_finite_problems(manifest), strict)
+
+
+def report_problems(problems: list[str], strict: bool) -> int:
+    """Each line as a warning, or with `strict` as an error; EXIT_NOT_FINITE when strict."""
+    for line in problems:
+        if strict:
+            error(line)
+        else:
+            print(f"vkvol: warning: {line}", file=sys.stderr)
+    return EXIT_NOT_FINITE if problems and strict else 0
 
 
 def error(message: str, stream: TextIO | None = None) -> None:

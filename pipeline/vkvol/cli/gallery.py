@@ -11,7 +11,14 @@ from typing import Any
 from ..files import copy_file, write_text
 from ..report.gallery import INDEX_NAME, GalleryEntry, default_scenes, index_page
 from ..runner import RenderResult
-from .common import EXIT_ENVIRONMENT, EXIT_SCENE, add_device_options, add_out, error
+from .common import (
+    EXIT_ENVIRONMENT,
+    EXIT_SCENE,
+    add_device_options,
+    add_out,
+    error,
+    report_not_finite,
+)
 from .render import render_scene
 
 
@@ -62,10 +69,11 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="vkvol-gallery-") as work:
         for path in scenes:
             out = Path(work) / path.stem
-            result = render_scene(path, out, [], args.validation, args.device)
+            result = render_scene(path, out, [], args.validation, args.device, args.timeout)
             if isinstance(result, int):
                 failed = failed or result
                 continue
+            failed = failed or report_not_finite(result.manifest, args.strict)
             (image,) = result.manifest.images
             target = args.out / f"{path.stem}.png"
             try:

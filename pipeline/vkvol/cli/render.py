@@ -21,6 +21,7 @@ from .common import (
     add_overrides,
     error,
     failure,
+    report_not_finite,
 )
 
 
@@ -39,11 +40,13 @@ def add_parser(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    result = render_scene(args.scene, args.out, args.overrides, args.validation, args.device)
+    result = render_scene(
+        args.scene, args.out, args.overrides, args.validation, args.device, args.timeout
+    )
     if isinstance(result, int):
         return result
     report(result.manifest, result.manifest_path, args.out, sys.stdout)
-    return 0
+    return report_not_finite(result.manifest, args.strict)
 
 
 def report(manifest: Manifest, manifest_path: Path, out_dir: Path, stream: TextIO) -> None:
@@ -64,6 +67,7 @@ def render_scene(
     overrides: Sequence[str],
     validation: bool,
     device: str | None,
+    timeout: float | None = None,
 ) -> RenderResult | int:
     """Render one scene into `out`: the runner's result, or the exit status of a failure (its
     errors written to stderr)."""
@@ -88,7 +92,12 @@ def render_scene(
         return EXIT_ENVIRONMENT
     try:
         result = run_render(
-            job_path, out, validation=validation, device=device, names=stager.original_names
+            job_path,
+            out,
+            validation=validation,
+            device=device,
+            names=stager.original_names,
+            timeout=timeout,
         )
     except PIPELINE_ERRORS as problem:
         return failure(problem, scene_path)

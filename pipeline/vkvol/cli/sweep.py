@@ -15,6 +15,7 @@ from .common import (
     add_overrides,
     error,
     failure,
+    report_problems,
 )
 
 
@@ -69,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
             overrides=args.overrides,
             validation=args.validation,
             device=args.device,
+            timeout=args.timeout,
+            strict=args.strict,
         )
         outcome = run_sweep(config)
     except PIPELINE_ERRORS as problem:
@@ -89,4 +92,4 @@ def run(args: argparse.Namespace) -> int:
     print(f"            {outcome.files['report_md']}")
     print(f"  plot:     {outcome.files['pareto_png']}")
     print(f"  manifest: {outcome.manifest_path}")
-    return 0
+    return report_problems(outcome.not_finite, args.strict)

@@ -69,6 +69,23 @@ class ImageTimes(Contract):
     cpu_ms: float = Field(ge=0.0, description="wall time from recording to the image read back")
     samples: int = Field(ge=0, description="volume-function evaluations")
     samples_per_second: float = Field(ge=0.0)
+    invalid_samples: int = Field(
+        ge=0, description="samples whose extinction was NaN, infinite or negative (taken as 0)"
+    )
+    nonfinite_pixels: int = Field(ge=0, description="pixels with a NaN or infinite channel")
+
+    def not_finite(self) -> str:
+        """What is not finite about the image, for a warning; empty when nothing is."""
+        found = []
+        if self.nonfinite_pixels:
+            found.append(f"{self.nonfinite_pixels} pixel(s) NaN or infinite")
+        if self.invalid_samples:
+            found.append(
+                f"{self.invalid_samples} sample(s) with NaN, infinite or negative extinction "
+                "(taken as no medium)"
+            )
+        return "; ".join(found)
+
     shader_hash: str = Field(description="the hash of the permutation's SPIR-V")
     technique: Technique = Field(description="how the image was drawn")
 

@@ -2,9 +2,18 @@
 
 from .devices import chosen_device
 from .locate import RunnerNotFoundError, find_runner
-from .process import RenderResult, RunnerError, render_command, run_render
+from .process import (
+    DEFAULT_TIMEOUT_S,
+    MAX_TIMEOUT_S,
+    RenderResult,
+    RunnerError,
+    render_command,
+    run_render,
+)
 
 __all__ = [
+    "DEFAULT_TIMEOUT_S",
+    "MAX_TIMEOUT_S",
     "RenderResult",
     "RunnerError",
     "RunnerNotFoundError",

@@ -5,9 +5,10 @@ RunnerError with the runner's own words."""
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
@@ -24,10 +25,22 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from ..interface import interface
 from ..job.manifest import DoneEvent, Event, ImageEvent, Manifest, StartEvent, parse_event
 from .locate import RunnerNotFoundError, find_runner
 
-__all__ = ["RenderResult", "RunnerError", "render_command", "run_render"]
+__all__ = [
+    "DEFAULT_TIMEOUT_S",
+    "MAX_TIMEOUT_S",
+    "RenderResult",
+    "RunnerError",
+    "render_command",
+    "run_render",
+]
+
+# The runner's --timeout, from the interface header.
+DEFAULT_TIMEOUT_S = float(interface().define("VKVOL_DEFAULT_TIMEOUT_S"))
+MAX_TIMEOUT_S = float(interface().define("VKVOL_MAX_TIMEOUT_S"))
 
 
 class RunnerError(Exception):
@@ -57,8 +70,11 @@ def render_command(
     device: str | None,
     repeat: int = 1,
     warm_up: bool = False,
+    timeout: float | None = None,
 ) -> list[str]:
     command = [str(runner), "render", str(job_path), "--out", str(out_dir)]
+    if timeout is not None:
+        command += ["--timeout", repr(timeout)]
     if validation:
         command.append("--validation")
     if device is not None:
@@ -130,19 +146,21 @@ def run_render(
     warm_up: bool = False,
     on_event: Callable[[Event], None] | None = None,
     names: Callable[[str], str] | None = None,
+    timeout: float | None = None,
 ) -> RenderResult:
     """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr.
 
     `repeat` and `warm_up` are the runner's `--repeat N` and `--warm-up`; `on_event` sees each
     event as it arrives (a sweep records each image as soon as it is written); `names` rewrites
-    the runner's messages (staged files back to the user's). Raises RunnerError with the
+    the runner's messages (staged files back to the user's); `timeout` is its --timeout (the
+    seconds one render may take). Raises RunnerError with the
     runner's stderr and exit code when it fails, or when its output breaks the protocol.
     """
     runner = find_runner() if runner is None else runner
     console = Console(stderr=True) if console is None else console
     command = render_command(
         runner, job_path, out_dir, validation=validation, device=device, repeat=repeat,
-        warm_up=warm_up,
+        warm_up=warm_up, timeout=timeout,
     )  # fmt: skip
     events: list[Event] = []
     stray: list[str] = []
@@ -180,11 +198,65 @@ def run_render(
     return _result(out_dir, exit_code(returncode), events, stray, stderr)
 
 
+# What the runner's exit codes mean (runner/src/result.hpp, docs/job-format.md).
+RUNNER_EXIT_CODES = {
+    1: "a bad command line",
+    2: "bad input",
+    3: "a Vulkan failure",
+    4: "validation messages",
+    5: "the driver cut the shader's loops short",
+    6: "a render ran past --timeout",
+}
+
+
+_CRASHES = {signal.SIGSEGV, signal.SIGBUS, signal.SIGILL, signal.SIGFPE, signal.SIGABRT}
+
+
+def where_it_stopped(events: Sequence[Event]) -> str:
+    """What the runner was doing when it stopped, from its last event."""
+    last = events[-1] if events else None
+    if last is None:
+        return "before it compiled anything"
+    if isinstance(last, StartEvent):
+        return f"while rendering the first of {last.images} image(s)"
+    if isinstance(last, ImageEvent):
+        if last.index + 1 < last.images:
+            return (
+                f"while rendering image {last.index + 2} of {last.images}, after {last.name} "
+                "was written"
+            )
+        return f"after its last image ({last.name}) was written"
+    if isinstance(last, DoneEvent):
+        return "after it wrote its manifest"
+    return f"after compiling {last.technique} shader {last.shader}, before rendering"
+
+
+def failure_message(code: int, events: Sequence[Event]) -> str:
+    """The one-line reason of a failed run: its exit code's meaning, or the signal that ended it
+    (a crash, in the driver's compiler say) and what it was doing."""
+    try:
+        ended_by = signal.Signals(code - 128) if code > 128 else None
+    except ValueError:
+        ended_by = None
+    if ended_by is not None:
+        cause = (
+            "it crashed (inside the driver, often its shader compiler, or in the runner)"
+            if ended_by in _CRASHES
+            else "it was stopped from outside (or, for SIGKILL, by the kernel for want of memory)"
+        )
+        return (
+            f"vkvol-runner ended by {ended_by.name} (exit code {code}) "
+            f"{where_it_stopped(events)}: {cause}"
+        )
+    meaning = RUNNER_EXIT_CODES.get(code, "an unknown failure")
+    return f"vkvol-runner failed with exit code {code} ({meaning})"
+
+
 def _result(
     out_dir: Path, code: int, events: list[Event], stray: list[str], stderr: str
 ) -> RenderResult:
     if code != 0:
-        raise RunnerError(f"vkvol-runner failed with exit code {code}", code, stderr)
+        raise RunnerError(failure_message(code, events), code, stderr)
     done = next((e for e in reversed(events) if isinstance(e, DoneEvent)), None)
     if done is None:
         detail = f"; its stdout had: {stray[-1]}" if stray else ""

@@ -32,6 +32,8 @@ class SweepConfig:
     overrides: list[str] = field(default_factory=list)
     validation: bool = False
     device: str | None = None
+    timeout: float | None = None  # the runner's --timeout
+    strict: bool = False  # a point with NaN or infinite pixels fails the sweep
     # Where references are cached; default DIR/references. Sweeps of one scene may share one.
     references_dir: Path | None = None
 
@@ -51,6 +53,8 @@ def config_from(
     overrides: Sequence[str] = (),
     validation: bool = False,
     device: str | None = None,
+    timeout: float | None = None,
+    strict: bool = False,
 ) -> SweepConfig:
     """The sweep's settings: the command line's, else the scene's `[sweep]` table's, else the
     defaults. Raises SceneError naming what is wrong."""
@@ -88,6 +92,8 @@ def config_from(
         overrides=list(overrides),
         validation=validation,
         device=device,
+        timeout=timeout,
+        strict=strict,
     )
 
 

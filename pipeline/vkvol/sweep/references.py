@@ -241,6 +241,7 @@ def converged_references(
             validation=config.validation,
             device=config.device,
             names=stager.original_names,
+            timeout=config.timeout,
         )
         return {key: _converged(Path(work), key, config) for key in scenes}
 

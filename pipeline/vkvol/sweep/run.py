@@ -66,6 +66,8 @@ class SweepOutcome:
     rendered: int  # points rendered by this run
     reused: int  # points an earlier run had rendered
     recommendation: str = ""
+    # One line per point whose image has NaN or infinite pixels or refused samples.
+    not_finite: list[str] = field(default_factory=list)
 
 
 def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepOutcome:
@@ -153,8 +155,18 @@ class _Sweep:
             self._write_manifest(False)
             raise
         return SweepOutcome(
-            summary, self.manifest_path, files, self.rendered, reused, recommendation_text(summary)
+            summary,
+            self.manifest_path,
+            files,
+            self.rendered,
+            reused,
+            recommendation_text(summary),
+            self._not_finite(),
         )
+
+    def _not_finite(self) -> list[str]:
+        images = [(item.name, self.records[item.key].image) for item in self.planned]
+        return [f"point {name}: {i.not_finite()}" for name, i in images if i.not_finite()]
 
     def _render(self, todo: list[Planned]) -> None:
         """Every point not rendered yet, in one runner process; each record is written as soon
@@ -183,6 +195,7 @@ class _Sweep:
             warm_up=self.config.warm_up,
             on_event=record,
             names=self.stager.original_names,
+            timeout=self.config.timeout,
         )
         self.built = list(result.manifest.pipelines)
 

@@ -1,11 +1,14 @@
 #include "vulkan/commands.hpp"
 
 #include <cstdint>
+#include <cstdio>
 #include <stdexcept>
+#include <string>
 
 namespace vkvol::vulkan {
 
-Commands::Commands(const Context& ctx) : ctx_(ctx) {
+Commands::Commands(const Context& ctx, std::chrono::duration<double> timeout)
+    : ctx_(ctx), timeout_(timeout) {
   pool_ = vk::raii::CommandPool(
       ctx.device, vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer,
                                             ctx.queue_family));
@@ -27,8 +30,19 @@ void Commands::begin() const {
 void Commands::submit_and_wait() const {
   vk::CommandBuffer cmd = *buffer_;
   ctx_.queue.submit(vk::SubmitInfo({}, {}, cmd), *fence_);
-  if (ctx_.device.waitForFences(*fence_, VK_TRUE, UINT64_MAX) != vk::Result::eSuccess) {
-    throw std::runtime_error("waiting for the GPU failed");
+  const auto timeout_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout_).count();
+  // A lost device (on a GPU, usually the driver's own watchdog ending a shader that ran too
+  // long) throws vk::DeviceLostError here; the engine names it.
+  const vk::Result waited =
+      ctx_.device.waitForFences(*fence_, VK_TRUE, static_cast<std::uint64_t>(timeout_ns));
+  if (waited == vk::Result::eTimeout) {
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%g", timeout_.count());
+    throw GpuTimeout(std::string("the device did not finish within ") + seconds +
+                     " s (--timeout); a shader that never ends, or a render too large for it");
+  }
+  if (waited != vk::Result::eSuccess) {
+    throw std::runtime_error("waiting for the device failed: " + vk::to_string(waited));
   }
   ctx_.device.resetFences(*fence_);
 }

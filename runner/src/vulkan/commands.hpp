@@ -2,15 +2,25 @@
 // and probe records the buffer, submits it and waits for it, so one of each serves them all.
 #pragma once
 
+#include <chrono>
+#include <stdexcept>
+
 #include <vulkan/vulkan_raii.hpp>
 
 #include "vulkan/context.hpp"
 
 namespace vkvol::vulkan {
 
+// A submit that did not complete within the engine's timeout: the device may still be running
+// it, so nothing it uses may be destroyed (the runner exits at once, see cli::report).
+struct GpuTimeout : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 class Commands {
  public:
-  explicit Commands(const Context& ctx);
+  // `timeout`: the longest a submit may take before submit_and_wait gives up with GpuTimeout.
+  Commands(const Context& ctx, std::chrono::duration<double> timeout);
 
   const vk::raii::CommandBuffer& buffer() const { return buffer_; }
   // Query 0 is written before a frame's dispatch or draw, query 1 after it.
@@ -18,13 +28,14 @@ class Commands {
 
   // Resets the buffer and begins recording it for one submit.
   void begin() const;
-  // Submits the recorded buffer and waits for it to complete.
+  // Submits the recorded buffer and waits for it to complete, at most the timeout.
   void submit_and_wait() const;
   // The GPU time between the two timestamps of the last submit, in milliseconds.
   double gpu_ms() const;
 
  private:
   const Context& ctx_;
+  std::chrono::duration<double> timeout_;
   vk::raii::CommandPool pool_{nullptr};
   vk::raii::CommandBuffer buffer_{nullptr};
   vk::raii::Fence fence_{nullptr};

@@ -63,14 +63,14 @@ std::uint32_t workgroups(std::uint32_t pixels) {
 class VulkanEngine final : public Engine {
  public:
   // Throws on a Vulkan failure.
-  VulkanEngine(std::unique_ptr<Context> context, const std::filesystem::path& cache_dir)
+  VulkanEngine(std::unique_ptr<Context> context, const EngineOptions& options)
       : ctx_(std::move(context)),
-        commands_(*ctx_),
+        commands_(*ctx_, std::chrono::duration<double>(options.timeout_s)),
         samplers_(make_samplers(*ctx_)),
         frame_(make_host_buffer(*ctx_, sizeof(gpu::FrameUniform),
                                 vk::BufferUsageFlagBits::eUniformBuffer, "vkvol.frame")),
         render_pass_(make_render_pass(*ctx_)),
-        cache_(*ctx_, cache_dir),
+        cache_(*ctx_, options.cache_dir),
         noise_(make_noise_permutation(*ctx_)) {}
 
   const DeviceInfo& device() const override { return ctx_->info; }
@@ -168,7 +168,7 @@ Result<std::unique_ptr<Engine>> create_vulkan_engine(const EngineOptions& option
         if (!context) return context.error();
         if (Status ok = vulkan::check_formats(*context.value()); !ok) return ok.error();
         return std::unique_ptr<Engine>(
-            std::make_unique<vulkan::VulkanEngine>(std::move(context).value(), options.cache_dir));
+            std::make_unique<vulkan::VulkanEngine>(std::move(context).value(), options));
       });
 }
 

@@ -10,6 +10,11 @@ VulkanResult vulkan_result(const vk::SystemError& e) {
 Error vulkan_call_failed(const std::string& reason, const vk::SystemError& e) {
   VulkanResult result = vulkan_result(e);
   std::string message = reason + ": " + result.name + ": " + e.what();
+  if (static_cast<vk::Result>(result.code) == vk::Result::eErrorDeviceLost) {
+    message +=
+        " (the device was lost: on a GPU, usually the driver's watchdog ending a shader that ran "
+        "too long, or a fault in the shader)";
+  }
   return {ErrorKind::kVulkan, std::move(message), std::move(result)};
 }
 

@@ -8,6 +8,7 @@
 #include <vulkan/vulkan_raii.hpp>
 
 #include "result.hpp"
+#include "vulkan/commands.hpp"
 
 namespace vkvol::vulkan {
 
@@ -27,6 +28,8 @@ template <class Body>
 auto catch_vulkan_errors(const std::string& reason, Body&& body) -> decltype(body()) {
   try {
     return body();
+  } catch (const GpuTimeout& e) {
+    return Error{ErrorKind::kTimeout, reason + ": " + e.what()};
   } catch (const vk::SystemError& e) {
     return vulkan_call_failed(reason, e);
   } catch (const std::exception& e) {

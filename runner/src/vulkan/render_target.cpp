@@ -2,6 +2,8 @@
 
 #include <cstring>
 
+#include "interface.hpp"
+
 namespace vkvol::vulkan {
 
 void prepare_target(const Context& ctx, vk::RenderPass render_pass, RenderTarget& target,
@@ -22,7 +24,8 @@ void prepare_target(const Context& ctx, vk::RenderPass render_pass, RenderTarget
     target.readback = make_host_buffer(ctx, vk::DeviceSize(width) * height * 4 * sizeof(float),
                                        vk::BufferUsageFlagBits::eTransferDst, "vkvol.readback");
   }
-  const vk::DeviceSize stats_size = vk::DeviceSize(groups) * sizeof(std::uint32_t);
+  const vk::DeviceSize stats_size =
+      vk::DeviceSize(VKVOL_STATS_HEADER + groups) * sizeof(std::uint32_t);
   if (!target.stats || target.stats->size != stats_size) {
     target.stats.reset();
     target.stats = make_host_buffer(
@@ -43,9 +46,15 @@ RenderResult read_back(const Context& ctx, const Commands& commands, const Rende
   result.image.pixels.resize(std::size_t(request.width) * request.height * 4);
   std::memcpy(result.image.pixels.data(), target.readback->mapped,
               result.image.pixels.size() * sizeof(float));
-  const auto* per_group = static_cast<const std::uint32_t*>(target.stats->mapped);
-  for (vk::DeviceSize i = 0; i < target.stats->size / sizeof(std::uint32_t); ++i) {
-    result.samples += per_group[i];
+  const auto* stats = static_cast<const std::uint32_t*>(target.stats->mapped);
+  result.cut_invocations = stats[VKVOL_STATS_CUT_INVOCATIONS];
+  if (result.cut_invocations > 0 && stats[VKVOL_STATS_CUT_PIXEL] > 0) {
+    const std::uint32_t index = stats[VKVOL_STATS_CUT_PIXEL] - 1;
+    result.cut_pixel = {index % request.width, index / request.width};
+  }
+  result.invalid_samples = stats[VKVOL_STATS_INVALID_SAMPLES];
+  for (vk::DeviceSize i = VKVOL_STATS_HEADER; i < target.stats->size / sizeof(std::uint32_t); ++i) {
+    result.samples += stats[i];
   }
   return result;
 }

@@ -33,7 +33,7 @@ def test_a_job_beyond_the_loop_budget_is_refused(runner: Path, tmp_path: Path) -
         "--set", "render.steps=512", "--set", "lighting.direction=[0, 1, 0]",
         "--set", "lighting.shadow_steps=64", runner=runner,
     )  # fmt: skip
-    assert done.returncode == 3, done.describe()
+    assert done.returncode == 5, done.describe()  # the exit code of an image cut short
     assert "lavapipe ends a shader invocation's loops after 65535 iterations" in done.stderr
     assert "render.steps 512, lighting.shadow_steps 64, volume.octaves 4" in done.stderr
     assert not list((tmp_path / "out").glob("*.exr"))
