@@ -2,6 +2,7 @@
 # engine, and the vkvol-runner executable. The headless core never links GLFW.
 add_library(vkvol_core STATIC
   src/camera.cpp
+  src/device_limits.cpp
   src/image_io.cpp
   src/events.cpp
   src/interface.cpp
@@ -55,6 +56,7 @@ if(VKVOL_BUILD_TESTS)
   # C++ unit tests sit beside their code (pbrt, Amber) and build into one binary.
   add_executable(vkvol_unit_tests
     src/camera_test.cpp
+    src/device_limits_test.cpp
     src/device_select_test.cpp
     src/image_io_test.cpp
     src/job_test.cpp

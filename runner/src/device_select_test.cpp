@@ -1,16 +1,27 @@
 // choose_device: the --device selector of render, probe and `devices --select`.
 #include <gtest/gtest.h>
 
+#include <utility>
+
 #include "engine.hpp"
 
 namespace vkvol {
 namespace {
 
 std::vector<DeviceInfo> machine() {
-  DeviceInfo gpu{0, "NVIDIA H100 80GB HBM3", "discrete-gpu", "NVIDIA", "560.35.03", "1.3.277"};
-  DeviceInfo cpu{1,        "llvmpipe (LLVM 15.0.6, 256 bits)", "cpu", "llvmpipe", "Mesa 22.3.6",
-                 "1.3.230"};
-  return {gpu, cpu};
+  const auto make = [](std::uint32_t index, std::string name, std::string type, std::string driver,
+                       std::string info, std::string api) {
+    DeviceInfo device;
+    device.index = index;
+    device.name = std::move(name);
+    device.type = std::move(type);
+    device.driver_name = std::move(driver);
+    device.driver_info = std::move(info);
+    device.api_version = std::move(api);
+    return device;
+  };
+  return {make(0, "NVIDIA H100 80GB HBM3", "discrete-gpu", "NVIDIA", "560.35.03", "1.3.277"),
+          make(1, "llvmpipe (LLVM 15.0.6, 256 bits)", "cpu", "llvmpipe", "Mesa 22.3.6", "1.3.230")};
 }
 
 std::uint32_t chosen(const std::string& selector) {

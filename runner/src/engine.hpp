@@ -20,6 +20,15 @@
 
 namespace vkvol {
 
+// What a device can hold (VkPhysicalDeviceLimits, the Vulkan 1.1 maxMemoryAllocationSize and the
+// memory heaps), for refusing a job that does not fit before anything is read or allocated.
+struct DeviceLimits {
+  std::uint32_t max_image_2d = 0;
+  std::uint32_t max_image_3d = 0;
+  std::uint64_t max_allocation = 0;  // the largest single allocation, in bytes
+  std::uint64_t device_memory = 0;   // the largest device-local heap, in bytes
+};
+
 struct DeviceInfo {
   std::uint32_t index = 0;
   std::string name;
@@ -29,6 +38,7 @@ struct DeviceInfo {
   std::string api_version;
   std::uint32_t vendor_id = 0;
   std::uint32_t device_id = 0;
+  DeviceLimits limits;
 };
 
 struct RenderRequest {

@@ -1,9 +1,15 @@
 #include "image_io.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <mutex>
+#include <span>
 #include <thread>
 
 #include <OpenEXR/ImfChannelList.h>
@@ -14,9 +20,9 @@
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfThreading.h>
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
-#include <unistd.h>
 
 namespace vkvol {
 
@@ -27,6 +33,22 @@ namespace {
 fs::path temporary_name(const fs::path& path) {
   return path.parent_path() /
          ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()));
+}
+
+Status commit(const fs::path& temporary, const fs::path& path);
+
+// A file written by a library (OpenEXR): fsync reports what its own writes may not have.
+Status sync_and_commit(const fs::path& temporary, const fs::path& path) {
+  const int fd = ::open(temporary.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const std::string reason = std::strerror(errno);
+    if (fd >= 0) ::close(fd);
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+    return input_error(path.string() + ": cannot write (fsync): " + reason);
+  }
+  ::close(fd);
+  return commit(temporary, path);
 }
 
 Status commit(const fs::path& temporary, const fs::path& path) {
@@ -60,17 +82,40 @@ std::vector<std::pair<std::string, nlohmann::json>> flatten_metadata(
 }
 
 Status write_text_atomically(const fs::path& path, const std::string& text) {
-  fs::path temporary = temporary_name(path);
-  {
-    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
-    file << text;
-    file.flush();
-    if (!file) {
-      std::error_code error;
-      fs::remove(temporary, error);
-      return input_error(path.string() + ": cannot write");
+  return write_bytes_atomically(path, std::as_bytes(std::span(text.data(), text.size())));
+}
+
+Status write_bytes_atomically(const fs::path& path, std::span<const std::byte> bytes) {
+  const fs::path temporary = temporary_name(path);
+  const auto failed = [&](const char* doing) {
+    const std::string reason = std::strerror(errno);
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+    return input_error(path.string() + ": cannot write (" + doing + "): " + reason);
+  };
+  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return failed("create");
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t wrote = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (wrote < 0 && errno == EINTR) continue;
+    if (wrote <= 0) {
+      if (wrote == 0) errno = ENOSPC;  // no progress: the device is full
+      const int saved = errno;
+      ::close(fd);
+      errno = saved;
+      return failed("write");
     }
+    done += static_cast<std::size_t>(wrote);
   }
+  // Buffered data can still fail to reach the disk: fsync and close report it.
+  if (::fsync(fd) != 0) {
+    const int saved = errno;
+    ::close(fd);
+    errno = saved;
+    return failed("fsync");
+  }
+  if (::close(fd) != 0) return failed("close");
   return commit(temporary, path);
 }
 
@@ -138,7 +183,7 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
     fs::remove(temporary, error);
     return input_error(path.string() + ": cannot write EXR: " + e.what());
   }
-  return commit(temporary, path);
+  return sync_and_commit(temporary, path);
 }
 
 Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::uint32_t height) {
@@ -170,7 +215,6 @@ Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::u
 
 Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMeaning alpha) {
   namespace oiio = OIIO;
-  fs::path temporary = temporary_name(path);
   oiio::ImageSpec spec(static_cast<int>(image.width), static_cast<int>(image.height), 4,
                        oiio::TypeDesc::FLOAT);
   spec.alpha_channel = 3;
@@ -189,14 +233,21 @@ Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMean
   // zlib level 3 instead of 6, and only libpng's "sub" row filter instead of trying all five per
   // row: a 256x256 fireball preview took 18.4 ms with libpng's defaults, 8.2 ms at level 3 and
   // 4.8 ms like this, for 8% more bytes than the defaults.
-  srgb.specmod().attribute("png:compressionLevel", 3);
-  srgb.specmod().attribute("png:filter", 0x10);  // PNG_FILTER_SUB
-  if (srgb.has_error() || !srgb.write(temporary.string(), oiio::TypeDesc::UINT8, "png")) {
-    std::error_code error;
-    fs::remove(temporary, error);
-    return input_error(path.string() + ": cannot write PNG: " + srgb.geterror());
+  oiio::ImageSpec png = srgb.spec();
+  png.set_format(oiio::TypeDesc::UINT8);
+  png.attribute("png:compressionLevel", 3);
+  png.attribute("png:filter", 0x10);  // PNG_FILTER_SUB
+  // Encoded into memory, then written with every call checked: OIIO's PNG writer does not report
+  // a short write (a full disk left a truncated preview in place).
+  std::vector<unsigned char> encoded;
+  oiio::Filesystem::IOVecOutput sink(encoded);
+  auto out = oiio::ImageOutput::create("png");
+  if (!out || !out->set_ioproxy(&sink) || !out->open(path.string(), png) || srgb.has_error() ||
+      !srgb.write(out.get()) || !out->close()) {
+    const std::string reason = out ? out->geterror() : oiio::geterror();
+    return input_error(path.string() + ": cannot encode PNG: " + reason + srgb.geterror());
   }
-  return commit(temporary, path);
+  return write_bytes_atomically(path, std::as_bytes(std::span(encoded)));
 }
 
 }  // namespace vkvol

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,9 @@ Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t 
 
 // Writes text to path through a temporary file and a rename.
 Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
+// The bytes under a temporary name, every write, the fsync and the close checked (a full disk is
+// named by its errno), then renamed into place; nothing is left behind on failure.
+Status write_bytes_atomically(const std::filesystem::path& path, std::span<const std::byte> bytes);
 
 // Flattens nested objects to dotted keys: {"a": {"b": 1}} -> {"a.b": 1}; arrays stay whole.
 std::vector<std::pair<std::string, nlohmann::json>> flatten_metadata(

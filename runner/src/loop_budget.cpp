@@ -59,16 +59,22 @@ std::uint64_t loop_iterations(const ImageJob& image, std::uint64_t grid_cells) {
   return total + 2 * unroll;  // the loops' own exits
 }
 
+Status check_image_loop_budget(const DeviceInfo& device, const ImageJob& image, std::size_t index,
+                               const RenderRequest& request) {
+  if (device.driver_name != "llvmpipe") return ok_status();
+  // The grid's cells per axis: frame.skip_grid holds voxels / block (0 without a grid).
+  const auto& grid = request.frame.skip_grid;
+  const auto cells =
+      static_cast<std::uint64_t>(std::ceil(grid.x) + std::ceil(grid.y) + std::ceil(grid.z));
+  const std::uint64_t needed = loop_iterations(image, cells);
+  if (needed > VKVOL_LAVAPIPE_LOOP_LIMIT) return over_budget(index, image, needed);
+  return ok_status();
+}
+
 Status check_loop_budget(const DeviceInfo& device, const Job& job,
                          const std::vector<RenderRequest>& requests) {
-  if (device.driver_name != "llvmpipe") return ok_status();
   for (std::size_t i = 0; i < job.images.size(); ++i) {
-    // The grid's cells per axis: frame.skip_grid holds voxels / block (0 without a grid).
-    const auto& grid = requests[i].frame.skip_grid;
-    const auto cells =
-        static_cast<std::uint64_t>(std::ceil(grid.x) + std::ceil(grid.y) + std::ceil(grid.z));
-    const std::uint64_t needed = loop_iterations(job.images[i], cells);
-    if (needed > VKVOL_LAVAPIPE_LOOP_LIMIT) return over_budget(i, job.images[i], needed);
+    if (Status ok = check_image_loop_budget(device, job.images[i], i, requests[i]); !ok) return ok;
   }
   return ok_status();
 }

@@ -22,7 +22,12 @@ std::optional<long> volume_kind(const ShaderSpec& shader);
 // `grid_cells`: the empty-space grid's cells along x, y and z together (0 without one).
 std::uint64_t loop_iterations(const ImageJob& image, std::uint64_t grid_cells);
 
-// On llvmpipe, an error naming the first image over the limit; elsewhere nothing to check.
+// On llvmpipe, an error (ErrorKind::kCut) naming the image when it is over the limit; elsewhere
+// nothing to check.
+Status check_image_loop_budget(const DeviceInfo& device, const ImageJob& image, std::size_t index,
+                               const RenderRequest& request);
+
+// The same for every image of the job: the first over the limit.
 Status check_loop_budget(const DeviceInfo& device, const Job& job,
                          const std::vector<RenderRequest>& requests);
 

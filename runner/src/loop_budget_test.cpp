@@ -48,7 +48,7 @@ TEST(LoopBudget, RefusesAnImageOverTheLimitOnLavapipeOnly) {
   lavapipe.driver_name = "llvmpipe";
   Status refused = check_loop_budget(lavapipe, job, requests);
   ASSERT_FALSE(refused);
-  EXPECT_EQ(refused.error().kind, ErrorKind::kVulkan);
+  EXPECT_EQ(refused.error().kind, ErrorKind::kCut);
   EXPECT_NE(refused.error().message.find("images[0] (blob): lavapipe ends"), std::string::npos);
   DeviceInfo gpu;
   gpu.driver_name = "NVIDIA";

@@ -1,6 +1,7 @@
 #include "manifest.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <utility>
 
@@ -73,8 +74,21 @@ void emit_image_event(const json& entry, std::size_t image_count) {
   emit(event);
 }
 
+json failed_entry(const ImageJob& image, std::size_t index, const Error& error) {
+  std::fprintf(stderr, "vkvol-runner: error: %s\n", error.message.c_str());
+  VKVOL_ASSERT(error.kind == ErrorKind::kCut);
+  return {{"name", image.name}, {"index", index}, {"kind", "cut"}, {"message", error.message}};
+}
+
+void emit_failed_event(const json& entry, std::size_t image_count) {
+  json event = entry;
+  event.update({{"event", "failed"}, {"images", image_count}});
+  emit(event);
+}
+
 Status write_manifest(const Engine& engine, const Permutations& permutations, json images,
-                      const RenderOptions& options, std::chrono::steady_clock::time_point started) {
+                      json failed, const RenderOptions& options,
+                      std::chrono::steady_clock::time_point started) {
   const std::uint32_t messages = engine.validation_messages();
   json manifest = {{"version", 1},
                    {"runner", "vkvol-runner " VKVOL_VERSION},
@@ -84,7 +98,8 @@ Status write_manifest(const Engine& engine, const Permutations& permutations, js
                    {"repeat", std::max(options.repeat, 1u)},
                    {"warm_up", options.warm_up},
                    {"pipelines", pipelines_json(permutations)},
-                   {"images", std::move(images)}};
+                   {"images", std::move(images)},
+                   {"failed", failed}};
   const std::filesystem::path manifest_path = options.out_dir / "manifest.json";
   if (Status ok = write_text_atomically(manifest_path, manifest.dump(2) + "\n"); !ok) return ok;
   emit({{"event", "done"},
@@ -94,6 +109,14 @@ Status write_manifest(const Engine& engine, const Permutations& permutations, js
   if (messages > 0) {
     return Error{ErrorKind::kValidation,
                  std::to_string(messages) + " validation message(s); see above"};
+  }
+  if (!failed.empty()) {
+    const std::size_t total = failed.size() + manifest["images"].size();
+    return Error{ErrorKind::kCut,
+                 failed.size() == total
+                     ? "every image failed, each named above"
+                     : std::to_string(failed.size()) + " of " + std::to_string(total) +
+                           " image(s) failed, each named above; the others are written"};
   }
   return ok_status();
 }

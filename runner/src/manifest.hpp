@@ -44,9 +44,15 @@ nlohmann::json image_entry(const ImageJob& image, std::size_t index, const std::
 // The `image` event: the entry without its metadata and defines, with the job's image count.
 void emit_image_event(const nlohmann::json& entry, std::size_t image_count);
 
-// Writes the manifest once every image is written and emits `done`; any validation message then
-// fails the job, its outputs in place.
+// An image that failed alone: its manifest entry in `failed` (name, index, kind, message), its
+// message on stderr, and its `failed` event.
+nlohmann::json failed_entry(const ImageJob& image, std::size_t index, const Error& error);
+void emit_failed_event(const nlohmann::json& entry, std::size_t image_count);
+
+// Writes the manifest once every image is written and emits `done`; any validation message, then
+// any image that failed alone, fails the job, its outputs in place.
 Status write_manifest(const Engine& engine, const Permutations& permutations, nlohmann::json images,
-                      const RenderOptions& options, std::chrono::steady_clock::time_point started);
+                      nlohmann::json failed, const RenderOptions& options,
+                      std::chrono::steady_clock::time_point started);
 
 }  // namespace vkvol

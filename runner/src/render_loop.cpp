@@ -5,10 +5,12 @@
 #include <future>
 #include <optional>
 #include <string>
+#include <system_error>
 #include <utility>
 
 #include "events.hpp"
 #include "image_io.hpp"
+#include "loop_budget.hpp"
 #include "manifest.hpp"
 
 namespace vkvol {
@@ -42,7 +44,12 @@ class ImageWriter {
     auto write = [out = out_dir, files, hash = shader_hash, metadata = image.metadata, alpha,
                   pixels = std::move(pixels)]() -> Status {
       if (Status ok = write_exr(out / files.exr, pixels, hash, metadata); !ok) return ok;
-      return write_png_preview(out / files.png, pixels, alpha);
+      Status preview = write_png_preview(out / files.png, pixels, alpha);
+      if (!preview) {
+        std::error_code ignored;  // an image is its EXR and its PNG, or neither
+        std::filesystem::remove(out / files.exr, ignored);
+      }
+      return preview;
     };
     pending_ = Pending{std::async(std::launch::async, std::move(write)), std::move(entry)};
   }
@@ -150,19 +157,28 @@ Status render_image(LoopState& loop, const ImageJob& image, std::size_t index,
 
 }  // namespace
 
-Result<json> render_images(Engine& engine, const Job& job,
-                           const std::vector<RenderRequest>& requests,
-                           const Permutations& permutations, const RenderOptions& options) {
-  json images = json::array();
-  ImageWriter writer(images, job.images.size());
+Result<RenderedImages> render_images(Engine& engine, const Job& job,
+                                     const std::vector<RenderRequest>& requests,
+                                     const Permutations& permutations,
+                                     const RenderOptions& options) {
+  RenderedImages rendered{json::array(), json::array()};
+  ImageWriter writer(rendered.images, job.images.size());
   LoopState loop{engine, writer, options, engine.device().type == "cpu"};
   for (std::size_t i = 0; i < job.images.size(); ++i) {
     const ImageJob& image = job.images[i];
     const Permutation& permutation = permutations.at(permutation_key(image));
-    if (Status ok = render_image(loop, image, i, requests[i], permutation); !ok) return ok.error();
+    Status ok = check_image_loop_budget(engine.device(), image, i, requests[i]);
+    if (ok) ok = render_image(loop, image, i, requests[i], permutation);
+    if (ok) continue;
+    // An image that is not what its shader computes fails alone; the others render. Anything
+    // else (the device, the disk, a timeout) ends the job.
+    if (ok.error().kind != ErrorKind::kCut) return ok.error();
+    if (Status written = writer.finish(); !written) return written.error();
+    rendered.failed.push_back(failed_entry(image, i, ok.error()));
+    emit_failed_event(rendered.failed.back(), job.images.size());
   }
   if (Status ok = writer.finish(); !ok) return ok.error();
-  return images;
+  return rendered;
 }
 
 }  // namespace vkvol

@@ -15,9 +15,16 @@
 
 namespace vkvol {
 
-// Returns the manifest's image entries. Each is added, and its `image` event emitted, once the
-// image's files are in place; after a failure the images before it stay complete.
-Result<nlohmann::json> render_images(Engine& engine, const Job& job,
+struct RenderedImages {
+  nlohmann::json images;  // the manifest's entries of the images written
+  nlohmann::json failed;  // those of the images that failed alone (ErrorKind::kCut)
+};
+
+// Renders every image. Each is added, and its `image` event emitted, once its files are in
+// place. An image the driver would cut short (by the estimate, or found cut) fails alone, with a
+// `failed` event and entry, and the next one renders; any other failure ends the job, the
+// images before it complete.
+Result<RenderedImages> render_images(Engine& engine, const Job& job,
                                      const std::vector<RenderRequest>& requests,
                                      const Permutations& permutations,
                                      const RenderOptions& options);

@@ -7,12 +7,13 @@
 #include <chrono>
 #include <cstring>
 #include <system_error>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "device_limits.hpp"
 #include "events.hpp"
 #include "job_inputs.hpp"
-#include "loop_budget.hpp"
 #include "manifest.hpp"
 #include "permutations.hpp"
 #include "render_loop.hpp"
@@ -21,9 +22,15 @@ namespace vkvol {
 
 namespace {
 
-// The output folder, made and proved writable before any device work: a file is created in it
-// and removed again.
-Status create_out_dir(const std::filesystem::path& out_dir) {
+// The output folder, made and proved writable before any device work (a file is created in it
+// and removed again); returns the folders it made, outermost first.
+Result<std::vector<std::filesystem::path>> create_out_dir(const std::filesystem::path& out_dir) {
+  std::vector<std::filesystem::path> made;
+  for (std::filesystem::path p = out_dir; !p.empty() && !std::filesystem::exists(p);
+       p = p.parent_path()) {
+    made.insert(made.begin(), p);
+    if (p == p.parent_path()) break;
+  }
   std::error_code error;
   std::filesystem::create_directories(out_dir, error);
   if (error) return input_error(out_dir.string() + ": cannot create: " + error.message());
@@ -34,15 +41,30 @@ Status create_out_dir(const std::filesystem::path& out_dir) {
   }
   ::close(fd);
   std::filesystem::remove(probe, error);
-  return ok_status();
+  return made;
 }
 
-// Everything from the device's first use on.
-Status render_on(Engine& engine, const Job& job, const JobInputs& inputs,
-                 Permutations& permutations, const RenderOptions& options,
-                 std::chrono::steady_clock::time_point started) {
+// A run that failed before writing anything leaves no folder it made behind.
+void remove_if_empty(const std::vector<std::filesystem::path>& made) {
+  for (auto p = made.rbegin(); p != made.rend(); ++p) {
+    std::error_code error;
+    if (!std::filesystem::is_empty(*p, error) || error) return;
+    std::filesystem::remove(*p, error);
+  }
+}
+
+// Everything from the device's first use on: the job checked against the device before its
+// files are read, then read, rendered and written.
+Status render_on(Engine& engine, const Job& job, Permutations& permutations,
+                 const RenderOptions& options, std::chrono::steady_clock::time_point started) {
+  if (Status ok = check_job_fits(engine.device(), job); !ok) return ok;
+  auto loaded = load_job_inputs(job);
+  if (!loaded) return loaded.error();
+  const JobInputs& inputs = loaded.value();
+  for (const auto& [name, volume] : inputs.volumes) {
+    if (Status ok = check_volume_fits(engine.device(), name, volume); !ok) return ok;
+  }
   const std::vector<RenderRequest>& requests = inputs.requests;
-  if (Status ok = check_loop_budget(engine.device(), job, requests); !ok) return ok;
   emit({{"event", "start"},
         {"images", job.images.size()},
         {"device", engine.device().name},
@@ -50,10 +72,11 @@ Status render_on(Engine& engine, const Job& job, const JobInputs& inputs,
 
   if (Status ok = create_pipelines(engine, permutations); !ok) return ok;
   if (Status ok = upload_job_inputs(engine, job, inputs); !ok) return ok;
-  auto images = render_images(engine, job, requests, permutations, options);
-  if (!images) return images.error();
+  auto rendered = render_images(engine, job, requests, permutations, options);
+  if (!rendered) return rendered.error();
   engine.save_caches();
-  return write_manifest(engine, permutations, std::move(images).value(), options, started);
+  return write_manifest(engine, permutations, std::move(rendered.value().images),
+                        std::move(rendered.value().failed), options, started);
 }
 
 }  // namespace
@@ -64,19 +87,24 @@ Status run_render(const RenderOptions& options, const EngineFactory& make_engine
   if (!loaded) return loaded.error();
   const Job& job = loaded.value();
 
-  // Everything that can be checked without a device is checked before any output is written.
-  auto inputs = load_job_inputs(job);
-  if (!inputs) return inputs.error();
+  // The job, its shaders and the output folder are checked before the device is made; its files
+  // are read once the device says they fit.
   auto compiled = compile_permutations(job, options.cache_dir);
   if (!compiled) return compiled.error();
-  if (Status ok = create_out_dir(options.out_dir); !ok) return ok;
+  auto made = create_out_dir(options.out_dir);
+  if (!made) return made.error();
 
   EngineOptions engine_options = options.engine;
   engine_options.cache_dir = options.cache_dir;
   auto engine = make_engine(engine_options);
-  if (!engine) return engine.error();
-  return let_go_if_timed_out(engine.value(), render_on(*engine.value(), job, inputs.value(),
-                                                       compiled.value(), options, started));
+  if (!engine) {
+    remove_if_empty(made.value());
+    return engine.error();
+  }
+  Status status = let_go_if_timed_out(
+      engine.value(), render_on(*engine.value(), job, compiled.value(), options, started));
+  if (!status) remove_if_empty(made.value());
+  return status;
 }
 
 }  // namespace vkvol

@@ -24,6 +24,7 @@ from vkvol.job.manifest import (
     CompiledEvent,
     DoneEvent,
     Event,
+    FailedEvent,
     ImageEntry,
     ImageEvent,
     ImageTimes,
@@ -131,12 +132,19 @@ def assert_validation_clean(manifest: Manifest) -> None:
 
 def check_events(events: Sequence[Event], manifest: Manifest, out_dir: Path) -> None:
     """The protocol of docs/job-format.md: a `compiled` event per permutation, then `start`,
-    an `image` event per image in order (as the manifest lists it), and `done` last."""
+    an `image` (or `failed`) event per image in job order (as the manifest lists them), and
+    `done` last."""
     kinds = [event.event for event in events]
     compiled = kinds.count("compiled")
-    assert kinds == ["compiled"] * compiled + ["start"] + ["image"] * len(manifest.images) + [
-        "done"
-    ], kinds
+    per_image = [k for k in kinds if k in ("image", "failed")]
+    assert kinds == ["compiled"] * compiled + ["start"] + per_image + ["done"], kinds
+    assert per_image.count("image") == len(manifest.images), kinds
+    failed = [e for e in events if isinstance(e, FailedEvent)]
+    assert [(e.name, e.index, e.message) for e in failed] == [
+        (f.name, f.index, f.message) for f in manifest.failed
+    ]
+    order = [e.index for e in events if isinstance(e, ImageEvent | FailedEvent)]
+    assert order == sorted(order), f"images out of job order: {order}"
     assert compiled == len(manifest.pipelines), (compiled, manifest.pipelines)
     assert {(e.shader, e.technique) for e in events if isinstance(e, CompiledEvent)} == {
         (p.shader, p.technique) for p in manifest.pipelines
@@ -201,6 +209,7 @@ def checked_render(
     events = parse_events(completed.stdout)
     manifest = read_manifest(out_dir)
     check_events(events, manifest, out_dir)
+    assert manifest.failed == [], manifest.failed
     if validation:
         assert_validation_clean(manifest)
     else:

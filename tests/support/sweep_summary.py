@@ -101,6 +101,7 @@ def make_summary(
         reference_exr="reference.exr",
         points=points,
         skipped=['point 9 (render.technique = "slices"): slices cannot jitter'],
+        failed=["point 10 (render.steps=99999): the driver cut the loops of 64 invocation(s)"],
         pareto=pareto_front(table),
         recommended=cheapest_within(table, budget),
     )

@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..sweep import SweepInterrupted, config_from, run_sweep
+from ..runner.process import EXIT_IMAGES_FAILED
+from ..sweep import SweepFailed, SweepInterrupted, config_from, run_sweep
 from .common import (
     EXIT_ENVIRONMENT,
     PIPELINE_ERRORS,
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         kept = Path(args.out) / "points"
         after = f"; the points rendered before it are kept in {args.out}"
         return failure(problem, args.scene, after if kept.is_dir() else "")
-    except SweepInterrupted as problem:
+    except (SweepInterrupted, SweepFailed) as problem:
         error(str(problem))
         return problem.exit_code
     except OSError as problem:
@@ -92,4 +93,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"            {outcome.files['report_md']}")
     print(f"  plot:     {outcome.files['pareto_png']}")
     print(f"  manifest: {outcome.manifest_path}")
+    if outcome.failed:
+        error(
+            f"{len(outcome.failed)} point(s) failed alone and are listed in the report; the "
+            "others are scored"
+        )
+        report_problems(outcome.not_finite, args.strict)
+        return EXIT_IMAGES_FAILED
     return report_problems(outcome.not_finite, args.strict)

@@ -4,6 +4,7 @@ procedural volumes and unlit texture volumes)."""
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,8 @@ from ..files import write_rgba
 from ..scene import Scene
 from .assets import volume_assets
 from .closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
-from .integrator import Converged, View, converge, march
+from .converge import converge_rays
+from .integrator import Converged, View, march
 from .volumes import VolumeAssets, bounds_of, volume_samples
 
 __all__ = [
@@ -22,6 +24,7 @@ __all__ = [
     "PROCEDURAL_KINDS",
     "integrated_reference",
     "march_scene",
+    "scene_view",
     "write_reference",
 ]
 
@@ -38,10 +41,16 @@ def integrated_reference(
     max_steps: int = 4096,
     assets_dir: Path | None = None,
     runner: Path | None = None,
+    *,
+    checkpoint: Path | None = None,
+    fingerprint: str = "",
+    workers: int | None = None,
 ) -> Converged:
-    """A procedural or texture volume's image in fp64, converged to `tolerance` by step
-    doubling. The flame reads its baked profile and noise, made in `assets_dir` as a render
-    makes them; a texture volume reads its voxels (TIFF and OpenVDB files through `runner`).
+    """A procedural or texture volume's image in fp64, each ray converged to `tolerance` by
+    step doubling on every core (`converge.converge_rays`; with `checkpoint` and `fingerprint`
+    an interrupted reference resumes at its last doubling). The flame reads its baked profile
+    and noise, made in `assets_dir` as a render makes them; a texture volume reads its voxels
+    (TIFF and OpenVDB files through `runner`).
 
     Emission and absorption only: a scene with [lighting] or [geometry] is a NoClosedFormError
     (the integrator has no scattering and no opaque surfaces). Empty-space skipping does not
@@ -62,13 +71,29 @@ def integrated_reference(
             "surfaces, depth or background images; remove the [geometry] table"
         )
     assets = volume_assets(scene, assets_dir, runner)
-    return converge(lambda steps: march_scene(scene, steps, assets), tolerance, start, max_steps)
+    return converge_rays(
+        scene_view(scene, assets),
+        lambda p: volume_samples(scene.volume, p, assets),
+        tolerance,
+        start,
+        max_steps,
+        workers=workers,
+        checkpoint=checkpoint,
+        fingerprint=fingerprint,
+    )
 
 
 def march_scene(scene: Scene, steps: int, assets: VolumeAssets) -> npt.NDArray[np.float64]:
     """The scene's image marched in fp64 at `steps` samples per ray (its volume's assets read)."""
+    return march(
+        scene_view(scene, assets), lambda p: volume_samples(scene.volume, p, assets), steps
+    )
+
+
+def scene_view(scene: Scene, assets: VolumeAssets) -> View:
+    """What the fp64 march needs of the scene besides its volume function."""
     box_min, box_max = bounds_of(scene.volume, assets)
-    view = View(
+    return View(
         camera=scene.camera,
         width=scene.image.width,
         height=scene.image.height,
@@ -77,14 +102,20 @@ def march_scene(scene: Scene, steps: int, assets: VolumeAssets) -> npt.NDArray[n
         absorption=scene.render.mode == "absorption",
         background=tuple(scene.render.background[:3]),
     )
-    return march(view, lambda p: volume_samples(scene.volume, p, assets), steps)
 
 
 def write_reference(scene: Scene, path: Path, tolerance: float = 1e-3) -> str:
     """Write the reference EXR: closed form where there is one, else the converged fp64
     integration. Returns how it was made."""
     if scene.volume.kind in INTEGRATED_KINDS:
-        converged = integrated_reference(scene, tolerance, assets_dir=path.parent / "assets")
+        # Kept after each doubling beside the reference, so that an interrupted one resumes.
+        converged = integrated_reference(
+            scene,
+            tolerance,
+            assets_dir=path.parent / "assets",
+            checkpoint=path.with_name(f".{path.stem}.partial.npz"),
+            fingerprint=hashlib.sha256(scene.model_dump_json().encode("utf-8")).hexdigest(),
+        )
         image = converged.image.astype(np.float32)
         how = (
             f"fp64 integration, {converged.steps} steps, last doubling changed "

@@ -17,6 +17,8 @@ __all__ = [
     "Device",
     "DoneEvent",
     "Event",
+    "FailedEvent",
+    "FailedImage",
     "ImageEntry",
     "ImageEvent",
     "ImageTimes",
@@ -95,6 +97,16 @@ class ImageEntry(ImageTimes):
     metadata: dict[str, Any] = Field(description="the job image's `metadata`, as it was")
 
 
+class FailedImage(Contract):
+    """An image that failed alone, the job's other images rendered: the driver would cut, or
+    did cut, its shader's loops short, so it is not written."""
+
+    name: str = Field(description="the job image's name")
+    index: int = Field(ge=0, description="the image's position in the job")
+    kind: Literal["cut"] = Field(description="why: its loops were (or would be) cut short")
+    message: str = Field(description="the runner's message, naming the image and what to lower")
+
+
 class Manifest(Contract):
     version: Literal[1] = Field(description="the manifest format's version")
     runner: str = Field(description='"vkvol-runner VERSION"')
@@ -105,6 +117,7 @@ class Manifest(Contract):
     warm_up: bool = Field(description="whether each image was rendered once untimed first")
     pipelines: list[PipelineEntry]
     images: list[ImageEntry]
+    failed: list[FailedImage] = Field(description="the images that failed alone, in job order")
 
 
 class CompiledEvent(Contract):
@@ -129,6 +142,11 @@ class ImageEvent(ImageTimes):
     images: int = Field(ge=1, description="how many images the job has")
 
 
+class FailedEvent(FailedImage):
+    event: Literal["failed"]
+    images: int = Field(ge=1, description="how many images the job has")
+
+
 class DoneEvent(Contract):
     event: Literal["done"]
     manifest: str = Field(description="the manifest's path, as the runner was given DIR")
@@ -136,11 +154,14 @@ class DoneEvent(Contract):
     wall_ms: float = Field(ge=0.0)
 
 
-Event = Annotated[CompiledEvent | StartEvent | ImageEvent | DoneEvent, Field(discriminator="event")]
+Event = Annotated[
+    CompiledEvent | StartEvent | ImageEvent | FailedEvent | DoneEvent,
+    Field(discriminator="event"),
+]
 _EVENT = TypeAdapter(Event)
 
 
-def parse_event(value: Any) -> CompiledEvent | StartEvent | ImageEvent | DoneEvent:
+def parse_event(value: Any) -> CompiledEvent | StartEvent | ImageEvent | FailedEvent | DoneEvent:
     """One stdout line's object as its event model (pydantic.ValidationError when it is not)."""
     return _EVENT.validate_python(value)
 

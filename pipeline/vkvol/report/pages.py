@@ -150,6 +150,9 @@ def write_markdown(out_dir: Path, summary: SweepSummary, files: Mapping[str, Any
     if summary.skipped:
         parts.append(f"## Skipped ({len(summary.skipped)})\n")
         parts += [f"- {_md(line)}" for line in summary.skipped]
+    if summary.failed:
+        parts.append(f"## Failed ({len(summary.failed)})\n")
+        parts += [f"- {_md(line)}" for line in summary.failed]
         parts.append("")
     parts.append(f"## Pareto front ({len(summary.pareto)} points)\n")
     parts.append(_md_table([_front_row(summary, i) for i in summary.pareto]))
@@ -229,6 +232,9 @@ def write_html(out_dir: Path, summary: SweepSummary, files: Mapping[str, Any]) -
     if summary.skipped:
         body.append(f"<h2>Skipped ({len(summary.skipped)})</h2>")
         body.append("<ul>" + "".join(f"<li>{e(line)}</li>" for line in summary.skipped) + "</ul>")
+    if summary.failed:
+        body.append(f"<h2>Failed ({len(summary.failed)})</h2>")
+        body.append("<ul>" + "".join(f"<li>{e(line)}</li>" for line in summary.failed) + "</ul>")
     body.append(f"<h2>Pareto front ({len(summary.pareto)} points)</h2>")
     body.append(
         _html_table(

@@ -63,6 +63,7 @@ class SweepSummary:
     reference_exr: str | None  # its path relative to the output folder
     points: list[PointResult]
     skipped: list[str]  # one line per grid point the scene schema refused as a conflict
+    failed: list[str]  # one line per point that failed alone (its loops cut short), and why
     pareto: list[int]  # positions in `points` on the Pareto front, sorted by time
     recommended: int | None  # position in `points` of the cheapest point within the budget
 

@@ -26,7 +26,15 @@ from rich.progress import (
 )
 
 from ..interface import interface
-from ..job.manifest import DoneEvent, Event, ImageEvent, Manifest, StartEvent, parse_event
+from ..job.manifest import (
+    DoneEvent,
+    Event,
+    FailedEvent,
+    ImageEvent,
+    Manifest,
+    StartEvent,
+    parse_event,
+)
 from .locate import RunnerNotFoundError, find_runner
 
 __all__ = [
@@ -147,13 +155,16 @@ def run_render(
     on_event: Callable[[Event], None] | None = None,
     names: Callable[[str], str] | None = None,
     timeout: float | None = None,
+    partial: bool = False,
 ) -> RenderResult:
     """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr.
 
     `repeat` and `warm_up` are the runner's `--repeat N` and `--warm-up`; `on_event` sees each
     event as it arrives (a sweep records each image as soon as it is written); `names` rewrites
     the runner's messages (staged files back to the user's); `timeout` is its --timeout (the
-    seconds one render may take). Raises RunnerError with the
+    seconds one render may take); with `partial`, a run in which some images failed alone (the
+    runner's exit 5 after its manifest) returns, its manifest listing them in `failed`. Raises
+    RunnerError with the
     runner's stderr and exit code when it fails, or when its output breaks the protocol.
     """
     runner = find_runner() if runner is None else runner
@@ -195,7 +206,7 @@ def run_render(
     stderr = "".join(stderr_lines)
     if names is not None:
         stderr = names(stderr)
-    return _result(out_dir, exit_code(returncode), events, stray, stderr)
+    return _result(out_dir, exit_code(returncode), events, stray, stderr, partial)
 
 
 # What the runner's exit codes mean (runner/src/result.hpp, docs/job-format.md).
@@ -252,12 +263,17 @@ def failure_message(code: int, events: Sequence[Event]) -> str:
     return f"vkvol-runner failed with exit code {code} ({meaning})"
 
 
+# The runner's exit code when some images failed alone (their loops cut short) and the others
+# were written, with a manifest that lists both.
+EXIT_IMAGES_FAILED = 5
+
+
 def _result(
-    out_dir: Path, code: int, events: list[Event], stray: list[str], stderr: str
+    out_dir: Path, code: int, events: list[Event], stray: list[str], stderr: str, partial: bool
 ) -> RenderResult:
-    if code != 0:
-        raise RunnerError(failure_message(code, events), code, stderr)
     done = next((e for e in reversed(events) if isinstance(e, DoneEvent)), None)
+    if code != 0 and not (partial and code == EXIT_IMAGES_FAILED and done is not None):
+        raise RunnerError(failure_message(code, events), code, stderr)
     if done is None:
         detail = f"; its stdout had: {stray[-1]}" if stray else ""
         raise RunnerError(f"vkvol-runner exited 0 without a 'done' event{detail}", 1, stderr)
@@ -281,5 +297,7 @@ def _show(progress: Progress, task: TaskID, event: Event) -> None:
         progress.update(task, description="rendering", total=event.images)
     elif isinstance(event, ImageEvent):
         progress.update(task, description=f"rendered {event.name}", advance=1)
+    elif isinstance(event, FailedEvent):
+        progress.update(task, description=f"failed {event.name}", advance=1)
     elif isinstance(event, DoneEvent):
         progress.update(task, description="done")

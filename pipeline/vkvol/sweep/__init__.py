@@ -13,12 +13,13 @@ from .merge import merge_jobs
 from .params import Param, parse_param
 from .pareto import cheapest_within, pareto_front
 from .references import reference_scene
-from .run import SweepBusy, SweepInterrupted, SweepOutcome, run_sweep
+from .run import SweepBusy, SweepFailed, SweepInterrupted, SweepOutcome, run_sweep
 
 __all__ = [
     "Param",
     "SweepBusy",
     "SweepConfig",
+    "SweepFailed",
     "SweepInterrupted",
     "SweepOutcome",
     "SweepPoint",

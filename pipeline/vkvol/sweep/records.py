@@ -3,6 +3,7 @@ that an interrupted sweep keeps what it rendered and a rerun finds it."""
 
 from __future__ import annotations
 
+import hashlib
 import math
 import shutil
 from pathlib import Path
@@ -53,7 +54,7 @@ class PointRecord(Contract):
     """`points/NAME.json`: a rendered point, its image as the runner reported it, and its
     errors once scored."""
 
-    version: Literal[2] = 2
+    version: Literal[3] = 3
     key: str = Field(description="the point's content key")
     index: int = Field(ge=0)
     values: dict[str, Any] = Field(description="the swept keys' values of this point")
@@ -61,6 +62,9 @@ class PointRecord(Contract):
     image: ImageTimes = Field(description="the point's image as the runner reported it")
     device: str
     driver: str
+    # The files as the runner wrote them: a rerun reuses the point only when they still are.
+    exr_sha256: str
+    png_sha256: str
     errors: PointErrors | None = None
 
     @property
@@ -88,17 +92,37 @@ def load_records(points_dir: Path) -> dict[str, PointRecord]:
         except (OSError, ValidationError):
             continue  # an older sweep's, or damaged: the point is rendered again
         out = points_dir.parent
-        if (out / record.exr).is_file() and (out / record.png).is_file():
+        if _digest(out / record.exr) == record.exr_sha256 and (
+            _digest(out / record.png) == record.png_sha256
+        ):
             records[record.key] = record
     return records
+
+
+def _digest(path: Path) -> str | None:
+    """The file's sha256, or None when it cannot be read."""
+    try:
+        with open(path, "rb") as file:
+            return hashlib.file_digest(file, "sha256").hexdigest()
+    except OSError:
+        return None
 
 
 def write_record(points_dir: Path, record: PointRecord) -> None:
     write_json(points_dir / f"{record.name}.json", record.model_dump(mode="json"))
 
 
-def record_from_event(event: ImageEvent, item: Planned, device: tuple[str, str]) -> PointRecord:
-    """The record of a point the runner has just rendered (`device`: its name and driver)."""
+def record_from_event(
+    event: ImageEvent, item: Planned, device: tuple[str, str], points_dir: Path
+) -> PointRecord:
+    """The record of a point the runner has just rendered into `points_dir` (`device`: its
+    name and driver). Raises OSError when its files cannot be read back."""
+    digests = {}
+    for kind, name in (("exr", event.exr), ("png", event.png)):
+        digest = _digest(points_dir / name)
+        if digest is None:
+            raise OSError(f"{points_dir / name}: the runner reported it, but it cannot be read")
+        digests[f"{kind}_sha256"] = digest
     return PointRecord(
         key=item.key,
         index=item.point.index,
@@ -107,6 +131,7 @@ def record_from_event(event: ImageEvent, item: Planned, device: tuple[str, str])
         image=ImageTimes.model_validate(event.model_dump(exclude={"event", "images"})),
         device=device[0],
         driver=device[1],
+        **digests,
     )
 
 

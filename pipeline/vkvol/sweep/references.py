@@ -165,8 +165,13 @@ def _fp64(key: str, method: str, scene: Scene, config: SweepConfig) -> Reference
         how = "closed form, fp64"
     else:
         try:
+            # Kept after each doubling, so that an interrupted sweep resumes its reference.
             converged = integrated_reference(
-                scene, config.reference_tolerance, assets_dir=config.out / ASSETS_DIR
+                scene,
+                config.reference_tolerance,
+                assets_dir=config.out / ASSETS_DIR,
+                checkpoint=config.references / f"{key}.partial.npz",
+                fingerprint=key,
             )
         except NoClosedFormError as error:
             raise SceneError([f'{config.scene_path}: sweep.reference = "fp64": {error}']) from None

@@ -20,11 +20,12 @@ from typing import Any
 
 from ..files import read_rgba, write_json
 from ..job.build import write_job
-from ..job.manifest import Event, ImageEvent, PipelineEntry, StartEvent
+from ..job.manifest import Event, FailedEvent, ImageEvent, PipelineEntry, StartEvent
 from ..job.stage import Stager
 from ..metrics import compare
 from ..report import PointResult, SweepSummary, recommendation_text, write_report
 from ..runner import chosen_device, find_runner, run_render
+from ..runner.process import EXIT_IMAGES_FAILED
 from .config import POINTS_DIR, SweepConfig
 from .expand import SweepPoint, expand
 from .manifest import sweep_manifest
@@ -41,7 +42,14 @@ from .records import (
 )
 from .references import Reference, make_references, reference_method
 
-__all__ = ["LOCK_NAME", "SweepBusy", "SweepInterrupted", "SweepOutcome", "run_sweep"]
+__all__ = [
+    "LOCK_NAME",
+    "SweepBusy",
+    "SweepFailed",
+    "SweepInterrupted",
+    "SweepOutcome",
+    "run_sweep",
+]
 
 LOCK_NAME = ".lock"
 
@@ -52,6 +60,14 @@ class SweepInterrupted(Exception):
     def __init__(self, message: str, exit_code: int = 130) -> None:
         super().__init__(message)
         self.exit_code = exit_code  # 130 for SIGINT, 128 + N for a signal SystemExit reports
+
+
+class SweepFailed(Exception):
+    """Every point of the sweep failed alone (the runner refused or cut each); nothing to score."""
+
+    def __init__(self, message: str, exit_code: int) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 class SweepBusy(OSError):
@@ -68,6 +84,8 @@ class SweepOutcome:
     recommendation: str = ""
     # One line per point whose image has NaN or infinite pixels or refused samples.
     not_finite: list[str] = field(default_factory=list)
+    # One line per point that failed alone (its loops cut short), with the runner's reason.
+    failed: list[str] = field(default_factory=list)
 
 
 def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepOutcome:
@@ -114,6 +132,7 @@ class _Sweep:
     records: dict[str, PointRecord] = field(default_factory=dict)
     built: list[PipelineEntry] = field(default_factory=list)  # this run's runner pipelines
     rendered: int = 0
+    failed: dict[str, str] = field(default_factory=dict)  # point key -> why it failed alone
 
     def __post_init__(self) -> None:
         self.stager = Stager(self.config.out)
@@ -162,10 +181,12 @@ class _Sweep:
             reused,
             recommendation_text(summary),
             self._not_finite(),
+            list(self.failed.values()),
         )
 
     def _not_finite(self) -> list[str]:
-        images = [(item.name, self.records[item.key].image) for item in self.planned]
+        kept = [item for item in self.planned if item.key in self.records]
+        images = [(item.name, self.records[item.key].image) for item in kept]
         return [f"point {name}: {i.not_finite()}" for name, i in images if i.not_finite()]
 
     def _render(self, todo: list[Planned]) -> None:
@@ -180,10 +201,15 @@ class _Sweep:
                 device = (event.device, event.driver)
             elif isinstance(event, ImageEvent) and event.name in by_name:
                 item = by_name[event.name]
-                entry = record_from_event(event, item, device)
+                entry = record_from_event(event, item, device, self.points_dir)
                 write_record(self.points_dir, entry)
                 self.records[item.key] = entry
                 self.rendered += 1
+            elif isinstance(event, FailedEvent) and event.name in by_name:
+                item = by_name[event.name]
+                values = ", ".join(f"{k}={v}" for k, v in item.point.values.items())
+                self.failed[item.key] = f"point {event.name} ({values}): {event.message}"
+                self.say(f"vkvol: failed {self.failed[item.key]}")
 
         job_path = write_job(merge_jobs([p.job for p in todo]), self.config.out)
         result = run_render(
@@ -196,16 +222,22 @@ class _Sweep:
             on_event=record,
             names=self.stager.original_names,
             timeout=self.config.timeout,
+            partial=True,
         )
         self.built = list(result.manifest.pipelines)
 
     def _report(self, rendered_now: set[str]) -> tuple[SweepSummary, dict[str, Any]]:
         """Score every point after the renders (on lavapipe scoring would compete with them for
         the CPU), then write the report and the complete manifest."""
+        scored = [item for item in self.planned if item.key not in self.failed]
+        if not scored:
+            raise SweepFailed(
+                "every point failed:\n" + "\n".join(self.failed.values()), EXIT_IMAGES_FAILED
+            )
         references = make_references(
-            self.planned, self.config, self.runner, self.stager, self.device, self.say
+            scored, self.config, self.runner, self.stager, self.device, self.say
         )
-        results = [self._score(item, references[item.key], rendered_now) for item in self.planned]
+        results = [self._score(item, references[item.key], rendered_now) for item in scored]
         summary = self._summary(results, references)
         files = write_report(self.config.out, summary)
         self._write_manifest(True, self._summary_fields(summary, results, references, files))
@@ -246,7 +278,7 @@ class _Sweep:
     ) -> SweepSummary:
         config = self.config
         rows = [{"gpu_ms": r.gpu_ms, "error": getattr(r, config.budget_metric)} for r in results]
-        first = self.records[self.planned[0].key]
+        first = self.records[results[0].key]
         methods = sorted({r.how for r in references.values()})
         return SweepSummary(
             scene=str(config.scene_path),
@@ -263,6 +295,7 @@ class _Sweep:
             reference_exr=next(iter(references.values())).exr if len(references) else None,
             points=results,
             skipped=self.skipped,
+            failed=list(self.failed.values()),
             pareto=pareto_front(rows, time="gpu_ms", error="error"),
             recommended=cheapest_within(rows, config.budget, time="gpu_ms", error="error"),
         )
@@ -275,7 +308,7 @@ class _Sweep:
         files: dict[str, Any],
     ) -> dict[str, Any]:
         """What a complete sweep's manifest adds: devices, references, front, recommendation."""
-        devices = sorted({self.records[p.key].device for p in self.planned})
+        devices = sorted({self.records[r.key].device for r in results})
         if len(devices) > 1:
             self.say(f"vkvol: warning: the points were rendered on different devices: {devices}")
         best = summary.recommended
@@ -299,6 +332,7 @@ class _Sweep:
             self.planned,
             self.records,
             self.skipped,
+            list(self.failed.values()),
             complete=complete,
             built=self.built,
             rendered=self.rendered,

@@ -106,6 +106,21 @@ DeviceInfo describe_device(const vk::raii::PhysicalDevice& physical, std::uint32
     info.driver_name = driver.driverName.data();
     info.driver_info = driver.driverInfo.data();
   }
+  info.limits.max_image_2d = properties.limits.maxImageDimension2D;
+  info.limits.max_image_3d = properties.limits.maxImageDimension3D;
+  if (properties.apiVersion >= VK_API_VERSION_1_1) {
+    auto chain = physical.getProperties2<vk::PhysicalDeviceProperties2,
+                                         vk::PhysicalDeviceMaintenance3Properties>();
+    info.limits.max_allocation =
+        chain.get<vk::PhysicalDeviceMaintenance3Properties>().maxMemoryAllocationSize;
+  }
+  const vk::PhysicalDeviceMemoryProperties memory = physical.getMemoryProperties();
+  for (std::uint32_t i = 0; i < memory.memoryHeapCount; ++i) {
+    if (memory.memoryHeaps[i].flags & vk::MemoryHeapFlagBits::eDeviceLocal) {
+      info.limits.device_memory =
+          std::max<std::uint64_t>(info.limits.device_memory, memory.memoryHeaps[i].size);
+    }
+  }
   return info;
 }
 

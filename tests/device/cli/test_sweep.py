@@ -268,3 +268,48 @@ def test_an_image_equal_to_its_reference_and_a_changed_include(
         for p in _manifest(tmp_path / "ball")["points"]
     ]
     assert max(alpha) == 0.0  # rendered with the new include
+
+
+def test_a_rerun_renders_again_a_point_whose_files_were_damaged(
+    runner: Path, tmp_path: Path
+) -> None:
+    """A resume verifies what it reuses against the digests the records hold: a PNG left empty
+    (a full disk) or an EXR changed since is rendered again; the others are reused."""
+    out = tmp_path / "sweep"
+    args = [
+        "sweep", BOX, "--out", out, "--param", "render.steps=4,8,16", "--repeat", "1",
+        "--set", "image.width=24", "--set", "image.height=24",
+    ]  # fmt: skip
+    assert run_cli(*args, runner=runner).returncode == 0
+    points = _manifest(out)["points"]
+    (out / points[0]["png"]).write_bytes(b"")
+    exr = out / points[1]["exr"]
+    data = exr.read_bytes()
+    exr.write_bytes(data[:-1] + bytes([data[-1] ^ 0xFF]))
+    again = run_cli(*args, runner=runner)
+    assert again.returncode == 0, again.describe()
+    assert "1 already rendered, 2 to render" in again.stdout, again.stdout
+    assert (out / points[0]["png"]).stat().st_size > 0
+
+
+def test_one_impossible_point_fails_alone(runner: Path, tmp_path: Path) -> None:
+    """A point the driver cuts short (12,000 fireball steps on lavapipe) fails alone: the other
+    points are rendered and scored, the report and the manifest list it with its reason, and
+    the sweep exits 5. Before, the whole sweep failed with 0 points rendered."""
+    out = tmp_path / "sweep"
+    done = run_cli(
+        "sweep", FIREBALL, "--out", out, "--param", "render.steps=8,12000,16", "--repeat", "1",
+        "--set", "image.width=16", "--set", "image.height=16",
+        "--set", 'sweep.reference="converged"', "--set", "sweep.reference_steps=96",
+        runner=runner,
+    )  # fmt: skip
+    assert done.returncode == 5, done.describe()
+    assert "vkvol: failed point" in done.stdout + done.stderr
+    assert "1 point(s) failed alone" in done.stderr
+    manifest = _manifest(out)
+    assert sorted(p["values"]["render.steps"] for p in manifest["points"]) == [8, 16]
+    assert all(p["errors"] is not None for p in manifest["points"])
+    (failed,) = manifest["failed"]
+    assert "render.steps=12000" in failed and "the driver cut the loops of" in failed
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "## Failed (1)" in report and "render.steps=12000" in report

@@ -1,7 +1,8 @@
 """Loops cut by the driver are detected, not estimated: lavapipe ends an invocation's loops after
 65,535 back-edges in all and the invocation then writes a plausible, wrong pixel. Every
 invocation checks at its end whether that happened (shaders/include/stats.glsl); the runner then
-fails the image with exit code 5 and a message that says so, and writes no image."""
+fails the image alone, with exit code 5 and a message that says so: no EXR or PNG of it, and the
+manifest lists it under `failed`."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from pathlib import Path
 import pytest
 from support.images import outputs_in
 from support.paths import SCENES
-from support.runner import RenderScene, run_cli
+from support.runner import RenderScene, read_manifest, run_cli
 
 EXIT_CUT = 5
 
@@ -59,7 +60,12 @@ def test_a_user_functions_loops_cut_short_fail_the_image(
     assert "the driver cut the loops of" in done.stderr, done.stderr
     assert "the image is not what the shader computes" in done.stderr
     assert "exit code 5 (the driver cut the shader's loops short)" in done.stderr
-    assert outputs_in(out) == [], "no image of a cut render"
+    assert outputs_in(out) == ["manifest.json"], "no image of a cut render"
+    manifest = read_manifest(out)
+    assert manifest.images == []
+    (failed,) = manifest.failed
+    assert (failed.name, failed.kind) == ("loopy", "cut")
+    assert "the driver cut the loops of" in failed.message
 
 
 def test_the_same_function_within_the_budget_renders_its_true_value(

@@ -1,0 +1,53 @@
+"""A job too large for the device is refused at once, before any volume is read or anything
+allocated, with the size, the device's limit and what to lower: a 16384 x 16384 image (allowed
+by the schema) failed with ErrorOutOfDeviceMemory, and a 1024^3 f32 volume was read for 26 s
+(4.4 GB) before the same error."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from support.images import outputs_in
+from support.jobs import job_of, texture_image
+from support.paths import SCENES
+from support.runner import assert_runner_error, render_job_failing, run_cli
+
+EXIT_VULKAN = 3
+
+
+def test_an_image_whose_target_passes_the_devices_largest_allocation_is_refused(
+    runner: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    started = time.monotonic()
+    done = run_cli(
+        "render", SCENES / "homogeneous-box.toml", "--out", out,
+        "--set", "image.width=16384", "--set", "image.height=16384", runner=runner,
+    )  # fmt: skip
+    assert done.returncode == EXIT_VULKAN, done.describe()
+    assert "its 16384x16384 RGBA32F target is 4.0 GiB" in done.stderr
+    assert "(maxMemoryAllocationSize of llvmpipe" in done.stderr
+    assert "to at most 11585x11585 at this aspect" in done.stderr
+    assert outputs_in(out) == []
+    assert time.monotonic() - started < 30, "refused before anything was allocated"
+
+
+def test_a_raw_volume_too_large_for_the_device_is_refused_before_it_is_read(
+    runner: Path, tmp_path: Path
+) -> None:
+    """A 4 GiB sparse file: reading it would take tens of seconds; it is refused in a few."""
+    volume = tmp_path / "huge.raw"
+    with open(volume, "wb") as file:
+        file.truncate(1024**3 * 4)
+    texture = {"path": "huge.raw", "dims": [1024, 1024, 1024], "type": "f32"}
+    image = texture_image("huge", "volume", [[-1, -1, -1], [1, 1, 1]])
+    started = time.monotonic()
+    completed = render_job_failing(
+        job_of(image, textures={"volume": texture}), tmp_path, runner=runner
+    )
+    assert_runner_error(
+        completed, EXIT_VULKAN, "textures.volume: 1024x1024x1024 voxels are 4.0 GiB",
+        "maxMemoryAllocationSize", "store it as u8 or u16",
+    )  # fmt: skip
+    assert time.monotonic() - started < 10
