@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import FrameType
 from typing import TextIO
@@ -26,6 +27,7 @@ __all__ = [
     "add_device_options",
     "add_out",
     "add_overrides",
+    "bounded_int",
     "error",
     "exit_on_sigterm",
     "failure",
@@ -86,6 +88,32 @@ def _timeout(text: str) -> float:
     if not 0.001 <= value <= MAX_TIMEOUT_S:  # also refuses NaN
         raise argparse.ArgumentTypeError(f"{text}: must be 0.001 to {MAX_TIMEOUT_S:g} seconds")
     return value
+
+
+def bounded_int(
+    low: int, high: int | None = None, bound: str = "", what: str = "a whole number"
+) -> Callable[[str], int]:
+    """An argparse type: a whole number from `low` to `high` (written plainly or as 1e6), its
+    bound named by `bound` (a constant's name) in the error."""
+    named = f" ({bound})" if bound else ""
+    limits = f"{low} to {high}{named}" if high is not None else f">= {low}{named}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            try:
+                number = float(text)
+            except ValueError:
+                number = math.nan
+            if not number.is_integer():  # also NaN and infinities
+                raise argparse.ArgumentTypeError(f"{text!r} is not {what}; give {limits}") from None
+            value = int(number)
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"{text}: must be {limits}")
+        return value
+
+    return parse
 
 
 def not_finite_problems(manifest: Manifest) -> list[str]:

@@ -6,13 +6,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..sweep import SweepInterrupted, config_from, run_sweep
+from ..sweep import MAX_SWEEP_POINTS, SweepInterrupted, config_from, run_sweep
 from .common import (
     EXIT_ENVIRONMENT,
     PIPELINE_ERRORS,
     add_device_options,
     add_out,
     add_overrides,
+    bounded_int,
     error,
     failure,
     report_problems,
@@ -53,6 +54,13 @@ def add_parser(commands: Any) -> None:
         help="the error budget of the recommendation: flip=V, rmse=V or max_abs=V "
         "(default: [sweep], flip=0.01)",
     )
+    sweep.add_argument(
+        "--max-points",
+        type=bounded_int(1),
+        metavar="N",
+        help=f"refuse a sweep of more than N points, counted before any is made (default "
+        f"{MAX_SWEEP_POINTS}, MAX_SWEEP_POINTS)",
+    )
     add_overrides(sweep, " of every point")
     add_device_options(sweep)
     sweep.set_defaults(run=run)
@@ -72,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
             device=args.device,
             timeout=args.timeout,
             strict=args.strict,
+            max_points=args.max_points,
         )
         outcome = run_sweep(config)
     except PIPELINE_ERRORS as problem:

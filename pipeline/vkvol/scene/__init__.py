@@ -11,13 +11,14 @@ against the scene file's folder and must exist; the validated scene holds their 
 - `gradients`: the default colour ramps
 - `volumes`: the seven volume kinds; `tables`: camera, image, render, lighting, geometry
 - `sweep_table`: `[sweep]`; `model`: the scene and its cross-table checks
-- `overrides`: `--set`; `errors`: one line per problem; `load`: reading a file
+- `overrides`: `--set`; `errors`: one line per problem; `load`: reading a file (`SceneFile`:
+  read once for a sweep's many variants)
 """
 
 from .errors import SceneError
 from .fields import VOLUME_FILE_SUFFIXES
 from .gradients import DEFAULT_EXPLOSION_GRADIENT, DEFAULT_FIRE_GRADIENT, DEFAULT_FLAME_GRADIENT
-from .load import load_scene, parse_scene
+from .load import SceneFile, load_scene, parse_scene, read_scene
 from .model import Scene
 from .overrides import apply_overrides, parse_override
 from .sweep_table import SWEEP_METRICS, SWEEP_REFERENCES, Sweep
@@ -55,6 +56,7 @@ __all__ = [
     "Render",
     "Scene",
     "SceneError",
+    "SceneFile",
     "Sweep",
     "TextureVolume",
     "UserVolume",
@@ -63,4 +65,5 @@ __all__ = [
     "load_scene",
     "parse_override",
     "parse_scene",
+    "read_scene",
 ]

@@ -106,7 +106,9 @@ def _overlaps(key: str, other: str) -> bool:
     return long == short or long.startswith((short + ".", short + "["))
 
 
-def format_errors(error: ValidationError, origin: str, overridden: Sequence[str]) -> list[str]:
+def format_errors(error: ValidationError, origin: str, overridden: Mapping[str, str]) -> list[str]:
+    """One line per pydantic error; a key given on the command line is marked with the option
+    it came from (`overridden`: dotted key -> "--set" or "--param")."""
     problems = []
     for item in error.errors(include_url=False):
         key = _dotted(item["loc"])
@@ -124,8 +126,9 @@ def format_errors(error: ValidationError, origin: str, overridden: Sequence[str]
         else:
             head = key
         line = f"{origin}: {head}: {message}" if head else f"{origin}: {message}"
-        if any(_overlaps(key, k) for k in overridden):
-            line += " (from --set)"
+        sources = [flag for k, flag in overridden.items() if _overlaps(key, k)]
+        if sources:
+            line += f" (from {sources[-1]})"
         problems.append(line)
     return problems
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..scene import SceneError, Sweep, load_scene
+from .expand import MAX_SWEEP_POINTS
 from .params import Param, parse_param
 
 __all__ = ["POINTS_DIR", "REFERENCES_DIR", "SweepConfig", "config_from"]
@@ -36,6 +37,7 @@ class SweepConfig:
     strict: bool = False  # a point with NaN or infinite pixels fails the sweep
     # Where references are cached; default DIR/references. Sweeps of one scene may share one.
     references_dir: Path | None = None
+    max_points: int = MAX_SWEEP_POINTS  # more points are refused before any is made
 
     @property
     def references(self) -> Path:
@@ -55,6 +57,7 @@ def config_from(
     device: str | None = None,
     timeout: float | None = None,
     strict: bool = False,
+    max_points: int | None = None,
 ) -> SweepConfig:
     """The sweep's settings: the command line's, else the scene's `[sweep]` table's, else the
     defaults. Raises SceneError naming what is wrong."""
@@ -94,6 +97,7 @@ def config_from(
         device=device,
         timeout=timeout,
         strict=strict,
+        max_points=MAX_SWEEP_POINTS if max_points is None else max_points,
     )
 
 

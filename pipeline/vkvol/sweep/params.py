@@ -3,21 +3,84 @@
 from __future__ import annotations
 
 import json
+import math
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from ..scene import SceneError
 
-__all__ = ["Param", "as_override", "parse_param"]
+__all__ = ["Param", "ValueRange", "as_override", "parse_param"]
+
+
+@dataclass(frozen=True, eq=False)
+class ValueRange(Sequence[Any]):
+    """START:STOP:COUNT, COUNT evenly spaced numbers from START to STOP inclusive, each made only
+    when asked for: a sweep counts its points (and refuses too many) before any value exists.
+    Integers when both ends are integers and COUNT - 1 divides STOP - START (16:64:4), else
+    floats rounded to 12 significant digits (1.8, not 1.7999999999999998)."""
+
+    start: int | float
+    stop: int | float
+    size: int  # COUNT (not `count`, which a Sequence has as a method)
+
+    @property
+    def integral(self) -> bool:
+        ends = isinstance(self.start, int) and isinstance(self.stop, int)
+        return ends and (self.size == 1 or (self.stop - self.start) % (self.size - 1) == 0)
+
+    def __len__(self) -> int:
+        return self.size  # OverflowError past sys.maxsize: Param.count is the number itself
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return tuple(self[i] for i in range(self.size)[index])
+        if not -self.size <= index < self.size:
+            raise IndexError(index)
+        index %= self.size
+        if self.integral:
+            step = 0 if self.size == 1 else (self.stop - self.start) // (self.size - 1)
+            return self.start + index * step
+        if index == self.size - 1 and self.size > 1:
+            return float(f"{float(self.stop):.12g}")
+        # As numpy.linspace computes it: start + index * step.
+        step = (float(self.stop) - float(self.start)) / max(self.size - 1, 1)
+        return float(f"{index * step + float(self.start):.12g}")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Sequence) or isinstance(other, str):
+            return NotImplemented
+        return self.size == len(other) and all(a == b for a, b in zip(self, other, strict=True))
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def integer_hint(self) -> str:
+        """What range of the same ends would give integers ("" when this one does)."""
+        if self.integral:
+            return ""
+        if not (isinstance(self.start, int) and isinstance(self.stop, int)):
+            return "for integers write START and STOP as integers"
+        span = abs(self.stop - self.start)
+        # Divisors up to twice COUNT, the ones nearest to COUNT - 1 (1 always divides).
+        divisors = [d for d in range(1, min(span, 2 * self.size) + 1) if span % d == 0]
+        near = sorted(divisors, key=lambda d: (abs(d + 1 - self.size), d))[:2]
+        ranges = " or ".join(f"{self.start}:{self.stop}:{d + 1}" for d in sorted(near))
+        return (
+            f"integers need COUNT - 1 to divide STOP - START ({self.stop} - {self.start} = "
+            f"{self.stop - self.start}): {ranges} would give integers"
+        )
 
 
 @dataclass(frozen=True)
 class Param:
     key: str  # dotted scene key, e.g. render.steps
-    values: tuple[Any, ...]
+    values: Sequence[Any]  # a tuple, or a ValueRange made value by value
+
+    @property
+    def count(self) -> int:
+        """How many values, without making them (a range's count can pass sys.maxsize)."""
+        return self.values.size if isinstance(self.values, ValueRange) else len(self.values)
 
 
 def _value(text: str) -> Any:
@@ -28,10 +91,13 @@ def _value(text: str) -> Any:
         return text
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def parse_param(text: str) -> Param:
     """`KEY=V1,V2,...` (TOML values; arrays keep their commas) or `KEY=START:STOP:COUNT`
-    (COUNT evenly spaced numbers from START to STOP inclusive; integers when both ends are
-    integers and so is every value)."""
+    (a ValueRange)."""
     key, sep, spec = text.partition("=")
     key = key.strip()
     if not sep or not key or not spec.strip():
@@ -40,18 +106,18 @@ def parse_param(text: str) -> Param:
     parts = spec.split(":")
     if len(parts) == 3 and not spec.startswith(("[", '"')):
         start, stop, count = (_value(p.strip()) for p in parts)
-        numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (start, stop))
+        numbers = _is_number(start) and _is_number(stop)
         if not numbers or not isinstance(count, int) or isinstance(count, bool) or count < 1:
             raise SceneError(
                 [f"--param {text}: a range is START:STOP:COUNT, numbers and a count >= 1"]
             )
-        values = np.linspace(float(start), float(stop), count)
-        # Integer ends whose steps land on integers give integers (render.steps=16:64:4).
-        if isinstance(start, int) and isinstance(stop, int) and np.all(values == np.round(values)):
-            return Param(key, tuple(int(v) for v in values))
-        # 12 significant digits: 1.8, not linspace's 1.7999999999999998.
-        return Param(key, tuple(float(f"{v:.12g}") for v in values))
-    # Split on top-level commas only: [1, 2, 3] and "a,b" stay one value.
+        return Param(key, ValueRange(start, stop, count))
+    return Param(key, tuple(_value(v) for v in _split_values(spec, text)))
+
+
+def _split_values(spec: str, text: str) -> list[str]:
+    """The values of `V1,V2,...`, split on top-level commas only: [1, 2, 3] and "a,b" stay one
+    value."""
     values, depth, quoted, current = [], 0, False, ""
     for char in spec:
         if char == '"':
@@ -68,7 +134,7 @@ def parse_param(text: str) -> Param:
     values.append(current.strip())
     if any(v == "" for v in values):
         raise SceneError([f"--param {text}: an empty value"])
-    return Param(key, tuple(_value(v) for v in values))
+    return values
 
 
 def as_override(key: str, value: Any) -> str:

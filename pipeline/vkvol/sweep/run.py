@@ -76,7 +76,9 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
     are kept), SweepInterrupted (Ctrl-C; likewise) and SweepBusy (another sweep holds the output
     folder). A bad sweep or device is refused before the output folder is made."""
     skipped: list[str] = []
-    points = expand(config.scene_path, config.params, config.zip, config.overrides, skipped)
+    points = expand(
+        config.scene_path, config.params, config.zip, config.overrides, skipped, config.max_points
+    )
     for point in points:  # a reference the scene cannot have is named before anything renders
         reference_method(point.scene, config.reference)
     runner = find_runner()

@@ -268,3 +268,38 @@ def test_an_image_equal_to_its_reference_and_a_changed_include(
         for p in _manifest(tmp_path / "ball")["points"]
     ]
     assert max(alpha) == 0.0  # rendered with the new include
+
+
+def test_a_sweep_of_a_million_points_is_refused_at_once(runner: Path, tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    million = ["--param", "render.steps=1:1000:1000", "--param", "volume.time=0:1:1000"]
+    started = time.monotonic()
+    done = run_cli("sweep", FIREBALL, "--out", out, *million, runner=runner)
+    assert time.monotonic() - started < 30, "counted, not expanded"
+    assert done.returncode == 2, done.describe()
+    assert done.stderr == (
+        "vkvol: error: the sweep has 1000000 points (render.steps has 1000 values, volume.time "
+        "has 1000), over the limit of 10000 (MAX_SWEEP_POINTS); sweep fewer values, or raise "
+        "the limit with --max-points N\n"
+    )
+    assert not out.exists()
+    # A trillion values of one range are counted, never made.
+    huge = run_cli("sweep", FIREBALL, "--out", out, "--param", "render.steps=1:64:1000000000000")
+    assert huge.returncode == 2 and "the sweep has 1000000000000 points" in huge.stderr
+    # --max-points raises (or lowers) the limit; past it, the points are checked as usual.
+    two = ["--param", "render.steps=4,8"]
+    lowered = run_cli("sweep", BOX, "--out", out, *two, "--max-points", "1")
+    assert lowered.returncode == 2 and "over the limit of 1 (--max-points 1)" in lowered.stderr
+    raised = run_cli(
+        "sweep", FIREBALL, "--out", out, "--param", "render.steps=0:999:1000",
+        "--param", "volume.time=0:1:11", "--max-points", "11000",
+    )  # fmt: skip
+    assert raised.returncode == 2, raised.describe()
+    assert "sweep point 0 (render.steps = 0, volume.time = 0.0): " in raised.stderr
+    for bad in ("0", "-5", "ten"):
+        usage = run_cli("sweep", BOX, "--out", out, *two, "--max-points", bad)
+        assert usage.returncode == 2, usage.describe()
+        assert f"argument --max-points: {bad!r}" in usage.stderr or (
+            f"argument --max-points: {bad}: must be >= 1" in usage.stderr
+        ), usage.stderr
+    assert not out.exists()

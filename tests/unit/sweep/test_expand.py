@@ -83,3 +83,26 @@ def test_no_early_exit_is_a_value_beside_thresholds(tmp_path: Path) -> None:
     assert defines[1]["VKVOL_FEATURE_EARLY_EXIT"] == "1"
     with pytest.raises(SceneError, match="true is not a threshold"):
         expand(FIREBALL, [parse_param("render.early_exit=true")])
+
+
+def test_a_bad_value_from_param_is_marked_from_param_not_from_set() -> None:
+    with pytest.raises(SceneError) as error:
+        expand(FIREBALL, [parse_param("render.steps=64,0")], overrides=["volume.density=2"])
+    (line,) = error.value.problems
+    assert line.endswith("render.steps = 0: must be >= 1 (from --param)"), line
+    with pytest.raises(SceneError) as error:
+        expand(FIREBALL, [parse_param("render.steps=64")], overrides=["volume.density=-2"])
+    assert str(error.value).endswith("volume.density = -2: must be >= 0 (from --set)")
+
+
+def test_a_range_that_misses_integers_names_the_ranges_that_hit_them() -> None:
+    with pytest.raises(SceneError) as error:
+        expand(FIREBALL, [parse_param("render.steps=8:64:4")])
+    (line,) = error.value.problems
+    assert line == (
+        f"sweep point 0 (render.steps = 8.0): {FIREBALL}: render.steps = 8.0: must be an integer "
+        "(from --param); integers need COUNT - 1 to divide STOP - START (64 - 8 = 56): 8:64:3 "
+        "or 8:64:5 would give integers"
+    )
+    with pytest.raises(SceneError, match="for integers write START and STOP as integers"):
+        expand(FIREBALL, [parse_param("render.steps=1:1e12:1")])
