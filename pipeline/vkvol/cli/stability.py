@@ -7,8 +7,8 @@ from typing import Any
 
 from ..files import write_text
 from ..runner import RunnerError, RunnerNotFoundError, chosen_device, find_runner
-from ..stability import ProbeError, report_markdown, run_suites
-from .common import EXIT_ENVIRONMENT, add_out, error
+from ..stability import MAX_RANDOM_RAYS, ProbeError, report_markdown, run_suites
+from .common import EXIT_ENVIRONMENT, add_out, bounded_int, error
 
 
 def add_parser(commands: Any) -> None:
@@ -22,10 +22,11 @@ def add_parser(commands: Any) -> None:
     add_out(stability)
     stability.add_argument(
         "--random-rays",
-        type=int,
-        default=1_000_000,
+        type=bounded_int(0, MAX_RANDOM_RAYS, "MAX_RANDOM_RAYS", "a whole number of rays"),
+        default=MAX_RANDOM_RAYS,
         metavar="N",
-        help="random rays aimed at box edges and corners (default 1,000,000)",
+        help=f"random rays aimed at box edges and corners, 0 to {MAX_RANDOM_RAYS} "
+        f"(MAX_RANDOM_RAYS, the default)",
     )
     stability.add_argument("--no-validation", action="store_true", help="skip validation layers")
     stability.set_defaults(run=run)

@@ -13,9 +13,16 @@ from pathlib import Path
 from .integrate import integration_suite
 from .noise import noise_suite
 from .probe import CaseResult, ProbeError, run_probe
-from .ray_box import ray_box_suite
+from .ray_box import MAX_RANDOM_RAYS, ray_box_suite
 
-__all__ = ["CaseResult", "ProbeError", "report_markdown", "run_probe", "run_suites"]
+__all__ = [
+    "MAX_RANDOM_RAYS",
+    "CaseResult",
+    "ProbeError",
+    "report_markdown",
+    "run_probe",
+    "run_suites",
+]
 
 
 def run_suites(

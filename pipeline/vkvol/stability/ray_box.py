@@ -13,7 +13,12 @@ import numpy.typing as npt
 from ..cpu.slab import T_LIMIT, intersect_box
 from .probe import F32, CaseResult, run_probe
 
-__all__ = ["random_edge_rays", "ray_box_cases", "ray_box_suite"]
+__all__ = ["MAX_RANDOM_RAYS", "random_edge_rays", "ray_box_cases", "ray_box_suite"]
+
+# The random rays are made, sent to the device and checked against the fp64 slab test all at
+# once: about 470 bytes of host memory per ray at the peak (0.5 GB for 10^6), and 80 bytes of
+# device buffers.
+MAX_RANDOM_RAYS = 1_000_000
 
 
 def _pack(o: npt.ArrayLike, d: npt.ArrayLike, lo: npt.ArrayLike, hi: npt.ArrayLike) -> np.ndarray:
@@ -116,6 +121,8 @@ def random_edge_rays(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def ray_box_suite(runner: Path, random_rays: int, validation: bool) -> list[CaseResult]:
+    if not 0 <= random_rays <= MAX_RANDOM_RAYS:
+        raise ValueError(f"random_rays {random_rays}: must be 0 to {MAX_RANDOM_RAYS}")
     rng = np.random.default_rng(20261212)
     groups = ray_box_cases(rng, random_rays)
     everything = np.concatenate(list(groups.values()))

@@ -27,3 +27,18 @@ def test_every_hard_case_passes_and_the_report_says_so(runner: Path, tmp_path: P
         "NaN or Inf in the ray",
     ):
         assert must in report, must
+
+
+def test_random_rays_out_of_bounds_are_a_usage_error(runner: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    for bad, why in (
+        ("-5", "-5: must be 0 to 1000000 (MAX_RANDOM_RAYS)"),
+        ("1e9", "1e9: must be 0 to 1000000 (MAX_RANDOM_RAYS)"),
+        ("1000001", "1000001: must be 0 to 1000000 (MAX_RANDOM_RAYS)"),
+        ("lots", "'lots' is not a whole number of rays; give 0 to 1000000 (MAX_RANDOM_RAYS)"),
+    ):
+        done = run_cli("stability", "--out", out, "--random-rays", bad, runner=runner)
+        assert done.returncode == 2, done.describe()
+        last = done.stderr.splitlines()[-1]
+        assert last == f"vkvol stability: error: argument --random-rays: {why}", done.stderr
+        assert "Traceback" not in done.stderr and not out.exists()
