@@ -1,10 +1,12 @@
 """The one way the pipeline writes a file: to a temporary name beside it, flushed to disk, then
-renamed over it, so that a reader (or a resumed run) never sees a half-written file. Also RGBA
-EXR images in and out, for every module that reads or writes one."""
+renamed over it, so that a reader (or a resumed run) never sees a half-written file; the one
+lock that writers of a shared folder take. Also RGBA EXR images in and out, for every module
+that reads or writes one."""
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
 import secrets
@@ -18,7 +20,9 @@ import numpy.typing as npt
 import OpenEXR
 
 __all__ = [
+    "LockHeld",
     "atomic_path",
+    "exclusive_lock",
     "copy_file",
     "read_rgba",
     "write_array",
@@ -49,6 +53,27 @@ def atomic_path(path: Path) -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(temporary)
         raise
+
+
+class LockHeld(OSError):
+    """Another process holds the lock (asked for without waiting)."""
+
+
+@contextlib.contextmanager
+def exclusive_lock(path: Path, *, wait: bool = True) -> Iterator[None]:
+    """An exclusive flock on `path` for the block: a folder (which leaves nothing in it) or a
+    lock file, made when missing. It goes with the process however that ends. Without `wait`,
+    LockHeld when another process holds it."""
+    flags = os.O_RDONLY if path.is_dir() else os.O_RDWR | os.O_CREAT
+    descriptor = os.open(path, flags, 0o644)
+    try:
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            raise LockHeld(f"{path} is locked by another process") from None
+        yield
+    finally:
+        os.close(descriptor)
 
 
 def write_bytes(path: Path, data: bytes) -> Path:

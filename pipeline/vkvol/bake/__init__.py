@@ -6,7 +6,8 @@ the talk's "noise stored in a 3D texture"; a flame without a profile image gets 
 teardrop profile (the talk's flame "cross-section" texture). Each asset is a little-endian raw
 file, x fastest (the profile: an RGBA float EXR), its name `<kind>-<16 hex of the sha256 of its
 inputs and parameters>.<raw|exr>`, written atomically (temporary file, then rename); a file that
-already exists is the asset and is not recomputed. `DIR/bake.json` lists the assets: kind, file,
+already exists is the asset and is not recomputed. `DIR/bake.json` lists the assets of every scene
+baked into DIR, under `scenes` keyed by the scene file and its --set overrides: kind, file,
 dims, dtype, channels and what each was made from. `vkvol render` bakes a flame's assets the same
 way into `DIR/assets/`, so that a second render reuses them.
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from ..scene import Explosion, Fireball, Flame, Scene, TextureVolume
 from .noise import NOISE_CELLS, NOISE_SIZE, bake_noise, check_noise_parameters
 from .profile import bake_profile
-from .store import BAKE_VERSION, BakeError, Baker, BakeResult, Report, write_manifest
+from .store import BakeError, Baker, BakeResult, Report, write_manifest
 from .volume import bake_ramp, bake_texture
 
 __all__ = ["FlameAssets", "bake_scene", "flame_assets"]
@@ -28,8 +28,9 @@ def bake_scene(
     root: Path | None = None,
     report: Report | None = None,
 ) -> BakeResult:
-    """Bake the scene's assets into `out_dir` and write `out_dir/bake.json` (only when its
-    content changes, so that a second bake of the same scene touches no file).
+    """Bake the scene's assets into `out_dir` and list them in `out_dir/bake.json` beside the
+    other scenes baked there (written only when its content changes, so that a second bake of
+    the same scene touches no file).
 
     Raises BakeError, VolumeFileError (the runner cannot read the volume file),
     RunnerNotFoundError and OSError.
@@ -51,16 +52,15 @@ def bake_scene(
         bake_texture(baker, volume, runner)
     if noise:
         bake_noise(baker, noise_size, noise_cells, root)
-    manifest_path, manifest, written = write_manifest(
+    manifest_path, manifest, written, key = write_manifest(
         baker,
         {
-            "version": BAKE_VERSION,
             "scene": str(scene_path.resolve()) if scene_path is not None else None,
             "overrides": list(overrides),
             "volume_kind": volume.kind,
         },
     )
-    return BakeResult(out_dir, manifest_path, manifest, baker.assets, written)
+    return BakeResult(out_dir, manifest_path, manifest, baker.assets, written, key)
 
 
 @dataclass

@@ -1,5 +1,6 @@
 """Content-addressed assets: each named `<kind>-<16 hex of the sha256 of its inputs>.<ext>`,
-made only when its file is not there yet, written atomically, and listed in `bake.json`."""
+made only when its file is not there yet, written atomically, and listed in `bake.json`, which
+lists every scene baked into the folder under its own key."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..files import write_bytes
+from ..files import exclusive_lock, write_bytes
 
 __all__ = [
     "BAKE_VERSION",
@@ -22,6 +23,7 @@ __all__ = [
     "asset_digest",
     "asset_file_name",
     "file_sha256",
+    "listing_key",
 ]
 
 # Part of every asset's hash: bump it when an asset's computation changes, so that old files
@@ -66,9 +68,10 @@ class Asset:
 class BakeResult:
     out_dir: Path
     manifest_path: Path
-    manifest: dict[str, Any]
+    manifest: dict[str, Any]  # this bake's entry in bake.json, under `key`
     assets: list[Asset] = field(default_factory=list)
     manifest_written: bool = True
+    key: str = ""
 
 
 Report = Callable[[Asset], None]
@@ -119,17 +122,50 @@ class Baker:
         return self.record(kind, digest, cached, entry, ext)
 
 
-def write_manifest(baker: Baker, fields: dict[str, Any]) -> tuple[Path, dict[str, Any], bool]:
-    """`bake.json` of the baker's assets and `fields`, written only when its content changes
-    (so that a second bake of the same scene touches no file). Returns its path, its content
-    and whether it was written."""
-    manifest: dict[str, Any] = {**fields, "assets": [asset.entry for asset in baker.assets]}
-    text = (json.dumps(manifest, indent=2, allow_nan=False) + "\n").encode("utf-8")
-    path = baker.out_dir / MANIFEST_NAME
+def listing_key(entry: dict[str, Any]) -> str:
+    """A scene's key in bake.json: its file and --set overrides as a command line gives them;
+    a scene without a file (a render's own bake) by the digests of its assets."""
+    if entry.get("scene") is None:
+        digests = ",".join(asset["inputs_sha256"] for asset in entry["assets"])
+        return f"<no scene file, assets {hashlib.sha256(digests.encode()).hexdigest()[:16]}>"
+    return " ".join([entry["scene"], *(f"--set {o}" for o in entry.get("overrides", []))])
+
+
+def _listing(path: Path, text: bytes | None) -> dict[str, Any]:
+    """bake.json's content as {"version", "scenes"}; the earlier one-scene form is taken in."""
+    if text is None:
+        return {"version": BAKE_VERSION, "scenes": {}}
     try:
-        unchanged = path.read_bytes() == text
-    except OSError:
-        unchanged = False
-    if not unchanged:
-        write_bytes(path, text)
-    return path, manifest, not unchanged
+        listing = json.loads(text)
+        if isinstance(listing, dict) and "scenes" not in listing and "assets" in listing:
+            entry = {k: v for k, v in listing.items() if k != "version"}
+            listing = {"version": BAKE_VERSION, "scenes": {listing_key(entry): entry}}
+        if not isinstance(listing, dict) or not isinstance(listing.get("scenes"), dict):
+            raise ValueError("it has no table of scenes")
+    except (ValueError, KeyError, TypeError) as error:
+        raise BakeError(
+            f"{path}: not a bake.json listing ({error}); move it away to bake into this folder"
+        ) from None
+    return listing
+
+
+def write_manifest(baker: Baker, fields: dict[str, Any]) -> tuple[Path, dict[str, Any], bool, str]:
+    """This bake's entry (`fields` and the baker's assets) merged into `bake.json` under its key,
+    the other scenes' entries kept. Merged under the folder's lock (two bakes at once both land)
+    and written atomically, only when the content changes (a second bake of the same scene
+    touches no file). Returns its path, the entry, whether it was written and the key."""
+    entry: dict[str, Any] = {**fields, "assets": [asset.entry for asset in baker.assets]}
+    key = listing_key(entry)
+    path = baker.out_dir / MANIFEST_NAME
+    with exclusive_lock(baker.out_dir):
+        try:
+            old = path.read_bytes()
+        except FileNotFoundError:
+            old = None
+        listing = _listing(path, old)
+        listing["scenes"][key] = entry
+        listing["version"] = BAKE_VERSION
+        text = (json.dumps(listing, indent=2, allow_nan=False) + "\n").encode("utf-8")
+        if text != old:
+            write_bytes(path, text)
+    return path, entry, text != old, key

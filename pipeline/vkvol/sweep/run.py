@@ -12,13 +12,13 @@ The output folder holds:
 
 from __future__ import annotations
 
-import fcntl
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..files import read_rgba, write_json
+from ..files import LockHeld, exclusive_lock, read_rgba, write_json
 from ..job.build import write_job
 from ..job.manifest import Event, ImageEvent, PipelineEntry, StartEvent
 from ..job.stage import Stager
@@ -90,16 +90,15 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
         say(f"vkvol: skipped {line}")
     config.out.mkdir(parents=True, exist_ok=True)
     # One sweep at a time per folder: the lock goes with the process, however it ends.
-    with open(config.out / LOCK_NAME, "a+b") as lock:
+    with contextlib.ExitStack() as held:
         try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+            held.enter_context(exclusive_lock(config.out / LOCK_NAME, wait=False))
+        except LockHeld:
             raise SweepBusy(
                 f"another vkvol sweep is writing into {config.out} (it holds "
                 f"{config.out / LOCK_NAME}); wait for it, or sweep into another folder"
             ) from None
-        sweep = _Sweep(config, say, points, skipped, runner, device)
-        return sweep.run()
+        return _Sweep(config, say, points, skipped, runner, device).run()
 
 
 @dataclass

@@ -26,7 +26,9 @@ def test_cli_bake_of_the_smoke_scene(runner: Path, tmp_path: Path) -> None:
     out = tmp_path / "assets"
     done = run_cli("bake", SMOKE, "--out", out, "--noise", runner=runner)
     assert done.returncode == 0, done.describe()
-    manifest = json.loads((out / MANIFEST_NAME).read_text())
+    listing = json.loads((out / MANIFEST_NAME).read_text())
+    assert list(listing["scenes"]) == [str(SMOKE.resolve())]
+    manifest = listing["scenes"][str(SMOKE.resolve())]
     assert manifest["scene"] == str(SMOKE.resolve())
     kinds = [entry["kind"] for entry in manifest["assets"]]
     assert kinds == ["volume", "gradient", "maxgrid", "noise"]
@@ -53,6 +55,24 @@ def test_cli_bake_of_the_smoke_scene(runner: Path, tmp_path: Path) -> None:
     assert again.stdout.count("cached ") == 4 and "baked" not in again.stdout, again.stdout
     assert "bake.json" in again.stdout and "(unchanged)" in again.stdout
     assert snapshot(out) == before, "the second bake rewrites nothing"
+
+
+def test_the_readmes_two_bakes_into_one_folder_list_both_scenes(
+    runner: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "bake"
+    for scene in (SMOKE, FLAME):
+        done = run_cli("bake", scene, "--out", out, runner=runner)
+        assert done.returncode == 0, done.describe()
+    scenes = json.loads((out / MANIFEST_NAME).read_text())["scenes"]
+    assert list(scenes) == [str(SMOKE.resolve()), str(FLAME.resolve())]
+    kinds = {key: [a["kind"] for a in entry["assets"]] for key, entry in scenes.items()}
+    assert kinds == {
+        str(SMOKE.resolve()): ["volume", "gradient", "maxgrid"],
+        str(FLAME.resolve()): ["profile", "noise"],
+    }
+    listed = {a["file"] for entry in scenes.values() for a in entry["assets"]}
+    assert {p.name for p in out.iterdir()} == {*listed, MANIFEST_NAME}
 
 
 def test_cli_bake_errors(runner: Path, tmp_path: Path) -> None:

@@ -114,7 +114,7 @@ def test_baked_assets_hold_what_bake_json_says(runner: Path, tmp_path: Path) -> 
     scene = texture_scene(tmp_path, values, ramp=ramp)
     out = tmp_path / "out"
     result = bake_scene(scene, out, runner=runner)
-    manifest = json.loads((out / MANIFEST_NAME).read_text())
+    manifest = json.loads((out / MANIFEST_NAME).read_text())["scenes"][result.key]
     assert manifest == result.manifest
     entries = {entry["kind"]: entry for entry in manifest["assets"]}
 
