@@ -8,6 +8,7 @@ import contextlib
 import math
 import signal
 import sys
+import tempfile
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -34,6 +35,7 @@ __all__ = [
     "not_finite_problems",
     "report_not_finite",
     "report_problems",
+    "unwritable_folder",
 ]
 
 EXIT_SCENE = 2  # the scene (or a --set) is invalid
@@ -114,6 +116,20 @@ def bounded_int(
         return value
 
     return parse
+
+
+def unwritable_folder(out: Path) -> str | None:
+    """Whether `out` can be written, proved before any work whose result would be lost: a file
+    is made and removed in `out`, or in the nearest folder above it that exists (where `out`
+    would be made), so nothing is left behind. None, else the one-line reason."""
+    existing = next(p for p in (out.absolute(), *out.absolute().parents) if p.exists())
+    if not existing.is_dir():
+        return f"cannot write into {out}: {existing} is a file, not a folder"
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            return None
+    except OSError as problem:
+        return f"cannot write into {out}: {problem.strerror or problem}"
 
 
 def not_finite_problems(manifest: Manifest) -> list[str]:

@@ -9,7 +9,7 @@ from typing import Any
 from ..cpu.closed_form import NoClosedFormError
 from ..cpu.reference import write_reference
 from ..scene import SceneError, load_scene
-from .common import EXIT_SCENE, add_out, add_overrides, error
+from .common import EXIT_ENVIRONMENT, EXIT_SCENE, add_out, add_overrides, error, unwritable_folder
 
 
 def add_parser(commands: Any) -> None:
@@ -28,7 +28,14 @@ def add_parser(commands: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         scene = load_scene(args.scene, args.overrides)
-        path = args.out / f"{args.scene.stem}.exr"
+    except SceneError as problem:
+        error(str(problem))
+        return EXIT_SCENE
+    if (why := unwritable_folder(args.out)) is not None:
+        error(why)
+        return EXIT_ENVIRONMENT
+    path = args.out / f"{args.scene.stem}.exr"
+    try:
         how = write_reference(scene, path)
     except SceneError as problem:
         error(str(problem))
@@ -36,5 +43,8 @@ def run(args: argparse.Namespace) -> int:
     except NoClosedFormError as problem:
         error(f"{args.scene}: {problem}")
         return EXIT_SCENE
+    except OSError as problem:
+        error(f"cannot write {path}: {problem.strerror or problem}")
+        return EXIT_ENVIRONMENT
     print(f"vkvol: reference {path} ({how})")
     return 0

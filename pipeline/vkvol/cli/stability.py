@@ -8,7 +8,7 @@ from typing import Any
 from ..files import write_text
 from ..runner import RunnerError, RunnerNotFoundError, chosen_device, find_runner
 from ..stability import MAX_RANDOM_RAYS, ProbeError, report_markdown, run_suites
-from .common import EXIT_ENVIRONMENT, add_out, bounded_int, error
+from .common import EXIT_ENVIRONMENT, add_out, bounded_int, error, unwritable_folder
 
 
 def add_parser(commands: Any) -> None:
@@ -35,6 +35,9 @@ def add_parser(commands: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         runner = find_runner()
+        if (why := unwritable_folder(args.out)) is not None:
+            error(why)
+            return EXIT_ENVIRONMENT
         # The probes run on the runner's default device.
         device = str(chosen_device(None, runner).get("name", "unknown device"))
         rows = run_suites(runner, args.random_rays, validation=not args.no_validation)
@@ -42,7 +45,11 @@ def run(args: argparse.Namespace) -> int:
         error(str(problem))
         return EXIT_ENVIRONMENT
     report = args.out / "stability.md"
-    write_text(report, report_markdown(rows, device))
+    try:
+        write_text(report, report_markdown(rows, device))
+    except OSError as problem:
+        error(f"cannot write {report}: {problem.strerror or problem}")
+        return EXIT_ENVIRONMENT
     failed = [r for r in rows if not r.passed]
     for r in failed:
         error(f"{r.suite}: {r.case}: {r.measured} (bound {r.bound})")

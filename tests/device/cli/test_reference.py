@@ -56,3 +56,18 @@ def test_a_lit_texture_volume_is_refused(runner: Path, tmp_path: Path) -> None:
     assert done.returncode != 0
     assert "[lighting]" in done.stderr and "scattered light" in done.stderr, done.describe()
     assert not (tmp_path / "smoke-texture.exr").exists()
+
+
+def test_an_out_folder_that_cannot_be_made_is_one_line_before_any_work(
+    runner: Path, tmp_path: Path
+) -> None:
+    # Tests run as root, for whom no folder is read-only: a regular file where a folder goes.
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    for out in (blocker / "out", blocker):
+        done = run_cli("reference", SCENES / "fireball.toml", "--out", out, *SMALL, runner=runner)
+        assert done.returncode == 1, done.describe()
+        assert done.stderr == (
+            f"vkvol: error: cannot write into {out}: {blocker} is a file, not a folder\n"
+        )
+        assert done.stdout == "" and blocker.read_text() == "not a folder"

@@ -3,6 +3,7 @@ against fp64 references, every one passing, and the report it writes naming each
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 from support.runner import run_cli
@@ -42,3 +43,17 @@ def test_random_rays_out_of_bounds_are_a_usage_error(runner: Path, tmp_path: Pat
         last = done.stderr.splitlines()[-1]
         assert last == f"vkvol stability: error: argument --random-rays: {why}", done.stderr
         assert "Traceback" not in done.stderr and not out.exists()
+
+
+def test_an_out_folder_that_cannot_be_made_is_one_line_before_any_probe(
+    runner: Path, tmp_path: Path
+) -> None:
+    blocker = tmp_path / "a-file"  # as root nothing is read-only: a file where a folder goes
+    blocker.write_text("not a folder")
+    started = time.monotonic()
+    done = run_cli("stability", "--out", blocker / "out", runner=runner)
+    assert done.returncode == 1, done.describe()
+    assert done.stderr == (
+        f"vkvol: error: cannot write into {blocker / 'out'}: {blocker} is a file, not a folder\n"
+    )
+    assert time.monotonic() - started < 20, "refused before the suites run"
