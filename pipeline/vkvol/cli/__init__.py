@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from . import bake, gallery, reference, render, stability, sweep
-from .common import EXIT_ENVIRONMENT, EXIT_SCENE, exit_on_sigterm
+from .common import EXIT_ENVIRONMENT, EXIT_INTERRUPTED, EXIT_SCENE, error, exit_on_sigterm
 
 __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
 
@@ -40,4 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = exit_request.code
         return code if isinstance(code, int) else (0 if code is None else 2)
     with exit_on_sigterm():
-        return int(args.run(args))
+        try:
+            return int(args.run(args))
+        except KeyboardInterrupt as stop:  # Ctrl-C: one line, not a traceback
+            error(f"interrupted: {stop}" if str(stop) else f"interrupted: vkvol {args.command}")
+            return EXIT_INTERRUPTED

@@ -22,9 +22,11 @@ from ..scene import SceneError
 
 __all__ = [
     "EXIT_ENVIRONMENT",
+    "EXIT_INTERRUPTED",
     "EXIT_NOT_FINITE",
     "EXIT_SCENE",
     "PIPELINE_ERRORS",
+    "Interrupted",
     "add_device_options",
     "add_out",
     "add_overrides",
@@ -43,6 +45,12 @@ EXIT_ENVIRONMENT = 1  # no runner, cannot write the output folder
 # The runner's own failures pass through with its exit codes (docs/job-format.md): 3 Vulkan,
 # 4 validation messages, 5 loops cut by the driver, 6 timeout; a crash is 128 + its signal.
 EXIT_NOT_FINITE = 7  # --strict: an image has NaN or infinite pixels or refused samples
+EXIT_INTERRUPTED = 130  # Ctrl-C, as shells report SIGINT: 128 + 2
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C, with what it stopped (the message `vkvol` prints)."""
+
 
 PIPELINE_ERRORS = (SceneError, BakeError, RunnerNotFoundError, RunnerError)
 

@@ -16,6 +16,7 @@ from ..scene import load_scene
 from .common import (
     EXIT_ENVIRONMENT,
     PIPELINE_ERRORS,
+    Interrupted,
     add_device_options,
     add_out,
     add_overrides,
@@ -101,6 +102,10 @@ def render_scene(
         )
     except PIPELINE_ERRORS as problem:
         return failure(problem, scene_path)
+    except KeyboardInterrupt:  # run_render has stopped and reaped the runner
+        raise Interrupted(
+            f"vkvol-runner was stopped before it finished rendering {scene_path} into {out}"
+        ) from None
     if result.stderr:  # warnings of a successful run are still worth seeing
         sys.stderr.write(result.stderr if result.stderr.endswith("\n") else result.stderr + "\n")
     return result

@@ -113,33 +113,64 @@ def children(pid: int) -> list[int]:
     return [int(child) for child in path.read_text().split()] if path.exists() else []
 
 
-def test_sigterm_stops_the_runner(runner: Path, tmp_path: Path) -> None:
-    # A render long enough to be stopped: a large fireball at many steps, no validation.
+def _start_long_render(runner: Path, out: Path) -> tuple[subprocess.Popen[str], int]:
+    """`vkvol render` of a render long enough to be stopped (a large fireball at many steps, no
+    validation) in its own process group, once its runner has started: the process and the
+    runner's pid."""
     command = [sys.executable, "-m", "vkvol", "render", str(SCENES / "fireball.toml"),
-               "--out", str(tmp_path / "out"), "--set", "image.width=1536",
+               "--out", str(out), "--set", "image.width=1536",
                "--set", "image.height=1536", "--set", "render.steps=4096"]  # fmt: skip
     env = dict(os.environ, VKVOL_RUNNER=str(runner))
     process = subprocess.Popen(
-        command, env=env, cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        command, env=env, cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True, start_new_session=True,
     )  # fmt: skip
+    deadline = time.monotonic() + 60
+    started: list[int] = []
+    while not started and time.monotonic() < deadline and process.poll() is None:
+        started = children(process.pid)
+        time.sleep(0.05)
+    if not started:
+        os.killpg(process.pid, signal.SIGKILL)
+        pytest.fail(f"the runner never started: {process.communicate()}")
+    (runner_pid,) = started
+    assert Path(f"/proc/{runner_pid}/exe").resolve() == runner.resolve()
+    time.sleep(0.5)  # into the render
+    return process, runner_pid
+
+
+def _stop(process: subprocess.Popen[str], runner_pid: int, how: int) -> tuple[str, str]:
+    """Send `how` (to the process, or for SIGINT to its group as Ctrl-C does) and wait; asserts
+    that the runner was stopped and reaped: its pid no longer exists."""
     try:
-        deadline = time.monotonic() + 60
-        started: list[int] = []
-        while not started and time.monotonic() < deadline and process.poll() is None:
-            started = children(process.pid)
-            time.sleep(0.05)
-        assert started, f"the runner never started (exit {process.poll()})"
-        (runner_pid,) = started
-        assert Path(f"/proc/{runner_pid}/exe").resolve() == runner.resolve()
-        time.sleep(0.5)  # into the render
-        process.send_signal(signal.SIGTERM)
-        assert process.wait(timeout=30) == 128 + signal.SIGTERM
+        if how == signal.SIGINT:
+            os.killpg(process.pid, signal.SIGINT)
+        else:
+            process.send_signal(how)
+        stdout, stderr = process.communicate(timeout=30)
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
-        process.communicate()
-    # The runner was killed and reaped by vkvol: its pid no longer exists.
+            process.communicate()
     with pytest.raises(ProcessLookupError):
         os.kill(runner_pid, 0)
+    return stdout, stderr
+
+
+def test_sigterm_stops_the_runner(runner: Path, tmp_path: Path) -> None:
+    process, runner_pid = _start_long_render(runner, tmp_path / "out")
+    _stop(process, runner_pid, signal.SIGTERM)
+    assert process.returncode == 128 + signal.SIGTERM
     assert not list((tmp_path / "out").glob("*.exr")), "stopped before it wrote an image"
+
+
+def test_ctrl_c_stops_the_runner_in_one_line(runner: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    process, runner_pid = _start_long_render(runner, out)
+    stdout, stderr = _stop(process, runner_pid, signal.SIGINT)
+    assert process.returncode == 130, stderr
+    assert stderr == (
+        f"vkvol: error: interrupted: vkvol-runner was stopped before it finished rendering "
+        f"{SCENES / 'fireball.toml'} into {out}\n"
+    )
+    assert not list(out.glob("*.exr")) and not (out / "manifest.json").exists()
