@@ -116,3 +116,14 @@ def test_override_bad_value_fails_naming_it() -> None:
 def test_override_can_switch_volume_kind_and_then_checks_keys() -> None:
     line = only_problem(box_raw(), "volume.kind=fireball", "volume.color=[1, 1, 1]")
     assert line == f"{ORIGIN}: volume.color: unknown key (from --set)"
+
+
+@pytest.mark.parametrize("bad", ["steps64", "=64", "render..steps=64"])
+def test_the_example_a_bad_set_gives_is_itself_a_dotted_key_that_works(bad: str) -> None:
+    with pytest.raises(SceneError) as caught:
+        parse_override(bad)
+    (line,) = caught.value.problems
+    assert line.startswith(f"--set {bad}: expected KEY=VALUE with a dotted KEY, e.g. ")
+    example = line.rsplit("e.g. ", 1)[1]
+    assert "." in example.partition("=")[0], example
+    assert load_scene(SCENES / "fireball.toml", [example]).render.steps == 64
