@@ -55,12 +55,14 @@ def render_job(runner: Path, tmp_path: Path) -> RenderJob:
 @pytest.fixture(scope="session")
 def volume_files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A folder with a small volume of every kind the runner reads: v.raw (4 x 3 x 2 u8), v.tif,
-    v.vdb (an OpenVDB fog sphere written by OpenVDB's own bindings), and broken.vdb and
-    folder.raw (a folder) for the errors."""
+    v.vdb (an OpenVDB fog sphere written by OpenVDB's own bindings), and for the errors
+    broken.vdb (a text file), magic-only.vdb (OpenVDB's magic number and nothing else, which
+    the schema lets through and the runner cannot read) and folder.raw (a folder)."""
     folder = tmp_path_factory.mktemp("volumes")
     np.arange(4 * 3 * 2, dtype=np.uint8).tofile(folder / "v.raw")
     tifffile.imwrite(folder / "v.tif", np.ones((2, 3, 4), np.float32), photometric="minisblack")
     write_fog_sphere_vdb(folder / "v.vdb", 16, 0.8)
     (folder / "broken.vdb").write_bytes(b"not an OpenVDB file")
+    (folder / "magic-only.vdb").write_bytes(b" BDV\0\0\0\0")
     (folder / "folder.raw").mkdir()
     return folder

@@ -116,10 +116,43 @@ def suffix(path: Path) -> str:
     return path.suffix.lower()
 
 
+# The first bytes of the volume files the runner reads through OpenImageIO, whose answer for a
+# file that has none of them is "could not find a format reader": such a file is named here.
+_TIFF = ("a TIFF file", "a TIFF header, II*\\0 or MM\\0*", (b"II*\0", b"MM\0*", b"II+\0", b"MM\0+"))
+_SIGNATURES: dict[str, tuple[str, str, tuple[bytes, ...]]] = {
+    # OPENVDB_MAGIC, 0x56444220, as the little-endian int64 that OpenVDB writes first.
+    ".vdb": ("an OpenVDB file", "OpenVDB's magic number, 20 42 44 56 00 00 00 00",
+             (b" BDV\0\0\0\0",)),
+    ".tif": _TIFF,  # classic TIFF, and BigTIFF (II+ / MM+)
+    ".tiff": _TIFF,
+}  # fmt: skip
+
+
+def _check_signature(path: Path) -> Path:
+    """A .vdb or TIFF file that does not begin as one is refused, naming the format."""
+    if suffix(path) not in _SIGNATURES:
+        return path
+    name, signature, heads = _SIGNATURES[suffix(path)]
+    try:
+        with open(path, "rb") as file:
+            head = file.read(8)
+    except OSError:
+        return path  # the runner names a file it cannot read
+    if not head:
+        raise PydanticCustomError("volume_file", "is empty, not {name}", {"name": name})
+    if not head.startswith(heads):
+        raise PydanticCustomError(
+            "volume_file",
+            "not {name} (it does not begin with {signature})",
+            {"name": name, "signature": signature},
+        )
+    return path
+
+
 def _resolve_volume_file(value: Any, info: ValidationInfo) -> Path:
     if isinstance(value, str | Path) and suffix(Path(value)) not in VOLUME_FILE_SUFFIXES:
         raise PydanticCustomError("volume_file", "must be a .vdb, .tif, .tiff or .raw file")
-    return resolve_source(value, info)
+    return _check_signature(resolve_source(value, info))
 
 
 VolumeFile = Annotated[Path, BeforeValidator(_resolve_volume_file)]

@@ -175,7 +175,7 @@ def test_an_error_in_a_file_the_user_function_includes_names_that_file(
     assert outputs_in(out) == []
 
 
-def test_an_unreadable_vdb_is_named_before_the_runner_renders(
+def test_a_text_file_named_vdb_is_not_an_openvdb_file_before_the_runner_renders(
     runner: Path, volume_files: Path, tmp_path: Path
 ) -> None:
     scene = tmp_path / "broken.toml"
@@ -188,7 +188,10 @@ def test_an_unreadable_vdb_is_named_before_the_runner_renders(
     )
     done = run_cli("render", scene, "--out", tmp_path / "out", runner=runner)
     assert done.returncode == 2, done.describe()
-    assert f"vkvol: error: {scene}: volume.file = " in done.stderr, done.stderr
+    assert done.stderr == (
+        f'vkvol: error: {scene}: volume.file = "{volume_files / "broken.vdb"}": not an OpenVDB '
+        "file (it does not begin with OpenVDB's magic number, 20 42 44 56 00 00 00 00)\n"
+    )
     assert not (tmp_path / "out").exists(), "nothing is written for a bad scene"
 
 

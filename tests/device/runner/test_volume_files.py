@@ -75,10 +75,10 @@ def test_a_job_takes_an_openvdb_files_bounds_from_the_runner(
 def test_an_unreadable_vdb_names_volume_file(
     runner: Path, volume_files: Path, tmp_path: Path
 ) -> None:
-    scene = parse_scene(texture_raw("broken.vdb"), ORIGIN, base_dir=volume_files)
+    scene = parse_scene(texture_raw("magic-only.vdb"), ORIGIN, base_dir=volume_files)
     with pytest.raises(SceneError) as caught:
         build_job(scene, "t", Stager(tmp_path), root=REPO_ROOT, origin=ORIGIN, runner=runner)
     (line,) = caught.value.problems
-    path = (volume_files / "broken.vdb").resolve()
+    path = (volume_files / "magic-only.vdb").resolve()
     assert line.startswith(f'{ORIGIN}: volume.file = "{path}": cannot read its world bounds: ')
-    assert "broken.vdb" in line.split("world bounds: ")[1], line
+    assert "magic-only.vdb" in line.split("world bounds: ")[1], line

@@ -167,7 +167,7 @@ def test_set_file_is_relative_to_the_scene_folder(tmp_path: Path, volume_files: 
     volume = load_scene(scene).volume
     assert isinstance(volume, TextureVolume) and volume.file == volume_files / "v.raw"
     (tmp_path / "sub").mkdir()
-    (tmp_path / "sub" / "w.vdb").write_bytes(b"")
+    (tmp_path / "sub" / "w.vdb").write_bytes(b" BDV\0\0\0\0")  # OpenVDB's magic number
     with pytest.raises(SceneError) as caught:
         load_scene(scene, ['volume.file="sub/w.vdb"'])
     assert caught.value.problems == [
@@ -221,3 +221,35 @@ def test_gradients_need_lighting() -> None:
     assert "volume.gradients = true: shades the light: it needs a [lighting] table" in str(
         error.value
     )
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "why"),
+    [
+        ("notes.vdb", b"a text file\n", "not an OpenVDB file (it does not begin with OpenVDB's "
+         "magic number, 20 42 44 56 00 00 00 00)"),
+        ("empty.vdb", b"", "is empty, not an OpenVDB file"),
+        ("notes.tif", b"a text file\n", "not a TIFF file (it does not begin with a TIFF header, "
+         "II*\\0 or MM\\0*)"),
+        ("notes.TIFF", b"P6 3 2 255\n", "not a TIFF file (it does not begin with a TIFF header, "
+         "II*\\0 or MM\\0*)"),
+    ],
+)  # fmt: skip
+def test_a_file_that_is_not_the_format_its_name_says_is_named(
+    tmp_path: Path, name: str, content: bytes, why: str
+) -> None:
+    (tmp_path / name).write_bytes(content)
+    bounds = BOUNDS if ".tif" in name.lower() else None
+    assert problems(texture_raw(name, bounds=bounds), base=tmp_path) == [
+        f'{ORIGIN}: volume.file = "{name}": {why}'
+    ]
+
+
+def test_the_formats_signatures_are_enough_for_the_schema(tmp_path: Path) -> None:
+    # The schema reads only the first bytes; whether the rest is a volume is the runner's word.
+    (tmp_path / "head.vdb").write_bytes(b" BDV\0\0\0\0" + b"\0" * 8)
+    (tmp_path / "head.tif").write_bytes(b"MM\0*" + b"\0" * 8)
+    (tmp_path / "big.tiff").write_bytes(b"II+\0" + b"\0" * 8)
+    parse_texture(texture_raw("head.vdb"), tmp_path)
+    parse_texture(texture_raw("head.tif", bounds=BOUNDS), tmp_path)
+    parse_texture(texture_raw("big.tiff", bounds=BOUNDS), tmp_path)
