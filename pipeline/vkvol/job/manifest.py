@@ -131,9 +131,12 @@ class ImageEvent(ImageTimes):
 
 class DoneEvent(Contract):
     event: Literal["done"]
-    manifest: str = Field(description="the manifest's path, as the runner was given DIR")
+    manifest: str = Field(
+        description="the manifest's path, DIR/manifest.json as the runner was given DIR "
+        "(relative when DIR is)"
+    )
     validation_messages: int = Field(ge=0)
-    wall_ms: float = Field(ge=0.0)
+    wall_ms: float = Field(ge=0.0, description="the whole run's wall time, as in the manifest")
 
 
 Event = Annotated[CompiledEvent | StartEvent | ImageEvent | DoneEvent, Field(discriminator="event")]

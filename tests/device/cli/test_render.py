@@ -57,6 +57,16 @@ def test_render_without_options_turns_no_validation_on(runner: Path, tmp_path: P
     assert str(out / "homogeneous-box.exr") in done.stdout
 
 
+def test_a_relative_out_gives_a_relative_manifest_path(runner: Path, tmp_path: Path) -> None:
+    # As docs/job-format.md says of the done event: DIR/manifest.json as DIR was given.
+    out = Path(os.path.relpath(tmp_path / "out", REPO_ROOT))  # run_cli runs in the checkout
+    done = run_cli("render", SCENES / "homogeneous-box.toml", "--out", out, "--set",
+                   "image.width=16", "--set", "image.height=12", runner=runner)  # fmt: skip
+    assert done.returncode == 0, done.describe()
+    assert done.stdout.splitlines()[-1] == f"  manifest: {out / 'manifest.json'}"
+    assert not out.is_absolute()
+
+
 def test_missing_runner_says_run_make(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
