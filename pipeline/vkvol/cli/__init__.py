@@ -4,9 +4,11 @@ vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...] [--validation] [--device
 vkvol bake SCENE.toml --out DIR [--set KEY=VALUE ...] [--noise [--noise-cells N]]
 vkvol gallery --out DIR [SCENE.toml ...] [--validation] [--device SEL]
 vkvol sweep SCENE.toml --out DIR [--param KEY=V1,V2,... | KEY=START:STOP:COUNT ...] [--zip]
-            [--repeat N] [--budget METRIC=VALUE] [--set KEY=VALUE ...]
+            [--repeat N] [--budget METRIC=VALUE] [--max-points N] [--set KEY=VALUE ...]
 vkvol reference SCENE.toml --out DIR
-vkvol stability --out DIR
+vkvol stability --out DIR [--random-rays N]
+
+Ctrl-C ends any of them with one line and exit code 130.
 """
 
 from __future__ import annotations
