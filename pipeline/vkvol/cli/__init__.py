@@ -4,9 +4,11 @@ vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...] [--validation] [--device
 vkvol bake SCENE.toml --out DIR [--set KEY=VALUE ...] [--noise [--noise-cells N]]
 vkvol gallery --out DIR [SCENE.toml ...] [--validation] [--device SEL]
 vkvol sweep SCENE.toml --out DIR [--param KEY=V1,V2,... | KEY=START:STOP:COUNT ...] [--zip]
-            [--repeat N] [--budget METRIC=VALUE] [--set KEY=VALUE ...]
+            [--repeat N] [--budget METRIC=VALUE] [--max-points N] [--set KEY=VALUE ...]
 vkvol reference SCENE.toml --out DIR
-vkvol stability --out DIR
+vkvol stability --out DIR [--random-rays N]
+
+Ctrl-C ends any of them with one line and exit code 130.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from . import bake, gallery, reference, render, stability, sweep
-from .common import EXIT_ENVIRONMENT, EXIT_SCENE, exit_on_sigterm
+from .common import EXIT_ENVIRONMENT, EXIT_INTERRUPTED, EXIT_SCENE, error, exit_on_sigterm
 
 __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
 
@@ -40,4 +42,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = exit_request.code
         return code if isinstance(code, int) else (0 if code is None else 2)
     with exit_on_sigterm():
-        return int(args.run(args))
+        try:
+            return int(args.run(args))
+        except KeyboardInterrupt as stop:  # Ctrl-C: one line, not a traceback
+            error(f"interrupted: {stop}" if str(stop) else f"interrupted: vkvol {args.command}")
+            return EXIT_INTERRUPTED

@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import signal
 import sys
+import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import FrameType
 from typing import TextIO
@@ -20,18 +22,22 @@ from ..scene import SceneError
 
 __all__ = [
     "EXIT_ENVIRONMENT",
+    "EXIT_INTERRUPTED",
     "EXIT_NOT_FINITE",
     "EXIT_SCENE",
     "PIPELINE_ERRORS",
+    "Interrupted",
     "add_device_options",
     "add_out",
     "add_overrides",
+    "bounded_int",
     "error",
     "exit_on_sigterm",
     "failure",
     "not_finite_problems",
     "report_not_finite",
     "report_problems",
+    "unwritable_folder",
 ]
 
 EXIT_SCENE = 2  # the scene (or a --set) is invalid
@@ -39,6 +45,12 @@ EXIT_ENVIRONMENT = 1  # no runner, cannot write the output folder
 # The runner's own failures pass through with its exit codes (docs/job-format.md): 3 Vulkan,
 # 4 validation messages, 5 loops cut by the driver, 6 timeout; a crash is 128 + its signal.
 EXIT_NOT_FINITE = 7  # --strict: an image has NaN or infinite pixels or refused samples
+EXIT_INTERRUPTED = 130  # Ctrl-C, as shells report SIGINT: 128 + 2
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C, with what it stopped (the message `vkvol` prints)."""
+
 
 PIPELINE_ERRORS = (SceneError, BakeError, RunnerNotFoundError, RunnerError)
 
@@ -86,6 +98,46 @@ def _timeout(text: str) -> float:
     if not 0.001 <= value <= MAX_TIMEOUT_S:  # also refuses NaN
         raise argparse.ArgumentTypeError(f"{text}: must be 0.001 to {MAX_TIMEOUT_S:g} seconds")
     return value
+
+
+def bounded_int(
+    low: int, high: int | None = None, bound: str = "", what: str = "a whole number"
+) -> Callable[[str], int]:
+    """An argparse type: a whole number from `low` to `high` (written plainly or as 1e6), its
+    bound named by `bound` (a constant's name) in the error."""
+    named = f" ({bound})" if bound else ""
+    limits = f"{low} to {high}{named}" if high is not None else f">= {low}{named}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            try:
+                number = float(text)
+            except ValueError:
+                number = math.nan
+            if not number.is_integer():  # also NaN and infinities
+                raise argparse.ArgumentTypeError(f"{text!r} is not {what}; give {limits}") from None
+            value = int(number)
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"{text}: must be {limits}")
+        return value
+
+    return parse
+
+
+def unwritable_folder(out: Path) -> str | None:
+    """Whether `out` can be written, proved before any work whose result would be lost: a file
+    is made and removed in `out`, or in the nearest folder above it that exists (where `out`
+    would be made), so nothing is left behind. None, else the one-line reason."""
+    existing = next(p for p in (out.absolute(), *out.absolute().parents) if p.exists())
+    if not existing.is_dir():
+        return f"cannot write into {out}: {existing} is a file, not a folder"
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            return None
+    except OSError as problem:
+        return f"cannot write into {out}: {problem.strerror or problem}"
 
 
 def not_finite_problems(manifest: Manifest) -> list[str]:
