@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..files import LockHeld, exclusive_lock
 from ..job.build import ASSETS_DIR, build_job, write_job
 from ..job.manifest import Manifest
 from ..job.stage import StageError, Stager
 from ..runner import RenderResult, run_render
-from ..scene import load_scene
+from ..scene import Scene, load_scene
 from .common import (
     EXIT_ENVIRONMENT,
     PIPELINE_ERRORS,
@@ -35,6 +37,11 @@ def add_parser(commands: Any) -> None:
     )
     render.add_argument("scene", type=Path, metavar="SCENE.toml")
     add_out(render)
+    render.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="render into a folder that holds a sweep, replacing its job.json and manifest.json",
+    )
     add_overrides(render)
     add_device_options(render)
     render.set_defaults(run=run)
@@ -42,7 +49,13 @@ def add_parser(commands: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     result = render_scene(
-        args.scene, args.out, args.overrides, args.validation, args.device, args.timeout
+        args.scene,
+        args.out,
+        args.overrides,
+        args.validation,
+        args.device,
+        args.timeout,
+        overwrite=args.overwrite,
     )
     if isinstance(result, int):
         return result
@@ -69,12 +82,55 @@ def render_scene(
     validation: bool,
     device: str | None,
     timeout: float | None = None,
+    *,
+    overwrite: bool = False,
 ) -> RenderResult | int:
     """Render one scene into `out`: the runner's result, or the exit status of a failure (its
-    errors written to stderr)."""
-    stager = Stager(out)
+    errors written to stderr). The folder is locked as a sweep locks it, and a sweep's folder
+    is refused unless `overwrite`."""
     try:
         scene = load_scene(scene_path, overrides)
+    except PIPELINE_ERRORS as problem:
+        return failure(problem, scene_path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with exclusive_lock(out, wait=False):
+            if not overwrite and _holds_a_sweep(out):
+                error(
+                    f"{out} holds a sweep (its manifest.json lists points): render into another "
+                    "folder, or pass --overwrite to replace its job.json and manifest.json"
+                )
+                return EXIT_ENVIRONMENT
+            return _render_locked(scene, scene_path, out, validation, device, timeout)
+    except LockHeld:
+        error(
+            f"another vkvol process is writing into {out} (a sweep or a render holds its "
+            "lock); wait for it, or render into another folder"
+        )
+        return EXIT_ENVIRONMENT
+    except OSError as problem:
+        error(f"cannot render into {out}: {problem}")
+        return EXIT_ENVIRONMENT
+
+
+def _holds_a_sweep(out: Path) -> bool:
+    try:
+        manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(manifest, dict) and "points" in manifest
+
+
+def _render_locked(
+    scene: Scene,
+    scene_path: Path,
+    out: Path,
+    validation: bool,
+    device: str | None,
+    timeout: float | None,
+) -> RenderResult | int:
+    stager = Stager(out)
+    try:
         job = build_job(
             scene, scene_path.stem, stager, origin=str(scene_path), assets_dir=out / ASSETS_DIR
         )

@@ -43,15 +43,12 @@ from .records import (
 from .references import Reference, make_references, reference_method
 
 __all__ = [
-    "LOCK_NAME",
     "SweepBusy",
     "SweepFailed",
     "SweepInterrupted",
     "SweepOutcome",
     "run_sweep",
 ]
-
-LOCK_NAME = ".lock"
 
 
 class SweepInterrupted(Exception):
@@ -107,14 +104,15 @@ def run_sweep(config: SweepConfig, say: Callable[[str], None] = print) -> SweepO
     for line in skipped:
         say(f"vkvol: skipped {line}")
     config.out.mkdir(parents=True, exist_ok=True)
-    # One sweep at a time per folder: the lock goes with the process, however it ends.
+    # One writer at a time per folder (a sweep, a render, a bake: each locks the folder itself);
+    # the lock goes with the process, however it ends.
     with contextlib.ExitStack() as held:
         try:
-            held.enter_context(exclusive_lock(config.out / LOCK_NAME, wait=False))
+            held.enter_context(exclusive_lock(config.out, wait=False))
         except LockHeld:
             raise SweepBusy(
-                f"another vkvol sweep is writing into {config.out} (it holds "
-                f"{config.out / LOCK_NAME}); wait for it, or sweep into another folder"
+                f"another vkvol process is writing into {config.out} (a sweep or a render "
+                "holds its lock); wait for it, or sweep into another folder"
             ) from None
         return _Sweep(config, say, points, skipped, runner, device).run()
 

@@ -5,6 +5,7 @@ SIGTERM stopping the runner it started."""
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import signal
@@ -184,3 +185,39 @@ def test_ctrl_c_stops_the_runner_in_one_line(runner: Path, tmp_path: Path) -> No
         f"{SCENES / 'fireball.toml'} into {out}\n"
     )
     assert not list(out.glob("*.exr")) and not (out / "manifest.json").exists()
+
+
+def test_a_render_does_not_replace_a_sweeps_folder_unless_asked(
+    runner: Path, tmp_path: Path
+) -> None:
+    """Before, `vkvol render` into a sweep's folder replaced its job.json and manifest.json."""
+    out = tmp_path / "sweep"
+    small = ["--set", "image.width=16", "--set", "image.height=16"]
+    box = SCENES / "homogeneous-box.toml"
+    swept = run_cli("sweep", box, "--out", out, "--param", "render.steps=4,8", "--repeat", "1",
+                    *small, runner=runner)  # fmt: skip
+    assert swept.returncode == 0, swept.describe()
+    before = {name: (out / name).read_bytes() for name in ("job.json", "manifest.json")}
+    refused = run_cli("render", box, "--out", out, *small, runner=runner)
+    assert refused.returncode == 1, refused.describe()
+    assert f"{out} holds a sweep" in refused.stderr and "--overwrite" in refused.stderr
+    assert {name: (out / name).read_bytes() for name in before} == before
+    forced = run_cli("render", box, "--out", out, "--overwrite", *small, runner=runner)
+    assert forced.returncode == 0, forced.describe()
+    assert (out / "homogeneous-box.exr").is_file()
+
+
+def test_a_render_waits_for_no_one_writing_the_same_folder(runner: Path, tmp_path: Path) -> None:
+    """Every writer of a folder takes the same lock (the folder's own flock, as a sweep takes
+    it): a render into a folder being written is refused at once, nothing written."""
+    out = tmp_path / "busy"
+    out.mkdir()
+    descriptor = os.open(out, os.O_RDONLY)
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        busy = run_cli("render", SCENES / "homogeneous-box.toml", "--out", out, runner=runner)
+    finally:
+        os.close(descriptor)
+    assert busy.returncode == 1, busy.describe()
+    assert f"another vkvol process is writing into {out}" in busy.stderr
+    assert list(out.iterdir()) == []

@@ -187,11 +187,14 @@ def test_an_interrupted_sweep_resumes_where_it_stopped(runner: Path, tmp_path: P
 def test_one_sweep_at_a_time_per_folder(runner: Path, tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     out.mkdir()
-    with open(out / ".lock", "a+b") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running sweep holds it
+    descriptor = os.open(out, os.O_RDONLY)
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running sweep holds it
         busy = run_cli("sweep", BOX, "--out", out, "--param", "render.steps=4,8", runner=runner)
+    finally:
+        os.close(descriptor)
     assert busy.returncode == 1, busy.describe()
-    assert "another vkvol sweep is writing into" in busy.stderr, busy.stderr
+    assert "another vkvol process is writing into" in busy.stderr, busy.stderr
     assert not (out / "points").exists() and not (out / "manifest.json").exists()
 
 
