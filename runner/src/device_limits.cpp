@@ -12,16 +12,8 @@ namespace {
 constexpr std::uint64_t kTargetBytesPerPixel = 4 * sizeof(float);  // RGBA32F
 
 std::uint64_t voxel_bytes_on_device(VoxelType type, std::uint32_t channels) {
-  if (channels > 1) return 4 * sizeof(float);  // gradients, padded to RGBA32F
-  switch (type) {
-    case VoxelType::kU8:
-      return 1;
-    case VoxelType::kU16:
-      return 2;
-    case VoxelType::kF32:
-      return 4;
-  }
-  return 4;
+  return channels > 1 ? 4 * sizeof(float)  // gradients, padded to RGBA32F
+                      : voxel_bytes(type);
 }
 
 std::string limit_of(const DeviceInfo& device, const std::string& limit) {

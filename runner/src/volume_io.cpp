@@ -12,18 +12,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::size_t voxel_bytes(VoxelType type) {
-  switch (type) {
-    case VoxelType::kU8:
-      return 1;
-    case VoxelType::kU16:
-      return 2;
-    case VoxelType::kF32:
-      return 4;
-  }
-  return 4;
-}
-
 Result<VolumeData> load_raw(const TextureSpec& spec) {
   VolumeData volume;
   volume.dims = spec.dims;
@@ -173,6 +161,18 @@ Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
 }
 
 }  // namespace
+
+std::size_t voxel_bytes(VoxelType type) {
+  switch (type) {
+    case VoxelType::kU8:
+      return 1;
+    case VoxelType::kU16:
+      return 2;
+    case VoxelType::kF32:
+      return 4;
+  }
+  return 4;
+}
 
 std::size_t VolumeData::bytes_per_voxel() const { return voxel_bytes(type); }
 

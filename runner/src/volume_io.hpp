@@ -28,6 +28,9 @@ struct VolumeData {
   std::size_t bytes_per_voxel() const;
 };
 
+// Bytes of one voxel of one channel: 1, 2 or 4.
+std::size_t voxel_bytes(VoxelType type);
+
 Result<VolumeData> load_volume(const TextureSpec& spec);
 
 }  // namespace vkvol

@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from ..files import atomic_path
 from .camera import camera_rays
-from .integrator import Converged, View, VolumeFunction
+from .integrator import Converged, View, VolumeFunction, march_rays
 from .slab import intersect_box
 
 __all__ = ["converge_rays", "worker_count"]
@@ -65,23 +65,6 @@ def _crossing_rays(view: View) -> tuple[Array, _Rays]:
     return eye, rays
 
 
-def _march(
-    eye: Array, dirs: Array, t_start: Array, span: Array, steps: int, volume: VolumeFunction
-) -> Array:
-    """(N, 4): each ray's emitted light (premultiplied rgb) and optical depth at `steps`
-    midpoint samples (integrator.march, for a subset of rays)."""
-    dt = span / steps
-    radiance = np.zeros((len(dt), 3))
-    depth = np.zeros(len(dt))
-    for k in range(steps):
-        t = t_start + (k + 0.5) * dt
-        sigma, colour = volume(eye + t[:, None] * dirs)
-        segment = sigma * dt
-        radiance += (np.exp(-depth) * -np.expm1(-segment))[:, None] * colour
-        depth += segment
-    return np.concatenate([radiance, depth[:, None]], axis=1)
-
-
 def _pixels(state: Array, view: View) -> Array:
     """The image's RGBA of the rays whose march state is `state` (N, 4)."""
     depth = state[:, 3]
@@ -102,7 +85,7 @@ def _march_chunk(task: tuple[Array, Array, Array, int]) -> Array:
     dirs, t_start, span, steps = task
     volume = _WORKER["volume"]
     assert callable(volume)
-    return _march(_WORKER["eye"], dirs, t_start, span, steps, volume)  # type: ignore[arg-type]
+    return march_rays(_WORKER["eye"], dirs, t_start, span, steps, volume)  # type: ignore[arg-type]
 
 
 @contextlib.contextmanager
@@ -110,7 +93,7 @@ def _marcher(eye: Array, volume: VolumeFunction, workers: int) -> Iterator[objec
     """A function (rays, steps) -> states that marches in `workers` processes (or in this one)."""
     _WORKER.update(eye=eye, volume=volume)
     if workers <= 1:
-        yield lambda rays, steps: _march(eye, rays.dirs, rays.t_start, rays.span, steps, volume)
+        yield lambda rays, steps: march_rays(eye, rays.dirs, rays.t_start, rays.span, steps, volume)
         return
     with multiprocessing.get_context("fork").Pool(workers) as pool:
 

@@ -42,17 +42,10 @@ def march(view: View, volume: VolumeFunction, steps: int) -> Array:
     span = np.where(hit, t_far - t_near, 0.0).reshape(-1)
     crossing = span > 0
     # Only the rays that cross the box are marched, packed once.
-    dirs = d.reshape(-1, 3)[crossing]
-    t_start = t_near.reshape(-1)[crossing]
-    dt = span[crossing] / steps
-    radiance = np.zeros((len(dt), 3))
-    depth = np.zeros(len(dt))
-    for k in range(steps):
-        t = t_start + (k + 0.5) * dt
-        sigma, colour = volume(eye + t[:, None] * dirs)
-        segment = sigma * dt
-        radiance += (np.exp(-depth) * -np.expm1(-segment))[:, None] * colour
-        depth += segment
+    state = march_rays(
+        eye, d.reshape(-1, 3)[crossing], t_near.reshape(-1)[crossing], span[crossing], steps, volume
+    )
+    radiance, depth = state[:, :3], state[:, 3]
     total = np.zeros(view.height * view.width)
     total[crossing] = depth
     image = np.zeros((view.height * view.width, 4))
@@ -62,6 +55,23 @@ def march(view: View, volume: VolumeFunction, steps: int) -> Array:
         image[crossing, :3] = radiance
     image[:, 3] = -np.expm1(-total)
     return image.reshape(view.height, view.width, 4)
+
+
+def march_rays(
+    eye: Array, dirs: Array, t_start: Array, span: Array, steps: int, volume: VolumeFunction
+) -> Array:
+    """(N, 4): each ray's emitted light (premultiplied rgb) and optical depth over its chord
+    `span` from `t_start`, at `steps` midpoint samples."""
+    dt = span / steps
+    radiance = np.zeros((len(dt), 3))
+    depth = np.zeros(len(dt))
+    for k in range(steps):
+        t = t_start + (k + 0.5) * dt
+        sigma, colour = volume(eye + t[:, None] * dirs)
+        segment = sigma * dt
+        radiance += (np.exp(-depth) * -np.expm1(-segment))[:, None] * colour
+        depth += segment
+    return np.concatenate([radiance, depth[:, None]], axis=1)
 
 
 @dataclass
