@@ -71,12 +71,4 @@ Status check_image_loop_budget(const DeviceInfo& device, const ImageJob& image, 
   return ok_status();
 }
 
-Status check_loop_budget(const DeviceInfo& device, const Job& job,
-                         const std::vector<RenderRequest>& requests) {
-  for (std::size_t i = 0; i < job.images.size(); ++i) {
-    if (Status ok = check_image_loop_budget(device, job.images[i], i, requests[i]); !ok) return ok;
-  }
-  return ok_status();
-}
-
 }  // namespace vkvol

@@ -27,8 +27,4 @@ std::uint64_t loop_iterations(const ImageJob& image, std::uint64_t grid_cells);
 Status check_image_loop_budget(const DeviceInfo& device, const ImageJob& image, std::size_t index,
                                const RenderRequest& request);
 
-// The same for every image of the job: the first over the limit.
-Status check_loop_budget(const DeviceInfo& device, const Job& job,
-                         const std::vector<RenderRequest>& requests);
-
 }  // namespace vkvol

@@ -46,13 +46,13 @@ TEST(LoopBudget, RefusesAnImageOverTheLimitOnLavapipeOnly) {
   const std::vector<RenderRequest> requests(1);
   DeviceInfo lavapipe;
   lavapipe.driver_name = "llvmpipe";
-  Status refused = check_loop_budget(lavapipe, job, requests);
+  Status refused = check_image_loop_budget(lavapipe, job.images[0], 0, requests[0]);
   ASSERT_FALSE(refused);
   EXPECT_EQ(refused.error().kind, ErrorKind::kCut);
   EXPECT_NE(refused.error().message.find("images[0] (blob): lavapipe ends"), std::string::npos);
   DeviceInfo gpu;
   gpu.driver_name = "NVIDIA";
-  EXPECT_TRUE(check_loop_budget(gpu, job, requests));
+  EXPECT_TRUE(check_image_loop_budget(gpu, job.images[0], 0, requests[0]));
 }
 
 }  // namespace

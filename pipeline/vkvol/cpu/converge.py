@@ -3,8 +3,8 @@
 Step doubling as in `integrator.converge` (the midpoint rule converges as h^2): every ray that
 crosses the box is marched at `start` steps, then at twice as many, and so on. A ray whose pixel
 changed by at most `tolerance` in every channel at two doublings in a row is done and keeps its
-last value; only the others are marched again, so the work goes where the image needs it (the
-thin edge of a fireball is done at 256 steps, its core may need 4096). One doubling within the
+last value; only the others are marched again, so the work goes where the image needs it (rays
+through thin or empty parts stop early, the densest go on). One doubling within the
 tolerance is not enough for a single ray: where a ray's samples alias the noise its change can
 be small by chance (the 64 x 64 fireball at tolerance 1e-3 was then 1.8e-3 from the 4096-step
 limit; with two in a row 4.4e-4, the whole-image doubling 1.4e-4).
