@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ..cpu.closed_form import NoClosedFormError
+from ..cpu.converge import WorkerDied
 from ..cpu.reference import write_reference
 from ..scene import SceneError, load_scene
 from .common import EXIT_ENVIRONMENT, EXIT_SCENE, add_out, add_overrides, error, unwritable_folder
@@ -43,6 +44,9 @@ def run(args: argparse.Namespace) -> int:
     except NoClosedFormError as problem:
         error(f"{args.scene}: {problem}")
         return EXIT_SCENE
+    except WorkerDied as problem:
+        error(str(problem))
+        return EXIT_ENVIRONMENT
     except OSError as problem:
         error(f"cannot write {path}: {problem.strerror or problem}")
         return EXIT_ENVIRONMENT

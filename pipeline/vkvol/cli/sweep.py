@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ..cpu.converge import WorkerDied
 from ..runner.process import EXIT_IMAGES_FAILED
 from ..sweep import MAX_SWEEP_POINTS, SweepFailed, SweepInterrupted, config_from, run_sweep
 from .common import (
@@ -91,6 +92,9 @@ def run(args: argparse.Namespace) -> int:
     except (SweepInterrupted, SweepFailed) as problem:
         error(str(problem))
         return problem.exit_code
+    except WorkerDied as problem:
+        error(str(problem))
+        return EXIT_ENVIRONMENT
     except OSError as problem:
         error(f"cannot write the sweep into {args.out}: {problem}")
         return EXIT_ENVIRONMENT

@@ -17,6 +17,7 @@ from zero.
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import multiprocessing
 import os
@@ -32,13 +33,17 @@ from .camera import camera_rays
 from .integrator import Converged, View, VolumeFunction, march_rays
 from .slab import intersect_box
 
-__all__ = ["converge_rays", "worker_count"]
+__all__ = ["WorkerDied", "converge_rays", "worker_count"]
 
 Array = npt.NDArray[np.float64]
 # Rays per task: large enough that numpy's per-call overhead is small, small enough that the
 # last doubling's few rays still spread over the workers.
 CHUNK_RAYS = 2048
 CHECKPOINT_VERSION = 1
+
+
+class WorkerDied(RuntimeError):
+    """A worker process ended without its result (a signal, the out-of-memory killer)."""
 
 
 def worker_count() -> int:
@@ -90,12 +95,19 @@ def _march_chunk(task: tuple[Array, Array, Array, int]) -> Array:
 
 @contextlib.contextmanager
 def _marcher(eye: Array, volume: VolumeFunction, workers: int) -> Iterator[object]:
-    """A function (rays, steps) -> states that marches in `workers` processes (or in this one)."""
+    """A function (rays, steps) -> states that marches in `workers` processes (or in this one).
+
+    The volume function is called once here before the workers fork, so that whatever it
+    loads on first use (compiled noise, tables) is loaded once and inherited, not loaded by
+    every worker at the same time. A worker that dies is an error (BrokenProcessPool), not a
+    wait that never ends."""
     _WORKER.update(eye=eye, volume=volume)
     if workers <= 1:
         yield lambda rays, steps: march_rays(eye, rays.dirs, rays.t_start, rays.span, steps, volume)
         return
-    with multiprocessing.get_context("fork").Pool(workers) as pool:
+    volume(np.zeros((1, 3)))
+    context = multiprocessing.get_context("fork")
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
 
         def march(rays: _Rays, steps: int) -> Array:
             bounds = range(0, len(rays.span), CHUNK_RAYS)
@@ -104,7 +116,13 @@ def _marcher(eye: Array, volume: VolumeFunction, workers: int) -> Iterator[objec
                  rays.span[i : i + CHUNK_RAYS], steps)
                 for i in bounds
             ]  # fmt: skip
-            parts = pool.map(_march_chunk, tasks)
+            try:
+                parts = list(pool.map(_march_chunk, tasks))
+            except concurrent.futures.process.BrokenProcessPool:
+                raise WorkerDied(
+                    "a worker process of the fp64 reference died (killed, or out of memory); "
+                    "the last complete step doubling is kept: run again to resume from it"
+                ) from None
             return np.concatenate(parts) if parts else np.zeros((0, 4))
 
         yield march

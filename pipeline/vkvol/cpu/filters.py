@@ -3,6 +3,7 @@ repeat addressing, as the runner's samplers read the ramps, volumes, noise and p
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -24,7 +25,15 @@ def read_lut(table: Array, u: Array) -> Array:
 
 def ramp(stops: Sequence[Sequence[float]], u: Array) -> Array:
     """A gradient's stops, baked as the runner receives them, read at u."""
-    return read_lut(bake_gradient(stops), u)
+    return read_lut(_baked(tuple(tuple(float(v) for v in stop) for stop in stops)), u)
+
+
+@functools.cache
+def _baked(stops: tuple[tuple[float, ...], ...]) -> Array:
+    """bake_gradient, once per gradient: a march reads the same ramp at every step."""
+    table = bake_gradient(stops)
+    table.flags.writeable = False
+    return table
 
 
 def sample_linear(texture: Array, coordinates: Array, repeat: bool) -> Array:

@@ -132,6 +132,7 @@ class _Sweep:
     built: list[PipelineEntry] = field(default_factory=list)  # this run's runner pipelines
     rendered: int = 0
     failed: dict[str, str] = field(default_factory=dict)  # point key -> why it failed alone
+    scoring: bool = False  # the renders are over: making the references and the report
 
     def __post_init__(self) -> None:
         self.stager = Stager(self.config.out)
@@ -163,11 +164,7 @@ class _Sweep:
         except (KeyboardInterrupt, SystemExit) as stop:
             self._write_manifest(False)
             code = stop.code if isinstance(stop, SystemExit) and isinstance(stop.code, int) else 130
-            raise SweepInterrupted(
-                f"interrupted: {len(self.records)} of {len(self.planned)} points are rendered "
-                f"(in {self.points_dir}); run the same command again to render the rest",
-                code,
-            ) from stop
+            raise SweepInterrupted(self._where_it_stopped(), code) from stop
         except BaseException:
             # The runner failed, or scoring or the report did: the manifest says what there is.
             self._write_manifest(False)
@@ -225,9 +222,25 @@ class _Sweep:
         )
         self.built = list(result.manifest.pipelines)
 
+    def _where_it_stopped(self) -> str:
+        """What an interrupted sweep keeps, and what running it again does."""
+        done, total = len(self.records), len(self.planned)
+        if not self.scoring:
+            return (
+                f"interrupted: {done} of {total} points are rendered (in "
+                f"{self.points_dir}); run the same command again to render the rest"
+            )
+        return (
+            f"interrupted while making the references: {done} of {total} points are rendered (in "
+            f"{self.points_dir}) and the references finished so far are kept (in "
+            f"{self.config.references}; an fp64 one that was cut resumes at its last step "
+            "doubling); run the same command again to finish the references and the report"
+        )
+
     def _report(self, rendered_now: set[str]) -> tuple[SweepSummary, dict[str, Any]]:
         """Score every point after the renders (on lavapipe scoring would compete with them for
         the CPU), then write the report and the complete manifest."""
+        self.scoring = True
         scored = [item for item in self.planned if item.key not in self.failed]
         if not scored:
             raise SweepFailed(

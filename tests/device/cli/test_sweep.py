@@ -184,6 +184,43 @@ def test_an_interrupted_sweep_resumes_where_it_stopped(runner: Path, tmp_path: P
     ], pipelines
 
 
+def test_a_sweep_interrupted_in_its_reference_says_so_and_resumes_it(
+    runner: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "sweep"
+    args = [
+        sys.executable, "-m", "vkvol", "sweep", str(FIREBALL), "--out", str(out),
+        "--param", "render.steps=16,32", "--set", "image.width=96", "--set", "image.height=96",
+        "--set", 'sweep.reference="fp64"',
+    ]  # fmt: skip
+    env = dict(os.environ, VKVOL_RUNNER=str(runner))
+    process = subprocess.Popen(
+        args, cwd=REPO_ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        start_new_session=True, env=env,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / "references").glob("*.partial.npz")):
+            if process.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"the reference finished or never began (exit {process.poll()})")
+            time.sleep(0.02)
+        os.killpg(process.pid, signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+    assert process.returncode == 130, f"{stdout}\n{stderr}"
+    # Before, it said the points were rendered and to "run again to render the rest".
+    assert "interrupted while making the references: 2 of 2 points are rendered" in stderr, stderr
+    assert "resumes at its last step doubling" in stderr and "render the rest" not in stderr
+    assert list((out / "references").glob("*.partial.npz")), "the cut reference's doublings"
+    resumed = run_cli(*args[3:], runner=runner)
+    assert resumed.returncode == 0, resumed.describe()
+    assert "0 point(s) rendered, 2 reused" in resumed.stdout, resumed.stdout
+    assert not list((out / "references").glob("*.partial.npz")), "removed once complete"
+
+
 def test_one_sweep_at_a_time_per_folder(runner: Path, tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     out.mkdir()

@@ -5,12 +5,14 @@ reference resumed from its last doubling (before, it restarted from zero)."""
 
 from __future__ import annotations
 
+import os
+import signal
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
-from vkvol.cpu.converge import converge_rays
+from vkvol.cpu.converge import WorkerDied, converge_rays
 from vkvol.cpu.integrator import View, converge, march
 
 Array = np.ndarray
@@ -122,3 +124,17 @@ def test_a_checkpoint_of_other_settings_is_not_used(tmp_path: Path) -> None:
                           fingerprint="scene B")  # fmt: skip
     fresh = converge_rays(VIEW, wavy, TOLERANCE, start=16, workers=1)
     np.testing.assert_array_equal(other.image, fresh.image)
+
+
+def test_a_worker_that_dies_is_an_error_not_a_wait(tmp_path: Path) -> None:
+    parent = os.getpid()
+
+    def dying(p: Array) -> tuple[Array, Array]:
+        if os.getpid() != parent:  # in a worker: as the out-of-memory killer would
+            os.kill(os.getpid(), signal.SIGKILL)
+        return wavy(p)
+
+    checkpoint = tmp_path / "ref.partial.npz"
+    with pytest.raises(WorkerDied, match="run again to resume"):
+        converge_rays(VIEW, dying, TOLERANCE, start=16, workers=2, checkpoint=checkpoint,
+                      fingerprint="scene")  # fmt: skip
