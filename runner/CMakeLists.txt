@@ -17,6 +17,7 @@ add_library(vkvol_core STATIC
   src/render_request.cpp
   src/run_job.cpp
   src/shader_compiler.cpp
+  src/shader_diagnostics.cpp
   src/slices.cpp
   src/volume_io.cpp)
 target_include_directories(vkvol_core PUBLIC src ${PROJECT_SOURCE_DIR}/shaders/include)

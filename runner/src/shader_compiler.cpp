@@ -1,5 +1,6 @@
 #include "shader_compiler.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -16,6 +17,7 @@
 
 #include "hash.hpp"
 #include "image_io.hpp"
+#include "shader_diagnostics.hpp"
 
 namespace vkvol {
 
@@ -50,7 +52,8 @@ EShLanguage language_of(ShaderStage stage) {
 }
 
 // Resolves #include "x" against the including file's folder, then the include folders; records
-// every file it opened.
+// every file it opened, and which of them are the user's: those of the include map and those
+// they include from their own folders.
 class Includer : public glslang::TShader::Includer {
  public:
   Includer(const std::vector<fs::path>& include_dirs,
@@ -61,13 +64,15 @@ class Includer : public glslang::TShader::Includer {
                               size_t depth) override {
     if (include_map_.contains(header_name)) return includeSystem(header_name, includer_name, depth);
     fs::path includer(includer_name);
-    if (auto* found = try_open(includer.parent_path() / header_name)) return found;
+    const bool from_user =
+        std::find(user_files.begin(), user_files.end(), includer_name) != user_files.end();
+    if (auto* found = try_open(includer.parent_path() / header_name, from_user)) return found;
     return includeSystem(header_name, includer_name, depth);
   }
 
   IncludeResult* includeSystem(const char* header_name, const char*, size_t) override {
     if (auto mapped = include_map_.find(header_name); mapped != include_map_.end()) {
-      return try_open(mapped->second);
+      return try_open(mapped->second, true);
     }
     for (const fs::path& dir : include_dirs_) {
       if (auto* found = try_open(dir / header_name)) return found;
@@ -83,9 +88,10 @@ class Includer : public glslang::TShader::Includer {
   }
 
   std::vector<fs::path> files;
+  std::vector<std::string> user_files;  // as glslang's locations name them
 
  private:
-  IncludeResult* try_open(const fs::path& candidate) {
+  IncludeResult* try_open(const fs::path& candidate, bool user = false) {
     std::error_code error;
     if (!fs::is_regular_file(candidate, error)) return nullptr;
     auto* text = new std::string;
@@ -95,26 +101,13 @@ class Includer : public glslang::TShader::Includer {
     }
     fs::path normal = candidate.lexically_normal();
     files.push_back(normal);
+    if (user) user_files.push_back(normal.string());
     return new IncludeResult(normal.string(), text->data(), text->size(), text);
   }
 
   std::vector<fs::path> include_dirs_;
   std::map<std::string, fs::path> include_map_;
 };
-
-// glslang's log lines read "ERROR: file:line: message"; keep the errors, drop the summary.
-std::string errors_from_log(const std::string& log) {
-  std::istringstream lines(log);
-  std::string line;
-  std::string out;
-  while (std::getline(lines, line)) {
-    if (line.rfind("ERROR: ", 0) == 0) line = line.substr(7);
-    if (line.empty() || line.find("compilation errors.") != std::string::npos) continue;
-    if (line.find("compilation terminated") != std::string::npos) continue;
-    out += (out.empty() ? "" : "\n") + line;
-  }
-  return out.empty() ? log : out;
-}
 
 void initialize_glslang() {
   static std::once_flag once;
@@ -257,15 +250,43 @@ Result<std::vector<std::uint32_t>> compile_stage(StageSource& source, const Shad
   glslang::TShader shader(language_of(source.stage));
   source.configure(shader);
   Includer includer(spec.include_dirs, spec.include_map);
+  // Errors are told with the functions the tree defines, so that a user volume function of the
+  // wrong shape is named where it is defined, not where vkvol's shaders call it.
+  auto explain = [&](const char* log, bool parsed) {
+    std::vector<FunctionDefinition> definitions = function_definitions(*shader.getIntermediate());
+    if (!parsed) {
+      // A parse that stopped early leaves no tree of the user's definitions: read their text.
+      for (const std::string& file : includer.user_files) {
+        const bool in_tree = std::any_of(
+            definitions.begin(), definitions.end(),
+            [&](const auto& d) { return d.file == file && d.name == kVolumeFunctionName; });
+        std::string text;
+        if (in_tree || !read_file(file, text)) continue;
+        std::vector<FunctionDefinition> found = volume_functions_in_source(file, text);
+        definitions.insert(definitions.end(), found.begin(), found.end());
+      }
+    }
+    return explain_compile_errors(parse_glslang_log(log), definitions, includer.user_files);
+  };
   if (!shader.parse(GetDefaultResources(), 460, false, kMessages, includer)) {
-    return input_error("shader compile failed: " + errors_from_log(shader.getInfoLog()));
+    auto message = explain(shader.getInfoLog(), false);
+    return input_error("shader compile failed: " +
+                       (message ? message->text : std::string(shader.getInfoLog())));
   }
   files = includer.files;
   glslang::TProgram program;
   program.addShader(&shader);
   if (!program.link(kMessages)) {
+    auto message = explain(program.getInfoLog(), true);
+    if (message && message->blames_user) {
+      return input_error("shader compile failed: " + message->text);
+    }
     return input_error("shader link failed: " + source.name + ": " +
-                       errors_from_log(program.getInfoLog()));
+                       (message ? message->text : std::string(program.getInfoLog())));
+  }
+  // A volume function that compiles may still break the contract (an out parameter).
+  if (auto message = explain("", true); message) {
+    return input_error("shader compile failed: " + message->text);
   }
   std::vector<std::uint32_t> spirv;
   spv::SpvBuildLogger logger;

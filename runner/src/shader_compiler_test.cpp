@@ -6,6 +6,7 @@
 
 #include "interface.hpp"
 #include "reflection.hpp"
+#include "shader_diagnostics.hpp"
 
 namespace vkvol {
 namespace {
@@ -128,6 +129,170 @@ TEST(ShaderCompiler, TheCacheFollowsTheSourceNotWhereItIs) {
   }
   EXPECT_EQ(hits, (std::vector<bool>{false, true}));
   fs::remove_all(root);
+}
+
+// The march with a user volume function of `text`, as the pipeline stages one.
+Result<CompiledShader> compile_user_volume(const std::string& name, const std::string& text,
+                                           fs::path& user_file) {
+  user_file = write_temp(name, text);
+  ShaderSpec spec = march("3");  // VKVOL_VOLUME_USER
+  spec.include_map["vkvol_user_volume.glsl"] = user_file;
+  return compile_shader(spec, kMarch);
+}
+
+bool mentions(const std::string& message, const std::string& text) {
+  return message.find(text) != std::string::npos;
+}
+
+struct SignatureMistake {
+  const char* name;
+  const char* text;
+  int line;  // where the message places it; 0 for the whole file
+};
+
+void PrintTo(const SignatureMistake& mistake, std::ostream* out) { *out << mistake.name; }
+
+class UserVolumeSignature : public testing::TestWithParam<SignatureMistake> {};
+
+TEST_P(UserVolumeSignature, IsNamedInTheUsersFileWithTheExpectedSignature) {
+  const SignatureMistake& mistake = GetParam();
+  fs::path user_file;
+  auto compiled = compile_user_volume(std::string(mistake.name) + ".glsl", mistake.text, user_file);
+  ASSERT_FALSE(compiled.ok());
+  const std::string& message = compiled.error().message;
+  EXPECT_EQ(compiled.error().kind, ErrorKind::kInput);
+  const std::string place =
+      user_file.string() + (mistake.line > 0 ? ":" + std::to_string(mistake.line) : "") + ": ";
+  EXPECT_TRUE(mentions(message, "shader compile failed: " + place)) << message;
+  EXPECT_TRUE(mentions(message, kVolumeFunction)) << message;
+  EXPECT_TRUE(mentions(message, "docs/job-format.md")) << message;
+  for (const char* vkvol_file : {"march.glsl", "volume.glsl", "march.comp.glsl"}) {
+    EXPECT_FALSE(mentions(message, vkvol_file)) << message;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    ShaderCompiler, UserVolumeSignature,
+    testing::Values(
+        SignatureMistake{"returns_float", "float vkvol_volume(vec3 position) {\n  return 1.0;\n}\n",
+                         1},
+        SignatureMistake{"vec2_parameter",
+                         "VolumeSample vkvol_volume(vec2 position) {\n"
+                         "  return VolumeSample(length(position), vec3(1.0));\n}\n",
+                         1},
+        // The body fails too, and glslang abandons the tree: the definition is read as text.
+        SignatureMistake{"vec2_parameter_used_as_vec3",
+                         "// a comment\nVolumeSample vkvol_volume(vec2 position) {\n"
+                         "  vec3 offset = position - pc.bounds_min;\n"
+                         "  return VolumeSample(length(offset), vec3(1.0));\n}\n",
+                         2},
+        SignatureMistake{
+            "no_parameter",
+            "VolumeSample vkvol_volume() {\n  return VolumeSample(1.0, vec3(1.0));\n}\n", 1},
+        SignatureMistake{"out_parameter",
+                         "VolumeSample vkvol_volume(out vec3 position) {\n"
+                         "  position = vec3(0.0);\n  return VolumeSample(1.0, vec3(1.0));\n}\n",
+                         1},
+        SignatureMistake{"other_name",
+                         "\nVolumeSample density_at(vec3 position) {\n"
+                         "  return VolumeSample(1.0, vec3(1.0));\n}\n",
+                         2},
+        SignatureMistake{"declared_only", "VolumeSample vkvol_volume(vec3 position);\n", 0},
+        SignatureMistake{"defined_twice",
+                         "VolumeSample vkvol_volume(vec3 position) {\n"
+                         "  return VolumeSample(1.0, vec3(1.0));\n}\n"
+                         "VolumeSample vkvol_volume(vec3 position) {\n"
+                         "  return VolumeSample(2.0, vec3(1.0));\n}\n",
+                         4},
+        SignatureMistake{"own_main",
+                         "VolumeSample vkvol_volume(vec3 position) {\n"
+                         "  return VolumeSample(1.0, vec3(1.0));\n}\n"
+                         "void main() {}\n",
+                         4}),
+    [](const auto& test) { return std::string(test.param.name); });
+
+TEST(ShaderCompiler, UserVolumeFunctionsByValueCompile) {
+  for (const char* parameter : {"vec3 position", "const vec3 position", "in highp vec3 p"}) {
+    fs::path user_file;
+    auto compiled =
+        compile_user_volume("by_value.glsl",
+                            std::string("VolumeSample vkvol_volume(") + parameter +
+                                ") {\n  return VolumeSample(pc.density, pc.color);\n}\n",
+                            user_file);
+    EXPECT_TRUE(compiled.ok()) << parameter << ": " << compiled.error().message;
+  }
+}
+
+TEST(ShaderCompiler, ErrorsInTheUsersFileStandAndVkvolsKnockOnsAreCounted) {
+  fs::path user_file;
+  auto compiled = compile_user_volume("undeclared.glsl",
+                                      "VolumeSample vkvol_volume(vec3 position) {\n"
+                                      "  return VolumeSample(no_such_name, pc.color);\n}\n",
+                                      user_file);
+  ASSERT_FALSE(compiled.ok());
+  const std::string& message = compiled.error().message;
+  EXPECT_TRUE(mentions(message, user_file.string() + ":2: 'no_such_name' : undeclared identifier"))
+      << message;
+  EXPECT_FALSE(mentions(message, "volume.glsl:")) << message;
+}
+
+TEST(ShaderCompiler, EveryBuiltInVolumeDefinesTheVolumeFunction) {
+  // The signature the messages quote is the one the volumes define and the marcher calls.
+  for (const auto& entry : fs::directory_iterator(kShaders / "volumes")) {
+    std::ifstream file(entry.path());
+    const std::string text((std::istreambuf_iterator<char>(file)), {});
+    EXPECT_TRUE(mentions(text, std::string(kVolumeFunction) + " {")) << entry.path();
+  }
+}
+
+TEST(ShaderDiagnostics, WithoutUserFilesGlslangsErrorsStand) {
+  const std::string log =
+      "ERROR: a.glsl:3: 'x' : undeclared identifier \n"
+      "ERROR: b.glsl:9: '' : missing #endif\n"
+      "ERROR: 2 compilation errors.  No code generated.\n";
+  auto message = explain_compile_errors(parse_glslang_log(log), {}, {});
+  ASSERT_TRUE(message);
+  EXPECT_EQ(message->text, "a.glsl:3: 'x' : undeclared identifier\nb.glsl:9: '' : missing #endif");
+  EXPECT_FALSE(message->blames_user);
+}
+
+TEST(ShaderDiagnostics, ErrorsInVkvolsFilesAfterTheUsersFirstAreCounted) {
+  const std::string log =
+      "ERROR: vkvol.glsl:1: 'a' : before the user's\n"
+      "ERROR: user.glsl:4: 'b' : the user's\n"
+      "ERROR: vkvol.glsl:7: '#' : knock-on\n"
+      "ERROR: vkvol.glsl:8: '' : knock-on\n";
+  auto message = explain_compile_errors(parse_glslang_log(log), {}, {"user.glsl"});
+  ASSERT_TRUE(message);
+  EXPECT_EQ(message->text,
+            "vkvol.glsl:1: 'a' : before the user's\nuser.glsl:4: 'b' : the user's\n"
+            "(2 further errors in vkvol's shaders follow from these)");
+  EXPECT_TRUE(message->blames_user);
+}
+
+TEST(ShaderDiagnostics, LinkErrorsContinueOnIndentedLines) {
+  auto errors = parse_glslang_log(
+      "ERROR: Linking compute stage: No function definition (body) found: \n"
+      "    vkvol_volume(vf3;\n");
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0].file, "");
+  EXPECT_EQ(errors[0].message,
+            "Linking compute stage: No function definition (body) found:\n    vkvol_volume(vf3;");
+}
+
+TEST(ShaderDiagnostics, VolumeFunctionsAreReadFromTheSourceText) {
+  auto found = volume_functions_in_source("u.glsl",
+                                          "// VolumeSample vkvol_volume(vec2 p) { in a comment\n"
+                                          "/* and\n here */ VolumeSample\n"
+                                          "vkvol_volume( const  highp vec3 p ) {\n"
+                                          "float vkvol_volume(vec3 p, float t) {\n");
+  ASSERT_EQ(found.size(), 2u);
+  EXPECT_EQ(found[0].line, 3);
+  EXPECT_EQ(found[0].signature, "VolumeSample vkvol_volume(const highp vec3 p)");
+  EXPECT_TRUE(found[0].volume_shape);
+  EXPECT_EQ(found[1].line, 5);
+  EXPECT_EQ(found[1].signature, "float vkvol_volume(vec3 p, float t)");
+  EXPECT_FALSE(found[1].volume_shape);
 }
 
 TEST(Interface, DriftInThePushConstantLayoutIsNamed) {
