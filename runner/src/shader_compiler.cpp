@@ -210,8 +210,26 @@ struct StageSource {
   }
 };
 
+// This runner build: its executable's size and modification time (a rebuild changes them;
+// hashing its tens of megabytes would cost every process a tenth of a second). A module cached
+// by another build, which may check the source otherwise or emit other SPIR-V, is then not
+// reused, without a version number that someone must remember to raise.
+const std::string& runner_build() {
+  static const std::string build = [] {
+    std::error_code error;
+    const fs::path executable = fs::read_symlink("/proc/self/exe", error);
+    if (error) return std::string("unknown build");
+    const auto size = fs::file_size(executable, error);
+    if (error) return std::string("unknown build");
+    const auto modified = fs::last_write_time(executable, error);
+    if (error) return std::string("unknown build");
+    return std::to_string(size) + " " + std::to_string(modified.time_since_epoch().count());
+  }();
+  return build;
+}
+
 // The cache file of a stage: a hash of the preprocessed source (every include resolved, file
-// names dropped), the defines, the stage and the glslang and runner versions; empty when the
+// names dropped), the defines, the stage, the glslang version and the runner build; empty when the
 // source does not preprocess (the compile then reports why). `files` gets what it included.
 fs::path cache_file(StageSource& source, const ShaderSpec& spec, const fs::path& cache_dir,
                     std::vector<fs::path>& files) {
@@ -225,7 +243,7 @@ fs::path cache_file(StageSource& source, const ShaderSpec& spec, const fs::path&
   }
   files = includer.files;
   const std::string key =
-      std::string("vkvol-runner " VKVOL_VERSION "\nglslang ") +
+      std::string("vkvol-runner " VKVOL_VERSION " ") + runner_build() + "\nglslang " +
       std::to_string(GLSLANG_VERSION_MAJOR) + "." + std::to_string(GLSLANG_VERSION_MINOR) + "." +
       std::to_string(GLSLANG_VERSION_PATCH) + "\nstage " + to_string(source.stage) + "\n" +
       source.preamble + "\n" + without_file_names(preprocessed);

@@ -76,3 +76,18 @@ def test_no_cache_reads_and_writes_nothing(runner: Path, tmp_path: Path) -> None
     )  # fmt: skip
     assert [e.cached for e in compiled(plain)] == [False]
     assert not cache.exists()
+
+
+def test_another_runner_build_does_not_reuse_a_module(runner: Path, tmp_path: Path) -> None:
+    """A module cached by another build of the runner (which may check a source differently or
+    emit other SPIR-V) is compiled again; here the other build is a copy made later."""
+    cache = tmp_path / "cache"
+    job = fireball_job(SHADERS)
+    render_job(job, tmp_path / "first", "--cache-dir", str(cache), runner=runner)
+    rebuilt = tmp_path / "rebuilt" / runner.name
+    rebuilt.parent.mkdir()
+    shutil.copy(runner, rebuilt)  # another modification time, as a rebuild has
+    other = render_job(job, tmp_path / "other", "--cache-dir", str(cache), runner=rebuilt)
+    assert [e.cached for e in compiled(other)] == [False]
+    again = render_job(job, tmp_path / "again", "--cache-dir", str(cache), runner=rebuilt)
+    assert [e.cached for e in compiled(again)] == [True]
