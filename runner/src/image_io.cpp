@@ -181,7 +181,7 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
   } catch (const std::exception& e) {
     std::error_code error;
     fs::remove(temporary, error);
-    return input_error(path.string() + ": cannot write EXR: " + e.what());
+    return input_error(path.string() + ": cannot write EXR: " + library_message(e.what()));
   }
   return sync_and_commit(temporary, path);
 }
@@ -189,7 +189,8 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
 Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::uint32_t height) {
   namespace oiio = OIIO;
   auto input = oiio::ImageInput::open(path.string());
-  if (!input) return input_error(path.string() + ": cannot open: " + oiio::geterror());
+  if (!input)
+    return input_error(path.string() + ": cannot open: " + library_message(oiio::geterror()));
   const oiio::ImageSpec& spec = input->spec();
   if (width == 0 && height == 0) {
     width = static_cast<std::uint32_t>(spec.width);
@@ -203,7 +204,7 @@ Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::u
   const int channels = std::min(spec.nchannels, 4);
   std::vector<float> data(std::size_t(width) * height * spec.nchannels);
   if (!input->read_image(0, 0, 0, spec.nchannels, oiio::TypeDesc::FLOAT, data.data())) {
-    return input_error(path.string() + ": cannot read: " + input->geterror());
+    return input_error(path.string() + ": cannot read: " + library_message(input->geterror()));
   }
   ImageRGBA picture{width, height, std::vector<float>(std::size_t(width) * height * 4, 0.0f)};
   for (std::size_t i = 0; i < std::size_t(width) * height; ++i) {
@@ -245,7 +246,8 @@ Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMean
   if (!out || !out->set_ioproxy(&sink) || !out->open(path.string(), png) || srgb.has_error() ||
       !srgb.write(out.get()) || !out->close()) {
     const std::string reason = out ? out->geterror() : oiio::geterror();
-    return input_error(path.string() + ": cannot encode PNG: " + reason + srgb.geterror());
+    return input_error(path.string() +
+                       ": cannot encode PNG: " + library_message(reason + srgb.geterror()));
   }
   return write_bytes_atomically(path, std::as_bytes(std::span(encoded)));
 }

@@ -104,5 +104,20 @@ TEST(ImageIO, ParametersFlattenToDottedKeys) {
   EXPECT_TRUE(flat[2].second.is_array());
 }
 
+// A damaged file can make a reader quote what it read: the error stays one short line.
+TEST(LibraryMessage, KeepsALineShortAndPrintable) {
+  EXPECT_EQ(library_message("Could not open 'a.vdb':\n  KeyError"),
+            "Could not open 'a.vdb': KeyError");
+  EXPECT_EQ(library_message(std::string("Map \0\x01name\x7f", 11)), "Map ??name?");
+  EXPECT_EQ(library_message("caf\xc3\xa9.exr"), "caf\xc3\xa9.exr");  // UTF-8 is kept
+  const std::string huge = "KeyError: Map " + std::string(10'000'000, 'x');
+  const std::string quoted = library_message(huge);
+  EXPECT_LT(quoted.size(), kMaxLibraryMessage + 64);
+  EXPECT_EQ(quoted.rfind("KeyError: Map xxx", 0), 0u);
+  EXPECT_NE(
+      quoted.find("(" + std::to_string(huge.size() - kMaxLibraryMessage) + " more bytes left out)"),
+      std::string::npos);
+}
+
 }  // namespace
 }  // namespace vkvol

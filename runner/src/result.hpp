@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <variant>
 
@@ -52,6 +53,34 @@ struct Error {
 
 inline Error input_error(std::string message) { return {ErrorKind::kInput, std::move(message)}; }
 inline Error vulkan_error(std::string message) { return {ErrorKind::kVulkan, std::move(message)}; }
+
+// The longest library message an error quotes.
+inline constexpr std::size_t kMaxLibraryMessage = 400;
+
+// A library's error text made fit to quote on one line: a damaged file can make a reader quote
+// hundreds of megabytes of what it read, NUL and control bytes included. Control bytes become
+// '?', runs of white space one space, and the text is cut at kMaxLibraryMessage bytes with a
+// note of how much was left out. Bytes from 0x80 up (UTF-8) are kept.
+inline std::string library_message(std::string_view text) {
+  std::string out;
+  std::size_t kept = 0;
+  bool space = false;
+  for (; kept < text.size() && out.size() < kMaxLibraryMessage; ++kept) {
+    const auto c = static_cast<unsigned char>(text[kept]);
+    const bool blank = c == ' ' || c == '\t' || c == '\n' || c == '\r';
+    if (blank) {
+      space = !out.empty();
+      continue;
+    }
+    if (space) out += ' ';
+    space = false;
+    out += (c < 0x20 || c == 0x7f) ? '?' : static_cast<char>(c);
+  }
+  if (kept < text.size()) {
+    out += " ... (" + std::to_string(text.size() - kept) + " more bytes left out)";
+  }
+  return out;
+}
 
 template <class T>
 class [[nodiscard]] Result {

@@ -92,7 +92,7 @@ Result<std::array<Vec3, 2>> vdb_world_bounds(const OIIO::ImageSpec& spec, const 
 Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
   const std::string name = spec.path.string();
   auto input = OIIO::ImageInput::open(name);
-  if (!input) return input_error(name + ": cannot open: " + OIIO::geterror());
+  if (!input) return input_error(name + ": cannot open: " + library_message(OIIO::geterror()));
   const bool is_vdb = input->format_name() == std::string("openvdb");
 
   // OpenVDB: the grid named "density" if there is one, else the first float grid.
@@ -137,7 +137,7 @@ Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
     float* destination = voxels.data() + (pages > 1 ? slice * std::size_t(page) : 0);
     if (!input->seek_subimage(image, 0) ||
         !input->read_image(image, 0, 0, 1, OIIO::TypeDesc::FLOAT, destination)) {
-      return input_error(name + ": cannot read: " + input->geterror());
+      return input_error(name + ": cannot read: " + library_message(input->geterror()));
     }
   }
   for (std::size_t i = 0; i < voxels.size(); ++i) {
