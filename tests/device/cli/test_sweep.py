@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -105,6 +106,27 @@ def _wait_for_records(points: Path, count: int, process: subprocess.Popen[str]) 
     pytest.fail("no point was rendered in 120 s")
 
 
+def _interrupted(
+    args: list[str], runner: Path, ready: Callable[[subprocess.Popen[str]], None]
+) -> tuple[subprocess.Popen[str], str, str]:
+    """Run `args`, and Ctrl-C it once `ready(process)` returns; its (process, stdout, stderr)."""
+    # Its own process group, so that Ctrl-C (SIGINT to the group) reaches vkvol and its runner.
+    env = dict(os.environ, VKVOL_RUNNER=str(runner))
+    process = subprocess.Popen(
+        args, cwd=REPO_ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        start_new_session=True, env=env,
+    )  # fmt: skip
+    try:
+        ready(process)
+        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+    return process, stdout, stderr
+
+
 def test_an_interrupted_sweep_resumes_where_it_stopped(runner: Path, tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     args = [
@@ -113,20 +135,9 @@ def test_an_interrupted_sweep_resumes_where_it_stopped(runner: Path, tmp_path: P
         "--set", "image.width=128", "--set", "image.height=128", "--set", "render.steps=48",
         "--set", 'sweep.reference="converged"', "--set", "sweep.reference_steps=96",
     ]  # fmt: skip
-    # Its own process group, so that Ctrl-C (SIGINT to the group) reaches vkvol and its runner.
-    env = dict(os.environ, VKVOL_RUNNER=str(runner))
-    process = subprocess.Popen(
-        args, cwd=REPO_ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        start_new_session=True, env=env,
-    )  # fmt: skip
-    try:
-        _wait_for_records(out / "points", 2, process)
-        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
-        stdout, stderr = process.communicate(timeout=60)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.communicate()
+    process, stdout, stderr = _interrupted(
+        args, runner, lambda process: _wait_for_records(out / "points", 2, process)
+    )
     assert process.returncode == 130, f"{stdout}\n{stderr}"
     assert "run the same command again" in stderr, stderr
 
@@ -193,23 +204,15 @@ def test_a_sweep_interrupted_in_its_reference_says_so_and_resumes_it(
         "--param", "render.steps=16,32", "--set", "image.width=96", "--set", "image.height=96",
         "--set", 'sweep.reference="fp64"',
     ]  # fmt: skip
-    env = dict(os.environ, VKVOL_RUNNER=str(runner))
-    process = subprocess.Popen(
-        args, cwd=REPO_ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        start_new_session=True, env=env,
-    )  # fmt: skip
-    try:
+
+    def in_the_reference(process: subprocess.Popen[str]) -> None:
         deadline = time.monotonic() + 120
         while not list((out / "references").glob("*.partial.npz")):
             if process.poll() is not None or time.monotonic() > deadline:
                 pytest.fail(f"the reference finished or never began (exit {process.poll()})")
             time.sleep(0.02)
-        os.killpg(process.pid, signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=60)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.communicate()
+
+    process, stdout, stderr = _interrupted(args, runner, in_the_reference)
     assert process.returncode == 130, f"{stdout}\n{stderr}"
     # Before, it said the points were rendered and to "run again to render the rest".
     assert "interrupted while making the references: 2 of 2 points are rendered" in stderr, stderr
