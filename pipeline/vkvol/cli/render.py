@@ -12,6 +12,7 @@ from typing import Any, TextIO
 from ..files import LockHeld, exclusive_lock
 from ..job.build import ASSETS_DIR, build_job, write_job
 from ..job.manifest import Manifest
+from ..job.precheck import check_fits_before_staging
 from ..job.stage import StageError, Stager
 from ..runner import RenderResult, run_render
 from ..scene import Scene, load_scene
@@ -131,6 +132,9 @@ def _render_locked(
 ) -> RenderResult | int:
     stager = Stager(out)
     try:
+        check_fits_before_staging(
+            scene, scene_path.stem, out, device=device, assets_dir=out / ASSETS_DIR
+        )
         job = build_job(
             scene, scene_path.stem, stager, origin=str(scene_path), assets_dir=out / ASSETS_DIR
         )

@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     except PIPELINE_ERRORS as problem:
         kept = Path(args.out) / "points"
         after = f"; the points rendered before it are kept in {args.out}"
-        return failure(problem, args.scene, after if kept.is_dir() else "")
+        return failure(problem, args.scene, after if any(kept.glob("p*.json")) else "")
     except (SweepInterrupted, SweepFailed) as problem:
         error(str(problem))
         return problem.exit_code

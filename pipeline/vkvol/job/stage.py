@@ -142,6 +142,23 @@ class Stager:
         return staged
 
 
+class InPlace(Stager):
+    """Names every file where it is, as an absolute path, copying and hashing nothing: the job
+    of a check that must come before staging (whether a large volume fits the device at all)."""
+
+    def relative(self, path: Path) -> str:
+        return path.absolute().as_posix()
+
+    def data_file(self, path: Path) -> str:
+        return self.relative(path)
+
+    def shader_tree(self, shaders: Path) -> Path:
+        return shaders.absolute()
+
+    def user_function(self, source: Path) -> Path:
+        return source.absolute()
+
+
 def _include_closure(source: Path) -> list[Path]:
     """`source` and the files of the user's own that it includes, recursively. The runner's
     includer looks in the including file's folder first, then in the include folders (vkvol's

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..job.build import ASSETS_DIR, build_job
 from ..job.model import Image, Job
+from ..job.precheck import check_fits_before_staging
 from ..job.stage import Stager
 from .config import SweepConfig
 from .expand import SweepPoint
@@ -77,7 +78,15 @@ def plan(
 ) -> list[Planned]:
     runner_digest = stager.digest(runner)
     planned = []
+    checked: set[object] = set()  # the volume files already held to the device
     for point in points:
+        volume_file = getattr(point.scene.volume, "file", None)
+        if volume_file not in checked:
+            checked.add(volume_file)
+            check_fits_before_staging(
+                point.scene, "point", config.out, device=config.device, runner=runner,
+                assets_dir=config.out / ASSETS_DIR,
+            )  # fmt: skip
         job = build_job(
             point.scene,
             "point",

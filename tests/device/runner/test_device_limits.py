@@ -5,13 +5,20 @@ by the schema) failed with ErrorOutOfDeviceMemory, and a 1024^3 f32 volume was r
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
 from support.images import outputs_in
 from support.jobs import job_of, texture_image
 from support.paths import SCENES
-from support.runner import assert_runner_error, render_job_failing, run_cli
+from support.runner import (
+    assert_runner_error,
+    render_job_failing,
+    run_cli,
+    run_runner,
+    write_job_file,
+)
 
 EXIT_VULKAN = 3
 
@@ -51,3 +58,51 @@ def test_a_raw_volume_too_large_for_the_device_is_refused_before_it_is_read(
         "maxMemoryAllocationSize", "store it as u8 or u16",
     )  # fmt: skip
     assert time.monotonic() - started < 10
+
+
+def _huge_raw(folder: Path) -> Path:
+    volume = folder / "huge.raw"
+    with open(volume, "wb") as file:
+        file.truncate(1024**3 * 4)  # sparse: no disk is used
+    return volume
+
+
+def test_check_with_a_device_holds_a_job_to_its_limits_without_reading_voxels(
+    runner: Path, tmp_path: Path
+) -> None:
+    _huge_raw(tmp_path)
+    texture = {"path": "huge.raw", "dims": [1024, 1024, 1024], "type": "f32"}
+    image = texture_image("huge", "volume", [[-1, -1, -1], [1, 1, 1]])
+    job = write_job_file(job_of(image, textures={"volume": texture}), tmp_path)
+    plain = run_runner("check", job, runner=runner)
+    assert plain.returncode == 0, plain.describe()  # the job itself is well formed
+    on_device = run_runner("check", "--device", "", job, runner=runner)
+    assert on_device.returncode == EXIT_VULKAN, on_device.describe()
+    (line,) = [json.loads(text) for text in on_device.stdout.splitlines()]
+    assert line["ok"] is False
+    assert "textures.volume: 1024x1024x1024 voxels are 4.0 GiB" in line["error"]
+    assert "maxMemoryAllocationSize" in line["error"]
+
+
+def test_render_and_sweep_refuse_a_large_volume_before_staging_it(
+    runner: Path, tmp_path: Path
+) -> None:
+    """Before, `vkvol render` hashed and copied the 4 GiB into inputs/ (39 s, 4.1 GB written)
+    and only then did the runner refuse it."""
+    volume = _huge_raw(tmp_path)
+    scene = tmp_path / "huge.toml"
+    text = (SCENES / "smoke-texture.toml").read_text(encoding="utf-8")
+    scene.write_text(
+        text.replace('"data/smoke64.raw"', json.dumps(str(volume)))
+        .replace("dims = [64, 64, 64]", "dims = [1024, 1024, 1024]")
+        .replace('type = "u8"', 'type = "f32"'),
+        encoding="utf-8",
+    )
+    for command in (["render"], ["sweep", "--param", "render.steps=8,16"]):
+        out = tmp_path / command[0]
+        done = run_cli(command[0], scene, "--out", out, *command[1:], runner=runner)
+        assert done.returncode == EXIT_VULKAN, done.describe()
+        assert f"{volume} (volume.file): 1024x1024x1024 voxels are 4.0 GiB" in done.stderr
+        assert "points rendered before it" not in done.stderr
+        assert not (out / "inputs").exists(), "nothing staged"
+        assert outputs_in(out) == []
