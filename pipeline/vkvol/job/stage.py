@@ -55,6 +55,7 @@ class Stager:
         self.store = self.job_dir / INPUTS_DIR
         self._digests: dict[Path, str] = {}
         self._names: dict[Path, Path] = {}  # staged file or folder -> what it is a copy of
+        self._trees: dict[Path, Path] = {}  # shader tree -> its staged copy
 
     # -- what jobs name ---------------------------------------------------------------------
 
@@ -77,8 +78,12 @@ class Stager:
         return self.relative(staged)
 
     def shader_tree(self, shaders: Path) -> Path:
-        """The staged copy of a shader tree (its .glsl and .h files), as an absolute folder."""
+        """The staged copy of a shader tree (its .glsl and .h files), as an absolute folder;
+        listed, hashed and copied once per stager, so that every job of a sweep names the same
+        copy (an edit during the sweep waits for the next one)."""
         shaders = shaders.absolute()
+        if shaders in self._trees:
+            return self._trees[shaders]
         files = sorted(
             p.relative_to(shaders)
             for p in shaders.rglob("*")
@@ -86,6 +91,7 @@ class Stager:
         )
         staged = self._stage_tree("shaders", shaders, files)
         self._names[staged] = shaders
+        self._trees[shaders] = staged
         return staged
 
     def user_function(self, source: Path) -> Path:

@@ -51,6 +51,11 @@ __all__ = [
 ]
 
 
+# Planning takes a few milliseconds a point (the job built and hashed): from this many points on,
+# a sweep says it is planning rather than stay silent for seconds.
+PLANNING_NOTICE_POINTS = 1000
+
+
 class SweepInterrupted(Exception):
     """Ctrl-C (or SIGTERM) stopped the sweep; what was rendered is kept."""
 
@@ -148,6 +153,8 @@ class _Sweep:
     def run(self) -> SweepOutcome:
         self.points_dir.mkdir(parents=True, exist_ok=True)
         remove_leftovers(self.config.out)
+        if len(self.points) >= PLANNING_NOTICE_POINTS:  # seconds of work before the first line
+            self.say(f"vkvol: planning {len(self.points)} points (each point's job and key) ...")
         self.planned = plan(self.points, self.config, self.runner, self.stager, self.device)
         self.records = load_records(self.points_dir)
         todo = [p for p in self.planned if p.key not in self.records]

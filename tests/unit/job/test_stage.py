@@ -89,6 +89,22 @@ def test_a_changed_shader_gets_a_new_tree(tmp_path: Path) -> None:
     assert (after / "techniques" / "march.comp.glsl").read_text().endswith("// changed\n")
 
 
+def test_one_stager_stages_a_shader_tree_once_for_all_its_jobs(tmp_path: Path) -> None:
+    """A sweep's stager lists and hashes the tree at its first job only (a 500-point plan spent
+    half its time doing it again for every point); every job names that copy."""
+    import shutil
+
+    shaders = tmp_path / "shaders"
+    shutil.copytree(SHADERS, shaders)
+    stager = Stager(tmp_path / "job")
+    first = stager.shader_tree(shaders)
+    march = shaders / "techniques" / "march.comp.glsl"
+    march.write_text(march.read_text() + "\n// edited during the sweep\n")
+    assert stager.shader_tree(shaders) == first
+    assert "edited" not in (first / "techniques" / "march.comp.glsl").read_text()
+    assert Stager(tmp_path / "job").shader_tree(shaders) != first, "the next run sees the edit"
+
+
 def write(path: Path, text: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")
