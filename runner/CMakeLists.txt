@@ -49,6 +49,7 @@ add_executable(vkvol-runner
   src/cli_check.cpp
   src/cli_render.cpp
   src/cli_shaders.cpp
+  src/cli_validate.cpp
   src/cli_volume_info.cpp)
 target_link_libraries(vkvol-runner PRIVATE vkvol_vulkan CLI11::CLI11 vkvol_warnings)
 add_dependencies(vkvol-runner vkvol_shaders)

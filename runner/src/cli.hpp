@@ -1,6 +1,6 @@
-// The subcommands of vkvol-runner (devices, render, check, compile, probe, volume-info): each adds
-// its options to the command line and runs once the line is parsed. The process's exit code is 0 or
-// an ErrorKind's (result.hpp).
+// The subcommands of vkvol-runner (devices, render, check, compile, validate, probe, volume-info):
+// each adds its options to the command line and runs once the line is parsed. The process's exit
+// code is 0 or an ErrorKind's (result.hpp).
 #pragma once
 
 #include <functional>
@@ -30,5 +30,6 @@ Subcommand add_check(CLI::App& app);
 Subcommand add_compile(CLI::App& app);
 Subcommand add_probe(CLI::App& app);
 Subcommand add_volume_info(CLI::App& app);
+Subcommand add_validate(CLI::App& app);
 
 }  // namespace vkvol::cli

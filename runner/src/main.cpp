@@ -51,9 +51,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "vkvol-runner " VKVOL_VERSION);
   app.require_subcommand(1);
   // In the order --help lists them.
-  const std::vector<cli::Subcommand> subcommands{cli::add_devices(app), cli::add_render(app),
-                                                 cli::add_check(app),   cli::add_compile(app),
-                                                 cli::add_probe(app),   cli::add_volume_info(app)};
+  const std::vector<cli::Subcommand> subcommands{
+      cli::add_devices(app),  cli::add_render(app), cli::add_check(app),      cli::add_compile(app),
+      cli::add_validate(app), cli::add_probe(app),  cli::add_volume_info(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -9,6 +9,7 @@
 #include <optional>
 #include <sstream>
 
+#include <glslang/MachineIndependent/localintermediate.h>
 #include <glslang/Public/ResourceLimits.h>
 #include <glslang/Public/ShaderLang.h>
 #include <glslang/SPIRV/GlslangToSpv.h>
@@ -39,16 +40,65 @@ bool ends_with(const std::string& text, const std::string& suffix) {
          text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-EShLanguage language_of(ShaderStage stage) {
-  switch (stage) {
-    case ShaderStage::kCompute:
-      return EShLangCompute;
-    case ShaderStage::kVertex:
-      return EShLangVertex;
-    case ShaderStage::kFragment:
-      return EShLangFragment;
+// Each stage: its name, its file extension (glslangValidator's), glslang's language.
+struct StageEntry {
+  ShaderStage stage;
+  const char* name;
+  const char* extension;
+  EShLanguage language;
+};
+
+constexpr StageEntry kStageTable[] = {
+    {ShaderStage::kCompute, "compute", "comp", EShLangCompute},
+    {ShaderStage::kVertex, "vertex", "vert", EShLangVertex},
+    {ShaderStage::kFragment, "fragment", "frag", EShLangFragment},
+    {ShaderStage::kGeometry, "geometry", "geom", EShLangGeometry},
+    {ShaderStage::kTessControl, "tess_control", "tesc", EShLangTessControl},
+    {ShaderStage::kTessEvaluation, "tess_evaluation", "tese", EShLangTessEvaluation},
+    {ShaderStage::kTask, "task", "task", EShLangTask},
+    {ShaderStage::kMesh, "mesh", "mesh", EShLangMesh},
+    {ShaderStage::kRayGen, "raygen", "rgen", EShLangRayGen},
+    {ShaderStage::kIntersection, "intersection", "rint", EShLangIntersect},
+    {ShaderStage::kAnyHit, "any_hit", "rahit", EShLangAnyHit},
+    {ShaderStage::kClosestHit, "closest_hit", "rchit", EShLangClosestHit},
+    {ShaderStage::kMiss, "miss", "rmiss", EShLangMiss},
+    {ShaderStage::kCallable, "callable", "rcall", EShLangCallable},
+};
+
+const StageEntry& entry_of(ShaderStage stage) {
+  for (const StageEntry& entry : kStageTable) {
+    if (entry.stage == stage) return entry;
   }
-  return EShLangCompute;
+  return kStageTable[0];
+}
+
+EShLanguage language_of(ShaderStage stage) { return entry_of(stage).language; }
+
+// Each target environment: its name, glslang's client and SPIR-V versions, SPIRV-Tools' env.
+struct TargetEntry {
+  TargetEnv env;
+  const char* name;
+  glslang::EShTargetClientVersion client;
+  glslang::EShTargetLanguageVersion spirv;
+  spv_target_env tools;
+};
+
+constexpr TargetEntry kTargetTable[] = {
+    {TargetEnv::kVulkan1_0, "vulkan1.0", glslang::EShTargetVulkan_1_0, glslang::EShTargetSpv_1_0,
+     SPV_ENV_VULKAN_1_0},
+    {TargetEnv::kVulkan1_1, "vulkan1.1", glslang::EShTargetVulkan_1_1, glslang::EShTargetSpv_1_3,
+     SPV_ENV_VULKAN_1_1},
+    {TargetEnv::kVulkan1_2, "vulkan1.2", glslang::EShTargetVulkan_1_2, glslang::EShTargetSpv_1_5,
+     SPV_ENV_VULKAN_1_2},
+    {TargetEnv::kVulkan1_3, "vulkan1.3", glslang::EShTargetVulkan_1_3, glslang::EShTargetSpv_1_6,
+     SPV_ENV_VULKAN_1_3},
+};
+
+const TargetEntry& entry_of(TargetEnv env) {
+  for (const TargetEntry& entry : kTargetTable) {
+    if (entry.env == env) return entry;
+  }
+  return kTargetTable[2];
 }
 
 // Resolves #include "x" against the including file's folder, then the include folders; records
@@ -119,8 +169,9 @@ void initialize_glslang() {
 
 }  // namespace
 
-Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string& module_name) {
-  spvtools::SpirvTools tools(SPV_ENV_VULKAN_1_2);
+Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string& module_name,
+                      TargetEnv env) {
+  spvtools::SpirvTools tools(entry_of(env).tools);
   std::string messages;
   tools.SetMessageConsumer(
       [&](spv_message_level_t, const char*, const spv_position_t& position, const char* text) {
@@ -133,16 +184,18 @@ Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string
   return ok_status();
 }
 
-const char* to_string(ShaderStage stage) {
-  switch (stage) {
-    case ShaderStage::kCompute:
-      return "compute";
-    case ShaderStage::kVertex:
-      return "vertex";
-    case ShaderStage::kFragment:
-      return "fragment";
+const char* to_string(ShaderStage stage) { return entry_of(stage).name; }
+
+const char* extension_of(ShaderStage stage) { return entry_of(stage).extension; }
+
+const char* to_string(TargetEnv env) { return entry_of(env).name; }
+
+Result<TargetEnv> target_env_of(const std::string& name) {
+  for (const TargetEntry& entry : kTargetTable) {
+    if (name == entry.name) return entry.env;
   }
-  return "?";
+  return input_error("--target-env " + name +
+                     ": not a Vulkan environment (vulkan1.0, vulkan1.1, vulkan1.2 or vulkan1.3)");
 }
 
 // The preprocessed text without the file names of its `#line` directives: the includer names
@@ -167,32 +220,29 @@ std::string without_file_names(const std::string& preprocessed) {
 // The stage comes from the file name: name.stage.glsl (niagara's convention) or name.stage.
 Result<ShaderStage> stage_of(const fs::path& source) {
   const std::string name = source.filename().string();
-  static const std::pair<const char*, ShaderStage> kStages[] = {{"comp", ShaderStage::kCompute},
-                                                                {"vert", ShaderStage::kVertex},
-                                                                {"frag", ShaderStage::kFragment}};
-  for (const auto& [suffix, stage] : kStages) {
-    if (ends_with(name, std::string(".") + suffix + ".glsl") ||
-        ends_with(name, std::string(".") + suffix)) {
-      return stage;
-    }
+  for (const StageEntry& entry : kStageTable) {
+    const std::string suffix = std::string(".") + entry.extension;
+    if (ends_with(name, suffix + ".glsl") || ends_with(name, suffix)) return entry.stage;
   }
   return input_error(source.lexically_normal().string() +
-                     ": cannot tell the shader stage from the name (use name.comp.glsl, "
-                     "name.vert.glsl or name.frag.glsl)");
+                     ": cannot tell the shader stage from the name (name.comp, name.vert.glsl, "
+                     "and so on for comp vert frag geom tesc tese task mesh rgen rint rahit "
+                     "rchit rmiss rcall)");
 }
 
 namespace {
 
 constexpr auto kMessages = static_cast<EShMessages>(EShMsgSpvRules | EShMsgVulkanRules);
 
-// One stage's source set up for glslang: its text, the defines as a preamble, Vulkan 1.2 with
-// SPIR-V 1.5. glslang keeps pointers to the string arrays, so they are members, and a
+// One stage's source set up for glslang: its text, the defines as a preamble, the target
+// environment. glslang keeps pointers to the string arrays, so they are members, and a
 // StageSource must outlive the TShaders it configures.
 struct StageSource {
   ShaderStage stage = ShaderStage::kCompute;
   std::string name;  // as errors name it
   std::string text;
   std::string preamble;
+  CompileOptions options;
   const char* texts[1] = {nullptr};
   int lengths[1] = {0};
   const char* names[1] = {nullptr};
@@ -204,9 +254,10 @@ struct StageSource {
     const EShLanguage language = language_of(stage);
     shader.setStringsWithLengthsAndNames(texts, lengths, names, 1);
     shader.setPreamble(preamble.c_str());
+    const TargetEntry& target = entry_of(options.target_env);
     shader.setEnvInput(glslang::EShSourceGlsl, language, glslang::EShClientVulkan, 100);
-    shader.setEnvClient(glslang::EShClientVulkan, glslang::EShTargetVulkan_1_2);
-    shader.setEnvTarget(glslang::EShTargetSpv, glslang::EShTargetSpv_1_5);
+    shader.setEnvClient(glslang::EShClientVulkan, target.client);
+    shader.setEnvTarget(glslang::EShTargetSpv, target.spirv);
   }
 };
 
@@ -237,8 +288,8 @@ fs::path cache_file(StageSource& source, const ShaderSpec& spec, const fs::path&
   source.configure(preprocessor);
   Includer includer(spec.include_dirs, spec.include_map);
   std::string preprocessed;
-  if (!preprocessor.preprocess(GetDefaultResources(), 460, ENoProfile, false, false, kMessages,
-                               &preprocessed, includer)) {
+  if (!preprocessor.preprocess(GetDefaultResources(), source.options.default_version, ENoProfile,
+                               false, false, kMessages, &preprocessed, includer)) {
     return {};
   }
   files = includer.files;
@@ -246,7 +297,8 @@ fs::path cache_file(StageSource& source, const ShaderSpec& spec, const fs::path&
       std::string("vkvol-runner " VKVOL_VERSION " ") + runner_build() + "\nglslang " +
       std::to_string(GLSLANG_VERSION_MAJOR) + "." + std::to_string(GLSLANG_VERSION_MINOR) + "." +
       std::to_string(GLSLANG_VERSION_PATCH) + "\nstage " + to_string(source.stage) + "\n" +
-      source.preamble + "\n" + without_file_names(preprocessed);
+      to_string(source.options.target_env) + " " + std::to_string(source.options.default_version) +
+      "\n" + source.preamble + "\n" + without_file_names(preprocessed);
   auto bytes = std::as_bytes(std::span(key));
   return cache_dir / "spirv" /
          (hex64(fnv1a64(bytes)) + hex64(fnv1a64(bytes, 0x84222325cbf29ce4ull)) + ".spv");
@@ -286,12 +338,17 @@ Result<std::vector<std::uint32_t>> compile_stage(StageSource& source, const Shad
     }
     return explain_compile_errors(parse_glslang_log(log), definitions, includer.user_files);
   };
-  if (!shader.parse(GetDefaultResources(), 460, false, kMessages, includer)) {
+  if (!shader.parse(GetDefaultResources(), source.options.default_version, false, kMessages,
+                    includer)) {
     auto message = explain(shader.getInfoLog(), false);
     return input_error("shader compile failed: " +
                        (message ? message->text : std::string(shader.getInfoLog())));
   }
   files = includer.files;
+  if (shader.getIntermediate()->getNumEntryPoints() == 0) {
+    return input_error(source.name + ": " + kNoEntryPoint +
+                       ": a file to be included, not compiled on its own");
+  }
   glslang::TProgram program;
   program.addShader(&shader);
   if (!program.link(kMessages)) {
@@ -315,18 +372,20 @@ Result<std::vector<std::uint32_t>> compile_stage(StageSource& source, const Shad
   if (std::string log = logger.getAllMessages(); log.find("error") != std::string::npos) {
     return input_error(source.name + ": SPIR-V generation failed: " + log);
   }
-  if (Status valid = validate_spirv(spirv, source.name); !valid) return valid.error();
+  if (Status valid = validate_spirv(spirv, source.name, source.options.target_env); !valid) {
+    return valid.error();
+  }
   return spirv;
 }
 
 }  // namespace
 
 Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& source,
-                                      const fs::path& cache_dir) {
+                                      const fs::path& cache_dir, const CompileOptions& options) {
   initialize_glslang();
   auto stage = stage_of(source);
   if (!stage) return stage.error();
-  StageSource stage_source{stage.value(), source.lexically_normal().string(), {}, {}};
+  StageSource stage_source{stage.value(), source.lexically_normal().string(), {}, {}, options};
   if (!read_file(source, stage_source.text)) {
     return input_error(stage_source.name + ": cannot read the shader");
   }

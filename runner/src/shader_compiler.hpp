@@ -12,9 +12,47 @@
 
 namespace vkvol {
 
-enum class ShaderStage { kCompute, kVertex, kFragment };
+// Every stage glslang compiles for Vulkan. vkvol's techniques use compute, vertex and fragment;
+// `vkvol-runner validate` takes any of them from a studio's tree.
+enum class ShaderStage {
+  kCompute,
+  kVertex,
+  kFragment,
+  kGeometry,
+  kTessControl,
+  kTessEvaluation,
+  kTask,
+  kMesh,
+  kRayGen,
+  kIntersection,
+  kAnyHit,
+  kClosestHit,
+  kMiss,
+  kCallable,
+};
 
+// The stage's name ("compute", "tess_control", "closest_hit") and its file extension, as
+// glslangValidator reads it ("comp", "tesc", "rchit").
 const char* to_string(ShaderStage stage);
+const char* extension_of(ShaderStage stage);
+
+// The Vulkan environment a module is compiled and validated for, with its SPIR-V version:
+// 1.0 (SPIR-V 1.0), 1.1 (1.3), 1.2 (1.5), 1.3 (1.6).
+enum class TargetEnv { kVulkan1_0, kVulkan1_1, kVulkan1_2, kVulkan1_3 };
+
+const char* to_string(TargetEnv env);
+// "vulkan1.0" .. "vulkan1.3", as glslangValidator's --target-env names them.
+Result<TargetEnv> target_env_of(const std::string& name);
+
+// How a source is compiled besides its spec: vkvol's own shaders for Vulkan 1.2 with version
+// 460 for a file without #version; `validate` as glslangValidator -V does (version 100).
+struct CompileOptions {
+  TargetEnv target_env = TargetEnv::kVulkan1_2;
+  int default_version = 460;
+};
+
+// Part of the error of a stage file that has no main(): a file meant to be included.
+inline constexpr const char* kNoEntryPoint = "has no main()";
 
 struct CompiledShader {
   ShaderStage stage = ShaderStage::kCompute;
@@ -32,12 +70,15 @@ struct CompiledShader {
 // (every include resolved), the defines, the stage and the glslang and runner versions, and is
 // stored there after a successful compile (cache_dir/spirv/KEY.spv).
 Result<CompiledShader> compile_shader(const ShaderSpec& spec, const std::filesystem::path& source,
-                                      const std::filesystem::path& cache_dir = {});
+                                      const std::filesystem::path& cache_dir = {},
+                                      const CompileOptions& options = {});
 
-// The stage, from the file name: name.comp.glsl, name.vert.glsl, name.frag.glsl (or .comp ...).
+// The stage, from the file name: name.EXT or name.EXT.glsl for each stage's extension
+// (name.comp, name.frag.glsl, name.rchit).
 Result<ShaderStage> stage_of(const std::filesystem::path& source);
 
-// SPIRV-Tools validation for the Vulkan 1.2 environment.
-Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string& module_name);
+// SPIRV-Tools validation for a Vulkan environment (spirv-val --target-env vulkanX.Y).
+Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string& module_name,
+                      TargetEnv env = TargetEnv::kVulkan1_2);
 
 }  // namespace vkvol

@@ -17,7 +17,7 @@ import argparse
 from collections.abc import Sequence
 
 from .. import __version__
-from . import bake, gallery, reference, render, stability, sweep
+from . import bake, gallery, reference, render, stability, sweep, validate
 from .common import EXIT_ENVIRONMENT, EXIT_INTERRUPTED, EXIT_SCENE, error, exit_on_sigterm
 
 __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"vkvol {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (render, bake, gallery, reference, sweep, stability):
+    for command in (render, bake, gallery, reference, sweep, stability, validate):
         command.add_parser(commands)
     return parser
 

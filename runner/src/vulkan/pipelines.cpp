@@ -17,6 +17,28 @@ vk::ShaderStageFlagBits stage_flag(ShaderStage stage) {
       return vk::ShaderStageFlagBits::eVertex;
     case ShaderStage::kFragment:
       return vk::ShaderStageFlagBits::eFragment;
+    case ShaderStage::kGeometry:
+      return vk::ShaderStageFlagBits::eGeometry;
+    case ShaderStage::kTessControl:
+      return vk::ShaderStageFlagBits::eTessellationControl;
+    case ShaderStage::kTessEvaluation:
+      return vk::ShaderStageFlagBits::eTessellationEvaluation;
+    case ShaderStage::kTask:
+      return vk::ShaderStageFlagBits::eTaskEXT;
+    case ShaderStage::kMesh:
+      return vk::ShaderStageFlagBits::eMeshEXT;
+    case ShaderStage::kRayGen:
+      return vk::ShaderStageFlagBits::eRaygenKHR;
+    case ShaderStage::kIntersection:
+      return vk::ShaderStageFlagBits::eIntersectionKHR;
+    case ShaderStage::kAnyHit:
+      return vk::ShaderStageFlagBits::eAnyHitKHR;
+    case ShaderStage::kClosestHit:
+      return vk::ShaderStageFlagBits::eClosestHitKHR;
+    case ShaderStage::kMiss:
+      return vk::ShaderStageFlagBits::eMissKHR;
+    case ShaderStage::kCallable:
+      return vk::ShaderStageFlagBits::eCallableKHR;
   }
   return vk::ShaderStageFlagBits::eCompute;
 }

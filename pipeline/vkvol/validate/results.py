@@ -1,0 +1,97 @@
+"""Running `vkvol-runner validate` on a tree's files and reading its verdicts: one JSON line per
+file, read through one model (`FileResult`, unknown keys refused), and the places
+(file, line, message) its message names."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from ..runner.locate import find_runner
+
+__all__ = ["TARGET_ENVS", "FileResult", "Place", "ValidateError", "validate_files"]
+
+TARGET_ENVS = ("vulkan1.0", "vulkan1.1", "vulkan1.2", "vulkan1.3")
+Status = Literal["pass", "fail", "skip"]
+# "FILE:LINE: message", as glslang and the runner write a place (the message may say which
+# compile step failed first: "shader compile failed: FILE:LINE: ...").
+_PLACE = re.compile(r"^(?:[a-zA-Z -]+: )?(?P<file>[^:\n]+):(?P<line>\d+): (?P<message>.*)$")
+
+
+class ValidateError(Exception):
+    """The runner could not validate (a bad option, it crashed, its output unreadable)."""
+
+
+class Place(BaseModel):
+    file: str
+    line: int
+    message: str
+
+
+class FileResult(BaseModel):
+    """One file's verdict, as `vkvol-runner validate` prints it."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    file: str
+    stage: str
+    status: Status
+    message: str
+    spirv_bytes: int
+    cached: bool
+    spirv: str | None = None
+
+    def places(self) -> list[Place]:
+        """The (file, line, message) of each line of the message that names one; a message
+        with none is placed at the file itself, line 1."""
+        found = []
+        for text in self.message.splitlines():
+            match = _PLACE.match(text.strip())
+            if match:
+                found.append(Place(file=match["file"], line=int(match["line"]),
+                                   message=match["message"]))  # fmt: skip
+        if not found and self.message:
+            found.append(Place(file=self.file, line=1, message=self.message.splitlines()[0]))
+        return found
+
+
+def validate_files(
+    files: Sequence[Path],
+    *,
+    target_env: str = "vulkan1.2",
+    includes: Sequence[Path] = (),
+    defines: Sequence[str] = (),
+    jobs: int | None = None,
+    emit_spirv: Path | None = None,
+    cache_dir: Path | None = None,
+    runner: Path | None = None,
+) -> list[FileResult]:
+    """Each file's verdict, in the order given."""
+    if not files:
+        return []
+    command = [str(runner or find_runner()), "validate", "--target-env", target_env]
+    for folder in includes:
+        command += ["-I", str(folder)]
+    for define in defines:
+        command += ["-D", define]
+    if jobs is not None:
+        command += ["--jobs", str(jobs)]
+    if emit_spirv is not None:
+        command += ["--emit-spirv", str(emit_spirv)]
+    if cache_dir is not None:
+        command += ["--cache-dir", str(cache_dir)]
+    command += ["--", *(str(f) for f in files)]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    lines = [line for line in done.stdout.splitlines() if line.strip()]
+    if done.returncode not in (0, 2) or len(lines) != len(files):
+        detail = done.stderr.strip() or f"{len(lines)} verdicts for {len(files)} files"
+        raise ValidateError(f"vkvol-runner validate exited {done.returncode}: {detail}")
+    try:
+        return [FileResult.model_validate_json(line) for line in lines]
+    except ValidationError as problem:
+        raise ValidateError(f"vkvol-runner validate: unreadable verdict: {problem}") from None

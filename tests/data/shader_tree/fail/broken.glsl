@@ -1,0 +1,1 @@
+float broken() { return undefined_name; }

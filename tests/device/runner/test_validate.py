@@ -1,0 +1,125 @@
+"""`vkvol validate` (and `vkvol-runner validate` under it): on a tree of every stage glslang
+compiles for Vulkan (mesh, task and the ray-tracing stages among them), with includes beside the
+file and through -I, `#extension`s and broken files, the verdict for every file is the one that
+`glslangValidator -V` followed by `spirv-val` gives, at two target environments; a file with
+a stage's name but no main() is skipped, not failed; and the reports (text, GitHub
+annotations, JUnit XML, JSON) say what CI reads."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import pytest
+from support.paths import DATA
+from support.runner import run_cli
+from vkvol.validate import shader_files
+
+TREE = DATA / "shader_tree"
+COMMON = TREE / "common"
+
+
+def reference_verdict(shader: Path, target_env: str, scratch: Path) -> str:
+    """What glslangValidator -V and spirv-val say of one file: pass, fail, or no-main."""
+    module = scratch / "module.spv"
+    compiled = subprocess.run(
+        ["glslangValidator", "-V", "--target-env", target_env, f"-I{COMMON}", str(shader),
+         "-o", str(module)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    if compiled.returncode != 0:
+        # Exit 3 is a link failure after a clean compile: a missing main() alone.
+        no_main = compiled.returncode == 3 and "Missing entry point" in compiled.stdout
+        return "no-main" if no_main else "fail"
+    valid = subprocess.run(
+        ["spirv-val", "--target-env", target_env, str(module)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    return "pass" if valid.returncode == 0 else "fail"
+
+
+@pytest.mark.parametrize("target_env", ["vulkan1.2", "vulkan1.0"])
+def test_every_verdict_is_glslangvalidators_and_spirv_vals(
+    runner: Path, tmp_path: Path, target_env: str
+) -> None:
+    if shutil.which("glslangValidator") is None or shutil.which("spirv-val") is None:
+        pytest.fail("glslang-tools and spirv-tools are installed by scripts/setup.sh")
+    report = tmp_path / "verdicts.json"
+    done = run_cli(
+        "validate", TREE, "-I", COMMON, "--target-env", target_env, "--json", report,
+        runner=runner,
+    )  # fmt: skip
+    assert done.returncode == 1, done.describe()  # fail/ holds broken files
+    verdicts = {Path(f["file"]).name: f for f in json.loads(report.read_text())["files"]}
+    files = shader_files([TREE])
+    assert sorted(verdicts) == sorted(f.name for f in files)
+    stages = {verdict["stage"] for verdict in verdicts.values()}
+    assert len(stages) == 14, stages  # every stage, each at least once
+    expected = {f.name: reference_verdict(f, target_env, tmp_path) for f in files}
+    ours = {name: v["status"] for name, v in verdicts.items()}
+    # The one difference, on purpose: a stage file with no main() is meant to be included.
+    assert ours == {n: "skip" if e == "no-main" else e for n, e in expected.items()}
+    assert expected["helpers.frag"] == "no-main"
+    if target_env == "vulkan1.2":
+        assert {n for n, e in expected.items() if e == "pass"} == {
+            f.name for f in files if f.parent.name == "pass"
+        }
+    else:  # mesh and ray-tracing stages need SPIR-V 1.4: refused for Vulkan 1.0, by both
+        assert ours["camera.rgen"] == ours["meshlet.mesh"] == "fail"
+        assert ours["blur.comp"] == "pass"
+
+
+def test_failures_are_placed_for_ci_and_reported_in_every_format(
+    runner: Path, tmp_path: Path
+) -> None:
+    junit, spirv = tmp_path / "junit.xml", tmp_path / "spirv"
+    done = run_cli(
+        "validate", TREE / "fail", TREE / "pass" / "blur.comp", "-I", COMMON, "--format",
+        "github", "--junit", junit, "--emit-spirv", spirv, runner=runner,
+    )  # fmt: skip
+    assert done.returncode == 1, done.describe()
+    annotations = done.stdout.splitlines()
+    syntax = TREE / "fail" / "syntax.frag"
+    assert any(
+        line.startswith(f"::error file={syntax},line=3,title=fragment shader::")
+        for line in annotations
+    ), annotations
+    # An error inside an included file is placed in that file.
+    assert any(f"file={TREE / 'fail' / 'broken.glsl'},line=1," in line for line in annotations)
+    assert annotations[-1].startswith("::notice title=vkvol validate::7 shader file(s): 1 passed")
+
+    suite = ElementTree.parse(junit).getroot().find("testsuite")
+    assert suite is not None
+    assert (suite.get("tests"), suite.get("failures"), suite.get("skipped")) == ("7", "6", "0")
+    cases = {Path(case.get("name", "")).name: case for case in suite.iter("testcase")}
+    assert cases["blur.comp"].find("failure") is None
+    failure = cases["syntax.frag"].find("failure")
+    assert failure is not None and "syntax.frag:3" in (failure.text or "")
+    # Only what passed is emitted, as SPIR-V that spirv-val accepts.
+    (module,) = list(spirv.rglob("*.spv"))
+    assert module.name == "blur.comp.spv" and module.read_bytes()[:4] == b"\x03\x02\x23\x07"
+    subprocess.run(["spirv-val", "--target-env", "vulkan1.2", str(module)], check=True)
+
+
+def test_a_plain_folder_passes_with_text_output_and_a_skip(runner: Path, tmp_path: Path) -> None:
+    tree = tmp_path / "tree"
+    shutil.copytree(TREE / "pass", tree / "pass")
+    shutil.copytree(COMMON, tree / "common")
+    done = run_cli("validate", tree, "-I", tree / "common", runner=runner)
+    assert done.returncode == 0, done.describe()
+    assert f"skip {tree / 'common' / 'helpers.frag'}: no main(), included by others" in done.stdout
+    assert done.stdout.rstrip().endswith("15 shader file(s): 14 passed, 0 failed, 1 skipped "
+                                         "(no main(): included by others)")  # fmt: skip
+
+
+def test_bad_paths_and_options_are_usage_errors(runner: Path, tmp_path: Path) -> None:
+    missing = run_cli("validate", tmp_path / "nowhere", runner=runner)
+    assert missing.returncode == 2 and "no such file or folder" in missing.stderr
+    (tmp_path / "notes.txt").write_text("not a shader")
+    unnamed = run_cli("validate", tmp_path / "notes.txt", runner=runner)
+    assert unnamed.returncode == 2 and "not named for a shader stage" in unnamed.stderr
+    jobs = run_cli("validate", TREE / "pass", "--jobs", "0", runner=runner)
+    assert jobs.returncode == 2 and "--jobs 0: must be 1 to 256" in jobs.stderr
