@@ -3,6 +3,7 @@
 // code is 0 or an ErrorKind's (result.hpp).
 #pragma once
 
+#include <filesystem>
 #include <functional>
 
 #include <CLI/CLI.hpp>
@@ -20,6 +21,10 @@ struct Subcommand {
 // Prints "vkvol-runner: error: MESSAGE" to stderr and returns the error's exit code; a timeout
 // ends the process at once (the device may still be busy with what timed out).
 int report(const Error& error);
+
+// The SPIR-V and pipeline caches' folder: $VKVOL_CACHE_DIR, else $XDG_CACHE_HOME/vkvol, else
+// ~/.cache/vkvol (empty when none is set).
+std::filesystem::path default_cache_dir();
 
 // --timeout SECONDS, the longest one submit may take (EngineOptions::timeout_s).
 void add_timeout_option(CLI::App& command, EngineOptions& engine);

@@ -9,8 +9,6 @@
 
 namespace vkvol::cli {
 
-namespace {
-
 std::filesystem::path default_cache_dir() {
   if (const char* dir = std::getenv("VKVOL_CACHE_DIR"); dir && *dir) return dir;
   if (const char* dir = std::getenv("XDG_CACHE_HOME"); dir && *dir) {
@@ -21,6 +19,8 @@ std::filesystem::path default_cache_dir() {
   }
   return {};
 }
+
+namespace {
 
 struct RenderCommand {
   RenderOptions options;

@@ -155,8 +155,9 @@ int run_probe(const ProbeOptions& options) {
 }
 
 void add_include_and_define_options(CLI::App& command, ShaderOptions& shader) {
-  command.add_option("-I", shader.includes, "Include folder");
-  command.add_option("-D", shader.defines, "NAME=VALUE definition");
+  // One value per -I and -D, so that the source may follow them.
+  command.add_option("-I", shader.includes, "Include folder")->allow_extra_args(false);
+  command.add_option("-D", shader.defines, "NAME=VALUE definition")->allow_extra_args(false);
 }
 
 }  // namespace

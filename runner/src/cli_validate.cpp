@@ -37,7 +37,8 @@ struct ValidateOptions {
   std::string target_env = "vulkan1.2";
   unsigned jobs = 0;  // 0: one per core
   std::string emit_spirv;
-  std::string cache_dir;
+  std::string cache_dir;  // empty: default_cache_dir()
+  bool no_cache = false;
 };
 
 struct Verdict {
@@ -57,7 +58,7 @@ fs::path emitted_path(const fs::path& folder, const fs::path& source) {
 }
 
 Verdict validate_one(const ValidateOptions& options, const CompileOptions& compile,
-                     const std::string& file) {
+                     const fs::path& cache_dir, const std::string& file) {
   Verdict verdict;
   auto stage = stage_of(file);
   if (!stage) {
@@ -73,7 +74,7 @@ Verdict validate_one(const ValidateOptions& options, const CompileOptions& compi
     const auto eq = define.find('=');
     spec.defines[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
   }
-  auto compiled = compile_shader(spec, file, options.cache_dir, compile);
+  auto compiled = compile_shader(spec, file, cache_dir, compile);
   if (!compiled) {
     const std::string& message = compiled.error().message;
     verdict.status = message.find(kNoEntryPoint) != std::string::npos ? "skip" : "fail";
@@ -109,6 +110,9 @@ int validate(const ValidateOptions& options) {
   auto env = target_env_of(options.target_env);
   if (!env) return report(env.error());
   const CompileOptions compile{env.value(), 100};
+  const fs::path cache_dir = options.no_cache            ? fs::path()
+                             : options.cache_dir.empty() ? default_cache_dir()
+                                                         : fs::path(options.cache_dir);
   unsigned jobs =
       options.jobs != 0 ? options.jobs : std::max(1u, std::thread::hardware_concurrency());
   jobs = std::min<unsigned>({jobs, kMaxJobs, static_cast<unsigned>(options.files.size())});
@@ -117,7 +121,7 @@ int validate(const ValidateOptions& options) {
   std::atomic<std::size_t> next{0};
   auto work = [&] {
     for (std::size_t i = next++; i < options.files.size(); i = next++) {
-      verdicts[i] = validate_one(options, compile, options.files[i]);
+      verdicts[i] = validate_one(options, compile, cache_dir, options.files[i]);
     }
   };
   std::vector<std::thread> threads;
@@ -146,16 +150,21 @@ Subcommand add_validate(CLI::App& app) {
   auto options = std::make_shared<ValidateOptions>();
   command->add_option("files", options->files, "shader files (name.comp, name.frag.glsl, ...)")
       ->required();
-  command->add_option("-I,--include", options->includes, "include folder (repeatable)");
-  command->add_option("-D,--define", options->defines, "NAME=VALUE or NAME (repeatable)");
+  // One value per -I and -D, so that the files may follow them.
+  command->add_option("-I,--include", options->includes, "include folder (repeatable)")
+      ->allow_extra_args(false);
+  command->add_option("-D,--define", options->defines, "NAME=VALUE or NAME (repeatable)")
+      ->allow_extra_args(false);
   command->add_option("--target-env", options->target_env,
                       "vulkan1.0, vulkan1.1, vulkan1.2 (default) or vulkan1.3");
   command->add_option("--jobs", options->jobs, "files compiled at once (default: one per core)")
       ->check(CLI::Range(1u, kMaxJobs));
   command->add_option("--emit-spirv", options->emit_spirv,
                       "write each module to DIR/PATH.spv (PATH the file as given)");
-  command->add_option("--cache-dir", options->cache_dir,
-                      "reuse and keep modules in DIR/spirv, keyed by content (default: none)");
+  command->add_option(
+      "--cache-dir", options->cache_dir,
+      "reuse and keep modules in DIR/spirv, keyed by content (default: as render's)");
+  command->add_flag("--no-cache", options->no_cache, "Compile everything, read and write no cache");
   return {command, [options] { return validate(*options); }};
 }
 

@@ -52,6 +52,9 @@ def add_parser(commands: Any) -> None:
                           help="write each module to DIR/PATH.spv")  # fmt: skip
     validate.add_argument("--jobs", type=_jobs, metavar="N",
                           help="files compiled at once (default: one per core)")  # fmt: skip
+    validate.add_argument("--cache-dir", type=Path, metavar="DIR",
+                          help="SPIR-V cache, keyed by content (default: render's)")  # fmt: skip
+    validate.add_argument("--no-cache", action="store_true", help="compile every file")
     validate.set_defaults(run=run)
 
 
@@ -84,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
             defines=args.defines,
             jobs=args.jobs,
             emit_spirv=args.emit_spirv,
+            cache_dir=args.cache_dir,
+            no_cache=args.no_cache,
         )
     except (RunnerNotFoundError, ValidateError) as problem:
         error(str(problem))

@@ -69,9 +69,11 @@ def validate_files(
     jobs: int | None = None,
     emit_spirv: Path | None = None,
     cache_dir: Path | None = None,
+    no_cache: bool = False,
     runner: Path | None = None,
 ) -> list[FileResult]:
-    """Each file's verdict, in the order given."""
+    """Each file's verdict, in the order given. Modules are cached by content in `cache_dir`
+    (default: the runner's, as `render` uses), or not at all with `no_cache`."""
     if not files:
         return []
     command = [str(runner or find_runner()), "validate", "--target-env", target_env]
@@ -83,7 +85,9 @@ def validate_files(
         command += ["--jobs", str(jobs)]
     if emit_spirv is not None:
         command += ["--emit-spirv", str(emit_spirv)]
-    if cache_dir is not None:
+    if no_cache:
+        command += ["--no-cache"]
+    elif cache_dir is not None:
         command += ["--cache-dir", str(cache_dir)]
     command += ["--", *(str(f) for f in files)]
     done = subprocess.run(command, capture_output=True, text=True, check=False)

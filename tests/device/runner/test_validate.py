@@ -50,7 +50,7 @@ def test_every_verdict_is_glslangvalidators_and_spirv_vals(
     report = tmp_path / "verdicts.json"
     done = run_cli(
         "validate", TREE, "-I", COMMON, "--target-env", target_env, "--json", report,
-        runner=runner,
+        "--no-cache", runner=runner,
     )  # fmt: skip
     assert done.returncode == 1, done.describe()  # fail/ holds broken files
     verdicts = {Path(f["file"]).name: f for f in json.loads(report.read_text())["files"]}
@@ -108,8 +108,17 @@ def test_a_plain_folder_passes_with_text_output_and_a_skip(runner: Path, tmp_pat
     tree = tmp_path / "tree"
     shutil.copytree(TREE / "pass", tree / "pass")
     shutil.copytree(COMMON, tree / "common")
-    done = run_cli("validate", tree, "-I", tree / "common", runner=runner)
+    cache, report = tmp_path / "cache", tmp_path / "verdicts.json"
+    first = run_cli("validate", tree, "-I", tree / "common", "--cache-dir", cache, runner=runner)
+    assert first.returncode == 0, first.describe()
+    done = run_cli("validate", tree, "-I", tree / "common", "--cache-dir", cache, "--json",
+                   report, runner=runner)  # fmt: skip
     assert done.returncode == 0, done.describe()
+    assert done.stdout == first.stdout
+    verdicts = json.loads(report.read_text())["files"]
+    assert all(v["cached"] for v in verdicts if v["status"] == "pass"), (
+        "a second run compiles nothing"
+    )
     assert f"skip {tree / 'common' / 'helpers.frag'}: no main(), included by others" in done.stdout
     assert done.stdout.rstrip().endswith("15 shader file(s): 14 passed, 0 failed, 1 skipped "
                                          "(no main(): included by others)")  # fmt: skip
