@@ -8,13 +8,15 @@ annotations, JUnit XML, JSON) say what CI reads."""
 from __future__ import annotations
 
 import json
+import re
+import shlex
 import shutil
 import subprocess
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 import pytest
-from support.paths import DATA
+from support.paths import DATA, REPO_ROOT
 from support.runner import run_cli
 from vkvol.validate import shader_files
 
@@ -132,3 +134,19 @@ def test_bad_paths_and_options_are_usage_errors(runner: Path, tmp_path: Path) ->
     assert unnamed.returncode == 2 and "not named for a shader stage" in unnamed.stderr
     jobs = run_cli("validate", TREE / "pass", "--jobs", "0", runner=runner)
     assert jobs.returncode == 2 and "--jobs 0: must be 1 to 256" in jobs.stderr
+
+
+def test_the_readmes_example_runs_as_written(runner: Path, tmp_path: Path) -> None:
+    text = (REPO_ROOT / "README.md").read_text(encoding="utf-8")
+    (block,) = re.findall(r"```sh\n(\.venv/bin/vkvol validate .*?)\n```", text, re.S)
+    words = shlex.split(block.replace("\\\n", " "))
+    assert words[:2] == [".venv/bin/vkvol", "validate"]
+    # Its out/ in a scratch folder; run from the checkout, as the README's reader does.
+    args = [w.replace("out/", f"{tmp_path}/out/") for w in words[1:]]
+    done = run_cli(*args, runner=runner)  # run_cli runs in the checkout
+    assert done.returncode == 0, done.describe()
+    assert done.stdout.rstrip().endswith("14 passed, 0 failed, 0 skipped (no main(): included by "
+                                         "others)")  # fmt: skip
+    suite = ElementTree.parse(tmp_path / "out" / "validate.xml").getroot().find("testsuite")
+    assert suite is not None and suite.get("tests") == "14"
+    assert len(list((tmp_path / "out" / "spirv").rglob("*.spv"))) == 14
