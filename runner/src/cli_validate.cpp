@@ -3,16 +3,23 @@
 // environment, version 100 for a file without #version, its own folder first on the include
 // path), then validated with SPIRV-Tools for that environment. One JSON line per file, in the
 // order given: {"file", "stage", "status": "pass" | "fail" | "skip", "message", "spirv_bytes",
-// "cached"}; a file with no main() is skipped (it is meant to be included). `vkvol validate`
-// finds the files and writes the reports; this command is what it runs.
+// "cached", "defines"}; a file with no main() is skipped (it is meant to be included). With
+// --list, the modules come from a JSON file instead: [{"file", "defines": {NAME: VALUE},
+// "include_dirs": [...]}, ...], one file compiled with several define sets (the permutations
+// of a vkvol.toml). `vkvol validate` finds the files and writes the reports; this command is
+// what it runs.
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <map>
 
 #include <nlohmann/json.hpp>
 
@@ -32,6 +39,7 @@ constexpr unsigned kMaxJobs = 256;
 
 struct ValidateOptions {
   std::vector<std::string> files;
+  std::string list;  // a JSON file of modules, instead of (or besides) `files`
   std::vector<std::string> includes;
   std::vector<std::string> defines;  // NAME=VALUE, or NAME for NAME=1
   std::string target_env = "vulkan1.2";
@@ -40,6 +48,62 @@ struct ValidateOptions {
   std::string cache_dir;  // empty: default_cache_dir()
   bool no_cache = false;
 };
+
+// One module to compile: a file with its own defines and include folders.
+struct Unit {
+  std::string file;
+  std::map<std::string, std::string> defines;
+  std::vector<std::string> include_dirs;
+};
+
+bool read_text_file(const std::string& path, std::string& text) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return false;
+  text.assign(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
+  return !file.bad();
+}
+
+std::map<std::string, std::string> parse_defines(const std::vector<std::string>& defines) {
+  std::map<std::string, std::string> parsed;
+  for (const auto& define : defines) {
+    const auto eq = define.find('=');
+    parsed[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
+  }
+  return parsed;
+}
+
+// The modules of --list: each entry's file, defines (strings) and include folders, after the
+// command line's -I folders and -D defines.
+Result<std::vector<Unit>> read_list(const ValidateOptions& options) {
+  std::string text;
+  if (!read_text_file(options.list, text)) return input_error(options.list + ": cannot read");
+  nlohmann::json document = nlohmann::json::parse(text, nullptr, false);
+  if (!document.is_array()) return input_error(options.list + ": not a JSON array of modules");
+  std::vector<Unit> units;
+  for (std::size_t i = 0; i < document.size(); ++i) {
+    const auto& entry = document[i];
+    const std::string where = options.list + "[" + std::to_string(i) + "]";
+    if (!entry.is_object() || !entry.contains("file") || !entry["file"].is_string()) {
+      return input_error(where + ": needs \"file\", a string");
+    }
+    Unit unit{entry["file"].get<std::string>(), parse_defines(options.defines), options.includes};
+    // Held here: iterating the items of a temporary would outlive it.
+    const nlohmann::json defines = entry.value("defines", nlohmann::json::object());
+    const nlohmann::json include_dirs = entry.value("include_dirs", nlohmann::json::array());
+    if (!defines.is_object()) return input_error(where + ".defines: not an object");
+    if (!include_dirs.is_array()) return input_error(where + ".include_dirs: not a list");
+    for (const auto& [name, value] : defines.items()) {
+      if (!value.is_string()) return input_error(where + ".defines." + name + ": not a string");
+      unit.defines[name] = value.get<std::string>();
+    }
+    for (const auto& dir : include_dirs) {
+      if (!dir.is_string()) return input_error(where + ".include_dirs: not a list of strings");
+      unit.include_dirs.push_back(dir.get<std::string>());
+    }
+    units.push_back(std::move(unit));
+  }
+  return units;
+}
 
 struct Verdict {
   std::string stage;
@@ -52,13 +116,18 @@ struct Verdict {
 
 // Where --emit-spirv writes a file's module: its path below the folder, ".spv" added (a
 // relative source keeps its folders; an absolute one is named from the root down).
-fs::path emitted_path(const fs::path& folder, const fs::path& source) {
+fs::path emitted_path(const fs::path& folder, const fs::path& source,
+                      const std::map<std::string, std::string>& defines) {
   fs::path relative = source.lexically_normal().relative_path();
-  return folder / (relative.string() + ".spv");
+  std::string name = relative.string();
+  // A permutation's module is named for its defines: march.comp.glsl.KIND=2.spv.
+  for (const auto& [define, value] : defines) name += "." + define + "=" + value;
+  return folder / (name + ".spv");
 }
 
-Verdict validate_one(const ValidateOptions& options, const CompileOptions& compile,
-                     const fs::path& cache_dir, const std::string& file) {
+Verdict validate_one(const Unit& unit, const std::string& emit_spirv, const CompileOptions& compile,
+                     const fs::path& cache_dir) {
+  const std::string& file = unit.file;
   Verdict verdict;
   auto stage = stage_of(file);
   if (!stage) {
@@ -69,11 +138,8 @@ Verdict validate_one(const ValidateOptions& options, const CompileOptions& compi
   verdict.stage = to_string(stage.value());
   ShaderSpec spec;
   spec.sources.push_back(file);
-  for (const auto& dir : options.includes) spec.include_dirs.emplace_back(dir);
-  for (const auto& define : options.defines) {
-    const auto eq = define.find('=');
-    spec.defines[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
-  }
+  for (const auto& dir : unit.include_dirs) spec.include_dirs.emplace_back(dir);
+  spec.defines = unit.defines;
   auto compiled = compile_shader(spec, file, cache_dir, compile);
   if (!compiled) {
     const std::string& message = compiled.error().message;
@@ -85,8 +151,8 @@ Verdict validate_one(const ValidateOptions& options, const CompileOptions& compi
   verdict.status = "pass";
   verdict.spirv_bytes = words.size() * sizeof(std::uint32_t);
   verdict.cached = compiled.value().from_cache;
-  if (!options.emit_spirv.empty()) {
-    const fs::path target = emitted_path(options.emit_spirv, file);
+  if (!emit_spirv.empty()) {
+    const fs::path target = emitted_path(emit_spirv, file, unit.defines);
     std::error_code error;
     fs::create_directories(target.parent_path(), error);
     const Status written = write_text_atomically(
@@ -102,9 +168,21 @@ Verdict validate_one(const ValidateOptions& options, const CompileOptions& compi
 }
 
 int validate(const ValidateOptions& options) {
-  if (options.files.size() > kMaxFiles) {
-    return report(input_error("validate: " + std::to_string(options.files.size()) +
-                              " files, more than one call takes (" + std::to_string(kMaxFiles) +
+  std::vector<Unit> units;
+  for (const auto& file : options.files) {
+    units.push_back({file, parse_defines(options.defines), options.includes});
+  }
+  if (!options.list.empty()) {
+    auto listed = read_list(options);
+    if (!listed) return report(listed.error());
+    std::vector<Unit> more = std::move(listed).value();
+    units.insert(units.end(), std::make_move_iterator(more.begin()),
+                 std::make_move_iterator(more.end()));
+  }
+  if (units.empty()) return report(input_error("validate: no shader files (FILE ... or --list)"));
+  if (units.size() > kMaxFiles) {
+    return report(input_error("validate: " + std::to_string(units.size()) +
+                              " modules, more than one call takes (" + std::to_string(kMaxFiles) +
                               "); split the tree"));
   }
   auto env = target_env_of(options.target_env);
@@ -115,13 +193,13 @@ int validate(const ValidateOptions& options) {
                                                          : fs::path(options.cache_dir);
   unsigned jobs =
       options.jobs != 0 ? options.jobs : std::max(1u, std::thread::hardware_concurrency());
-  jobs = std::min<unsigned>({jobs, kMaxJobs, static_cast<unsigned>(options.files.size())});
+  jobs = std::min<unsigned>({jobs, kMaxJobs, static_cast<unsigned>(units.size())});
 
-  std::vector<Verdict> verdicts(options.files.size());
+  std::vector<Verdict> verdicts(units.size());
   std::atomic<std::size_t> next{0};
   auto work = [&] {
-    for (std::size_t i = next++; i < options.files.size(); i = next++) {
-      verdicts[i] = validate_one(options, compile, cache_dir, options.files[i]);
+    for (std::size_t i = next++; i < units.size(); i = next++) {
+      verdicts[i] = validate_one(units[i], options.emit_spirv, compile, cache_dir);
     }
   };
   std::vector<std::thread> threads;
@@ -132,10 +210,11 @@ int validate(const ValidateOptions& options) {
   bool all_pass = true;
   for (std::size_t i = 0; i < verdicts.size(); ++i) {
     const Verdict& v = verdicts[i];
-    nlohmann::json line = {{"file", options.files[i]},     {"stage", v.stage},
+    nlohmann::json line = {{"file", units[i].file},        {"stage", v.stage},
                            {"status", v.status},           {"message", v.message},
                            {"spirv_bytes", v.spirv_bytes}, {"cached", v.cached}};
     if (!v.spirv_path.empty()) line["spirv"] = v.spirv_path;
+    line["defines"] = units[i].defines;
     all_pass = all_pass && v.status != "fail";
     std::printf("%s\n", line.dump().c_str());
   }
@@ -148,8 +227,9 @@ Subcommand add_validate(CLI::App& app) {
   auto* command =
       app.add_subcommand("validate", "Compile and validate shader files as glslangValidator -V");
   auto options = std::make_shared<ValidateOptions>();
-  command->add_option("files", options->files, "shader files (name.comp, name.frag.glsl, ...)")
-      ->required();
+  command->add_option("files", options->files, "shader files (name.comp, name.frag.glsl, ...)");
+  command->add_option("--list", options->list,
+                      "a JSON file of modules: [{\"file\", \"defines\", \"include_dirs\"}]");
   // One value per -I and -D, so that the files may follow them.
   command->add_option("-I,--include", options->includes, "include folder (repeatable)")
       ->allow_extra_args(false);

@@ -13,15 +13,20 @@ from typing import Any
 from ..files import atomic_path
 from ..runner.locate import RunnerNotFoundError
 from ..validate import (
+    CONFIG_NAME,
     DiscoverError,
+    Module,
     ValidateError,
     github_annotations,
     json_report,
     junit_xml,
+    modules,
+    plain_modules,
     shader_files,
     text_report,
-    validate_files,
+    validate_modules,
 )
+from ..validate.config import load_config
 from ..validate.results import TARGET_ENVS
 from .common import EXIT_ENVIRONMENT, error
 
@@ -39,7 +44,8 @@ def add_parser(commands: Any) -> None:
     )
     validate.add_argument("paths", type=Path, nargs="*", default=[Path(".")], metavar="PATH",
                           help="shader files or folders (default: the current folder)")  # fmt: skip
-    validate.add_argument("--target-env", choices=TARGET_ENVS, default="vulkan1.2")
+    validate.add_argument("--target-env", choices=TARGET_ENVS,
+                          help="default: the tree's vkvol.toml's, else vulkan1.2")  # fmt: skip
     validate.add_argument("-I", dest="includes", type=Path, action="append", default=[],
                           metavar="DIR", help="include folder (repeatable)")  # fmt: skip
     validate.add_argument("-D", dest="defines", action="append", default=[],
@@ -73,18 +79,34 @@ def _write(path: Path, data: bytes) -> None:
         temporary.write_bytes(data)
 
 
+def _modules(args: argparse.Namespace) -> tuple[list[Module], str | None]:
+    """The modules of every PATH (a folder with a vkvol.toml by its table, any other by its
+    stage files), and the target environment a vkvol.toml names."""
+    made: list[Module] = []
+    plain: list[Path] = []
+    target_env = None
+    for path in args.paths:
+        config = path / CONFIG_NAME
+        if path.is_dir() and config.is_file():
+            made += modules(config, args.includes, args.defines)
+            target_env = target_env or load_config(config).validate_.target_env
+        else:
+            plain.append(path)
+    if plain:
+        made += plain_modules(shader_files(plain), args.includes, args.defines)
+    return made, target_env
+
+
 def run(args: argparse.Namespace) -> int:
     try:
-        files = shader_files(args.paths)
+        found, configured_env = _modules(args)
     except DiscoverError as problem:
         error(str(problem))
         return EXIT_USAGE
     try:
-        results = validate_files(
-            files,
-            target_env=args.target_env,
-            includes=args.includes,
-            defines=args.defines,
+        results = validate_modules(
+            found,
+            target_env=args.target_env or configured_env or "vulkan1.2",
             jobs=args.jobs,
             emit_spirv=args.emit_spirv,
             cache_dir=args.cache_dir,

@@ -17,7 +17,7 @@ __all__ = ["github_annotations", "json_report", "junit_xml", "summary", "text_re
 def summary(results: Sequence[FileResult]) -> str:
     counts = Counter(r.status for r in results)
     return (
-        f"{len(results)} shader file(s): {counts['pass']} passed, {counts['fail']} failed, "
+        f"{len(results)} module(s): {counts['pass']} passed, {counts['fail']} failed, "
         f"{counts['skip']} skipped (no main(): included by others)"
     )
 
@@ -27,10 +27,10 @@ def text_report(results: Sequence[FileResult]) -> str:
     lines = []
     for result in results:
         if result.status == "fail":
-            lines.append(f"FAIL {result.file} ({result.stage})")
+            lines.append(f"FAIL {result.label} ({result.stage})")
             lines += [f"  {text}" for text in result.message.splitlines()]
         elif result.status == "skip":
-            lines.append(f"skip {result.file}: no main(), included by others")
+            lines.append(f"skip {result.label}: no main(), included by others")
     lines.append(summary(results))
     return "\n".join(lines)
 
@@ -73,7 +73,7 @@ def junit_xml(results: Sequence[FileResult], name: str = "vkvol validate") -> by
     )
     for result in results:
         case = ElementTree.SubElement(
-            suite, "testcase", name=result.file, classname=f"shader.{result.stage or 'unknown'}"
+            suite, "testcase", name=result.label, classname=f"shader.{result.stage or 'unknown'}"
         )
         if result.status == "fail":
             failure = ElementTree.SubElement(

@@ -4,8 +4,10 @@ file, read through one model (`FileResult`, unknown keys refused), and the place
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Literal
@@ -13,8 +15,9 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from ..runner.locate import find_runner
+from .config import Module
 
-__all__ = ["TARGET_ENVS", "FileResult", "Place", "ValidateError", "validate_files"]
+__all__ = ["TARGET_ENVS", "FileResult", "Place", "ValidateError", "validate_modules"]
 
 TARGET_ENVS = ("vulkan1.0", "vulkan1.1", "vulkan1.2", "vulkan1.3")
 Status = Literal["pass", "fail", "skip"]
@@ -44,7 +47,15 @@ class FileResult(BaseModel):
     message: str
     spirv_bytes: int
     cached: bool
+    defines: dict[str, str]
     spirv: str | None = None
+
+    @property
+    def label(self) -> str:
+        """The file, with its defines when it is one permutation of several."""
+        if not self.defines:
+            return self.file
+        return f"{self.file} [{', '.join(f'{k}={v}' for k, v in sorted(self.defines.items()))}]"
 
     def places(self) -> list[Place]:
         """The (file, line, message) of each line of the message that names one; a message
@@ -60,27 +71,21 @@ class FileResult(BaseModel):
         return found
 
 
-def validate_files(
-    files: Sequence[Path],
+def validate_modules(
+    modules: Sequence[Module],
     *,
     target_env: str = "vulkan1.2",
-    includes: Sequence[Path] = (),
-    defines: Sequence[str] = (),
     jobs: int | None = None,
     emit_spirv: Path | None = None,
     cache_dir: Path | None = None,
     no_cache: bool = False,
     runner: Path | None = None,
 ) -> list[FileResult]:
-    """Each file's verdict, in the order given. Modules are cached by content in `cache_dir`
+    """Each module's verdict, in the order given. Modules are cached by content in `cache_dir`
     (default: the runner's, as `render` uses), or not at all with `no_cache`."""
-    if not files:
+    if not modules:
         return []
     command = [str(runner or find_runner()), "validate", "--target-env", target_env]
-    for folder in includes:
-        command += ["-I", str(folder)]
-    for define in defines:
-        command += ["-D", define]
     if jobs is not None:
         command += ["--jobs", str(jobs)]
     if emit_spirv is not None:
@@ -89,11 +94,22 @@ def validate_files(
         command += ["--no-cache"]
     elif cache_dir is not None:
         command += ["--cache-dir", str(cache_dir)]
-    command += ["--", *(str(f) for f in files)]
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    listing = [
+        {
+            "file": str(m.file),
+            "defines": m.defines,
+            "include_dirs": [str(d) for d in m.include_dirs],
+        }
+        for m in modules
+    ]
+    with tempfile.NamedTemporaryFile("w", suffix=".json", encoding="utf-8") as file:
+        json.dump(listing, file)
+        file.flush()
+        done = subprocess.run([*command, "--list", file.name], capture_output=True, text=True,
+                              check=False)  # fmt: skip
     lines = [line for line in done.stdout.splitlines() if line.strip()]
-    if done.returncode not in (0, 2) or len(lines) != len(files):
-        detail = done.stderr.strip() or f"{len(lines)} verdicts for {len(files)} files"
+    if done.returncode not in (0, 2) or len(lines) != len(modules):
+        detail = done.stderr.strip() or f"{len(lines)} verdicts for {len(modules)} modules"
         raise ValidateError(f"vkvol-runner validate exited {done.returncode}: {detail}")
     try:
         return [FileResult.model_validate_json(line) for line in lines]

@@ -16,7 +16,7 @@ import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 import pytest
-from support.paths import DATA, REPO_ROOT
+from support.paths import DATA, REPO_ROOT, SHADERS
 from support.runner import run_cli
 from vkvol.validate import shader_files
 
@@ -91,7 +91,7 @@ def test_failures_are_placed_for_ci_and_reported_in_every_format(
     ), annotations
     # An error inside an included file is placed in that file.
     assert any(f"file={TREE / 'fail' / 'broken.glsl'},line=1," in line for line in annotations)
-    assert annotations[-1].startswith("::notice title=vkvol validate::7 shader file(s): 1 passed")
+    assert annotations[-1].startswith("::notice title=vkvol validate::7 module(s): 1 passed")
 
     suite = ElementTree.parse(junit).getroot().find("testsuite")
     assert suite is not None
@@ -122,7 +122,7 @@ def test_a_plain_folder_passes_with_text_output_and_a_skip(runner: Path, tmp_pat
         "a second run compiles nothing"
     )
     assert f"skip {tree / 'common' / 'helpers.frag'}: no main(), included by others" in done.stdout
-    assert done.stdout.rstrip().endswith("15 shader file(s): 14 passed, 0 failed, 1 skipped "
+    assert done.stdout.rstrip().endswith("15 module(s): 14 passed, 0 failed, 1 skipped "
                                          "(no main(): included by others)")  # fmt: skip
 
 
@@ -150,3 +150,73 @@ def test_the_readmes_example_runs_as_written(runner: Path, tmp_path: Path) -> No
     suite = ElementTree.parse(tmp_path / "out" / "validate.xml").getroot().find("testsuite")
     assert suite is not None and suite.get("tests") == "14"
     assert len(list((tmp_path / "out" / "spirv").rglob("*.spv"))) == 14
+
+
+def test_the_projects_own_shaders_validate_by_their_vkvol_toml(
+    runner: Path, tmp_path: Path
+) -> None:
+    report = tmp_path / "own.json"
+    done = run_cli("validate", SHADERS, "--no-cache", "--json", report, runner=runner)
+    assert done.returncode == 0, done.describe()
+    verdicts = json.loads(report.read_text())["files"]
+    # 5 techniques x 5 volume kinds, march x 5 analytic shapes, 3 probes.
+    assert len(verdicts) == 33 and all(v["status"] == "pass" for v in verdicts)
+    kinds = {v["defines"].get("VKVOL_VOLUME_KIND") for v in verdicts if "march" in v["file"]}
+    assert len(kinds) == 6, kinds
+    # Each permutation is its own module (the names resolve through vkvol_interface.h).
+    sizes = {v["spirv_bytes"] for v in verdicts if v["file"].endswith("march.comp.glsl")}
+    assert len(sizes) >= 8, sizes
+
+
+def test_a_vkvol_toml_makes_one_module_per_permutation_and_names_the_failing_one(
+    runner: Path, tmp_path: Path
+) -> None:
+    tree = tmp_path / "tree"
+    (tree / "inc").mkdir(parents=True)
+    (tree / "inc" / "quality.glsl").write_text("const int kQuality = QUALITY;\n")
+    (tree / "blur.comp").write_text(
+        "#version 450\n#extension GL_GOOGLE_include_directive : require\n"
+        '#include "quality.glsl"\nlayout(local_size_x = 1) in;\n'
+        "#if QUALITY > 2\n#error QUALITY above 2 is not supported\n#endif\n"
+        "void main() {}\n"
+    )
+    (tree / "vkvol.toml").write_text(
+        '[validate]\ninclude = ["inc"]\n\n[[validate.permutations]]\nfiles = ["*.comp"]\n'
+        "matrix = { QUALITY = [1, 2, 3] }\n"
+    )
+    junit = tmp_path / "junit.xml"
+    done = run_cli("validate", tree, "--no-cache", "--junit", junit, runner=runner)
+    assert done.returncode == 1, done.describe()
+    assert f"FAIL {tree / 'blur.comp'} [QUALITY=3] (compute)" in done.stdout
+    assert "QUALITY above 2 is not supported" in done.stdout
+    assert done.stdout.rstrip().endswith("3 module(s): 2 passed, 1 failed, 0 skipped (no main(): "
+                                         "included by others)")  # fmt: skip
+    suite = ElementTree.parse(junit).getroot().find("testsuite")
+    assert suite is not None
+    names = sorted(case.get("name", "") for case in suite.iter("testcase"))
+    assert names == [f"{tree / 'blur.comp'} [QUALITY={q}]" for q in (1, 2, 3)]
+
+
+def test_a_wrong_vkvol_toml_is_named_before_anything_compiles(runner: Path, tmp_path: Path) -> None:
+    tree = tmp_path / "tree"
+    tree.mkdir()
+    shutil.copy(TREE / "pass" / "blur.comp", tree)
+    (tree / "vkvol.toml").write_text('[validate]\nincludes = ["inc"]\n')
+    misspelt = run_cli("validate", tree, runner=runner)
+    assert misspelt.returncode == 2
+    assert f"{tree / 'vkvol.toml'}: validate.includes: Extra inputs are not permitted" in (
+        misspelt.stderr
+    ), misspelt.stderr
+    (tree / "vkvol.toml").write_text(
+        '[[validate.permutations]]\nfiles = ["*.comp"]\n'
+        "matrix = { A = ["
+        + ", ".join(map(str, range(100)))
+        + "], B = ["
+        + ", ".join(map(str, range(100)))
+        + "] }\n"
+    )
+    huge = run_cli("validate", tree, runner=runner)
+    assert huge.returncode == 2
+    assert "makes 10000 modules of each file, over the limit of 4096 (MAX_PERMUTATIONS)" in (
+        huge.stderr
+    ), huge.stderr
