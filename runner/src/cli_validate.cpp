@@ -3,7 +3,9 @@
 // environment, version 100 for a file without #version, its own folder first on the include
 // path), then validated with SPIRV-Tools for that environment. One JSON line per file, in the
 // order given: {"file", "stage", "status": "pass" | "fail" | "skip", "message", "spirv_bytes",
-// "cached", "defines"}; a file with no main() is skipped (it is meant to be included). With
+// "cached", "defines"}; with --interface (or "interface": true in a --list entry) each module
+// is also reflected and held to vkvol_interface.h, as `compile` does; a file with no main() is
+// skipped (it is meant to be included). With
 // --list, the modules come from a JSON file instead: [{"file", "defines": {NAME: VALUE},
 // "include_dirs": [...]}, ...], one file compiled with several define sets (the permutations
 // of a vkvol.toml). `vkvol validate` finds the files and writes the reports; this command is
@@ -25,6 +27,8 @@
 
 #include "cli.hpp"
 #include "image_io.hpp"
+#include "interface.hpp"
+#include "reflection.hpp"
 #include "shader_compiler.hpp"
 
 namespace vkvol::cli {
@@ -47,6 +51,7 @@ struct ValidateOptions {
   std::string emit_spirv;
   std::string cache_dir;  // empty: default_cache_dir()
   bool no_cache = false;
+  bool interface = false;
 };
 
 // One module to compile: a file with its own defines and include folders.
@@ -54,6 +59,7 @@ struct Unit {
   std::string file;
   std::map<std::string, std::string> defines;
   std::vector<std::string> include_dirs;
+  bool interface = false;  // also reflect it and hold it to vkvol_interface.h
 };
 
 bool read_text_file(const std::string& path, std::string& text) {
@@ -86,7 +92,12 @@ Result<std::vector<Unit>> read_list(const ValidateOptions& options) {
     if (!entry.is_object() || !entry.contains("file") || !entry["file"].is_string()) {
       return input_error(where + ": needs \"file\", a string");
     }
-    Unit unit{entry["file"].get<std::string>(), parse_defines(options.defines), options.includes};
+    Unit unit{entry["file"].get<std::string>(), parse_defines(options.defines), options.includes,
+              options.interface};
+    if (entry.contains("interface")) {
+      if (!entry["interface"].is_boolean()) return input_error(where + ".interface: not a boolean");
+      unit.interface = entry["interface"].get<bool>();
+    }
     // Held here: iterating the items of a temporary would outlive it.
     const nlohmann::json defines = entry.value("defines", nlohmann::json::object());
     const nlohmann::json include_dirs = entry.value("include_dirs", nlohmann::json::array());
@@ -148,6 +159,16 @@ Verdict validate_one(const Unit& unit, const std::string& emit_spirv, const Comp
     return verdict;
   }
   const auto& words = compiled.value().spirv;
+  if (unit.interface) {
+    auto reflection = reflect_spirv(words);
+    Status matches =
+        reflection ? check_interface(reflection.value(), file) : Status(reflection.error());
+    if (!matches) {
+      verdict.status = "fail";
+      verdict.message = matches.error().message;
+      return verdict;
+    }
+  }
   verdict.status = "pass";
   verdict.spirv_bytes = words.size() * sizeof(std::uint32_t);
   verdict.cached = compiled.value().from_cache;
@@ -170,7 +191,7 @@ Verdict validate_one(const Unit& unit, const std::string& emit_spirv, const Comp
 int validate(const ValidateOptions& options) {
   std::vector<Unit> units;
   for (const auto& file : options.files) {
-    units.push_back({file, parse_defines(options.defines), options.includes});
+    units.push_back({file, parse_defines(options.defines), options.includes, options.interface});
   }
   if (!options.list.empty()) {
     auto listed = read_list(options);
@@ -245,6 +266,8 @@ Subcommand add_validate(CLI::App& app) {
       "--cache-dir", options->cache_dir,
       "reuse and keep modules in DIR/spirv, keyed by content (default: as render's)");
   command->add_flag("--no-cache", options->no_cache, "Compile everything, read and write no cache");
+  command->add_flag("--interface", options->interface,
+                    "Also hold each module's push constants and bindings to vkvol_interface.h");
   return {command, [options] { return validate(*options); }};
 }
 

@@ -61,6 +61,8 @@ def add_parser(commands: Any) -> None:
     validate.add_argument("--cache-dir", type=Path, metavar="DIR",
                           help="SPIR-V cache, keyed by content (default: render's)")  # fmt: skip
     validate.add_argument("--no-cache", action="store_true", help="compile every file")
+    validate.add_argument("--interface", action="store_true",
+                          help="hold each module to vkvol_interface.h")  # fmt: skip
     validate.set_defaults(run=run)
 
 
@@ -88,12 +90,12 @@ def _modules(args: argparse.Namespace) -> tuple[list[Module], str | None]:
     for path in args.paths:
         config = path / CONFIG_NAME
         if path.is_dir() and config.is_file():
-            made += modules(config, args.includes, args.defines)
+            made += modules(config, args.includes, args.defines, args.interface)
             target_env = target_env or load_config(config).validate_.target_env
         else:
             plain.append(path)
     if plain:
-        made += plain_modules(shader_files(plain), args.includes, args.defines)
+        made += plain_modules(shader_files(plain), args.includes, args.defines, args.interface)
     return made, target_env
 
 

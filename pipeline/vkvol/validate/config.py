@@ -6,6 +6,7 @@ defines, and the permutations (a define matrix) that make one file stand for man
     include = ["include", "."]        # include folders, relative to this file's folder
     defines = { QUALITY = 2 }         # for every module
     target_env = "vulkan1.2"          # unless --target-env says otherwise
+    interface = true                  # hold each module to vkvol_interface.h (vkvol's shaders)
 
     [[validate.permutations]]
     files = ["techniques/*.glsl"]     # the files this matrix applies to
@@ -56,6 +57,7 @@ class ValidateTable(_Strict):
     include: list[str] = Field(default_factory=list)
     defines: dict[str, Scalar] = Field(default_factory=dict)
     target_env: Literal["vulkan1.0", "vulkan1.1", "vulkan1.2", "vulkan1.3"] | None = None
+    interface: bool = False
     permutations: list[Permutation] = Field(default_factory=list)
 
 
@@ -69,6 +71,7 @@ class Module(BaseModel):
     file: Path
     defines: dict[str, str]
     include_dirs: list[Path]
+    interface: bool = False  # reflected and held to vkvol_interface.h
 
 
 def _text(value: Scalar) -> str:
@@ -86,10 +89,15 @@ def parse_defines(defines: list[str]) -> dict[str, str]:
     return parsed
 
 
-def plain_modules(files: list[Path], includes: list[Path], defines: list[str]) -> list[Module]:
+def plain_modules(
+    files: list[Path], includes: list[Path], defines: list[str], interface: bool = False
+) -> list[Module]:
     """One module per file of a tree with no `vkvol.toml`, with the command line's -I and -D."""
     common = parse_defines(defines)
-    return [Module(file=f, defines=common, include_dirs=list(includes)) for f in files]
+    return [
+        Module(file=f, defines=common, include_dirs=list(includes), interface=interface)
+        for f in files
+    ]
 
 
 def load_config(path: Path) -> ValidateConfig:
@@ -119,8 +127,11 @@ def _matched(root: Path, patterns: list[str]) -> list[Path]:
     return sorted(found)
 
 
-def modules(config_path: Path, includes: list[Path], defines: list[str]) -> list[Module]:
-    """Every module the tree's `vkvol.toml` makes, the command line's -I and -D added to each."""
+def modules(
+    config_path: Path, includes: list[Path], defines: list[str], interface: bool = False
+) -> list[Module]:
+    """Every module the tree's `vkvol.toml` makes, the command line's -I and -D added to each
+    (and its interface check, when the table or `interface` asks for it)."""
     table = load_config(config_path).validate_
     root = config_path.parent
     include_dirs = [*(root / d for d in table.include), *includes]
@@ -129,6 +140,7 @@ def modules(config_path: Path, includes: list[Path], defines: list[str]) -> list
     files = _matched(root, table.files)
     if not files:
         raise DiscoverError(f"{config_path}: validate.files matches no shader file")
+    checked = interface or table.interface
     made: list[Module] = []
     permuted: set[Path] = set()
     for index, permutation in enumerate(table.permutations):
@@ -146,7 +158,11 @@ def modules(config_path: Path, includes: list[Path], defines: list[str]) -> list
             permuted.add(file)
             for combination in itertools.product(*permutation.matrix.values()):
                 chosen = {**common, **dict(zip(names, map(_text, combination), strict=True))}
-                made.append(Module(file=file, defines=chosen, include_dirs=include_dirs))
+                made.append(
+                    Module(file=file, defines=chosen, include_dirs=include_dirs, interface=checked)
+                )
     plain = [f for f in files if f not in permuted]
-    made += [Module(file=f, defines=common, include_dirs=include_dirs) for f in plain]
+    made += [
+        Module(file=f, defines=common, include_dirs=include_dirs, interface=checked) for f in plain
+    ]
     return sorted(made, key=lambda m: (str(m.file), sorted(m.defines.items())))

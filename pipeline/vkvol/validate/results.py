@@ -99,6 +99,7 @@ def validate_modules(
             "file": str(m.file),
             "defines": m.defines,
             "include_dirs": [str(d) for d in m.include_dirs],
+            "interface": m.interface,
         }
         for m in modules
     ]

@@ -220,3 +220,17 @@ def test_a_wrong_vkvol_toml_is_named_before_anything_compiles(runner: Path, tmp_
     assert "makes 10000 modules of each file, over the limit of 4096 (MAX_PERMUTATIONS)" in (
         huge.stderr
     ), huge.stderr
+
+
+def test_the_interface_check_names_the_binding_at_fault(runner: Path, tmp_path: Path) -> None:
+    """A tree written against vkvol_interface.h says so in its vkvol.toml (as shaders/ does);
+    a module whose bindings differ fails, naming the binding, what it is and what is expected."""
+    tree = tmp_path / "tree"
+    tree.mkdir()
+    shutil.copy(TREE / "pass" / "blur.comp", tree)
+    (tree / "vkvol.toml").write_text("[validate]\ninterface = true\n")
+    done = run_cli("validate", tree, "--no-cache", runner=runner)
+    assert done.returncode == 1, done.describe()
+    assert "binding 0 (Data) is a storage buffer, expected a storage image" in done.stdout
+    (tree / "vkvol.toml").write_text("[validate]\n")
+    assert run_cli("validate", tree, "--no-cache", runner=runner).returncode == 0
