@@ -5,6 +5,9 @@
 
 #include <filesystem>
 #include <functional>
+#include <map>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -25,6 +28,9 @@ int report(const Error& error);
 // The SPIR-V and pipeline caches' folder: $VKVOL_CACHE_DIR, else $XDG_CACHE_HOME/vkvol, else
 // ~/.cache/vkvol (empty when none is set).
 std::filesystem::path default_cache_dir();
+
+// -D options (NAME=VALUE, or NAME for NAME=1) as defines.
+std::map<std::string, std::string> parse_defines(const std::vector<std::string>& defines);
 
 // --timeout SECONDS, the longest one submit may take (EngineOptions::timeout_s).
 void add_timeout_option(CLI::App& command, EngineOptions& engine);

@@ -22,6 +22,15 @@
 
 namespace vkvol::cli {
 
+std::map<std::string, std::string> parse_defines(const std::vector<std::string>& defines) {
+  std::map<std::string, std::string> parsed;
+  for (const auto& define : defines) {
+    const auto eq = define.find('=');
+    parsed[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
+  }
+  return parsed;
+}
+
 namespace {
 
 struct ShaderOptions {
@@ -39,10 +48,7 @@ Result<CheckedModule> compile_checked(const ShaderOptions& options) {
   ShaderSpec spec;
   spec.sources.push_back(options.source);
   for (const auto& dir : options.includes) spec.include_dirs.emplace_back(dir);
-  for (const auto& define : options.defines) {
-    auto eq = define.find('=');
-    spec.defines[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
-  }
+  spec.defines = parse_defines(options.defines);
   auto compiled = compile_shader(spec, options.source);
   if (!compiled) return compiled.error();
   auto reflection = reflect_spirv(compiled.value().spirv);

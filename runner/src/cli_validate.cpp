@@ -14,14 +14,12 @@
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iterator>
+#include <map>
 #include <memory>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <map>
 
 #include <nlohmann/json.hpp>
 
@@ -62,27 +60,11 @@ struct Unit {
   bool interface = false;  // also reflect it and hold it to vkvol_interface.h
 };
 
-bool read_text_file(const std::string& path, std::string& text) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return false;
-  text.assign(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
-  return !file.bad();
-}
-
-std::map<std::string, std::string> parse_defines(const std::vector<std::string>& defines) {
-  std::map<std::string, std::string> parsed;
-  for (const auto& define : defines) {
-    const auto eq = define.find('=');
-    parsed[define.substr(0, eq)] = eq == std::string::npos ? "1" : define.substr(eq + 1);
-  }
-  return parsed;
-}
-
 // The modules of --list: each entry's file, defines (strings) and include folders, after the
 // command line's -I folders and -D defines.
 Result<std::vector<Unit>> read_list(const ValidateOptions& options) {
   std::string text;
-  if (!read_text_file(options.list, text)) return input_error(options.list + ": cannot read");
+  if (!read_whole_file(options.list, text)) return input_error(options.list + ": cannot read");
   nlohmann::json document = nlohmann::json::parse(text, nullptr, false);
   if (!document.is_array()) return input_error(options.list + ": not a JSON array of modules");
   std::vector<Unit> units;
@@ -154,7 +136,7 @@ Verdict validate_one(const Unit& unit, const std::string& emit_spirv, const Comp
   auto compiled = compile_shader(spec, file, cache_dir, compile);
   if (!compiled) {
     const std::string& message = compiled.error().message;
-    verdict.status = message.find(kNoEntryPoint) != std::string::npos ? "skip" : "fail";
+    verdict.status = lacks_entry_point(compiled.error(), file) ? "skip" : "fail";
     verdict.message = message;
     return verdict;
   }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <mutex>
 #include <span>
 #include <thread>
@@ -79,6 +80,13 @@ std::vector<std::pair<std::string, nlohmann::json>> flatten_metadata(
   std::vector<std::pair<std::string, nlohmann::json>> out;
   flatten_into(metadata, "", out);
   return out;
+}
+
+bool read_whole_file(const std::filesystem::path& path, std::string& text) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return false;
+  text.assign(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
+  return !file.bad();
 }
 
 Status write_text_atomically(const fs::path& path, const std::string& text) {

@@ -43,6 +43,9 @@ Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t 
 
 // Writes text to path through a temporary file and a rename.
 Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
+
+// The whole file into `text`; false when it cannot be opened or read.
+bool read_whole_file(const std::filesystem::path& path, std::string& text);
 // The bytes under a temporary name, every write, the fsync and the close checked (a full disk is
 // named by its errno), then renamed into place; nothing is left behind on failure.
 Status write_bytes_atomically(const std::filesystem::path& path, std::span<const std::byte> bytes);

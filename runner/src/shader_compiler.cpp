@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstring>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -25,15 +24,6 @@ namespace vkvol {
 namespace {
 
 namespace fs = std::filesystem;
-
-bool read_file(const fs::path& path, std::string& out) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return false;
-  std::stringstream text;
-  text << file.rdbuf();
-  out = text.str();
-  return true;
-}
 
 bool ends_with(const std::string& text, const std::string& suffix) {
   return text.size() >= suffix.size() &&
@@ -145,7 +135,7 @@ class Includer : public glslang::TShader::Includer {
     std::error_code error;
     if (!fs::is_regular_file(candidate, error)) return nullptr;
     auto* text = new std::string;
-    if (!read_file(candidate, *text)) {
+    if (!read_whole_file(candidate, *text)) {
       delete text;
       return nullptr;
     }
@@ -167,6 +157,11 @@ void initialize_glslang() {
   });
 }
 
+// compile_shader's error for a stage file with no main().
+std::string no_entry_point_message(const std::string& source) {
+  return source + ": has no main(): a file to be included, not compiled on its own";
+}
+
 }  // namespace
 
 Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string& module_name,
@@ -182,6 +177,11 @@ Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string
     return input_error(module_name + ": spirv-val: " + messages);
   }
   return ok_status();
+}
+
+bool lacks_entry_point(const Error& error, const fs::path& source) {
+  // The whole message, not a part of it: a shader's own #error text cannot pass for it.
+  return error.message == no_entry_point_message(source.lexically_normal().string());
 }
 
 const char* to_string(ShaderStage stage) { return entry_of(stage).name; }
@@ -307,7 +307,7 @@ fs::path cache_file(StageSource& source, const ShaderSpec& spec, const fs::path&
 // The cached SPIR-V, when the file holds a module.
 std::optional<std::vector<std::uint32_t>> read_cached(const fs::path& cached) {
   std::string data;
-  if (!read_file(cached, data) || data.empty() || data.size() % 4 != 0) return std::nullopt;
+  if (!read_whole_file(cached, data) || data.empty() || data.size() % 4 != 0) return std::nullopt;
   std::vector<std::uint32_t> spirv(data.size() / 4);
   std::memcpy(spirv.data(), data.data(), data.size());
   if (spirv[0] != 0x07230203u) return std::nullopt;  // the SPIR-V magic number
@@ -331,7 +331,7 @@ Result<std::vector<std::uint32_t>> compile_stage(StageSource& source, const Shad
             definitions.begin(), definitions.end(),
             [&](const auto& d) { return d.file == file && d.name == kVolumeFunctionName; });
         std::string text;
-        if (in_tree || !read_file(file, text)) continue;
+        if (in_tree || !read_whole_file(file, text)) continue;
         std::vector<FunctionDefinition> found = volume_functions_in_source(file, text);
         definitions.insert(definitions.end(), found.begin(), found.end());
       }
@@ -346,8 +346,7 @@ Result<std::vector<std::uint32_t>> compile_stage(StageSource& source, const Shad
   }
   files = includer.files;
   if (shader.getIntermediate()->getNumEntryPoints() == 0) {
-    return input_error(source.name + ": " + kNoEntryPoint +
-                       ": a file to be included, not compiled on its own");
+    return input_error(no_entry_point_message(source.name));
   }
   glslang::TProgram program;
   program.addShader(&shader);
@@ -386,7 +385,7 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& so
   auto stage = stage_of(source);
   if (!stage) return stage.error();
   StageSource stage_source{stage.value(), source.lexically_normal().string(), {}, {}, options};
-  if (!read_file(source, stage_source.text)) {
+  if (!read_whole_file(source, stage_source.text)) {
     return input_error(stage_source.name + ": cannot read the shader");
   }
   for (const auto& [name, value] : spec.defines) {

@@ -51,8 +51,9 @@ struct CompileOptions {
   int default_version = 460;
 };
 
-// Part of the error of a stage file that has no main(): a file meant to be included.
-inline constexpr const char* kNoEntryPoint = "has no main()";
+// Whether `error` is compile_shader's for a stage file `source` that has no main(): a file
+// meant to be included, not a failure of its own.
+bool lacks_entry_point(const Error& error, const std::filesystem::path& source);
 
 struct CompiledShader {
   ShaderStage stage = ShaderStage::kCompute;

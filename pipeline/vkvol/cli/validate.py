@@ -90,8 +90,9 @@ def _modules(args: argparse.Namespace) -> tuple[list[Module], str | None]:
     for path in args.paths:
         config = path / CONFIG_NAME
         if path.is_dir() and config.is_file():
-            made += modules(config, args.includes, args.defines, args.interface)
-            target_env = target_env or load_config(config).validate_.target_env
+            loaded = load_config(config)
+            made += modules(config, loaded, args.includes, args.defines, args.interface)
+            target_env = target_env or loaded.validate_.target_env
         else:
             plain.append(path)
     if plain:

@@ -53,7 +53,12 @@ def check_fits_before_staging(
     if not _large(scene):
         return
     runner = runner or find_runner()
-    job = build_job(scene, name, InPlace(out), runner=runner, assets_dir=assets_dir)
+    # Without the assets baked from the voxels (a max grid, gradients): baking reads the whole
+    # volume, which is what this check comes before. The volume itself is checked; a baked
+    # texture too large is still refused by the render, after it is baked.
+    volume = scene.volume.model_copy(update={"empty_space_skipping": False, "gradients": False})
+    unbaked = scene.model_copy(update={"volume": volume})
+    job = build_job(unbaked, name, InPlace(out), runner=runner, assets_dir=assets_dir)
     with tempfile.NamedTemporaryFile("w", suffix=".json", encoding="utf-8") as file:
         json.dump(job_json(job), file)
         file.flush()

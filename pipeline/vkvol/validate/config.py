@@ -18,13 +18,14 @@ A file no permutation names is one module; one that several name gets each matri
 from __future__ import annotations
 
 import itertools
+import math
 import tomllib
 from pathlib import Path
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .discover import DiscoverError, stage_of
+from .discover import DiscoverError, stage_files
 
 __all__ = [
     "CONFIG_NAME",
@@ -117,27 +118,22 @@ def load_config(path: Path) -> ValidateConfig:
         raise DiscoverError("\n".join(problems)) from None
 
 
-def _matched(root: Path, patterns: list[str]) -> list[Path]:
-    found: set[Path] = set()
-    for pattern in patterns:
-        for path in root.glob(pattern):
-            relative = path.relative_to(root).parts
-            if path.is_file() and stage_of(path) and not any(p.startswith(".") for p in relative):
-                found.add(path)
-    return sorted(found)
-
-
 def modules(
-    config_path: Path, includes: list[Path], defines: list[str], interface: bool = False
+    config_path: Path,
+    config: ValidateConfig,
+    includes: list[Path],
+    defines: list[str],
+    interface: bool = False,
 ) -> list[Module]:
-    """Every module the tree's `vkvol.toml` makes, the command line's -I and -D added to each
-    (and its interface check, when the table or `interface` asks for it)."""
-    table = load_config(config_path).validate_
+    """Every module that `config` (the tree's `vkvol.toml`, read from `config_path`) makes,
+    the command line's -I and -D added to each (and its interface check, when the table or
+    `interface` asks for it)."""
+    table = config.validate_
     root = config_path.parent
     include_dirs = [*(root / d for d in table.include), *includes]
     common = {name: _text(value) for name, value in table.defines.items()}
     common.update(parse_defines(defines))
-    files = _matched(root, table.files)
+    files = stage_files(root, table.files)
     if not files:
         raise DiscoverError(f"{config_path}: validate.files matches no shader file")
     checked = interface or table.interface
@@ -145,15 +141,13 @@ def modules(
     permuted: set[Path] = set()
     for index, permutation in enumerate(table.permutations):
         names = list(permutation.matrix)
-        count = 1
-        for values in permutation.matrix.values():
-            count *= len(values)
+        count = math.prod(len(values) for values in permutation.matrix.values())
         if count > MAX_PERMUTATIONS:
             raise DiscoverError(
                 f"{config_path}: validate.permutations[{index}] makes {count} modules of each "
                 f"file, over the limit of {MAX_PERMUTATIONS} (MAX_PERMUTATIONS)"
             )
-        targets = [f for f in _matched(root, permutation.files) if f in files]
+        targets = [f for f in stage_files(root, permutation.files) if f in files]
         for file in targets:
             permuted.add(file)
             for combination in itertools.product(*permutation.matrix.values()):

@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["MAX_FILES", "STAGE_EXTENSIONS", "DiscoverError", "shader_files"]
+__all__ = ["MAX_FILES", "STAGE_EXTENSIONS", "DiscoverError", "shader_files", "stage_files"]
 
 # glslangValidator's stage extensions (its -S names), the runner's stage table's (stage_of).
 STAGE_EXTENSIONS = (
@@ -29,6 +29,18 @@ def stage_of(path: Path) -> str | None:
     return suffix if suffix in STAGE_EXTENSIONS else None
 
 
+def stage_files(root: Path, patterns: Iterable[str] = ("**/*",)) -> list[Path]:
+    """The stage files below `root` that match the glob `patterns`, hidden folders and files
+    left out, sorted."""
+    found: set[Path] = set()
+    for pattern in patterns:
+        for path in root.glob(pattern):
+            hidden = any(part.startswith(".") for part in path.relative_to(root).parts)
+            if not hidden and stage_of(path) is not None and path.is_file():
+                found.add(path)
+    return sorted(found)
+
+
 def shader_files(paths: Iterable[Path], max_files: int = MAX_FILES) -> list[Path]:
     """The stage files among `paths`: a file as it is (named for a stage or not: then it is an
     error), a folder searched below it, hidden folders left out. Sorted, each once."""
@@ -42,17 +54,12 @@ def shader_files(paths: Iterable[Path], max_files: int = MAX_FILES) -> list[Path
                 )
             found.add(path)
         elif path.is_dir():
-            for candidate in path.rglob("*"):
-                relative = candidate.relative_to(path).parts
-                if any(part.startswith(".") for part in relative):
-                    continue
-                if stage_of(candidate) is not None and candidate.is_file():
-                    found.add(candidate)
-                    if len(found) > max_files:
-                        raise DiscoverError(
-                            f"{path}: more than {max_files} shader files (MAX_FILES); "
-                            "validate the tree in parts"
-                        )
+            found.update(stage_files(path))
+            if len(found) > max_files:
+                raise DiscoverError(
+                    f"{path}: more than {max_files} shader files (MAX_FILES); "
+                    "validate the tree in parts"
+                )
         else:
             raise DiscoverError(f"{path}: no such file or folder")
     return sorted(found)

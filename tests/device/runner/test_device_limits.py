@@ -98,11 +98,13 @@ def test_render_and_sweep_refuse_a_large_volume_before_staging_it(
         .replace('type = "u8"', 'type = "f32"'),
         encoding="utf-8",
     )
-    for command in (["render"], ["sweep", "--param", "render.steps=8,16"]):
+    skipping = ["--set", "volume.empty_space_skipping=true"]  # its max grid reads every voxel
+    for command in (["render", *skipping], ["sweep", "--param", "render.steps=8,16"]):
         out = tmp_path / command[0]
         done = run_cli(command[0], scene, "--out", out, *command[1:], runner=runner)
         assert done.returncode == EXIT_VULKAN, done.describe()
         assert f"{volume} (volume.file): 1024x1024x1024 voxels are 4.0 GiB" in done.stderr
         assert "points rendered before it" not in done.stderr
         assert not (out / "inputs").exists(), "nothing staged"
+        assert not (out / "assets").exists(), "nothing baked from the voxels"
         assert outputs_in(out) == []
