@@ -60,15 +60,7 @@ def compare(reference: Array, test: Array, kind: Literal["hdr", "ldr"] = "hdr") 
     peak = 1.0 if kind == "ldr" else max(float(np.max(ref)), 1e-12)
     psnr = math.inf if mse == 0 else 10 * math.log10(peak**2 / mse)
     rel_mse = float(np.mean(difference**2 / (ref.astype(np.float64) ** 2 + 1e-2)))
-    flip_kind = "LDR" if kind == "ldr" else "HDR"
-    if flip_kind == "HDR" and float(np.max(ref)) <= 0.0:
-        # HDR-FLIP picks its exposures from the reference's luminance range, and a black
-        # reference has none (flip-evaluator 1.7 does not return): compare it as LDR.
-        flip_kind = "LDR"
-        finite = np.clip(finite, 0.0, 1.0)
-    flip_ref = np.ascontiguousarray(ref, dtype=np.float32)
-    flip_test = np.ascontiguousarray(finite, dtype=np.float32)
-    _, mean_flip, _ = flip_evaluator.evaluate(flip_ref, flip_test, flip_kind)
+    _, mean_flip = _flip(ref, finite, kind)
     return Errors(
         rmse=math.sqrt(mse),
         max_abs=float(np.max(np.abs(difference))),
@@ -80,6 +72,34 @@ def compare(reference: Array, test: Array, kind: Literal["hdr", "ldr"] = "hdr") 
     )
 
 
+def _flip(
+    reference: npt.NDArray[np.float32], test: npt.NDArray[np.float32], kind: str
+) -> tuple[npt.NDArray[np.float32], float]:
+    """The per-pixel FLIP map (H, W) and its mean, of finite rgb images."""
+    flip_kind = "LDR" if kind == "ldr" else "HDR"
+    if flip_kind == "HDR" and float(np.max(reference)) <= 0.0:
+        # HDR-FLIP picks its exposures from the reference's luminance range, and a black
+        # reference has none (flip-evaluator 1.7 does not return): compare it as LDR.
+        flip_kind = "LDR"
+        test = np.clip(test, 0.0, 1.0)
+    flip_ref = np.ascontiguousarray(reference, dtype=np.float32)
+    flip_test = np.ascontiguousarray(test, dtype=np.float32)
+    error_map, mean_flip, _ = flip_evaluator.evaluate(
+        flip_ref, flip_test, flip_kind, applyMagma=False
+    )
+    return np.asarray(error_map, dtype=np.float32).reshape(flip_ref.shape[:2]), float(mean_flip)
+
+
+def flip_map(reference: Array, test: Array) -> npt.NDArray[np.float32]:
+    """HDR-FLIP's per-pixel error (H, W) of linear rgb images, NaN and Inf pixels taken as 0
+    (count them apart: `compare` does)."""
+    ref, out = _rgb(reference), _rgb(test)
+    if ref.shape != out.shape:
+        raise ValueError(f"image sizes differ: {ref.shape} and {out.shape}")
+    finite = np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
+    return _flip(ref, finite, "hdr")[0]
+
+
 def write_heatmap(reference: Array, test: Array, path: Path, scale: float | None = None) -> float:
     """A PNG of the per-pixel max-abs rgb error, black (0) through red and yellow to white
     (`scale`, default the largest error); NaN and Inf pixels are magenta. Returns the scale."""
@@ -87,11 +107,29 @@ def write_heatmap(reference: Array, test: Array, path: Path, scale: float | None
     bad = ~np.isfinite(out).all(axis=-1)
     error = np.abs(np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0) - ref).max(axis=-1)
     top = float(error.max()) if scale is None else scale
-    x = np.clip(error / top, 0.0, 1.0) if top > 0 else np.zeros_like(error)
+    write_error_png(error, path, top, bad)
+    return top
+
+
+def write_error_png(error: Array, path: Path, scale: float, bad: Array | None = None) -> Path:
+    """A PNG of a per-pixel error (H, W): black (0) through red and yellow to white (`scale`);
+    the `bad` pixels (NaN or Inf in the image compared) magenta."""
+    x = np.clip(error / scale, 0.0, 1.0) if scale > 0 else np.zeros_like(error)
     rgb = np.stack([np.clip(3 * x, 0, 1), np.clip(3 * x - 1, 0, 1), np.clip(3 * x - 2, 0, 1)], -1)
-    rgb[bad] = (1.0, 0.0, 1.0)
+    if bad is not None:
+        rgb[bad] = (1.0, 0.0, 1.0)
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.tmp.png")
     Image.fromarray((rgb * 255 + 0.5).astype(np.uint8), "RGB").save(temporary)
     temporary.replace(path)
-    return top
+    return path
+
+
+def write_preview_png(image: Array, path: Path) -> Path:
+    """A PNG of a linear rgb image as its sRGB preview (clamped to [0, 1]; NaN and Inf black)."""
+    rgb = linear_to_srgb(np.nan_to_num(_rgb(image), nan=0.0, posinf=0.0, neginf=0.0))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.tmp.png")
+    Image.fromarray((rgb * 255 + 0.5).astype(np.uint8), "RGB").save(temporary)
+    temporary.replace(path)
+    return path

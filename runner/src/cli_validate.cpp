@@ -3,9 +3,9 @@
 // environment, version 100 for a file without #version, its own folder first on the include
 // path), then validated with SPIRV-Tools for that environment. One JSON line per file, in the
 // order given: {"file", "stage", "status": "pass" | "fail" | "skip", "message", "spirv_bytes",
-// "cached", "defines"}; with --interface (or "interface": true in a --list entry) each module
-// is also reflected and held to vkvol_interface.h, as `compile` does; a file with no main() is
-// skipped (it is meant to be included). With
+// "instructions", "cached", "defines"}; with --interface (or "interface": true in a --list entry)
+// each module is also reflected and held to vkvol_interface.h, as `compile` does; a file with no
+// main() is skipped (it is meant to be included). With
 // --list, the modules come from a JSON file instead: [{"file", "defines": {NAME: VALUE},
 // "include_dirs": [...]}, ...], one file compiled with several define sets (the permutations
 // of a vkvol.toml). `vkvol validate` finds the files and writes the reports; this command is
@@ -103,6 +103,7 @@ struct Verdict {
   std::string status;
   std::string message;
   std::size_t spirv_bytes = 0;
+  std::size_t instructions = 0;
   bool cached = false;
   std::string spirv_path;
 };
@@ -153,6 +154,7 @@ Verdict validate_one(const Unit& unit, const std::string& emit_spirv, const Comp
   }
   verdict.status = "pass";
   verdict.spirv_bytes = words.size() * sizeof(std::uint32_t);
+  verdict.instructions = spirv_instruction_count(words);
   verdict.cached = compiled.value().from_cache;
   if (!emit_spirv.empty()) {
     const fs::path target = emitted_path(emit_spirv, file, unit.defines);
@@ -213,9 +215,13 @@ int validate(const ValidateOptions& options) {
   bool all_pass = true;
   for (std::size_t i = 0; i < verdicts.size(); ++i) {
     const Verdict& v = verdicts[i];
-    nlohmann::json line = {{"file", units[i].file},        {"stage", v.stage},
-                           {"status", v.status},           {"message", v.message},
-                           {"spirv_bytes", v.spirv_bytes}, {"cached", v.cached}};
+    nlohmann::json line = {{"file", units[i].file},
+                           {"stage", v.stage},
+                           {"status", v.status},
+                           {"message", v.message},
+                           {"spirv_bytes", v.spirv_bytes},
+                           {"instructions", v.instructions},
+                           {"cached", v.cached}};
     if (!v.spirv_path.empty()) line["spirv"] = v.spirv_path;
     line["defines"] = units[i].defines;
     all_pass = all_pass && v.status != "fail";

@@ -9,10 +9,14 @@ namespace {
 struct ExpectedMember {
   const char* name;
   std::uint32_t offset;
+  std::uint32_t size;
 };
 
-#define VKVOL_MEMBER(field) \
-  ExpectedMember { "pc." #field, static_cast<std::uint32_t>(offsetof(gpu::MarchPush, field)) }
+#define VKVOL_MEMBER(field)                                                    \
+  ExpectedMember {                                                             \
+    "pc." #field, static_cast<std::uint32_t>(offsetof(gpu::MarchPush, field)), \
+        static_cast<std::uint32_t>(sizeof(gpu::MarchPush::field))              \
+  }
 
 constexpr ExpectedMember kPushMembers[] = {
     VKVOL_MEMBER(bounds_min),     VKVOL_MEMBER(density),       VKVOL_MEMBER(bounds_max),
@@ -72,7 +76,13 @@ Status check_interface(const Reflection& reflection, const std::string& module_n
       if (found->offset != expected.offset) {
         return fail(std::string("push constant member ") + expected.name + " is at offset " +
                     std::to_string(found->offset) + ", expected " +
-                    std::to_string(expected.offset));
+                    std::to_string(expected.offset) + " (" + std::to_string(found->size) +
+                    " bytes there, " + std::to_string(expected.size) + " expected)");
+      }
+      if (found->size != expected.size) {
+        return fail(std::string("push constant member ") + expected.name + " at offset " +
+                    std::to_string(found->offset) + " is " + std::to_string(found->size) +
+                    " bytes, expected " + std::to_string(expected.size));
       }
     }
     if (reflection.push_members.size() != std::size(kPushMembers)) {

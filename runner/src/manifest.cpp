@@ -18,11 +18,19 @@ using nlohmann::json;
 json pipelines_json(const Permutations& permutations) {
   json pipelines = json::array();
   for (const auto& [key, permutation] : permutations) {
+    std::size_t spirv_bytes = 0;
+    std::size_t instructions = 0;
+    for (const CompiledShader& stage : permutation.shaders) {
+      spirv_bytes += stage.spirv.size() * sizeof(std::uint32_t);
+      instructions += spirv_instruction_count(stage.spirv);
+    }
     pipelines.push_back({{"shader", permutation.hash},
                          {"technique", technique_name(permutation.technique)},
                          {"images", permutation.images},
                          {"compile_ms", permutation.compile_ms},
-                         {"cached", permutation.cached}});
+                         {"cached", permutation.cached},
+                         {"spirv_bytes", spirv_bytes},
+                         {"instructions", instructions}});
   }
   return pipelines;
 }

@@ -179,6 +179,18 @@ Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string
   return ok_status();
 }
 
+std::size_t spirv_instruction_count(const std::vector<std::uint32_t>& spirv) {
+  constexpr std::size_t kHeaderWords = 5;
+  std::size_t count = 0;
+  for (std::size_t at = kHeaderWords; at < spirv.size();) {
+    const std::uint32_t words = spirv[at] >> 16;
+    if (words == 0 || at + words > spirv.size()) break;
+    at += words;
+    ++count;
+  }
+  return count;
+}
+
 bool lacks_entry_point(const Error& error, const fs::path& source) {
   // The whole message, not a part of it: a shader's own #error text cannot pass for it.
   return error.message == no_entry_point_message(source.lexically_normal().string());

@@ -78,6 +78,11 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec, const std::filesys
 // (name.comp, name.frag.glsl, name.rchit).
 Result<ShaderStage> stage_of(const std::filesystem::path& source);
 
+// How many instructions a module holds: each instruction's first word carries its word count in
+// its high 16 bits (SPIR-V specification, 2.3 "Physical Layout"), after the 5-word header. A
+// module whose counts run past its end (or hold a zero count) is cut short there.
+std::size_t spirv_instruction_count(const std::vector<std::uint32_t>& spirv);
+
 // SPIRV-Tools validation for a Vulkan environment (spirv-val --target-env vulkanX.Y).
 Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string& module_name,
                       TargetEnv env = TargetEnv::kVulkan1_2);

@@ -3,6 +3,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <spirv-tools/libspirv.hpp>
 
 #include "interface.hpp"
 #include "reflection.hpp"
@@ -328,6 +329,23 @@ TEST(Spirv, ValidationRejectsAMalformedModule) {
   Status valid = validate_spirv(broken, "half");
   ASSERT_FALSE(valid.ok());
   EXPECT_NE(valid.error().message.find("half: spirv-val"), std::string::npos);
+}
+
+TEST(Spirv, InstructionsAreCountedAsTheDisassemblerListsThem) {
+  auto compiled = compile_shader(march("1"), kMarch).value();
+  spvtools::SpirvTools tools(SPV_ENV_VULKAN_1_2);
+  std::string text;
+  ASSERT_TRUE(tools.Disassemble(compiled.spirv, &text, SPV_BINARY_TO_TEXT_OPTION_NO_HEADER));
+  std::size_t lines = 0;
+  for (std::size_t at = 0; (at = text.find('\n', at)) != std::string::npos; ++at) ++lines;
+  EXPECT_GT(lines, 100u);
+  EXPECT_EQ(spirv_instruction_count(compiled.spirv), lines);
+  // A module cut short counts the instructions that are whole, and a header alone holds none.
+  std::vector<std::uint32_t> header(compiled.spirv.begin(), compiled.spirv.begin() + 5);
+  EXPECT_EQ(spirv_instruction_count(header), 0u);
+  std::vector<std::uint32_t> cut = compiled.spirv;
+  cut.resize(cut.size() - 1);
+  EXPECT_LT(spirv_instruction_count(cut), lines);
 }
 
 }  // namespace

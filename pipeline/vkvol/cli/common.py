@@ -37,6 +37,7 @@ __all__ = [
     "not_finite_problems",
     "report_not_finite",
     "report_problems",
+    "timeout_seconds",
     "unwritable_folder",
 ]
 
@@ -77,7 +78,7 @@ def add_device_options(command: argparse.ArgumentParser) -> None:
     command.add_argument("--device", metavar="SEL", help="which Vulkan device the runner uses")
     command.add_argument(
         "--timeout",
-        type=_timeout,
+        type=timeout_seconds,
         metavar="S",
         help=f"seconds one render may take before the runner stops with exit code 6 (default "
         f"{DEFAULT_TIMEOUT_S:g}, at most {MAX_TIMEOUT_S:g})",
@@ -90,7 +91,7 @@ def add_device_options(command: argparse.ArgumentParser) -> None:
     )
 
 
-def _timeout(text: str) -> float:
+def timeout_seconds(text: str) -> float:
     try:
         value = float(text)
     except ValueError:

@@ -55,6 +55,8 @@ class PipelineEntry(Contract):
     images: int = Field(ge=1, description="how many of the job's images use it")
     compile_ms: float = Field(ge=0.0, description="compiling, validating and reflecting it")
     cached: bool = Field(description="whether every stage came from the SPIR-V cache")
+    spirv_bytes: int = Field(ge=0, description="the size of its stages' SPIR-V together")
+    instructions: int = Field(ge=0, description="its stages' SPIR-V instructions together")
 
 
 class ImageTimes(Contract):

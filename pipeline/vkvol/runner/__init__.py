@@ -7,6 +7,7 @@ from .process import (
     MAX_TIMEOUT_S,
     RenderResult,
     RunnerError,
+    RunnerKilled,
     render_command,
     run_render,
 )
@@ -16,6 +17,7 @@ __all__ = [
     "MAX_TIMEOUT_S",
     "RenderResult",
     "RunnerError",
+    "RunnerKilled",
     "RunnerNotFoundError",
     "chosen_device",
     "find_runner",

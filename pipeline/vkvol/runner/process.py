@@ -5,6 +5,7 @@ RunnerError with the runner's own words."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import threading
@@ -42,6 +43,7 @@ __all__ = [
     "MAX_TIMEOUT_S",
     "RenderResult",
     "RunnerError",
+    "RunnerKilled",
     "render_command",
     "run_render",
 ]
@@ -58,6 +60,11 @@ class RunnerError(Exception):
         super().__init__(message)
         self.exit_code = exit_code
         self.stderr = stderr
+
+
+class RunnerKilled(RunnerError):
+    """The runner ran past the wall-clock limit its caller set (`kill_after`) and was killed:
+    a shader that never finishes, whatever the runner's own --timeout could see."""
 
 
 @dataclass
@@ -118,10 +125,13 @@ def _progress(console: Console) -> Progress:
     )
 
 
-def _start(command: list[str], runner: Path) -> subprocess.Popen[str]:
+def _start(
+    command: list[str], runner: Path, env: dict[str, str] | None = None
+) -> subprocess.Popen[str]:
     try:
         return subprocess.Popen(
             command,
+            env=None if env is None else {**os.environ, **env},
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -156,6 +166,8 @@ def run_render(
     names: Callable[[str], str] | None = None,
     timeout: float | None = None,
     partial: bool = False,
+    kill_after: float | None = None,
+    env: dict[str, str] | None = None,
 ) -> RenderResult:
     """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr.
 
@@ -163,9 +175,10 @@ def run_render(
     event as it arrives (a sweep records each image as soon as it is written); `names` rewrites
     the runner's messages (staged files back to the user's); `timeout` is its --timeout (the
     seconds one render may take); with `partial`, a run in which some images failed alone (the
-    runner's exit 5 after its manifest) returns, its manifest listing them in `failed`. Raises
-    RunnerError with the
-    runner's stderr and exit code when it fails, or when its output breaks the protocol.
+    runner's exit 5 after its manifest) returns, its manifest listing them in `failed`; past
+    `kill_after` seconds of wall time the runner is killed (RunnerKilled); `env` adds to its
+    environment. Raises RunnerError with the runner's stderr and exit code when it fails, or
+    when its output breaks the protocol.
     """
     runner = find_runner() if runner is None else runner
     console = Console(stderr=True) if console is None else console
@@ -176,8 +189,17 @@ def run_render(
     events: list[Event] = []
     stray: list[str] = []
     stderr_lines: list[str] = []
-    process = _start(command, runner)
+    process = _start(command, runner, env)
     assert process.stdout is not None and process.stderr is not None
+    fired = threading.Event()
+
+    def kill() -> None:
+        fired.set()
+        process.kill()
+
+    watchdog = threading.Timer(kill_after, kill) if kill_after is not None else None
+    if watchdog is not None:
+        watchdog.start()
     # stderr is drained by a thread so that a chatty runner never blocks on a full pipe.
     drain = threading.Thread(target=_drain, args=(process.stderr, stderr_lines), daemon=True)
     drain.start()
@@ -197,6 +219,8 @@ def run_render(
                     on_event(event)
         returncode = process.wait()
     finally:
+        if watchdog is not None:
+            watchdog.cancel()
         if process.poll() is None:
             process.kill()
             process.wait()
@@ -206,6 +230,13 @@ def run_render(
     stderr = "".join(stderr_lines)
     if names is not None:
         stderr = names(stderr)
+    if fired.is_set() and returncode == -signal.SIGKILL:
+        raise RunnerKilled(
+            f"vkvol-runner was killed after {kill_after:g} s of wall time "
+            f"{where_it_stopped(events)}",
+            exit_code(returncode),
+            stderr,
+        )
     return _result(out_dir, exit_code(returncode), events, stray, stderr, partial)
 
 

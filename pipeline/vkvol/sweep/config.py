@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..scene import SceneError, Sweep, load_scene
 from .expand import MAX_SWEEP_POINTS
-from .params import Param, parse_param
+from .params import Param, parse_param, table_params
 
 __all__ = ["POINTS_DIR", "REFERENCES_DIR", "SweepConfig", "config_from"]
 
@@ -66,14 +66,7 @@ def config_from(
     if params:
         parsed = [parse_param(text) for text in params]
     else:
-        parsed = []
-        for key, spec in table.params.items():
-            if isinstance(spec, str):
-                parsed.append(parse_param(f"{key}={spec}"))
-            elif not spec:
-                raise SceneError([f"{scene_path}: sweep.params.{key}: needs at least one value"])
-            else:
-                parsed.append(Param(key, tuple(spec)))
+        parsed = table_params(table.params, f"{scene_path}: sweep.params")
     if repeat is not None and not 1 <= repeat <= 100:
         raise SceneError([f"--repeat {repeat}: must be 1 to 100"])
     ((metric, bound),) = table.budget.items()

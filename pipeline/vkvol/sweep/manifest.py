@@ -32,7 +32,12 @@ def pipelines(
         built_here = this_run.get(which)
         entry["images_this_run"] = built_here.images if built_here is not None else 0
         if built_here is not None:
-            entry.update(compile_ms=built_here.compile_ms, cached=built_here.cached)
+            entry.update(
+                compile_ms=built_here.compile_ms,
+                cached=built_here.cached,
+                spirv_bytes=built_here.spirv_bytes,
+                instructions=built_here.instructions,
+            )
     return sorted(entries.values(), key=lambda e: (e["technique"], e["shader"]))
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -113,6 +113,20 @@ def parse_param(text: str) -> Param:
             )
         return Param(key, ValueRange(start, stop, count))
     return Param(key, tuple(_value(v) for v in _split_values(spec, text)))
+
+
+def table_params(params: Mapping[str, Any], where: str) -> list[Param]:
+    """The parameters of a TOML table's `params` ({KEY: [V1, ...] or "START:STOP:COUNT"}), a
+    SceneError naming `where` (e.g. `scene.toml: sweep.params`) for a key with no values."""
+    parsed = []
+    for key, spec in params.items():
+        if isinstance(spec, str):
+            parsed.append(parse_param(f"{key}={spec}"))
+        elif not spec:
+            raise SceneError([f"{where}.{key}: needs at least one value"])
+        else:
+            parsed.append(Param(key, tuple(spec)))
+    return parsed
 
 
 def _split_values(spec: str, text: str) -> list[str]:

@@ -17,7 +17,14 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from ..runner.locate import find_runner
 from .config import Module
 
-__all__ = ["TARGET_ENVS", "FileResult", "Place", "ValidateError", "validate_modules"]
+__all__ = [
+    "TARGET_ENVS",
+    "FileResult",
+    "Place",
+    "ValidateError",
+    "places_in",
+    "validate_modules",
+]
 
 TARGET_ENVS = ("vulkan1.0", "vulkan1.1", "vulkan1.2", "vulkan1.3")
 Status = Literal["pass", "fail", "skip"]
@@ -46,6 +53,7 @@ class FileResult(BaseModel):
     status: Status
     message: str
     spirv_bytes: int
+    instructions: int
     cached: bool
     defines: dict[str, str]
     spirv: str | None = None
@@ -58,17 +66,21 @@ class FileResult(BaseModel):
         return f"{self.file} [{', '.join(f'{k}={v}' for k, v in sorted(self.defines.items()))}]"
 
     def places(self) -> list[Place]:
-        """The (file, line, message) of each line of the message that names one; a message
-        with none is placed at the file itself, line 1."""
-        found = []
-        for text in self.message.splitlines():
-            match = _PLACE.match(text.strip())
-            if match:
-                found.append(Place(file=match["file"], line=int(match["line"]),
-                                   message=match["message"]))  # fmt: skip
-        if not found and self.message:
-            found.append(Place(file=self.file, line=1, message=self.message.splitlines()[0]))
-        return found
+        return places_in(self.message, self.file)
+
+
+def places_in(message: str, default_file: str) -> list[Place]:
+    """The (file, line, message) of each line of `message` that names one; a message with none
+    is placed at `default_file`, line 1."""
+    found = []
+    for text in message.splitlines():
+        match = _PLACE.match(text.strip())
+        if match:
+            found.append(Place(file=match["file"], line=int(match["line"]),
+                               message=match["message"]))  # fmt: skip
+    if not found and message:
+        found.append(Place(file=default_file, line=1, message=message.splitlines()[0]))
+    return found
 
 
 def validate_modules(

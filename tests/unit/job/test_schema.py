@@ -120,6 +120,8 @@ def manifest() -> dict[str, Any]:
                 "images": 1,
                 "compile_ms": 3.0,
                 "cached": False,
+                "spirv_bytes": 21824,
+                "instructions": 1284,
             },
         ],  # fmt: skip
         "images": [{**image_times(), "defines": {"VKVOL_VOLUME_KIND": "1"}, "metadata": {}}],
