@@ -8,7 +8,8 @@
 // main() is skipped (it is meant to be included). With
 // --list, the modules come from a JSON file instead: [{"file", "defines": {NAME: VALUE},
 // "include_dirs": [...]}, ...], one file compiled with several define sets (the permutations
-// of a vkvol.toml). `vkvol validate` finds the files and writes the reports; this command is
+// of a vkvol.toml), "reflect": true adding the module's push constants and bindings to its
+// line ("reflection"). `vkvol validate` finds the files and writes the reports; this command is
 // what it runs.
 #include <algorithm>
 #include <atomic>
@@ -58,6 +59,7 @@ struct Unit {
   std::map<std::string, std::string> defines;
   std::vector<std::string> include_dirs;
   bool interface = false;  // also reflect it and hold it to vkvol_interface.h
+  bool reflect = false;    // also print its reflection (a tree's own interface is checked on it)
 };
 
 // The modules of --list: each entry's file, defines (strings) and include folders, after the
@@ -79,6 +81,10 @@ Result<std::vector<Unit>> read_list(const ValidateOptions& options) {
     if (entry.contains("interface")) {
       if (!entry["interface"].is_boolean()) return input_error(where + ".interface: not a boolean");
       unit.interface = entry["interface"].get<bool>();
+    }
+    if (entry.contains("reflect")) {
+      if (!entry["reflect"].is_boolean()) return input_error(where + ".reflect: not a boolean");
+      unit.reflect = entry["reflect"].get<bool>();
     }
     // Held here: iterating the items of a temporary would outlive it.
     const nlohmann::json defines = entry.value("defines", nlohmann::json::object());
@@ -106,7 +112,27 @@ struct Verdict {
   std::size_t instructions = 0;
   bool cached = false;
   std::string spirv_path;
+  nlohmann::json reflection;  // null unless the unit asked for it
 };
+
+// A module's push constants and bindings, as a tree's own interface is checked against them.
+nlohmann::json reflection_json(const Reflection& reflection) {
+  nlohmann::json members = nlohmann::json::array();
+  for (const PushMember& member : reflection.push_members) {
+    members.push_back({{"name", member.name}, {"offset", member.offset}, {"size", member.size}});
+  }
+  nlohmann::json bindings = nlohmann::json::array();
+  for (const BindingInfo& binding : reflection.bindings) {
+    bindings.push_back({{"set", binding.set},
+                        {"binding", binding.binding},
+                        {"kind", to_string(binding.kind)},
+                        {"name", binding.name},
+                        {"size", binding.block_size}});
+  }
+  return {{"push_constant_size", reflection.push_constant_size},
+          {"push_constants", members},
+          {"bindings", bindings}};
+}
 
 // Where --emit-spirv writes a file's module: its path below the folder, ".spv" added (a
 // relative source keeps its folders; an absolute one is named from the root down).
@@ -142,15 +168,21 @@ Verdict validate_one(const Unit& unit, const std::string& emit_spirv, const Comp
     return verdict;
   }
   const auto& words = compiled.value().spirv;
-  if (unit.interface) {
+  if (unit.interface || unit.reflect) {
     auto reflection = reflect_spirv(words);
-    Status matches =
-        reflection ? check_interface(reflection.value(), file) : Status(reflection.error());
-    if (!matches) {
+    if (!reflection) {
       verdict.status = "fail";
-      verdict.message = matches.error().message;
+      verdict.message = reflection.error().message;
       return verdict;
     }
+    if (unit.interface) {
+      if (Status matches = check_interface(reflection.value(), file); !matches) {
+        verdict.status = "fail";
+        verdict.message = matches.error().message;
+        return verdict;
+      }
+    }
+    if (unit.reflect) verdict.reflection = reflection_json(reflection.value());
   }
   verdict.status = "pass";
   verdict.spirv_bytes = words.size() * sizeof(std::uint32_t);
@@ -223,6 +255,7 @@ int validate(const ValidateOptions& options) {
                            {"instructions", v.instructions},
                            {"cached", v.cached}};
     if (!v.spirv_path.empty()) line["spirv"] = v.spirv_path;
+    if (!v.reflection.is_null()) line["reflection"] = v.reflection;
     line["defines"] = units[i].defines;
     all_pass = all_pass && v.status != "fail";
     std::printf("%s\n", line.dump().c_str());

@@ -14,6 +14,14 @@ const char* to_string(DescriptorKind kind) {
       return "combined image sampler";
     case DescriptorKind::kStorageBuffer:
       return "storage buffer";
+    case DescriptorKind::kSampledImage:
+      return "sampled image";
+    case DescriptorKind::kSampler:
+      return "sampler";
+    case DescriptorKind::kAccelerationStructure:
+      return "acceleration structure";
+    case DescriptorKind::kInputAttachment:
+      return "input attachment";
   }
   return "?";
 }
@@ -78,6 +86,10 @@ Result<Reflection> reflect_spirv(const std::vector<std::uint32_t>& spirv) {
     add(resources.uniform_buffers, DescriptorKind::kUniformBuffer);
     add(resources.sampled_images, DescriptorKind::kCombinedImageSampler);
     add(resources.storage_buffers, DescriptorKind::kStorageBuffer);
+    add(resources.separate_images, DescriptorKind::kSampledImage);
+    add(resources.separate_samplers, DescriptorKind::kSampler);
+    add(resources.acceleration_structures, DescriptorKind::kAccelerationStructure);
+    add(resources.subpass_inputs, DescriptorKind::kInputAttachment);
 
     for (const auto& entry : compiler.get_entry_points_and_stages()) {
       if (entry.execution_model == spv::ExecutionModelGLCompute) {

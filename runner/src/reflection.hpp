@@ -11,7 +11,17 @@
 
 namespace vkvol {
 
-enum class DescriptorKind { kStorageImage, kUniformBuffer, kCombinedImageSampler, kStorageBuffer };
+// Every kind of descriptor a module can declare; vkvol's own interface uses the first four.
+enum class DescriptorKind {
+  kStorageImage,
+  kUniformBuffer,
+  kCombinedImageSampler,
+  kStorageBuffer,
+  kSampledImage,  // a separate texture (or a uniform texel buffer)
+  kSampler,
+  kAccelerationStructure,
+  kInputAttachment,
+};
 
 const char* to_string(DescriptorKind kind);
 

@@ -6,7 +6,9 @@ defines, and the permutations (a define matrix) that make one file stand for man
     include = ["include", "."]        # include folders, relative to this file's folder
     defines = { QUALITY = 2 }         # for every module
     target_env = "vulkan1.2"          # unless --target-env says otherwise
-    interface = true                  # hold each module to vkvol_interface.h (vkvol's shaders)
+    interface = true                  # hold each module to vkvol_interface.h (vkvol's shaders),
+                                      # or a [validate.interface] table: the tree's own
+                                      # (vkvol.validate.contract)
 
     [[validate.permutations]]
     files = ["techniques/*.glsl"]     # the files this matrix applies to
@@ -25,6 +27,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from .contract import InterfaceContract
 from .discover import DiscoverError, stage_files
 
 __all__ = [
@@ -58,7 +61,7 @@ class ValidateTable(_Strict):
     include: list[str] = Field(default_factory=list)
     defines: dict[str, Scalar] = Field(default_factory=dict)
     target_env: Literal["vulkan1.0", "vulkan1.1", "vulkan1.2", "vulkan1.3"] | None = None
-    interface: bool = False
+    interface: bool | InterfaceContract = False
     permutations: list[Permutation] = Field(default_factory=list)
 
 
@@ -73,6 +76,8 @@ class Module(BaseModel):
     defines: dict[str, str]
     include_dirs: list[Path]
     interface: bool = False  # reflected and held to vkvol_interface.h
+    contract: InterfaceContract | None = None  # the tree's own interface, to hold it to
+    contract_file: Path | None = None  # the vkvol.toml that declares it
 
 
 def _text(value: Scalar) -> str:
@@ -136,7 +141,9 @@ def modules(
     files = stage_files(root, table.files)
     if not files:
         raise DiscoverError(f"{config_path}: validate.files matches no shader file")
-    checked = interface or table.interface
+    contract = table.interface if isinstance(table.interface, InterfaceContract) else None
+    checked = interface or table.interface is True
+    own = {"contract": contract, "contract_file": config_path if contract else None}
     made: list[Module] = []
     permuted: set[Path] = set()
     for index, permutation in enumerate(table.permutations):
@@ -153,10 +160,14 @@ def modules(
             for combination in itertools.product(*permutation.matrix.values()):
                 chosen = {**common, **dict(zip(names, map(_text, combination), strict=True))}
                 made.append(
-                    Module(file=file, defines=chosen, include_dirs=include_dirs, interface=checked)
-                )
+                    Module(
+                        file=file, defines=chosen, include_dirs=include_dirs, interface=checked,
+                        **own,
+                    )
+                )  # fmt: skip
     plain = [f for f in files if f not in permuted]
     made += [
-        Module(file=f, defines=common, include_dirs=include_dirs, interface=checked) for f in plain
+        Module(file=f, defines=common, include_dirs=include_dirs, interface=checked, **own)
+        for f in plain
     ]
     return sorted(made, key=lambda m: (str(m.file), sorted(m.defines.items())))

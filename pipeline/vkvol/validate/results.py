@@ -10,12 +10,13 @@ import subprocess
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from ..runner.locate import find_runner
 from .config import Module
+from .contract import mismatch
 
 __all__ = [
     "TARGET_ENVS",
@@ -57,6 +58,7 @@ class FileResult(BaseModel):
     cached: bool
     defines: dict[str, str]
     spirv: str | None = None
+    reflection: dict[str, Any] | None = None  # asked for when the tree declares its interface
 
     @property
     def label(self) -> str:
@@ -112,6 +114,7 @@ def validate_modules(
             "defines": m.defines,
             "include_dirs": [str(d) for d in m.include_dirs],
             "interface": m.interface,
+            "reflect": m.contract is not None,
         }
         for m in modules
     ]
@@ -125,6 +128,16 @@ def validate_modules(
         detail = done.stderr.strip() or f"{len(lines)} verdicts for {len(modules)} modules"
         raise ValidateError(f"vkvol-runner validate exited {done.returncode}: {detail}")
     try:
-        return [FileResult.model_validate_json(line) for line in lines]
+        results = [FileResult.model_validate_json(line) for line in lines]
     except ValidationError as problem:
         raise ValidateError(f"vkvol-runner validate: unreadable verdict: {problem}") from None
+    for module, result in zip(modules, results, strict=True):
+        if module.contract is None or result.status != "pass" or result.reflection is None:
+            continue
+        wrong = mismatch(module.contract, result.reflection)
+        if wrong is not None:
+            result.status = "fail"
+            result.message = (
+                f"{result.file}: does not match the interface in {module.contract_file}: {wrong}"
+            )
+    return results

@@ -155,6 +155,14 @@ vk::DescriptorType descriptor_type(DescriptorKind kind) {
       return vk::DescriptorType::eCombinedImageSampler;
     case DescriptorKind::kStorageBuffer:
       return vk::DescriptorType::eStorageBuffer;
+    case DescriptorKind::kSampledImage:
+      return vk::DescriptorType::eSampledImage;
+    case DescriptorKind::kSampler:
+      return vk::DescriptorType::eSampler;
+    case DescriptorKind::kAccelerationStructure:
+      return vk::DescriptorType::eAccelerationStructureKHR;
+    case DescriptorKind::kInputAttachment:
+      return vk::DescriptorType::eInputAttachment;
   }
   VKVOL_ASSERT(false);
   return {};

@@ -16,7 +16,7 @@ import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 import pytest
-from support.paths import DATA, REPO_ROOT, SHADERS
+from support.paths import DATA, REPO_ROOT, SCENES, SHADERS
 from support.runner import run_cli
 from vkvol.validate import shader_files
 
@@ -138,7 +138,7 @@ def test_bad_paths_and_options_are_usage_errors(runner: Path, tmp_path: Path) ->
 
 def test_the_readmes_example_runs_as_written(runner: Path, tmp_path: Path) -> None:
     text = (REPO_ROOT / "README.md").read_text(encoding="utf-8")
-    (block,) = re.findall(r"```sh\n(\.venv/bin/vkvol validate .*?)\n```", text, re.S)
+    block, cases_block = re.findall(r"```sh\n(\.venv/bin/vkvol validate .*?)\n```", text, re.S)
     words = shlex.split(block.replace("\\\n", " "))
     assert words[:2] == [".venv/bin/vkvol", "validate"]
     # Its out/ in a scratch folder; run from the checkout, as the README's reader does.
@@ -150,15 +150,25 @@ def test_the_readmes_example_runs_as_written(runner: Path, tmp_path: Path) -> No
     suite = ElementTree.parse(tmp_path / "out" / "validate.xml").getroot().find("testsuite")
     assert suite is not None and suite.get("tests") == "14"
     assert len(list((tmp_path / "out" / "spirv").rglob("*.spv"))) == 14
+    # The test cases' example: one case fails, and the review page shows it.
+    words = shlex.split(cases_block.replace("\\\n", " "), comments=True)
+    args = [w.replace("out/", f"{tmp_path}/out/") for w in words[1:]]
+    done = run_cli(*args, "--history", tmp_path / "history.json", runner=runner)
+    assert done.returncode == 1, done.describe()
+    assert "3 case(s): 2 passed, 1 failed, 0 timed out, 0 crashed" in done.stdout
+    page = (tmp_path / "out" / "review" / "index.html").read_text()
+    assert page.count("<section class='case' data-status='fail'>") == 1
 
 
-def test_the_projects_own_shaders_validate_by_their_vkvol_toml(
-    runner: Path, tmp_path: Path
-) -> None:
+def test_the_projects_own_shaders_and_example_scenes_validate(runner: Path, tmp_path: Path) -> None:
+    """shaders/ by its vkvol.toml, and every example scene as a case (scenes/cases/): rendered
+    at 48x48 with the validation layer, held to its golden and to its SPIR-V budget."""
     report = tmp_path / "own.json"
-    done = run_cli("validate", SHADERS, "--no-cache", "--json", report, runner=runner)
+    done = run_cli("validate", SHADERS, SCENES / "cases", "--no-cache", "--json", report,
+                   "--history", tmp_path / "history.json", runner=runner)  # fmt: skip
     assert done.returncode == 0, done.describe()
-    verdicts = json.loads(report.read_text())["files"]
+    document = json.loads(report.read_text())
+    verdicts = document["files"]
     # 5 techniques x 5 volume kinds, march x 5 analytic shapes, 3 probes.
     assert len(verdicts) == 33 and all(v["status"] == "pass" for v in verdicts)
     kinds = {v["defines"].get("VKVOL_VOLUME_KIND") for v in verdicts if "march" in v["file"]}
@@ -166,6 +176,12 @@ def test_the_projects_own_shaders_validate_by_their_vkvol_toml(
     # Each permutation is its own module (the names resolve through vkvol_interface.h).
     sizes = {v["spirv_bytes"] for v in verdicts if v["file"].endswith("march.comp.glsl")}
     assert len(sizes) >= 8, sizes
+    assert all(0 < v["instructions"] < v["spirv_bytes"] / 4 for v in verdicts)
+    examples = sorted(p.stem for p in [*SCENES.glob("*.toml"), *SCENES.glob("analytic/*.toml")])
+    cases = {Path(c["case"]).name: c for c in document["cases"]}
+    assert sorted(cases) == examples
+    assert all(c["status"] == "pass" and c["pipelines"] for c in cases.values())
+    assert {c["images"][0]["mean_flip"] for c in cases.values()} == {0.0}
 
 
 def test_a_vkvol_toml_makes_one_module_per_permutation_and_names_the_failing_one(

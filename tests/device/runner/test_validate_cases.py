@@ -7,7 +7,10 @@ determinism check, the reports CI reads, and the review page as a browser shows 
 from __future__ import annotations
 
 import json
+import os
+import re
 import shutil
+import subprocess
 import time
 import tomllib
 import xml.etree.ElementTree as ElementTree
@@ -16,8 +19,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 from support.browser import page_report
-from support.paths import DATA
+from support.paths import DATA, REPO_ROOT
 from support.runner import run_cli
 from vkvol.files import read_rgba
 from vkvol.validate.cases import Case, CaseFile, driver_key, load_case, reference_for
@@ -248,3 +252,68 @@ def test_a_bad_case_file_is_a_usage_error_naming_the_key(runner: Path, tmp_path:
     assert done.returncode == 2, done.describe()
     assert "sweep makes 65 images, over the limit of 64 per case (MAX_CASE_IMAGES)" in done.stderr
     assert load_case(CASES / "user-sphere").images[0].name == "scene"
+
+
+def test_the_example_workflow_s_validate_step_runs_as_written(runner: Path, tmp_path: Path) -> None:
+    """docs/ci/vkvol-validate.yml: its install step is this checkout's `make build`, its cache
+    is the folder the runner and the budget history use, and its validate step, run as written
+    from a game's checkout beside vkvol's, passes on a tree of shaders and cases."""
+    workflow = yaml.safe_load((REPO_ROOT / "docs" / "ci" / "vkvol-validate.yml").read_text())
+    steps = workflow["jobs"]["validate"]["steps"]
+    assert workflow["jobs"]["validate"]["container"] == "debian:12"
+    install = next(s for s in steps if s.get("name", "").startswith("Install vkvol"))
+    assert install["run"] == "make -C vkvol build"
+    assert re.search(r"^build: setup ", (REPO_ROOT / "Makefile").read_text(), re.M)
+    cache = next(s for s in steps if s.get("uses", "").startswith("actions/cache"))
+    assert cache["with"]["path"] == "~/.cache/vkvol"
+    step = next(s for s in steps if "vkvol validate" in s.get("run", ""))
+    game = tmp_path / "game"
+    for name in ("sphere-a", "sphere-b"):
+        shutil.copytree(CASES / "user-sphere", game / "shaders" / "cases" / name)
+    shutil.copy(DATA / "shader_tree" / "pass" / "blur.comp", game / "shaders")
+    (tmp_path / "vkvol").symlink_to(REPO_ROOT)
+    environment = {**os.environ, "VKVOL_RUNNER": str(runner), "HOME": str(tmp_path / "home")}
+    environment.pop("VKVOL_CACHE_DIR", None)
+    environment.pop("XDG_CACHE_HOME", None)
+    done = subprocess.run(["bash", "-c", step["run"]], cwd=tmp_path / step["working-directory"],
+                          env=environment, capture_output=True, text=True, check=False)  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert done.stdout.splitlines()[-1].startswith(
+        "::notice title=vkvol validate::1 module(s): 1 passed"
+    ), done.stdout
+    suites = ElementTree.parse(game / "out" / "validate.xml").getroot().findall("testsuite")
+    assert [s.get("tests") for s in suites] == ["1", "2"]
+    assert (game / "out" / "review" / "index.html").is_file()
+    # The history went where the cache step keeps it (the runner's cache folder).
+    history = tmp_path / "home" / ".cache" / "vkvol" / "validate" / "spirv-sizes.json"
+    assert len(json.loads(history.read_text())) == 2
+    assert list((tmp_path / "home" / ".cache" / "vkvol" / "spirv").glob("*.spv"))
+
+
+def test_a_tree_s_own_interface_holds_every_module(runner: Path, tmp_path: Path) -> None:
+    """tests/data/validate/contract_tree declares its host interface in vkvol.toml: push
+    constants, a uniform buffer, a combined sampler, a separate texture and sampler, a storage
+    image. Every module passes; a binding moved or of another kind is named."""
+    tree = tmp_path / "tree"
+    shutil.copytree(DATA / "validate" / "contract_tree", tree)
+    done, report = validate(tmp_path, tree, "--no-cache", runner=runner)
+    assert done.returncode == 0, done.describe()
+    kinds = {b["kind"] for f in report["files"] for b in f["reflection"]["bindings"]}
+    assert kinds == {
+        "uniform buffer", "combined image sampler", "sampled image", "sampler", "storage image",
+    }  # fmt: skip
+    fragment = tree / "smoke.frag"
+    fragment.write_text(fragment.read_text().replace("binding = 3) uniform sampler",
+                                                     "binding = 5) uniform sampler"))  # fmt: skip
+    done, report = validate(tmp_path, tree, "--no-cache", runner=runner)
+    assert done.returncode == 1, done.describe()
+    assert "set 0 binding 5 (point_sampler) is not in the interface" in done.stdout
+    fragment.write_text(fragment.read_text().replace("binding = 5) uniform sampler",
+                                                     "binding = 4) uniform sampler"))  # fmt: skip
+    done, _ = validate(tmp_path, tree, "--no-cache", runner=runner)
+    assert "set 0 binding 4 (point_sampler) is a sampler, expected a storage image" in done.stdout
+    config = tree / "vkvol.toml"
+    config.write_text(config.read_text().replace('"sampler" }', '"samplr" }'))
+    done = run_cli("validate", tree, runner=runner)
+    assert done.returncode == 2, done.describe()
+    assert "vkvol.toml: validate.interface" in done.stderr and "bindings.3.kind" in done.stderr
