@@ -21,6 +21,7 @@ import concurrent.futures
 import contextlib
 import multiprocessing
 import os
+import signal
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -107,7 +108,10 @@ def _marcher(eye: Array, volume: VolumeFunction, workers: int) -> Iterator[objec
         return
     volume(np.zeros((1, 3)))
     context = multiprocessing.get_context("fork")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+    pool = concurrent.futures.ProcessPoolExecutor(
+        workers, mp_context=context, initializer=_leave_interrupts_to_the_parent
+    )
+    try:
 
         def march(rays: _Rays, steps: int) -> Array:
             bounds = range(0, len(rays.span), CHUNK_RAYS)
@@ -126,6 +130,17 @@ def _marcher(eye: Array, volume: VolumeFunction, workers: int) -> Iterator[objec
             return np.concatenate(parts) if parts else np.zeros((0, 4))
 
         yield march
+    finally:
+        # Ctrl-C (or any error) here: the chunks not begun are cancelled and the running ones
+        # finish, so the pool stops in a chunk's time instead of marching the whole doubling.
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _leave_interrupts_to_the_parent() -> None:
+    """A worker ignores Ctrl-C: the terminal sends SIGINT to the whole process group, and a
+    worker that died of it mid-task could leave the pool's shutdown waiting for ever; the
+    parent handles it and stops the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _subset(rays: _Rays, which: npt.NDArray[np.int64]) -> _Rays:
