@@ -1,0 +1,179 @@
+"""The service's job store on a real SQLite database in WAL mode: every change of state is one of
+the listed transitions, an Idempotency-Key returns the same job, claims never give one task to
+two workers (8 threads over 60 tasks), an expired lease goes back to the queue with the next
+attempt and fences the late writer, cancel sticks, and a failed job can be retried."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import pytest
+from sqlalchemy import Engine, text
+from sqlalchemy.orm import Session
+from support.paths import REPO_ROOT
+from vkvol_service.db import JobRow, TaskRow, open_database
+from vkvol_service.states import (
+    JOB_STATES,
+    JOB_TRANSITIONS,
+    TASK_STATES,
+    TASK_TRANSITIONS,
+    IllegalTransition,
+    check,
+    transition_table,
+)
+from vkvol_service.store import (
+    IdempotencyConflict,
+    cancel,
+    claim,
+    finish,
+    heartbeat,
+    requeue_expired,
+    retry,
+    submit,
+)
+
+LEASE = 30.0
+
+
+@pytest.fixture
+def engine(tmp_path: Path) -> Engine:
+    return open_database(f"sqlite:///{tmp_path / 'service.db'}")
+
+
+def job_state(engine: Engine, job_id: str) -> str:
+    with Session(engine) as session:
+        return session.get_one(JobRow, job_id).state
+
+
+def task_states(engine: Engine, job_id: str) -> list[str]:
+    with Session(engine) as session:
+        return [t.state for t in session.get_one(JobRow, job_id).tasks]
+
+
+def test_the_tables_name_every_state_and_refuse_the_rest() -> None:
+    assert set(JOB_TRANSITIONS) == set(JOB_STATES)
+    assert set(TASK_TRANSITIONS) == set(TASK_STATES)
+    for table, states in ((JOB_TRANSITIONS, JOB_STATES), (TASK_TRANSITIONS, TASK_STATES)):
+        assert all(set(targets) <= set(states) for targets in table.values())
+    check("job", "queued", "active")
+    with pytest.raises(IllegalTransition, match="cannot go from completed to queued"):
+        check("job", "completed", "queued")
+    with pytest.raises(IllegalTransition, match=r"from queued: active, canceled"):
+        check("task", "queued", "completed")
+
+
+def test_the_database_is_in_wal_mode(engine: Engine) -> None:
+    with engine.connect() as connection:
+        assert connection.execute(text("PRAGMA journal_mode")).scalar() == "wal"
+
+
+def test_an_idempotency_key_returns_the_same_job(engine: Engine) -> None:
+    first, made = submit(engine, {"scene": "a"}, [{"i": 0}], idempotency_key="build-17")
+    again, made_again = submit(engine, {"scene": "a"}, [{"i": 0}], idempotency_key="build-17")
+    assert (made, made_again) == (True, False) and again == first
+    with pytest.raises(IdempotencyConflict, match="'build-17' was used for another submission"):
+        submit(engine, {"scene": "b"}, [{"i": 0}], idempotency_key="build-17")
+    other, _ = submit(engine, {"scene": "a"}, [{"i": 0}])
+    assert other != first
+
+
+def test_claims_follow_priority_then_age_and_settle_the_job(engine: Engine) -> None:
+    low, _ = submit(engine, {}, [{"i": 0}, {"i": 1}], now=1.0)
+    high, _ = submit(engine, {}, [{"i": 0}], priority=5, now=2.0)
+    order = [claim(engine, "w", LEASE, now=3.0) for _ in range(4)]
+    assert [(c.job_id, c.index) for c in order if c] == [(high, 0), (low, 0), (low, 1)]
+    assert order[3] is None
+    assert job_state(engine, low) == "active"
+    first = order[1]
+    assert first is not None and first.attempt == 1
+    assert finish(engine, first.task_id, 1, "completed", result={"exr": "a"}, now=4.0)
+    assert job_state(engine, low) == "active"
+    second = order[2]
+    assert second is not None and finish(engine, second.task_id, 1, "completed", now=5.0)
+    assert job_state(engine, low) == "completed"
+
+
+def test_no_task_is_claimed_twice_by_concurrent_workers(engine: Engine) -> None:
+    jobs = [submit(engine, {}, [{"i": i} for i in range(6)])[0] for _ in range(10)]
+    claimed: list[tuple[str, int]] = []
+    lock = threading.Lock()
+
+    def work(name: str) -> None:
+        while (task := claim(engine, name, LEASE)) is not None:
+            assert finish(engine, task.task_id, task.attempt, "completed")
+            with lock:
+                claimed.append((task.job_id, task.index))
+
+    threads = [threading.Thread(target=work, args=(f"w{i}",)) for i in range(8)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert sorted(claimed) == sorted((j, i) for j in jobs for i in range(6))
+    assert all(job_state(engine, j) == "completed" for j in jobs)
+
+
+def test_an_expired_lease_is_requeued_and_fences_the_late_writer(engine: Engine) -> None:
+    job, _ = submit(engine, {}, [{"i": 0}])
+    lost = claim(engine, "w1", LEASE, now=100.0)
+    assert lost is not None and lost.attempt == 1
+    assert heartbeat(engine, lost.task_id, 1, LEASE, progress=0.5, now=120.0) == "ok"
+    assert requeue_expired(engine, now=140.0) == 0  # the heartbeat extended it to 150
+    assert requeue_expired(engine, now=151.0) == 1
+    assert job_state(engine, job) == "queued"  # nothing of it runs or is done
+    taken = claim(engine, "w2", LEASE, now=152.0)
+    assert taken is not None and taken.attempt == 2 and taken.task_id == lost.task_id
+    # The first worker comes back: its heartbeat and its result are refused.
+    assert heartbeat(engine, lost.task_id, 1, LEASE, now=153.0) == "lost"
+    assert not finish(engine, lost.task_id, 1, "completed", result={"exr": "late"}, now=153.0)
+    assert finish(engine, taken.task_id, 2, "completed", result={"exr": "b"}, now=160.0)
+    with Session(engine) as session:
+        task = session.get_one(TaskRow, taken.task_id)
+        assert (task.state, task.attempt, task.result) == ("completed", 2, {"exr": "b"})
+    assert job_state(engine, job) == "completed"
+
+
+def test_a_canceled_job_stays_canceled(engine: Engine) -> None:
+    job, _ = submit(engine, {}, [{"i": 0}, {"i": 1}, {"i": 2}])
+    running = claim(engine, "w", LEASE)
+    assert running is not None
+    assert cancel(engine, job) == "cancel-requested"
+    assert task_states(engine, job) == ["active", "canceled", "canceled"]
+    assert claim(engine, "w", LEASE) is None  # nothing of it is handed out
+    assert heartbeat(engine, running.task_id, running.attempt, LEASE) == "cancel"
+    # The runner finished anyway: its result is dropped, the task is canceled.
+    assert finish(engine, running.task_id, running.attempt, "completed", result={"exr": "x"})
+    with Session(engine) as session:
+        task = session.get_one(TaskRow, running.task_id)
+        assert (task.state, task.result) == ("canceled", None)
+    assert job_state(engine, job) == "canceled"
+    assert cancel(engine, job) == "canceled"
+    queued, _ = submit(engine, {}, [{"i": 0}])
+    assert cancel(engine, queued) == "canceled"  # before anything ran
+
+
+def test_a_failed_job_fails_fast_and_can_be_retried(engine: Engine) -> None:
+    job, _ = submit(engine, {}, [{"i": 0}, {"i": 1}, {"i": 2}])
+    done = claim(engine, "w", LEASE)
+    bad = claim(engine, "w", LEASE)
+    assert done is not None and bad is not None
+    assert finish(engine, done.task_id, 1, "completed", result={"exr": "a"})
+    assert finish(engine, bad.task_id, 1, "failed", error="scene.toml: render.steps: too big")
+    assert job_state(engine, job) == "failed"
+    assert task_states(engine, job) == ["completed", "failed", "canceled"]
+    with Session(engine) as session:
+        assert session.get_one(JobRow, job).error == "task 1: scene.toml: render.steps: too big"
+    with pytest.raises(IllegalTransition):
+        retry(engine, submit(engine, {}, [{"i": 0}])[0])  # a queued job is not retried
+    assert retry(engine, job) == "queued"
+    assert task_states(engine, job) == ["completed", "queued", "queued"]
+    again = claim(engine, "w", LEASE)
+    assert again is not None and again.index == 1 and again.attempt == 2
+
+
+def test_the_service_page_holds_the_generated_tables() -> None:
+    page = (REPO_ROOT / "docs" / "service.md").read_text(encoding="utf-8")
+    for kind in ("job", "task"):
+        begin, end = f"<!-- {kind}-transitions -->\n", f"\n<!-- /{kind}-transitions -->"
+        assert page.split(begin)[1].split(end)[0] == transition_table(kind)  # type: ignore[arg-type]
