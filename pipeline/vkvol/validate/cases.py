@@ -28,16 +28,16 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from ..scene import Scene, SceneError, load_scene
 from ..sweep.expand import expand, sweep_size
 from ..sweep.params import table_params
+from .config import read_model
 from .discover import DiscoverError
 
 __all__ = [
@@ -169,19 +169,7 @@ def load_case(folder: Path) -> Case:
     """The case in `folder`, every image's scene checked: DiscoverError naming the file and key
     when the case or its scene is wrong."""
     path = folder / CASE_NAME
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise DiscoverError(f"{path}: cannot read: {error.strerror or error}") from None
-    except tomllib.TOMLDecodeError as error:
-        raise DiscoverError(f"{path}: {error}") from None
-    try:
-        config = CaseFile.model_validate(data)
-    except ValidationError as error:
-        problems = [
-            f"{path}: {'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in error.errors()
-        ]
-        raise DiscoverError("\n".join(problems)) from None
+    config = read_model(path, CaseFile)
     scene_path = folder / config.scene
     if not scene_path.is_file():
         raise DiscoverError(f"{path}: scene: {scene_path} is not a file")

@@ -23,7 +23,7 @@ import itertools
 import math
 import tomllib
 from pathlib import Path
-from typing import Literal
+from typing import Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -39,8 +39,10 @@ __all__ = [
     "modules",
     "parse_defines",
     "plain_modules",
+    "read_model",
 ]
 
+M = TypeVar("M", bound=BaseModel)
 CONFIG_NAME = "vkvol.toml"
 # The most modules one permutation table may make of a file: a bound that names itself.
 MAX_PERMUTATIONS = 4096
@@ -106,8 +108,8 @@ def plain_modules(
     ]
 
 
-def load_config(path: Path) -> ValidateConfig:
-    """The `vkvol.toml` at `path`; DiscoverError naming the file and key when it is wrong."""
+def read_model(path: Path, model: type[M]) -> M:
+    """A TOML file read as `model`; DiscoverError naming the file and each key that is wrong."""
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as error:
@@ -115,12 +117,17 @@ def load_config(path: Path) -> ValidateConfig:
     except tomllib.TOMLDecodeError as error:
         raise DiscoverError(f"{path}: {error}") from None
     try:
-        return ValidateConfig.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as error:
         problems = [
             f"{path}: {'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in error.errors()
         ]
         raise DiscoverError("\n".join(problems)) from None
+
+
+def load_config(path: Path) -> ValidateConfig:
+    """The `vkvol.toml` at `path`; DiscoverError naming the file and key when it is wrong."""
+    return read_model(path, ValidateConfig)
 
 
 def modules(
