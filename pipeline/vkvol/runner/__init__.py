@@ -8,6 +8,7 @@ from .process import (
     RenderResult,
     RunnerError,
     RunnerKilled,
+    RunnerStopped,
     render_command,
     run_render,
 )
@@ -19,6 +20,7 @@ __all__ = [
     "RunnerError",
     "RunnerKilled",
     "RunnerNotFoundError",
+    "RunnerStopped",
     "chosen_device",
     "find_runner",
     "render_command",

@@ -62,6 +62,10 @@ class RunnerError(Exception):
         self.stderr = stderr
 
 
+class RunnerStopped(RunnerError):
+    """The runner was stopped because its caller asked (`stop` was set): a canceled job."""
+
+
 class RunnerKilled(RunnerError):
     """The runner ran past the wall-clock limit its caller set (`kill_after`) and was killed:
     a shader that never finishes, whatever the runner's own --timeout could see."""
@@ -168,6 +172,7 @@ def run_render(
     partial: bool = False,
     kill_after: float | None = None,
     env: dict[str, str] | None = None,
+    stop: threading.Event | None = None,
 ) -> RenderResult:
     """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr.
 
@@ -176,9 +181,9 @@ def run_render(
     the runner's messages (staged files back to the user's); `timeout` is its --timeout (the
     seconds one render may take); with `partial`, a run in which some images failed alone (the
     runner's exit 5 after its manifest) returns, its manifest listing them in `failed`; past
-    `kill_after` seconds of wall time the runner is killed (RunnerKilled); `env` adds to its
-    environment. Raises RunnerError with the runner's stderr and exit code when it fails, or
-    when its output breaks the protocol.
+    `kill_after` seconds of wall time the runner is killed (RunnerKilled), and as soon as `stop`
+    is set (RunnerStopped); `env` adds to its environment. Raises RunnerError with the
+    runner's stderr and exit code when it fails, or when its output breaks the protocol.
     """
     runner = find_runner() if runner is None else runner
     console = Console(stderr=True) if console is None else console
@@ -200,6 +205,20 @@ def run_render(
     watchdog = threading.Timer(kill_after, kill) if kill_after is not None else None
     if watchdog is not None:
         watchdog.start()
+    stopped = threading.Event()
+    done = threading.Event()
+
+    def stop_when_asked() -> None:
+        assert stop is not None
+        while not done.is_set():
+            if stop.wait(0.1):
+                stopped.set()
+                process.kill()
+                return
+
+    stopper = threading.Thread(target=stop_when_asked, daemon=True) if stop is not None else None
+    if stopper is not None:
+        stopper.start()
     # stderr is drained by a thread so that a chatty runner never blocks on a full pipe.
     drain = threading.Thread(target=_drain, args=(process.stderr, stderr_lines), daemon=True)
     drain.start()
@@ -219,6 +238,7 @@ def run_render(
                     on_event(event)
         returncode = process.wait()
     finally:
+        done.set()
         if watchdog is not None:
             watchdog.cancel()
         if process.poll() is None:
@@ -230,6 +250,8 @@ def run_render(
     stderr = "".join(stderr_lines)
     if names is not None:
         stderr = names(stderr)
+    if stopped.is_set() and returncode == -signal.SIGKILL:
+        raise RunnerStopped("vkvol-runner was stopped, as asked", exit_code(returncode), stderr)
     if fired.is_set() and returncode == -signal.SIGKILL:
         raise RunnerKilled(
             f"vkvol-runner was killed after {kill_after:g} s of wall time "

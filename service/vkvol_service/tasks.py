@@ -1,0 +1,175 @@
+"""A job split into tasks, and `run_task`, the one path that executes a task (the embedded
+worker pool and the workers on other machines alike).
+
+A job is a scene file with `--set` overrides and an optional sweep (`{KEY: [V1, ...] or
+"START:STOP:COUNT"}`, the sweep tool's parameters); each sweep point is a task, checked by the
+scene schema when the job is planned, so a bad key or value is refused at submission. A task
+is rendered by the runner as a subprocess under its --timeout and a watchdog, while a thread
+heartbeats its lease: a canceled job (or a lease that was lost) stops the runner at once. Its
+EXR, PNG and manifest go into the artifact store by content. A scene or shader error fails the
+task (a retry cannot mend it); a runner that crashed, was killed or timed out is an
+infrastructure fault, and the task goes back to the queue while attempts remain."""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from sqlalchemy import Engine
+from vkvol.bake import BakeError
+from vkvol.job.build import ASSETS_DIR, build_job, write_job
+from vkvol.job.stage import StageError, Stager
+from vkvol.runner import RunnerError, RunnerKilled, RunnerStopped, run_render
+from vkvol.scene import SceneError, load_scene
+from vkvol.sweep.expand import expand
+from vkvol.sweep.params import as_override, table_params
+
+from .artifacts import ArtifactStore
+from .store import Claim, finish, heartbeat, submit
+
+__all__ = ["MAX_ATTEMPTS", "MAX_TASKS", "plan_tasks", "run_task", "submit_job"]
+
+# A job of more renders than this is refused when it is planned (a bound that names itself).
+MAX_TASKS = 1000
+# Infrastructure faults (a crash, the watchdog, a timeout) are retried until this attempt.
+MAX_ATTEMPTS = 3
+# The runner's exit code for bad input (a scene, a shader): not mended by a retry.
+_EXIT_BAD_INPUT = 2
+_EXIT_TIMEOUT = 6
+
+
+def plan_tasks(
+    scene_path: Path, overrides: Sequence[str] = (), sweep: dict[str, Any] | None = None
+) -> list[dict[str, Any]]:
+    """The tasks of a job: one per sweep point (or one), each {"name", "overrides"}, every
+    point's scene checked. Raises SceneError naming the key at fault or the bound exceeded."""
+    stem = scene_path.stem
+    if not sweep:
+        load_scene(scene_path, overrides)
+        return [{"name": stem, "overrides": list(overrides)}]
+    params = table_params(sweep, "sweep")
+    points = expand(scene_path, params, False, overrides, max_points=MAX_TASKS)
+    return [
+        {
+            "name": f"{stem}-{point.index:04d}",
+            "overrides": [*overrides, *(as_override(k, v) for k, v in point.values.items())],
+        }
+        for point in points
+    ]
+
+
+def _heartbeats(
+    engine: Engine, claim: Claim, lease_s: float, stop: threading.Event, done: threading.Event
+) -> None:
+    """Extend the lease every third of it until `done`; set `stop` when the job was canceled or
+    the lease lost."""
+    while not done.wait(lease_s / 3):
+        if heartbeat(engine, claim.task_id, claim.attempt, lease_s) != "ok":
+            stop.set()
+            return
+
+
+def run_task(
+    engine: Engine,
+    claim: Claim,
+    store: ArtifactStore,
+    *,
+    scene_path: Path,
+    lease_s: float = 30.0,
+    timeout_s: float = 600.0,
+    runner: Path | None = None,
+    device: str | None = None,
+) -> str:
+    """Render a claimed task and record how it ended: "completed", "failed", "queued" (an
+    infrastructure fault, retried), "canceled", or "lost" when the attempt no longer held the
+    task when it tried to finish it."""
+    work = Path(tempfile.mkdtemp(prefix=f"vkvol-task-{claim.task_id}-"))
+    stop, done = threading.Event(), threading.Event()
+    beats = threading.Thread(
+        target=_heartbeats, args=(engine, claim, lease_s, stop, done), daemon=True
+    )
+    beats.start()
+    try:
+        state, result, error = _render(claim, store, scene_path, work, stop, timeout_s,
+                                       runner, device)  # fmt: skip
+    finally:
+        done.set()
+        beats.join()
+        shutil.rmtree(work, ignore_errors=True)
+    if state == "queued" and claim.attempt >= MAX_ATTEMPTS:
+        state, error = "failed", f"{error} (attempt {claim.attempt} of {MAX_ATTEMPTS})"
+    if not finish(engine, claim.task_id, claim.attempt, state, result=result, error=error):
+        return "lost"
+    return state
+
+
+def _render(
+    claim: Claim,
+    store: ArtifactStore,
+    scene_path: Path,
+    work: Path,
+    stop: threading.Event,
+    timeout_s: float,
+    runner: Path | None,
+    device: str | None,
+) -> tuple[str, dict[str, Any] | None, str | None]:
+    name, overrides = claim.spec["name"], claim.spec["overrides"]
+    stager = Stager(work)
+    try:
+        scene = load_scene(scene_path, overrides)
+        job = build_job(scene, name, stager, origin=str(scene_path), runner=runner,
+                        assets_dir=work / ASSETS_DIR)  # fmt: skip
+        job_path = write_job(job, work)
+    except (SceneError, BakeError) as problem:
+        problems = getattr(problem, "problems", None) or [str(problem)]
+        return "failed", None, "\n".join(problems)
+    except (StageError, OSError) as problem:
+        return "queued", None, f"cannot prepare the task's job: {problem}"
+    try:
+        rendered = run_render(
+            job_path, work / "out", runner=runner, device=device,
+            console=Console(stderr=True, quiet=True), names=stager.original_names,
+            timeout=timeout_s, kill_after=timeout_s + 10, stop=stop,
+        )  # fmt: skip
+    except RunnerStopped:
+        return "canceled", None, "canceled while rendering"
+    except RunnerError as problem:
+        message = f"{problem}\n{stager.original_names(problem.stderr).strip()}".strip()
+        bad_input = problem.exit_code == _EXIT_BAD_INPUT
+        retried = isinstance(problem, RunnerKilled) or problem.exit_code in (_EXIT_TIMEOUT,)
+        retried = retried or problem.exit_code > 128
+        return ("queued" if retried and not bad_input else "failed"), None, message
+    images = []
+    for image in rendered.manifest.images:
+        images.append(
+            {
+                "name": image.name,
+                "exr": store.put(work / "out" / image.exr),
+                "png": store.put(work / "out" / image.png),
+                "gpu_ms": image.gpu_ms,
+                "nonfinite_pixels": image.nonfinite_pixels,
+            }
+        )
+    return "completed", {"images": images, "manifest": store.put(rendered.manifest_path)}, None
+
+
+def submit_job(
+    engine: Engine,
+    scene_path: Path,
+    overrides: Sequence[str] = (),
+    sweep: dict[str, Any] | None = None,
+    *,
+    priority: int = 0,
+    idempotency_key: str | None = None,
+) -> tuple[str, bool]:
+    """Plan a job (SceneError when its scene, overrides or sweep are wrong) and submit it: its
+    id, and whether it is new (an Idempotency-Key used before returns the job it made)."""
+    tasks = plan_tasks(scene_path, overrides, sweep)
+    spec = {"scene_path": str(scene_path.absolute()), "overrides": list(overrides),
+            "sweep": sweep}  # fmt: skip
+    return submit(engine, spec, tasks, priority=priority, idempotency_key=idempotency_key)
