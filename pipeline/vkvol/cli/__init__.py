@@ -7,6 +7,8 @@ vkvol sweep SCENE.toml --out DIR [--param KEY=V1,V2,... | KEY=START:STOP:COUNT .
             [--repeat N] [--budget METRIC=VALUE] [--max-points N] [--set KEY=VALUE ...]
 vkvol reference SCENE.toml --out DIR
 vkvol stability --out DIR [--random-rays N]
+vkvol validate [PATH ...] [--junit FILE] [--json FILE] [--format text|github] [--out DIR] ...
+vkvol serve [--host H] [--port P] [--data DIR] [--workers N] [--scene-root DIR] [--token-file F]
 
 Ctrl-C ends any of them with one line and exit code 130.
 """
@@ -17,7 +19,7 @@ import argparse
 from collections.abc import Sequence
 
 from .. import __version__
-from . import bake, gallery, reference, render, stability, sweep, validate
+from . import bake, gallery, reference, render, serve, stability, sweep, validate
 from .common import EXIT_ENVIRONMENT, EXIT_INTERRUPTED, EXIT_SCENE, error, exit_on_sigterm
 
 __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
@@ -29,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"vkvol {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (render, bake, gallery, reference, sweep, stability, validate):
+    for command in (render, bake, gallery, reference, sweep, stability, validate, serve):
         command.add_parser(commands)
     return parser
 

@@ -1,0 +1,227 @@
+"""The HTTP API under /v1 (FastAPI), its OpenAPI document at /v1/openapi.json. In the embedded
+mode it runs the worker pool in process; the state is in the database either way.
+
+    POST /v1/jobs                 submit (Idempotency-Key: the same job on a retry)
+    GET  /v1/jobs                 list, filtered by ?state=
+    GET  /v1/jobs/{id}            one job with its tasks, their states and progress
+    POST /v1/jobs/{id}/cancel     cancel (it sticks)
+    POST /v1/jobs/{id}/retry      queue a failed or canceled job again
+    GET  /v1/artifacts/{file}     an artifact by content (SHA256.exr, .png, .json), with ETag
+    GET  /v1/health               no token needed
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import hmac
+from collections.abc import AsyncIterator
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from fastapi import Depends, FastAPI, Header, HTTPException, Query, Request, Response
+from fastapi.responses import FileResponse, JSONResponse
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+from vkvol.files import write_text
+from vkvol.scene import SceneError
+
+from .artifacts import ArtifactStore
+from .db import JobRow, open_database
+from .settings import MAX_REQUEST_BYTES, ServiceSettings
+from .states import JOB_STATES, IllegalTransition
+from .store import IdempotencyConflict, NotFound, cancel, retry
+from .tasks import submit_job
+from .worker import Worker
+
+__all__ = ["create_app"]
+
+MAX_SCENE_CHARS = 256 * 1024
+MAX_LIST = 500
+
+
+class JobRequest(BaseModel):
+    """A render job: a scene (its TOML, or a file below one of the server's scene roots),
+    `--set` overrides, an optional sweep and a priority."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    scene_toml: str | None = Field(default=None, max_length=MAX_SCENE_CHARS)
+    scene_file: str | None = Field(default=None, max_length=4096)
+    set: list[str] = Field(default_factory=list, max_length=200)
+    sweep: dict[str, list[Any] | str] | None = Field(default=None, max_length=16)
+    priority: int = Field(default=0, ge=-100, le=100)
+
+    @model_validator(mode="after")
+    def _one_scene(self) -> JobRequest:
+        if (self.scene_toml is None) == (self.scene_file is None):
+            raise ValueError("give exactly one of scene_toml and scene_file")
+        return self
+
+
+class TaskOut(BaseModel):
+    index: int
+    state: str
+    attempt: int
+    progress: float
+    error: str | None
+    result: dict[str, Any] | None
+
+
+class JobOut(BaseModel):
+    id: str
+    state: Literal["queued", "active", "cancel-requested", "canceled", "completed", "failed"]
+    priority: int
+    error: str | None
+    created_at: float
+    updated_at: float
+    spec: dict[str, Any]
+    tasks: list[TaskOut]
+
+
+def _job_out(job: JobRow) -> JobOut:
+    return JobOut(
+        id=job.id, state=job.state, priority=job.priority, error=job.error,  # type: ignore[arg-type]
+        created_at=job.created_at, updated_at=job.updated_at, spec=job.spec,
+        tasks=[TaskOut(index=t.index, state=t.state, attempt=t.attempt, progress=t.progress,
+                       error=t.error, result=t.result) for t in job.tasks],
+    )  # fmt: skip
+
+
+def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> FastAPI:
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    engine = open_database(settings.url)
+    store = ArtifactStore(settings.data_dir / "artifacts")
+    scenes = settings.data_dir / "scenes"
+
+    @contextlib.asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        worker = None
+        if settings.workers:
+            worker = Worker(engine, store, threads=settings.workers, lease_s=settings.lease_s,
+                            timeout_s=settings.timeout_s, runner=runner).start()  # fmt: skip
+        try:
+            yield
+        finally:
+            if worker is not None:
+                worker.stop()
+
+    app = FastAPI(title="vkvol render jobs", version="1", openapi_url="/v1/openapi.json",
+                  docs_url="/v1/docs", redoc_url=None, lifespan=lifespan)  # fmt: skip
+
+    @app.middleware("http")
+    async def limit_body(request: Request, call_next: Any) -> Any:
+        length = request.headers.get("content-length")
+        if length is not None and (not length.isdigit() or int(length) > MAX_REQUEST_BYTES):
+            return JSONResponse(
+                status_code=413,
+                content={"detail": f"request body over {MAX_REQUEST_BYTES} bytes "
+                                   "(MAX_REQUEST_BYTES)"},
+            )  # fmt: skip
+        return await call_next(request)
+
+    def authorized(authorization: Annotated[str | None, Header()] = None) -> None:
+        if settings.token is None:
+            return
+        scheme, _, given = (authorization or "").partition(" ")
+        if scheme.lower() != "bearer" or not hmac.compare_digest(given, settings.token):
+            raise HTTPException(401, "a bearer token is needed (Authorization: Bearer TOKEN)",
+                                headers={"WWW-Authenticate": "Bearer"})  # fmt: skip
+
+    guarded = [Depends(authorized)]
+
+    @app.get("/v1/health")
+    def health() -> dict[str, str]:
+        return {"status": "ok"}
+
+    def scene_path(request: JobRequest) -> Path:
+        if request.scene_toml is not None:
+            digest = hashlib.sha256(request.scene_toml.encode("utf-8")).hexdigest()[:16]
+            path = scenes / f"{digest}.toml"
+            if not path.is_file():
+                write_text(path, request.scene_toml)
+            return path
+        assert request.scene_file is not None
+        path = Path(request.scene_file).resolve()
+        if not any(path.is_relative_to(root.resolve()) for root in settings.scene_roots):
+            raise HTTPException(
+                403, f"scene_file: {request.scene_file} is not below a scene root of the server"
+            )
+        if not path.is_file():
+            raise HTTPException(422, f"scene_file: {request.scene_file} is not a file")
+        return path
+
+    @app.post("/v1/jobs", status_code=201, dependencies=guarded, response_model=JobOut)
+    def submit(
+        request: JobRequest,
+        response: Response,
+        idempotency_key: Annotated[str | None, Header(max_length=200)] = None,
+    ) -> JobOut:
+        path = scene_path(request)
+        try:
+            job_id, made = submit_job(engine, path, request.set, request.sweep,
+                                      priority=request.priority,
+                                      idempotency_key=idempotency_key)  # fmt: skip
+        except SceneError as problem:
+            field = "sweep" if request.sweep and "sweep" in str(problem.problems) else "scene"
+            raise HTTPException(422, {"field": field, "problems": problem.problems}) from None
+        except IdempotencyConflict as problem:
+            raise HTTPException(409, str(problem)) from None
+        if not made:
+            response.status_code = 200
+        return get_job(job_id)
+
+    @app.get("/v1/jobs", dependencies=guarded)
+    def list_jobs(
+        state: Annotated[str | None, Query()] = None,
+        limit: Annotated[int, Query(ge=1, le=MAX_LIST)] = 100,
+    ) -> list[JobOut]:
+        if state is not None and state not in JOB_STATES:
+            raise HTTPException(422, f"state: {state!r} is not one of {', '.join(JOB_STATES)}")
+        with Session(engine) as session:
+            query = select(JobRow).order_by(JobRow.created_at.desc()).limit(limit)
+            if state is not None:
+                query = query.where(JobRow.state == state)
+            return [_job_out(job) for job in session.scalars(query)]
+
+    @app.get("/v1/jobs/{job_id}", dependencies=guarded)
+    def get_job(job_id: str) -> JobOut:
+        with Session(engine) as session:
+            job = session.get(JobRow, job_id)
+            if job is None:
+                raise HTTPException(404, f"no job {job_id}")
+            return _job_out(job)
+
+    @app.post("/v1/jobs/{job_id}/cancel", dependencies=guarded)
+    def cancel_job(job_id: str) -> JobOut:
+        try:
+            cancel(engine, job_id)
+        except NotFound:
+            raise HTTPException(404, f"no job {job_id}") from None
+        return get_job(job_id)
+
+    @app.post("/v1/jobs/{job_id}/retry", dependencies=guarded)
+    def retry_job(job_id: str) -> JobOut:
+        try:
+            retry(engine, job_id)
+        except NotFound:
+            raise HTTPException(404, f"no job {job_id}") from None
+        except IllegalTransition as problem:
+            raise HTTPException(409, str(problem)) from None
+        return get_job(job_id)
+
+    @app.get("/v1/artifacts/{name}", dependencies=guarded)
+    def artifact(name: str, if_none_match: Annotated[str | None, Header()] = None) -> Response:
+        digest, dot, suffix = name.partition(".")
+        if len(digest) != 64 or not all(c in "0123456789abcdef" for c in digest) or not dot:
+            raise HTTPException(404, f"no artifact {name}")
+        path = store.path(digest, f".{suffix}")
+        if not path.is_file():
+            raise HTTPException(404, f"no artifact {name}")
+        etag = f'"{digest}"'
+        if if_none_match == etag:
+            return Response(status_code=304, headers={"ETag": etag})
+        return FileResponse(path, headers={"ETag": etag})
+
+    return app
