@@ -49,6 +49,8 @@ class JobRequest(BaseModel):
 
     scene_toml: str | None = Field(default=None, max_length=MAX_SCENE_CHARS)
     scene_file: str | None = Field(default=None, max_length=4096)
+    # The name of an inline scene (a file's stem): its images are named after it.
+    name: str = Field(default="scene", pattern=r"^[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}$")
     set: list[str] = Field(default_factory=list, max_length=200)
     sweep: dict[str, list[Any] | str] | None = Field(default=None, max_length=16)
     priority: int = Field(default=0, ge=-100, le=100)
@@ -62,6 +64,7 @@ class JobRequest(BaseModel):
 
 class TaskOut(BaseModel):
     index: int
+    name: str  # the image's name: the scene file's stem, and the point's number in a sweep
     state: str
     attempt: int
     progress: float
@@ -84,8 +87,8 @@ def _job_out(job: JobRow) -> JobOut:
     return JobOut(
         id=job.id, state=job.state, priority=job.priority, error=job.error,  # type: ignore[arg-type]
         created_at=job.created_at, updated_at=job.updated_at, spec=job.spec,
-        tasks=[TaskOut(index=t.index, state=t.state, attempt=t.attempt, progress=t.progress,
-                       error=t.error, result=t.result) for t in job.tasks],
+        tasks=[TaskOut(index=t.index, name=t.spec["name"], state=t.state, attempt=t.attempt,
+                       progress=t.progress, error=t.error, result=t.result) for t in job.tasks],
     )  # fmt: skip
 
 
@@ -138,7 +141,7 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
     def scene_path(request: JobRequest) -> Path:
         if request.scene_toml is not None:
             digest = hashlib.sha256(request.scene_toml.encode("utf-8")).hexdigest()[:16]
-            path = scenes / f"{digest}.toml"
+            path = scenes / digest / f"{request.name}.toml"
             if not path.is_file():
                 write_text(path, request.scene_toml)
             return path
