@@ -21,7 +21,7 @@ from sqlalchemy import (
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
-__all__ = ["Base", "JobRow", "TaskRow", "open_database"]
+__all__ = ["Base", "JobRow", "RenderRow", "TaskRow", "open_database"]
 
 # How long a writer waits for SQLite's lock before it gives up: the API and the workers take
 # turns, each write being short.
@@ -69,6 +69,18 @@ class TaskRow(Base):
     created_at: Mapped[float] = mapped_column(Float)
     updated_at: Mapped[float] = mapped_column(Float)
     job: Mapped[JobRow] = relationship(back_populates="tasks")
+
+
+class RenderRow(Base):
+    """A render already made, by the content key of everything its images depend on (the job
+    as the runner reads it, every file named by content, the runner binary and the device):
+    a task with the same key is not rendered again."""
+
+    __tablename__ = "renders"
+
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    result: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[float] = mapped_column(Float)
 
 
 def _sqlite_pragmas(connection: Any, _record: Any) -> None:

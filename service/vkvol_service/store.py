@@ -27,7 +27,7 @@ from typing import Any
 from sqlalchemy import Engine, select, update
 from sqlalchemy.orm import Session
 
-from .db import JobRow, TaskRow
+from .db import JobRow, RenderRow, TaskRow
 from .states import check
 
 __all__ = [
@@ -35,8 +35,10 @@ __all__ = [
     "IdempotencyConflict",
     "NotFound",
     "cancel",
+    "cached_render",
     "claim",
     "finish",
+    "record_render",
     "heartbeat",
     "requeue_expired",
     "retry",
@@ -284,3 +286,17 @@ def _settle(job: JobRow, now: float) -> None:
         _set_state(job, "completed", now)
     elif all(state == "queued" for state in states):  # every lease expired, nothing done
         _set_state(job, "queued", now)
+
+
+def cached_render(engine: Engine, key: str) -> dict[str, Any] | None:
+    """The result of a render with this content key, if one was made."""
+    with Session(engine) as session:
+        row = session.get(RenderRow, key)
+        return None if row is None else dict(row.result)
+
+
+def record_render(engine: Engine, key: str, result: dict[str, Any]) -> None:
+    """Remember a render's result under its content key (the first one stays)."""
+    with Session(engine) as session, session.begin():
+        if session.get(RenderRow, key) is None:
+            session.add(RenderRow(key=key, result=result, created_at=time.time()))

@@ -22,15 +22,23 @@ from typing import Any
 from rich.console import Console
 from sqlalchemy import Engine
 from vkvol.bake import BakeError
-from vkvol.job.build import ASSETS_DIR, build_job, write_job
+from vkvol.job.build import ASSETS_DIR, build_job, job_json, write_job
 from vkvol.job.stage import StageError, Stager
-from vkvol.runner import RunnerError, RunnerKilled, RunnerStopped, run_render
+from vkvol.runner import (
+    RunnerError,
+    RunnerKilled,
+    RunnerNotFoundError,
+    RunnerStopped,
+    find_runner,
+    run_render,
+)
 from vkvol.scene import SceneError, load_scene
 from vkvol.sweep.expand import expand
+from vkvol.sweep.keys import canonical, sha256
 from vkvol.sweep.params import as_override, table_params
 
 from .artifacts import ArtifactStore
-from .store import Claim, finish, heartbeat, submit
+from .store import Claim, cached_render, finish, heartbeat, record_render, submit
 
 __all__ = ["MAX_ATTEMPTS", "MAX_TASKS", "plan_tasks", "run_task", "submit_job"]
 
@@ -95,7 +103,7 @@ def run_task(
     )
     beats.start()
     try:
-        state, result, error = _render(claim, store, scene_path, work, stop, timeout_s,
+        state, result, error = _render(engine, claim, store, scene_path, work, stop, timeout_s,
                                        runner, device)  # fmt: skip
     finally:
         done.set()
@@ -109,6 +117,7 @@ def run_task(
 
 
 def _render(
+    engine: Engine,
     claim: Claim,
     store: ArtifactStore,
     scene_path: Path,
@@ -125,11 +134,19 @@ def _render(
         job = build_job(scene, name, stager, origin=str(scene_path), runner=runner,
                         assets_dir=work / ASSETS_DIR)  # fmt: skip
         job_path = write_job(job, work)
+        runner_path = runner if runner is not None else find_runner()
+        # Everything the images depend on: the job (every file named by content), the runner
+        # binary and the device.
+        key = sha256(canonical({"job": job_json(job), "runner": stager.digest(runner_path),
+                                "device": device or ""}))  # fmt: skip
     except (SceneError, BakeError) as problem:
         problems = getattr(problem, "problems", None) or [str(problem)]
         return "failed", None, "\n".join(problems)
-    except (StageError, OSError) as problem:
+    except (StageError, OSError, RunnerNotFoundError) as problem:
         return "queued", None, f"cannot prepare the task's job: {problem}"
+    cached = cached_render(engine, key)
+    if cached is not None:
+        return "completed", {**cached, "cached": True}, None
     try:
         rendered = run_render(
             job_path, work / "out", runner=runner, device=device,
@@ -155,7 +172,9 @@ def _render(
                 "nonfinite_pixels": image.nonfinite_pixels,
             }
         )
-    return "completed", {"images": images, "manifest": store.put(rendered.manifest_path)}, None
+    result = {"images": images, "manifest": store.put(rendered.manifest_path), "key": key}
+    record_render(engine, key, result)
+    return "completed", {**result, "cached": False}, None
 
 
 def submit_job(

@@ -130,3 +130,29 @@ def test_a_bad_sweep_is_refused_when_the_job_is_planned() -> None:
     assert [t["name"] for t in plan_tasks(scene, SMALL, {"render.steps": [8, 16]})] == [
         "homogeneous-box-0000", "homogeneous-box-0001",
     ]  # fmt: skip
+
+
+def test_a_task_rendered_before_is_not_rendered_again(
+    runner: Path, tmp_path: Path, engine: Engine
+) -> None:
+    """Two jobs of the same scene (no Idempotency-Key: two jobs): the second's task has the
+    first's content key and takes its result without a render."""
+    store = ArtifactStore(tmp_path / "artifacts")
+    scene = SCENES / "homogeneous-box.toml"
+    first, _ = submit_job(engine, scene, SMALL)
+    second, _ = submit_job(engine, scene, SMALL)
+    other, _ = submit_job(engine, scene, [*SMALL, "volume.density=5.0"])
+    worker = Worker(engine, store, runner=runner).start()
+    try:
+        for job in (first, second, other):
+            assert wait_for(engine, job, {"completed", "failed"}).state == "completed"
+    finally:
+        worker.stop()
+    ((_, _, made, _),) = results(engine, first)
+    ((_, _, reused, _),) = results(engine, second)
+    ((_, _, changed, _),) = results(engine, other)
+    assert made is not None and reused is not None and changed is not None
+    assert (made["cached"], reused["cached"], changed["cached"]) == (False, True, False)
+    assert reused["images"] == made["images"] and reused["key"] == made["key"]
+    assert changed["key"] != made["key"]
+    assert changed["images"][0]["exr"] != made["images"][0]["exr"]
