@@ -118,16 +118,19 @@ def write_error_png(error: Array, path: Path, scale: float, bad: Array | None = 
     rgb = np.stack([np.clip(3 * x, 0, 1), np.clip(3 * x - 1, 0, 1), np.clip(3 * x - 2, 0, 1)], -1)
     if bad is not None:
         rgb[bad] = (1.0, 0.0, 1.0)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp.png")
-    Image.fromarray((rgb * 255 + 0.5).astype(np.uint8), "RGB").save(temporary)
-    temporary.replace(path)
-    return path
+    return _save_png(rgb, path)
 
 
 def write_preview_png(image: Array, path: Path) -> Path:
     """A PNG of a linear rgb image as its sRGB preview (clamped to [0, 1]; NaN and Inf black)."""
-    rgb = linear_to_srgb(np.nan_to_num(_rgb(image), nan=0.0, posinf=0.0, neginf=0.0))
+    return _save_png(
+        linear_to_srgb(np.nan_to_num(_rgb(image), nan=0.0, posinf=0.0, neginf=0.0)), path
+    )
+
+
+def _save_png(rgb: Array, path: Path) -> Path:
+    """An (H, W, 3) image of values in [0, 1] as an 8-bit PNG, written to a temporary name and
+    renamed."""
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.tmp.png")
     Image.fromarray((rgb * 255 + 0.5).astype(np.uint8), "RGB").save(temporary)

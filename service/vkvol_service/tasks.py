@@ -32,6 +32,7 @@ from vkvol.runner import (
     find_runner,
     run_render,
 )
+from vkvol.runner.process import EXIT_TIMEOUT
 from vkvol.scene import SceneError, load_scene
 from vkvol.sweep.expand import expand
 from vkvol.sweep.keys import canonical, sha256
@@ -46,9 +47,6 @@ __all__ = ["MAX_ATTEMPTS", "MAX_TASKS", "plan_tasks", "run_task", "submit_job"]
 MAX_TASKS = 1000
 # Infrastructure faults (a crash, the watchdog, a timeout) are retried until this attempt.
 MAX_ATTEMPTS = 3
-# The runner's exit code for bad input (a scene, a shader): not mended by a retry.
-_EXIT_BAD_INPUT = 2
-_EXIT_TIMEOUT = 6
 
 
 def plan_tasks(
@@ -157,10 +155,11 @@ def _render(
         return "canceled", None, "canceled while rendering"
     except RunnerError as problem:
         message = f"{problem}\n{stager.original_names(problem.stderr).strip()}".strip()
-        bad_input = problem.exit_code == _EXIT_BAD_INPUT
-        retried = isinstance(problem, RunnerKilled) or problem.exit_code in (_EXIT_TIMEOUT,)
-        retried = retried or problem.exit_code > 128
-        return ("queued" if retried and not bad_input else "failed"), None, message
+        # A kill, a timeout or a signal may be the machine's fault: retried. Bad input (a scene,
+        # a shader) and anything else the runner refused are not mended by a retry.
+        fault = isinstance(problem, RunnerKilled) or problem.exit_code == EXIT_TIMEOUT
+        fault = fault or problem.exit_code > 128
+        return ("queued" if fault else "failed"), None, message
     images = []
     for image in rendered.manifest.images:
         images.append(

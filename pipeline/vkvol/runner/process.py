@@ -262,7 +262,9 @@ def run_render(
     return _result(out_dir, exit_code(returncode), events, stray, stderr, partial)
 
 
-# What the runner's exit codes mean (runner/src/result.hpp, docs/job-format.md).
+# What the runner's exit codes mean (runner/src/result.hpp, docs/job-format.md); a render past
+# --timeout is the one callers tell apart.
+EXIT_TIMEOUT = 6
 RUNNER_EXIT_CODES = {
     1: "a bad command line",
     2: "bad input",

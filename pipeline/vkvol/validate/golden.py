@@ -15,7 +15,6 @@ import json
 import os
 import re
 import shutil
-import signal
 import tempfile
 import time
 from collections.abc import Sequence
@@ -35,7 +34,7 @@ from ..job.model import Job
 from ..job.stage import StageError, Stager
 from ..metrics import flip_map, write_error_png, write_preview_png
 from ..runner import RunnerError, RunnerKilled, RunnerNotFoundError, run_render
-from ..runner.process import failure_message
+from ..runner.process import EXIT_TIMEOUT, failure_message
 from ..scene import SceneError
 from ..sweep.merge import merge_jobs
 from .cases import Case, driver_key, finite_or_none, reference_for
@@ -56,8 +55,6 @@ CaseStatus = Literal["pass", "fail", "timeout", "crash", "skip"]
 # The runner's own --timeout stops a render that runs long; past it by this many seconds of wall
 # time (a compile that hangs, a driver that does not return) the watchdog kills the process.
 WATCHDOG_GRACE_S = 4.0
-EXIT_TIMEOUT = 6  # the runner's exit code for a render past --timeout
-_CRASHES = {signal.SIGSEGV, signal.SIGBUS, signal.SIGILL, signal.SIGFPE, signal.SIGABRT}
 _ERROR_LINE = re.compile(r"^vkvol-runner: error: ", re.MULTILINE)
 
 
@@ -185,14 +182,8 @@ def _runner_message(problem: RunnerError, names: Stager) -> str:
 def _status_of(problem: RunnerError) -> CaseStatus:
     if isinstance(problem, RunnerKilled) or problem.exit_code == EXIT_TIMEOUT:
         return "timeout"
-    if problem.exit_code > 128:
-        try:
-            if signal.Signals(problem.exit_code - 128) in _CRASHES:
-                return "crash"
-        except ValueError:
-            pass
-        return "crash"
-    return "fail"
+    # Ended by a signal (128 + its number): failure_message says which and what it was doing.
+    return "crash" if problem.exit_code > 128 else "fail"
 
 
 def _job(case: Case, stager: Stager, work: Path) -> Job:
@@ -298,10 +289,10 @@ def _determinism(
         runs.append((f"a render with {other} lavapipe thread(s), not {default}",
                      {"LP_NUM_THREADS": str(other)}))  # fmt: skip
     problems = []
+    firsts = [read_rgba(work / "render" / image.exr) for image in manifest.images]
     for index, (what, env) in enumerate(runs):
         again = _render(job_path, work / f"again-{index}", options, stager, env)
-        for first, second in zip(manifest.images, again.images, strict=True):
-            base = read_rgba(work / "render" / first.exr)
+        for first, base, second in zip(manifest.images, firsts, again.images, strict=True):
             other_image = read_rgba(work / f"again-{index}" / second.exr)
             pixels, largest = _same(base, other_image)
             if pixels:

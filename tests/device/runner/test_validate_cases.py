@@ -224,7 +224,6 @@ def test_the_review_page_shows_each_failing_case_in_a_browser(runner: Path, tmp_
                        "--out", out, runner=runner)  # fmt: skip
     assert done.returncode == 1, done.describe()
     shown = page_report(out / "index.html")
-    assert "1 case(s)" not in shown["summary"]
     assert shown["summary"].startswith("2 case(s): 1 passed, 1 failed")
     assert shown["sections"] == ["fail"]
     images = shown["images"]
