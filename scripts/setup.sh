@@ -13,7 +13,7 @@ debian_packages=(
   libopenexr-dev libopenimageio-dev libglfw3-dev
   nlohmann-json3-dev libcli11-dev libgtest-dev
   python3 python3-venv python3-openvdb
-  chromium
+  chromium chromium-driver redis-server postgresql
 )
 # Extra packages some callers need on top (the tests use it to check the non-root message).
 read -r -a extra <<<"${VKVOL_SETUP_EXTRA_PACKAGES:-}"

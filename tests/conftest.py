@@ -3,6 +3,7 @@ built runner the tests that need it fail, saying how to build it."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -11,8 +12,19 @@ import pytest
 import tifffile
 from support import runner as runs
 from support.runner import Render, RenderJob, RenderScene, runner_path
+from support.service import Postgres
 from support.volumes import write_fog_sphere_vdb
 from vkvol.job.model import Job
+
+
+@pytest.fixture(scope="session")
+def postgres() -> Iterator[Postgres]:
+    """A throwaway PostgreSQL cluster for the session (its databases made by the tests)."""
+    cluster = Postgres()
+    try:
+        yield cluster
+    finally:
+        cluster.stop()
 
 
 @pytest.fixture(scope="session")

@@ -29,9 +29,10 @@ from vkvol.scene import SceneError
 
 from .artifacts import ArtifactStore
 from .db import JobRow, open_database
+from .queue import Polling, Queue, RedisQueue
 from .settings import MAX_REQUEST_BYTES, ServiceSettings
 from .states import JOB_STATES, IllegalTransition
-from .store import IdempotencyConflict, NotFound, cancel, retry
+from .store import IdempotencyConflict, NotFound, cancel, queued_tasks, retry
 from .tasks import submit_job
 from .worker import Worker
 
@@ -97,11 +98,12 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
     engine = open_database(settings.url)
     store = ArtifactStore(settings.data_dir / "artifacts")
     scenes = settings.data_dir / "scenes"
+    queue: Queue = RedisQueue(settings.broker_url, engine) if settings.broker_url else Polling()
 
     @contextlib.asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
         worker = None
-        if settings.workers:
+        if settings.workers and settings.broker_url is None:
             worker = Worker(engine, store, threads=settings.workers, lease_s=settings.lease_s,
                             timeout_s=settings.timeout_s, runner=runner).start()  # fmt: skip
         try:
@@ -164,7 +166,7 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
         path = scene_path(request)
         try:
             job_id, made = submit_job(engine, path, request.set, request.sweep,
-                                      priority=request.priority,
+                                      priority=request.priority, queue=queue,
                                       idempotency_key=idempotency_key)  # fmt: skip
         except SceneError as problem:
             field = "sweep" if request.sweep and "sweep" in str(problem.problems) else "scene"
@@ -212,6 +214,7 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
             raise HTTPException(404, f"no job {job_id}") from None
         except IllegalTransition as problem:
             raise HTTPException(409, str(problem)) from None
+        queue.send(queued_tasks(engine, job_id=job_id))
         return get_job(job_id)
 
     @app.get("/v1/artifacts/{name}", dependencies=guarded)

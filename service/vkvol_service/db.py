@@ -5,10 +5,14 @@ compares the same way in both."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
+from alembic import command
+from alembic.config import Config
 from sqlalchemy import (
     JSON,
+    Connection,
     Engine,
     Float,
     ForeignKey,
@@ -21,7 +25,7 @@ from sqlalchemy import (
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
-__all__ = ["Base", "JobRow", "RenderRow", "TaskRow", "open_database"]
+__all__ = ["Base", "JobRow", "RenderRow", "TaskRow", "alembic_config", "open_database"]
 
 # How long a writer waits for SQLite's lock before it gives up: the API and the workers take
 # turns, each write being short.
@@ -64,6 +68,16 @@ class TaskRow(Base):
     lease_owner: Mapped[str | None] = mapped_column(String(200))
     lease_expires: Mapped[float | None] = mapped_column(Float)
     progress: Mapped[float] = mapped_column(Float, default=0.0)
+    # A task queued again after an infrastructure fault waits until then (the retry's backoff).
+    not_before: Mapped[float | None] = mapped_column(Float)
+    # When it was last announced to the workers through the queue (the Redis mode): a queued
+    # task whose message was lost is announced again.
+    dispatched_at: Mapped[float | None] = mapped_column(Float)
+    started_at: Mapped[float | None] = mapped_column(Float)  # of its latest attempt
+    finished_at: Mapped[float | None] = mapped_column(Float)
+    # What ended it, when it did not complete: "scene", "runner", "timeout", "crash", "killed",
+    # "memory", "lease", "canceled" (the metrics count failures by it).
+    fault: Mapped[str | None] = mapped_column(String(20))
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     error: Mapped[str | None] = mapped_column(Text)
     created_at: Mapped[float] = mapped_column(Float)
@@ -92,10 +106,23 @@ def _sqlite_pragmas(connection: Any, _record: Any) -> None:
     cursor.close()
 
 
+MIGRATIONS = Path(__file__).parent / "migrations"
+
+
+def alembic_config(connection: Connection | None = None) -> Config:
+    """Alembic's configuration for the service's migrations (`migrations/versions`)."""
+    config = Config()
+    config.set_main_option("script_location", str(MIGRATIONS))
+    config.attributes["connection"] = connection
+    return config
+
+
 def open_database(url: str) -> Engine:
-    """An engine for `url` (`sqlite:///PATH` or `postgresql+psycopg://...`), its tables made."""
-    engine = create_engine(url)
+    """An engine for `url` (`sqlite:///PATH` or `postgresql+psycopg://...`), the database
+    brought to the newest migration (Alembic), so that one schema serves every process."""
+    engine = create_engine(url, pool_pre_ping=True)
     if engine.dialect.name == "sqlite":
         event.listen(engine, "connect", _sqlite_pragmas)
-    Base.metadata.create_all(engine)
+    with engine.begin() as connection:
+        command.upgrade(alembic_config(connection), "head")
     return engine

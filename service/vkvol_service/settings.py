@@ -20,6 +20,9 @@ class ServiceSettings(BaseSettings):
 
     data_dir: Path = Field(default=Path("service-data"), description="database and artifacts")
     database_url: str | None = Field(default=None, description="default: SQLite in data_dir")
+    # With a broker the tasks go through Redis to `vkvol worker` processes (the embedded pool
+    # does not run); the database is then one they all reach (PostgreSQL).
+    broker_url: str | None = Field(default=None, description="redis://HOST:PORT/DB")
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=0, le=65535)
     token: str | None = Field(default=None, min_length=16, description="the bearer token")

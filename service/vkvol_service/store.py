@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Engine, select, update
+from sqlalchemy import Engine, or_, select, update
 from sqlalchemy.orm import Session
 
 from .db import JobRow, RenderRow, TaskRow
@@ -40,6 +40,8 @@ __all__ = [
     "finish",
     "record_render",
     "heartbeat",
+    "mark_dispatched",
+    "queued_tasks",
     "requeue_expired",
     "retry",
     "submit",
@@ -118,20 +120,32 @@ def submit(
 
 
 def claim(
-    engine: Engine, worker: str, lease_s: float, *, now: float | None = None, tries: int = 20
+    engine: Engine,
+    worker: str,
+    lease_s: float,
+    *,
+    task_id: int | None = None,
+    now: float | None = None,
+    tries: int = 20,
 ) -> Claim | None:
-    """The next queued task, claimed for `worker` until `now + lease_s`; None when none is
-    queued. A task another worker claimed between the look and the update is skipped."""
+    """The next queued task (or the task `task_id`, if it is queued), claimed for `worker`
+    until `now + lease_s`; None when none is. A task waiting out its retry's backoff is not
+    handed out before its time; one another worker claimed between the look and the update is
+    skipped."""
     now = time.time() if now is None else now
     for _ in range(tries):
         with Session(engine) as session, session.begin():
-            candidate = session.execute(
+            query = (
                 select(TaskRow.id, TaskRow.attempt)
                 .join(JobRow)
                 .where(TaskRow.state == "queued", JobRow.state.in_(("queued", "active")))
+                .where(or_(TaskRow.not_before.is_(None), TaskRow.not_before <= now))
                 .order_by(JobRow.priority.desc(), JobRow.created_at, JobRow.id, TaskRow.index)
                 .limit(1)
-            ).first()
+            )
+            if task_id is not None:
+                query = query.where(TaskRow.id == task_id)
+            candidate = session.execute(query).first()
             if candidate is None:
                 return None
             task_id, attempt = candidate
@@ -144,10 +158,14 @@ def claim(
                     attempt=attempt + 1,
                     lease_owner=worker,
                     lease_expires=now + lease_s,
+                    started_at=now,
+                    finished_at=None,
                     updated_at=now,
                 )  # fmt: skip
             )
             if taken.rowcount != 1:
+                if task_id is not None:
+                    return None
                 continue  # another worker took it first: look again
             task = session.get_one(TaskRow, task_id)
             session.refresh(task)
@@ -191,43 +209,52 @@ def finish(
     *,
     result: dict[str, Any] | None = None,
     error: str | None = None,
+    fault: str | None = None,
+    backoff_s: float = 0.0,
     now: float | None = None,
 ) -> bool:
     """End `attempt` of a task as completed, failed, canceled, or queued again (a fault a retry
-    may mend). False, and nothing changed, when that attempt no longer holds the task; a task of
-    a cancel-requested job can only be canceled, so no artifact of it appears."""
+    may mend, not handed out again for `backoff_s`); `fault` is the kind of what ended it. False,
+    and nothing changed, when that attempt no longer holds the task; a task of a
+    cancel-requested job can only be canceled, so no artifact of it appears."""
     now = time.time() if now is None else now
     with Session(engine) as session, session.begin():
         task = session.get(TaskRow, task_id)
         if task is None or task.attempt != attempt or task.state != "active":
             return False
         if task.job.state == "cancel-requested":
-            state, result = "canceled", None
+            state, result, fault = "canceled", None, "canceled"
         _set_state(task, state, now)
         task.lease_owner = task.lease_expires = None
+        task.finished_at = now
         if state == "completed":
             task.result, task.progress = result, 1.0
-        task.error = error
+        task.not_before = now + backoff_s if state == "queued" and backoff_s > 0 else None
+        task.error, task.fault = error, (None if state == "completed" else fault)
         _settle(task.job, now)
         return True
 
 
-def requeue_expired(engine: Engine, *, now: float | None = None) -> int:
-    """Put every active task whose lease expired back in the queue; how many."""
+def requeue_expired(engine: Engine, *, now: float | None = None) -> list[int]:
+    """Put every active task whose lease expired back in the queue: the ids queued again."""
     now = time.time() if now is None else now
     with Session(engine) as session, session.begin():
         expired = session.scalars(
             select(TaskRow).where(TaskRow.state == "active", TaskRow.lease_expires < now)
         ).all()
-        jobs = {}
+        jobs, queued = {}, []
         for task in expired:
             target = "canceled" if task.job.state == "cancel-requested" else "queued"
             _set_state(task, target, now)
             task.lease_owner = task.lease_expires = None
+            task.finished_at, task.fault = now, "lease"
+            task.error = f"the lease of attempt {task.attempt} expired (its worker was lost)"
             jobs[task.job_id] = task.job
+            if target == "queued":
+                queued.append(task.id)
         for job in jobs.values():
             _settle(job, now)
-        return len(expired)
+        return queued
 
 
 def cancel(engine: Engine, job_id: str, *, now: float | None = None) -> str:
@@ -260,7 +287,7 @@ def retry(engine: Engine, job_id: str, *, now: float | None = None) -> str:
         for task in job.tasks:
             if task.state in ("failed", "canceled"):
                 _set_state(task, "queued", now)
-                task.error = None
+                task.error = task.fault = task.not_before = None
         job.error = None
         _set_state(job, "queued", now)
         return job.state
@@ -286,6 +313,33 @@ def _settle(job: JobRow, now: float) -> None:
         _set_state(job, "completed", now)
     elif all(state == "queued" for state in states):  # every lease expired, nothing done
         _set_state(job, "queued", now)
+
+
+def queued_tasks(
+    engine: Engine, *, job_id: str | None = None, dispatched_before: float | None = None
+) -> list[int]:
+    """The ids of the queued tasks (of one job; or only those last announced to the workers
+    before `dispatched_before`, or never)."""
+    query = select(TaskRow.id).where(TaskRow.state == "queued").order_by(TaskRow.id)
+    if job_id is not None:
+        query = query.where(TaskRow.job_id == job_id)
+    if dispatched_before is not None:
+        query = query.where(
+            or_(TaskRow.dispatched_at.is_(None), TaskRow.dispatched_at < dispatched_before)
+        )
+    with Session(engine) as session:
+        return list(session.scalars(query))
+
+
+def mark_dispatched(engine: Engine, task_ids: Sequence[int], *, now: float | None = None) -> None:
+    """Record that these tasks were announced to the workers now."""
+    if not task_ids:
+        return
+    now = time.time() if now is None else now
+    with Session(engine) as session, session.begin():
+        session.execute(
+            update(TaskRow).where(TaskRow.id.in_(list(task_ids))).values(dispatched_at=now)
+        )
 
 
 def cached_render(engine: Engine, key: str) -> dict[str, Any] | None:

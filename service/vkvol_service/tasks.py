@@ -39,14 +39,23 @@ from vkvol.sweep.keys import canonical, sha256
 from vkvol.sweep.params import as_override, table_params
 
 from .artifacts import ArtifactStore
-from .store import Claim, cached_render, finish, heartbeat, record_render, submit
+from .queue import Queue
+from .store import Claim, cached_render, finish, heartbeat, queued_tasks, record_render, submit
 
-__all__ = ["MAX_ATTEMPTS", "MAX_TASKS", "plan_tasks", "run_task", "submit_job"]
+__all__ = ["BACKOFF_S", "MAX_ATTEMPTS", "MAX_TASKS", "backoff_s", "plan_tasks", "run_task",
+           "submit_job"]  # fmt: skip
 
 # A job of more renders than this is refused when it is planned (a bound that names itself).
 MAX_TASKS = 1000
-# Infrastructure faults (a crash, the watchdog, a timeout) are retried until this attempt.
+# Infrastructure faults (a crash, the watchdog, a timeout) are retried until this attempt,
+# attempt N + 1 waiting BACKOFF_S * 2 ** (N - 1) seconds after attempt N failed.
 MAX_ATTEMPTS = 3
+BACKOFF_S = 2.0
+
+
+def backoff_s(attempt: int) -> float:
+    """How long a task waits before the attempt after `attempt` (exponential backoff)."""
+    return BACKOFF_S * 2 ** (attempt - 1)
 
 
 def plan_tasks(
@@ -69,12 +78,17 @@ def plan_tasks(
     ]
 
 
+# A running task asks this often whether its job was canceled (and extends its lease): a cancel
+# stops the runner within about this long.
+HEARTBEAT_S = 1.0
+
+
 def _heartbeats(
     engine: Engine, claim: Claim, lease_s: float, stop: threading.Event, done: threading.Event
 ) -> None:
-    """Extend the lease every third of it until `done`; set `stop` when the job was canceled or
-    the lease lost."""
-    while not done.wait(lease_s / 3):
+    """Extend the lease every HEARTBEAT_S (or a third of the lease, if shorter) until `done`;
+    set `stop` when the job was canceled or the lease lost."""
+    while not done.wait(min(HEARTBEAT_S, lease_s / 3)):
         if heartbeat(engine, claim.task_id, claim.attempt, lease_s) != "ok":
             stop.set()
             return
@@ -90,10 +104,12 @@ def run_task(
     timeout_s: float = 600.0,
     runner: Path | None = None,
     device: str | None = None,
+    queue: Queue | None = None,
 ) -> str:
     """Render a claimed task and record how it ended: "completed", "failed", "queued" (an
-    infrastructure fault, retried), "canceled", or "lost" when the attempt no longer held the
-    task when it tried to finish it."""
+    infrastructure fault, retried after its backoff and announced again on `queue`),
+    "canceled", or "lost" when the attempt no longer held the task when it tried to finish
+    it."""
     work = Path(tempfile.mkdtemp(prefix=f"vkvol-task-{claim.task_id}-"))
     stop, done = threading.Event(), threading.Event()
     beats = threading.Thread(
@@ -101,16 +117,20 @@ def run_task(
     )
     beats.start()
     try:
-        state, result, error = _render(engine, claim, store, scene_path, work, stop, timeout_s,
-                                       runner, device)  # fmt: skip
+        state, result, error, fault = _render(engine, claim, store, scene_path, work, stop,
+                                              lease_s, timeout_s, runner, device)  # fmt: skip
     finally:
         done.set()
         beats.join()
         shutil.rmtree(work, ignore_errors=True)
     if state == "queued" and claim.attempt >= MAX_ATTEMPTS:
         state, error = "failed", f"{error} (attempt {claim.attempt} of {MAX_ATTEMPTS})"
-    if not finish(engine, claim.task_id, claim.attempt, state, result=result, error=error):
+    delay = backoff_s(claim.attempt) if state == "queued" else 0.0
+    if not finish(engine, claim.task_id, claim.attempt, state, result=result, error=error,
+                  fault=fault, backoff_s=delay):  # fmt: skip
         return "lost"
+    if state == "queued" and queue is not None:
+        queue.send([claim.task_id], delay_s=delay)
     return state
 
 
@@ -121,10 +141,12 @@ def _render(
     scene_path: Path,
     work: Path,
     stop: threading.Event,
+    lease_s: float,
     timeout_s: float,
     runner: Path | None,
     device: str | None,
-) -> tuple[str, dict[str, Any] | None, str | None]:
+) -> tuple[str, dict[str, Any] | None, str | None, str | None]:
+    """How the render ended: its state, result, error and the kind of fault."""
     name, overrides = claim.spec["name"], claim.spec["overrides"]
     stager = Stager(work)
     try:
@@ -139,12 +161,12 @@ def _render(
                                 "device": device or ""}))  # fmt: skip
     except (SceneError, BakeError) as problem:
         problems = getattr(problem, "problems", None) or [str(problem)]
-        return "failed", None, "\n".join(problems)
+        return "failed", None, "\n".join(problems), "scene"
     except (StageError, OSError, RunnerNotFoundError) as problem:
-        return "queued", None, f"cannot prepare the task's job: {problem}"
+        return "queued", None, f"cannot prepare the task's job: {problem}", "prepare"
     cached = cached_render(engine, key)
     if cached is not None:
-        return "completed", {**cached, "cached": True}, None
+        return "completed", {**cached, "cached": True}, None, None
     try:
         rendered = run_render(
             job_path, work / "out", runner=runner, device=device,
@@ -152,14 +174,22 @@ def _render(
             timeout=timeout_s, kill_after=timeout_s + 10, stop=stop,
         )  # fmt: skip
     except RunnerStopped:
-        return "canceled", None, "canceled while rendering"
+        return "canceled", None, "canceled while rendering", "canceled"
     except RunnerError as problem:
         message = f"{problem}\n{stager.original_names(problem.stderr).strip()}".strip()
         # A kill, a timeout or a signal may be the machine's fault: retried. Bad input (a scene,
         # a shader) and anything else the runner refused are not mended by a retry.
-        fault = isinstance(problem, RunnerKilled) or problem.exit_code == EXIT_TIMEOUT
-        fault = fault or problem.exit_code > 128
-        return ("queued" if fault else "failed"), None, message
+        if isinstance(problem, RunnerKilled):
+            return "queued", None, message, "killed"
+        if problem.exit_code == EXIT_TIMEOUT:
+            return "queued", None, message, "timeout"
+        if problem.exit_code > 128:
+            return "queued", None, message, "crash"
+        return "failed", None, message, "runner"
+    # A job canceled while the runner finished leaves no artifact: asked once more before any
+    # file is stored (finish refuses the result in any case).
+    if stop.is_set() or heartbeat(engine, claim.task_id, claim.attempt, lease_s) != "ok":
+        return "canceled", None, "canceled while rendering", "canceled"
     images = []
     for image in rendered.manifest.images:
         images.append(
@@ -173,7 +203,7 @@ def _render(
         )
     result = {"images": images, "manifest": store.put(rendered.manifest_path), "key": key}
     record_render(engine, key, result)
-    return "completed", {**result, "cached": False}, None
+    return "completed", {**result, "cached": False}, None, None
 
 
 def submit_job(
@@ -184,10 +214,16 @@ def submit_job(
     *,
     priority: int = 0,
     idempotency_key: str | None = None,
+    queue: Queue | None = None,
 ) -> tuple[str, bool]:
-    """Plan a job (SceneError when its scene, overrides or sweep are wrong) and submit it: its
-    id, and whether it is new (an Idempotency-Key used before returns the job it made)."""
+    """Plan a job (SceneError when its scene, overrides or sweep are wrong), submit it and
+    announce its tasks on `queue`: its id, and whether it is new (an Idempotency-Key used
+    before returns the job it made)."""
     tasks = plan_tasks(scene_path, overrides, sweep)
     spec = {"scene_path": str(scene_path.absolute()), "overrides": list(overrides),
             "sweep": sweep}  # fmt: skip
-    return submit(engine, spec, tasks, priority=priority, idempotency_key=idempotency_key)
+    job_id, made = submit(engine, spec, tasks, priority=priority,
+                          idempotency_key=idempotency_key)  # fmt: skip
+    if made and queue is not None:
+        queue.send(queued_tasks(engine, job_id=job_id))
+    return job_id, made

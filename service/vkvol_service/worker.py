@@ -1,9 +1,17 @@
-"""The embedded worker pool: threads that claim tasks, run them with `run_task` and requeue the
-tasks of lost workers, until stopped. Workers on other machines run the same loop."""
+"""The workers: threads that claim tasks and run them with `run_task`, and requeue the tasks of
+lost workers.
+
+- `Worker`, the embedded pool of `vkvol serve`: its threads claim the next queued task from the
+  database.
+- `QueueWorker`, a `vkvol worker` process: its threads run the tasks whose ids arrive through
+  the Redis queue, and its maintenance thread requeues expired leases and announces again the
+  queued tasks whose message was lost.
+"""
 
 from __future__ import annotations
 
 import threading
+import time
 import uuid
 from pathlib import Path
 
@@ -12,32 +20,47 @@ from sqlalchemy.orm import Session
 
 from .artifacts import ArtifactStore
 from .db import JobRow
-from .store import claim, requeue_expired
+from .queue import REDISPATCH_S, Queue, RedisQueue
+from .store import Claim, claim, queued_tasks, requeue_expired
 from .tasks import run_task
 
-__all__ = ["Worker"]
+__all__ = ["QueueWorker", "Worker"]
 
 
-class Worker:
-    """`threads` workers on one database and artifact store."""
+class _Runs:
+    """What both kinds of worker share: how a claimed task is run."""
 
     def __init__(
         self,
         engine: Engine,
         store: ArtifactStore,
         *,
-        threads: int = 1,
         lease_s: float = 30.0,
-        poll_s: float = 0.2,
         timeout_s: float = 600.0,
         runner: Path | None = None,
         device: str | None = None,
     ) -> None:
         self.engine, self.store = engine, store
-        self.lease_s, self.poll_s, self.timeout_s = lease_s, poll_s, timeout_s
+        self.lease_s, self.timeout_s = lease_s, timeout_s
         self.runner, self.device = runner, device
         self.name = f"worker-{uuid.uuid4().hex[:8]}"
         self._stop = threading.Event()
+
+    def _run(self, task: Claim, queue: Queue | None) -> str:
+        with Session(self.engine) as session:
+            scene_path = Path(session.get_one(JobRow, task.job_id).spec["scene_path"])
+        return run_task(self.engine, task, self.store, scene_path=scene_path,
+                        lease_s=self.lease_s, timeout_s=self.timeout_s, runner=self.runner,
+                        device=self.device, queue=queue)  # fmt: skip
+
+
+class Worker(_Runs):
+    """`threads` workers on one database and artifact store, claiming from the database."""
+
+    def __init__(self, engine: Engine, store: ArtifactStore, *, threads: int = 1,
+                 poll_s: float = 0.2, **options: object) -> None:  # fmt: skip
+        super().__init__(engine, store, **options)  # type: ignore[arg-type]
+        self.poll_s = poll_s
         self._threads = [
             threading.Thread(target=self._loop, args=(f"{self.name}-{i}",), daemon=True)
             for i in range(threads)
@@ -61,7 +84,30 @@ class Worker:
             if task is None:
                 self._stop.wait(self.poll_s)
                 continue
-            with Session(self.engine) as session:
-                scene_path = Path(session.get_one(JobRow, task.job_id).spec["scene_path"])
-            run_task(self.engine, task, self.store, scene_path=scene_path, lease_s=self.lease_s,
-                     timeout_s=self.timeout_s, runner=self.runner, device=self.device)  # fmt: skip
+            self._run(task, None)
+
+
+class QueueWorker(_Runs):
+    """A `vkvol worker`: `threads` threads running the tasks announced on `queue`."""
+
+    def __init__(self, engine: Engine, store: ArtifactStore, queue: RedisQueue, *,
+                 threads: int = 1, **options: object) -> None:  # fmt: skip
+        super().__init__(engine, store, **options)  # type: ignore[arg-type]
+        self.queue, self.threads = queue, threads
+
+    def run(self, stop: threading.Event) -> None:
+        """Run tasks until `stop` is set; the tasks being rendered then finish first."""
+        maintenance = threading.Thread(target=self._maintain, args=(stop,), daemon=True)
+        maintenance.start()
+        self.queue.consume(self._message, self.threads, stop)
+        maintenance.join()
+
+    def _message(self, task_id: int) -> None:
+        task = claim(self.engine, self.name, self.lease_s, task_id=task_id)
+        if task is not None:  # else another delivery of it ran, or it was canceled
+            self._run(task, self.queue)
+
+    def _maintain(self, stop: threading.Event) -> None:
+        while not stop.wait(min(self.lease_s / 3, 5.0)):
+            self.queue.send(requeue_expired(self.engine))
+            self.queue.send(queued_tasks(self.engine, dispatched_before=time.time() - REDISPATCH_S))

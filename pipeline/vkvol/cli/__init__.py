@@ -9,8 +9,10 @@ vkvol reference SCENE.toml --out DIR
 vkvol stability --out DIR [--random-rays N]
 vkvol validate [PATH ...] [--junit FILE] [--json FILE] [--format text|github] [--out DIR] ...
 vkvol serve [--host H] [--port P] [--data DIR] [--workers N] [--scene-root DIR] [--token-file F]
+            [--database URL] [--broker URL]
 vkvol submit SCENE.toml --server URL [--param ...] [--set ...] [--wait] [--download DIR]
 vkvol jobs --server URL [--state S];  vkvol cancel JOB --server URL
+vkvol worker --broker redis://H:P/0 --database URL [--data DIR] [--threads N]
 
 Ctrl-C ends any of them with one line and exit code 130.
 """
@@ -21,7 +23,18 @@ import argparse
 from collections.abc import Sequence
 
 from .. import __version__
-from . import bake, client, gallery, reference, render, serve, stability, sweep, validate
+from . import (
+    bake,
+    client,
+    gallery,
+    reference,
+    render,
+    serve,
+    stability,
+    sweep,
+    validate,
+    worker,
+)
 from .common import EXIT_ENVIRONMENT, EXIT_INTERRUPTED, EXIT_SCENE, error, exit_on_sigterm
 
 __all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
@@ -33,7 +46,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"vkvol {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (render, bake, gallery, reference, sweep, stability, validate, serve, client):
+    for command in (
+        render,
+        bake,
+        gallery,
+        reference,
+        sweep,
+        stability,
+        validate,
+        serve,
+        worker,
+        client,
+    ):
         command.add_parser(commands)
     return parser
 

@@ -1,100 +1,33 @@
-"""`vkvol serve` as a real process (uvicorn, SQLite, its embedded worker on lavapipe) driven over
-HTTP: a job submitted as TOML renders and its artifact downloads with an ETag; a retried
-submission with its Idempotency-Key is the same job; bad input is a 4xx naming the field or the
-limit; a token, when configured, is required; binding beyond loopback without one is refused."""
+"""The service's conformance suite, run in both modes (embedded: `vkvol serve` with SQLite and
+its in-process worker; redis: `vkvol serve` and `vkvol worker` processes over PostgreSQL and
+Redis), real processes on lavapipe driven over HTTP: a job submitted as TOML renders and its
+artifact downloads with an ETag; a retried submission with its Idempotency-Key is the same job;
+bad input is a 4xx naming the field or the limit; a token, when configured, is required; a
+cancel sticks; 200 concurrent submissions are all kept; kill -9 of the API or of a worker loses
+nothing; binding beyond loopback without a token is refused."""
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import os
 import signal
-import socket
-import subprocess
-import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
-import httpx
 import numpy as np
-import pytest
-from support.paths import REPO_ROOT, SCENES
+from support.paths import SCENES
 from support.runner import run_cli
+from support.service import Deployment, wait_for
 from vkvol.files import read_rgba
 
-TOKEN = "a-token-of-sixteen-or-more"
+from .conftest import Deploy
 
 
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
-class Server:
-    def __init__(self, url: str, process: subprocess.Popen[str]) -> None:
-        self.url, self.process = url, process
-
-    def client(self, token: str | None = TOKEN) -> httpx.Client:
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
-        return httpx.Client(base_url=self.url, headers=headers, timeout=30)
-
-
-@pytest.fixture
-def server(runner: Path, tmp_path: Path) -> Iterator[Server]:
-    port = free_port()
-    (tmp_path / "token").write_text(TOKEN)
-    log = (tmp_path / "server.log").open("w")
-    process = subprocess.Popen(
-        [sys.executable, "-m", "vkvol", "serve", "--port", str(port), "--data",
-         str(tmp_path / "data"), "--scene-root", str(SCENES), "--token-file",
-         str(tmp_path / "token")],
-        cwd=REPO_ROOT, env={**os.environ, "VKVOL_RUNNER": str(runner)}, text=True,
-        stdout=log, stderr=subprocess.STDOUT,
-    )  # fmt: skip
-    log.close()
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 30
-    while True:
-        try:
-            if httpx.get(f"{url}/v1/health", timeout=1).status_code == 200:
-                break
-        except httpx.TransportError:
-            pass
-        if process.poll() is not None or time.monotonic() > deadline:
-            process.kill()
-            process.wait()
-            raise AssertionError(
-                f"vkvol serve did not start: {(tmp_path / 'server.log').read_text()}"
-            )
-        time.sleep(0.1)
-    try:
-        yield Server(url, process)
-    finally:
-        process.terminate()
-        try:
-            process.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-
-
-def wait_for(client: httpx.Client, job_id: str, seconds: float = 90) -> dict:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        job = client.get(f"/v1/jobs/{job_id}").json()
-        if job["state"] in ("completed", "failed", "canceled"):
-            return job
-        time.sleep(0.2)
-    raise AssertionError(f"job {job_id} did not finish in {seconds} s")
-
-
-def test_a_job_renders_and_its_artifact_downloads_with_an_etag(server: Server) -> None:
+def test_a_job_renders_and_its_artifact_downloads_with_an_etag(service: Deployment) -> None:
     scene = (SCENES / "homogeneous-box.toml").read_text()
     request = {"scene_toml": scene, "set": ["image.width=32", "image.height=32"],
                "sweep": {"volume.density": [1.0, 2.0]}}  # fmt: skip
-    with server.client() as client:
+    with service.client() as client:
         made = client.post("/v1/jobs", json=request, headers={"Idempotency-Key": "ci-42"})
         assert made.status_code == 201, made.text
         job = made.json()
@@ -117,8 +50,8 @@ def test_a_job_renders_and_its_artifact_downloads_with_an_etag(server: Server) -
         assert client.get("/v1/openapi.json").json()["info"]["title"] == "vkvol render jobs"
 
 
-def test_bad_input_is_a_4xx_naming_the_field_or_the_limit(server: Server) -> None:
-    with server.client() as client:
+def test_bad_input_is_a_4xx_naming_the_field_or_the_limit(service: Deployment) -> None:
+    with service.client() as client:
         bad_key = client.post("/v1/jobs", json={"scene_file": str(SCENES / "fireball.toml"),
                                                 "set": ["render.stepz=3"]})  # fmt: skip
         assert bad_key.status_code == 422
@@ -135,10 +68,10 @@ def test_bad_input_is_a_4xx_naming_the_field_or_the_limit(server: Server) -> Non
         assert state.status_code == 422 and "'running' is not one of" in state.text
         assert client.get("/v1/jobs/nope").status_code == 404
         assert client.get(f"/v1/artifacts/{'0' * 64}.exr").status_code == 404
-    with server.client(token=None) as anonymous:
+    with service.api.client(token=None) as anonymous:
         assert anonymous.get("/v1/jobs").status_code == 401
         assert anonymous.get("/v1/health").status_code == 200
-    with server.client(token="wrong-token-wrong-token") as wrong:
+    with service.api.client(token="wrong-token-wrong-token") as wrong:
         assert wrong.get("/v1/jobs").status_code == 401
 
 
@@ -149,78 +82,73 @@ def test_binding_beyond_loopback_needs_a_token(runner: Path, tmp_path: Path) -> 
     assert "--host 0.0.0.0: binding beyond loopback needs a bearer token" in done.stderr
 
 
-def start_server(runner: Path, data: Path, port: int, log: Path, lease_s: float) -> Server:
-    env = {**os.environ, "VKVOL_RUNNER": str(runner), "VKVOL_SERVICE_LEASE_S": str(lease_s)}
-    env.pop("VKVOL_SERVICE_TOKEN", None)
-    with log.open("a") as out:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "vkvol", "serve", "--port", str(port), "--data", str(data),
-             "--scene-root", str(SCENES)],
-            cwd=REPO_ROOT, env=env, text=True, stdout=out, stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )  # fmt: skip
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 30
-    while True:
-        try:
-            if httpx.get(f"{url}/v1/health", timeout=1).status_code == 200:
-                return Server(url, process)
-        except httpx.TransportError:
-            pass
-        if process.poll() is not None or time.monotonic() > deadline:
-            process.kill()
-            process.wait()
-            raise AssertionError(f"vkvol serve did not start: {log.read_text()}")
-        time.sleep(0.1)
-
-
-def stop_server(server: Server, signal_number: int = signal.SIGTERM) -> None:
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(server.process.pid, signal_number)  # the server and any runner it started
-    server.process.wait(timeout=30)
-
-
-def test_the_api_killed_mid_sweep_and_restarted_loses_nothing(runner: Path, tmp_path: Path) -> None:
-    """kill -9 of the whole service (the API, its worker and its runner) while a sweep renders;
-    restarted on the same data, it completes every point once, each EXR the same bytes as an
-    undisturbed run's."""
+def test_the_api_killed_mid_sweep_and_restarted_loses_nothing(deploy: Deploy, mode: str) -> None:
+    """kill -9 of the API (in the embedded mode with its worker and its runner) while a sweep
+    renders; restarted on the same data, it completes every point once, each EXR the same bytes
+    as an undisturbed run's."""
     request = {"scene_file": str(SCENES / "fireball.toml"),
                "set": ["image.width=96", "image.height=96"],
                "sweep": {"render.steps": [24, 32, 40, 48, 56, 64]}}  # fmt: skip
-    data, log = tmp_path / "data", tmp_path / "server.log"
-    server = start_server(runner, data, free_port(), log, lease_s=2.0)
-    try:
-        with server.client(token=None) as client:
-            job = client.post("/v1/jobs", json=request).json()
-            deadline = time.monotonic() + 60
-            while True:
-                tasks = client.get(f"/v1/jobs/{job['id']}").json()["tasks"]
-                states = [t["state"] for t in tasks]
-                if "completed" in states and "active" in states:
-                    break
-                assert time.monotonic() < deadline, states
-                time.sleep(0.05)
-    finally:
-        stop_server(server, signal.SIGKILL)
-    server = start_server(runner, data, free_port(), log, lease_s=2.0)
-    try:
-        with server.client(token=None) as client:
-            done = wait_for(client, job["id"], seconds=120)
-    finally:
-        stop_server(server)
+    service = deploy(mode, lease_s=2.0)
+    with service.client() as client:
+        job = client.post("/v1/jobs", json=request).json()
+        wait_until_some_completed_and_some_active(client, job["id"])
+    service.kill_api()
+    service.start_api()
+    with service.client() as client:
+        done = wait_for(client, job["id"], seconds=120)
     assert done["state"] == "completed", done
     assert [t["state"] for t in done["tasks"]] == ["completed"] * 6
-    # The task cut short ran again (attempt 2), unless it finished in the instant before the kill.
-    assert sorted(t["attempt"] for t in done["tasks"])[:-1] == [1] * 5
+    if mode == "embedded":
+        # The task cut short ran again (attempt 2), unless it finished in the instant before
+        # the kill; in the redis mode the workers went on undisturbed.
+        assert sorted(t["attempt"] for t in done["tasks"])[:-1] == [1] * 5
     assert max(t["attempt"] for t in done["tasks"]) <= 2
-    # An undisturbed run of the same job, in its own data folder.
-    calm = start_server(runner, tmp_path / "calm", free_port(), log, lease_s=2.0)
-    try:
-        with calm.client(token=None) as client:
-            undisturbed = wait_for(client, client.post("/v1/jobs", json=request).json()["id"],
-                                   seconds=120)  # fmt: skip
-    finally:
-        stop_server(calm)
+    assert_same_images(done, undisturbed_run(deploy, mode, request), service.data)
+
+
+def test_a_worker_killed_mid_task_loses_nothing(deploy: Deploy) -> None:
+    """kill -9 of a `vkvol worker` (and its runner) in the middle of a task: the task's lease
+    expires, another worker renders it again as attempt 2, it completes once, and its EXR is
+    the same bytes as an undisturbed run's."""
+    request = {"scene_file": str(SCENES / "fireball.toml"),
+               "set": ["image.width=96", "image.height=96"],
+               "sweep": {"render.steps": [24, 32, 40, 48]}}  # fmt: skip
+    service = deploy("redis", lease_s=2.0, workers=1)
+    with service.client() as client:
+        job = client.post("/v1/jobs", json=request).json()
+        wait_until_some_completed_and_some_active(client, job["id"])
+        service.kill_worker(service.workers[0])
+        cut = [t["index"] for t in client.get(f"/v1/jobs/{job['id']}").json()["tasks"]
+               if t["state"] == "active"]  # fmt: skip
+        service.start_worker()
+        done = wait_for(client, job["id"], seconds=120)
+    assert done["state"] == "completed", done
+    assert len(cut) == 1
+    attempts = {t["index"]: t["attempt"] for t in done["tasks"]}
+    assert attempts == {i: 2 if i in cut else 1 for i in range(4)}
+    assert_same_images(done, undisturbed_run(deploy, "redis", request), service.data)
+
+
+def wait_until_some_completed_and_some_active(client: object, job_id: str) -> None:
+    deadline = time.monotonic() + 60
+    while True:
+        tasks = client.get(f"/v1/jobs/{job_id}").json()["tasks"]  # type: ignore[attr-defined]
+        states = [t["state"] for t in tasks]
+        if "completed" in states and "active" in states:
+            return
+        assert time.monotonic() < deadline, states
+        time.sleep(0.05)
+
+
+def undisturbed_run(deploy: Deploy, mode: str, request: dict) -> dict:
+    """The same job, in a deployment of its own."""
+    calm = deploy(mode)
+    with calm.client() as client:
+        return wait_for(client, client.post("/v1/jobs", json=request).json()["id"], seconds=120)
+
+
+def assert_same_images(done: dict, undisturbed: dict, data: Path) -> None:
     for cut, clean in zip(done["tasks"], undisturbed["tasks"], strict=True):
         (first,), (second,) = cut["result"]["images"], clean["result"]["images"]
         assert first["exr"] == second["exr"]  # the same digest: the same bytes
@@ -229,11 +157,70 @@ def test_the_api_killed_mid_sweep_and_restarted_loses_nothing(runner: Path, tmp_
         assert hashlib.sha256(stored.read_bytes()).hexdigest() == digest
 
 
+def test_a_job_canceled_while_rendering_stays_canceled(service: Deployment) -> None:
+    """Cancel while a task renders: its runner is killed, the job ends canceled, no artifact of
+    the canceled tasks appears, and it stays canceled."""
+    request = {"scene_file": str(SCENES / "fireball.toml"),
+               "set": ["image.width=256", "image.height=256", "render.steps=400"],
+               "sweep": {"volume.density": [1.0, 1.5, 2.0]}}  # fmt: skip
+    with service.client() as client:
+        job = client.post("/v1/jobs", json=request).json()
+        deadline = time.monotonic() + 60
+        while client.get(f"/v1/jobs/{job['id']}").json()["state"] != "active":
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        asked = client.post(f"/v1/jobs/{job['id']}/cancel")
+        assert asked.status_code == 200
+        assert asked.json()["state"] in ("cancel-requested", "canceled")
+        done = wait_for(client, job["id"], seconds=60)
+        assert done["state"] == "canceled"
+        time.sleep(3)  # what a late writer would need to write
+        after = client.get(f"/v1/jobs/{job['id']}").json()
+    assert after["state"] == "canceled"
+    assert all(t["state"] == "canceled" and t["result"] is None for t in after["tasks"])
+    stored = list((service.data / "artifacts").rglob("*.exr"))
+    assert stored == []
+
+
+def test_200_concurrent_submissions_are_all_kept(deploy: Deploy, mode: str) -> None:
+    """200 submissions at once, from 50 threads, to an API whose workers are stopped: every one
+    is accepted with its own job, and every job is listed with its task queued (in the redis
+    mode, with its message in Redis)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    options = {"workers": 0}
+    service = deploy(mode, **options) if mode == "redis" else deploy(mode)
+    if mode == "embedded":  # an API without a worker
+        service.kill_api(signal.SIGTERM)
+        service.start_api("--workers", "0")
+    scene = (SCENES / "homogeneous-box.toml").read_text()
+
+    def submit(i: int) -> tuple[int, str]:
+        with service.client() as client:
+            made = client.post("/v1/jobs", json={"scene_toml": scene, "set": [
+                "image.width=8", "image.height=8", f"volume.density={1 + i / 100}"]})  # fmt: skip
+            return made.status_code, made.json().get("id", made.text)
+
+    with ThreadPoolExecutor(50) as pool:
+        answers = list(pool.map(submit, range(200)))
+    assert [code for code, _ in answers] == [201] * 200, answers
+    ids = {job_id for _, job_id in answers}
+    assert len(ids) == 200
+    with service.client() as client:
+        listed = client.get("/v1/jobs", params={"state": "queued", "limit": 500}).json()
+    assert {job["id"] for job in listed} == ids
+    assert all([t["state"] for t in job["tasks"]] == ["queued"] for job in listed)
+    if mode == "redis":
+        import redis
+
+        messages = redis.Redis.from_url(service.broker).hlen("dramatiq:vkvol.msgs")
+        assert messages == 200
+
+
 def test_the_client_is_one_line_of_a_build_step(
-    server: Server, runner: Path, tmp_path: Path
+    service: Deployment, runner: Path, tmp_path: Path
 ) -> None:
-    (tmp_path / "token").write_text(TOKEN)
-    common = ["--server", server.url, "--token-file", tmp_path / "token"]
+    common = ["--server", service.api.url, "--token-file", service.folder / "token"]
     out = tmp_path / "images"
     done = run_cli("submit", SCENES / "homogeneous-box.toml", *common, "--set",
                    "image.width=32", "--set", "image.height=32", "--param",

@@ -1,4 +1,5 @@
-"""The service's job store on a real SQLite database in WAL mode: every change of state is one of
+"""The service's job store on real databases, SQLite in WAL mode and PostgreSQL (Alembic's
+migrations bringing each to the models' schema): every change of state is one of
 the listed transitions, an Idempotency-Key returns the same job, claims never give one task to
 two workers (8 threads over 60 tasks), an expired lease goes back to the queue with the next
 attempt and fences the late writer, cancel sticks, and a failed job can be retried."""
@@ -6,6 +7,7 @@ attempt and fences the late writer, cancel sticks, and a failed job can be retri
 from __future__ import annotations
 
 import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -28,6 +30,8 @@ from vkvol_service.store import (
     claim,
     finish,
     heartbeat,
+    mark_dispatched,
+    queued_tasks,
     requeue_expired,
     retry,
     submit,
@@ -36,9 +40,15 @@ from vkvol_service.store import (
 LEASE = 30.0
 
 
-@pytest.fixture
-def engine(tmp_path: Path) -> Engine:
-    return open_database(f"sqlite:///{tmp_path / 'service.db'}")
+@pytest.fixture(params=["sqlite", "postgresql"])
+def engine(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Engine]:
+    if request.param == "sqlite":
+        url = f"sqlite:///{tmp_path / 'service.db'}"
+    else:
+        url = request.getfixturevalue("postgres").database()
+    engine = open_database(url)
+    yield engine
+    engine.dispose()
 
 
 def job_state(engine: Engine, job_id: str) -> str:
@@ -63,7 +73,8 @@ def test_the_tables_name_every_state_and_refuse_the_rest() -> None:
         check("task", "queued", "completed")
 
 
-def test_the_database_is_in_wal_mode(engine: Engine) -> None:
+@pytest.mark.parametrize("engine", ["sqlite"], indirect=True)
+def test_sqlite_is_in_wal_mode(engine: Engine) -> None:
     with engine.connect() as connection:
         assert connection.execute(text("PRAGMA journal_mode")).scalar() == "wal"
 
@@ -119,8 +130,8 @@ def test_an_expired_lease_is_requeued_and_fences_the_late_writer(engine: Engine)
     lost = claim(engine, "w1", LEASE, now=100.0)
     assert lost is not None and lost.attempt == 1
     assert heartbeat(engine, lost.task_id, 1, LEASE, progress=0.5, now=120.0) == "ok"
-    assert requeue_expired(engine, now=140.0) == 0  # the heartbeat extended it to 150
-    assert requeue_expired(engine, now=151.0) == 1
+    assert requeue_expired(engine, now=140.0) == []  # the heartbeat extended it to 150
+    assert requeue_expired(engine, now=151.0) == [lost.task_id]
     assert job_state(engine, job) == "queued"  # nothing of it runs or is done
     taken = claim(engine, "w2", LEASE, now=152.0)
     assert taken is not None and taken.attempt == 2 and taken.task_id == lost.task_id
@@ -177,3 +188,48 @@ def test_the_service_page_holds_the_generated_tables() -> None:
     for kind in ("job", "task"):
         begin, end = f"<!-- {kind}-transitions -->\n", f"\n<!-- /{kind}-transitions -->"
         assert page.split(begin)[1].split(end)[0] == transition_table(kind)  # type: ignore[arg-type]
+
+
+def test_a_retried_fault_waits_out_its_backoff(engine: Engine) -> None:
+    job, _ = submit(engine, {}, [{"i": 0}, {"i": 1}])
+    first = claim(engine, "w", LEASE, now=10.0)
+    assert first is not None and first.index == 0
+    assert finish(engine, first.task_id, 1, "queued", error="crash", fault="crash",
+                  backoff_s=4.0, now=11.0)  # fmt: skip
+    second = claim(engine, "w", LEASE, now=12.0)
+    assert second is not None and second.index == 1  # the first waits until 15
+    assert claim(engine, "w", LEASE, now=14.0) is None
+    again = claim(engine, "w", LEASE, now=15.0)
+    assert again is not None and again.task_id == first.task_id and again.attempt == 2
+
+
+def test_a_task_is_claimed_by_its_id_once(engine: Engine) -> None:
+    """The Redis mode's claim: by the id a message carries; a second delivery claims nothing."""
+    job, _ = submit(engine, {}, [{"i": 0}, {"i": 1}])
+    ids = queued_tasks(engine, job_id=job)
+    assert len(ids) == 2
+    taken = claim(engine, "w1", LEASE, task_id=ids[1])
+    assert taken is not None and taken.index == 1
+    assert claim(engine, "w2", LEASE, task_id=ids[1]) is None
+    assert queued_tasks(engine) == ids[:1]
+
+
+def test_tasks_whose_message_is_old_are_found_to_announce_again(engine: Engine) -> None:
+    job, _ = submit(engine, {}, [{"i": 0}, {"i": 1}, {"i": 2}])
+    ids = queued_tasks(engine, job_id=job)
+    mark_dispatched(engine, ids[:2], now=100.0)
+    mark_dispatched(engine, ids[1:2], now=200.0)
+    # Never announced, or announced before 150: the first and the third.
+    assert queued_tasks(engine, dispatched_before=150.0) == [ids[0], ids[2]]
+
+
+def test_the_migrations_make_the_models_schema(engine: Engine) -> None:
+    """Alembic's revisions and the SQLAlchemy models define one schema: no difference left."""
+    from alembic.autogenerate import compare_metadata
+    from alembic.migration import MigrationContext
+    from vkvol_service.db import Base
+
+    with engine.connect() as connection:
+        context = MigrationContext.configure(connection)
+        assert compare_metadata(context, Base.metadata) == []
+        assert context.get_current_revision() is not None
