@@ -31,7 +31,7 @@ from .artifacts import ArtifactStore
 from .db import JobRow, open_database
 from .queue import Polling, Queue, RedisQueue
 from .settings import MAX_REQUEST_BYTES, ServiceSettings
-from .states import JOB_STATES, IllegalTransition
+from .states import ENDED, JOB_STATES, IllegalTransition
 from .store import IdempotencyConflict, NotFound, cancel, queued_tasks, retry
 from .tasks import submit_job
 from .worker import Worker
@@ -66,6 +66,7 @@ class JobRequest(BaseModel):
 class TaskOut(BaseModel):
     index: int
     name: str  # the image's name: the scene file's stem, and the point's number in a sweep
+    overrides: list[str]  # the scene's `--set` overrides that make this point
     state: str
     attempt: int
     progress: float
@@ -81,6 +82,9 @@ class JobOut(BaseModel):
     created_at: float
     updated_at: float
     spec: dict[str, Any]
+    progress: float  # the share of its tasks that ended
+    # The whole job's artifacts once it completed (kind: artifact file name).
+    artifacts: dict[str, str] | None
     tasks: list[TaskOut]
 
 
@@ -88,8 +92,11 @@ def _job_out(job: JobRow) -> JobOut:
     return JobOut(
         id=job.id, state=job.state, priority=job.priority, error=job.error,  # type: ignore[arg-type]
         created_at=job.created_at, updated_at=job.updated_at, spec=job.spec,
-        tasks=[TaskOut(index=t.index, name=t.spec["name"], state=t.state, attempt=t.attempt,
-                       progress=t.progress, error=t.error, result=t.result) for t in job.tasks],
+        progress=sum(t.state in ENDED for t in job.tasks) / max(1, len(job.tasks)),
+        artifacts=job.artifacts,
+        tasks=[TaskOut(index=t.index, name=t.spec["name"], overrides=t.spec["overrides"],
+                       state=t.state, attempt=t.attempt, progress=t.progress, error=t.error,
+                       result=t.result) for t in job.tasks],
     )  # fmt: skip
 
 

@@ -46,6 +46,8 @@ class JobRow(Base):
     priority: Mapped[int] = mapped_column(Integer, default=0)
     spec: Mapped[dict[str, Any]] = mapped_column(JSON)
     error: Mapped[str | None] = mapped_column(Text)
+    # The whole job's artifacts once it completed: {"report": "SHA.json", "flipbook": "SHA.png"}.
+    artifacts: Mapped[dict[str, str] | None] = mapped_column(JSON)
     created_at: Mapped[float] = mapped_column(Float)
     updated_at: Mapped[float] = mapped_column(Float)
     tasks: Mapped[list[TaskRow]] = relationship(

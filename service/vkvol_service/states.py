@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from typing import Literal
 
 __all__ = [
+    "ENDED",
     "JOB_STATES",
     "JOB_TRANSITIONS",
     "TASK_STATES",
@@ -32,6 +33,8 @@ JOB_STATES: tuple[JobState, ...] = (
     "queued", "active", "cancel-requested", "canceled", "completed", "failed",
 )  # fmt: skip
 TASK_STATES: tuple[TaskState, ...] = ("queued", "active", "canceled", "completed", "failed")
+# The states in which a job or a task is not running and will not run unless retried.
+ENDED = ("completed", "failed", "canceled")
 
 # From each state, the states it may go to, and why.
 JOB_TRANSITIONS: Mapping[str, Mapping[str, str]] = {
