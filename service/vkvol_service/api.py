@@ -15,13 +15,14 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import hmac
+import json
 from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from fastapi import Depends, FastAPI, Header, HTTPException, Query, Request, Response
 from fastapi.responses import FileResponse, JSONResponse
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 from vkvol.files import write_text
@@ -40,6 +41,9 @@ __all__ = ["create_app"]
 
 MAX_SCENE_CHARS = 256 * 1024
 MAX_LIST = 500
+MAX_FILES = 16
+# A file name without a folder (so that nothing a request names escapes its scene's folder).
+FILE_NAME = r"^[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}$"
 
 
 class JobRequest(BaseModel):
@@ -51,7 +55,12 @@ class JobRequest(BaseModel):
     scene_toml: str | None = Field(default=None, max_length=MAX_SCENE_CHARS)
     scene_file: str | None = Field(default=None, max_length=4096)
     # The name of an inline scene (a file's stem): its images are named after it.
-    name: str = Field(default="scene", pattern=r"^[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}$")
+    name: str = Field(default="scene", pattern=FILE_NAME)
+    # Files an inline scene names (a user GLSL volume function, its includes), by file name;
+    # each within the service's max_source_bytes.
+    files: dict[Annotated[str, StringConstraints(pattern=FILE_NAME)], str] = Field(
+        default_factory=dict, max_length=MAX_FILES
+    )
     set: list[str] = Field(default_factory=list, max_length=200)
     sweep: dict[str, list[Any] | str] | None = Field(default=None, max_length=16)
     priority: int = Field(default=0, ge=-100, le=100)
@@ -60,6 +69,10 @@ class JobRequest(BaseModel):
     def _one_scene(self) -> JobRequest:
         if (self.scene_toml is None) == (self.scene_file is None):
             raise ValueError("give exactly one of scene_toml and scene_file")
+        if self.files and self.scene_toml is None:
+            raise ValueError("files go with an inline scene_toml")
+        if f"{self.name}.toml" in self.files:
+            raise ValueError(f"files: {self.name}.toml is the scene's own name")
         return self
 
 
@@ -149,9 +162,20 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
 
     def scene_path(request: JobRequest) -> Path:
         if request.scene_toml is not None:
-            digest = hashlib.sha256(request.scene_toml.encode("utf-8")).hexdigest()[:16]
+            for name, text in request.files.items():
+                size = len(text.encode("utf-8"))
+                if size > settings.max_source_bytes:
+                    raise HTTPException(422, f"files: {name} is {size} bytes, over the limit of "
+                                        f"{settings.max_source_bytes} "
+                                        "(VKVOL_SERVICE_MAX_SOURCE_BYTES)")  # fmt: skip
+            # The folder is named by everything in it, so that a scene and its files are
+            # written once and never changed.
+            named = json.dumps([request.scene_toml, request.files], sort_keys=True)
+            digest = hashlib.sha256(named.encode("utf-8")).hexdigest()[:16]
             path = scenes / digest / f"{request.name}.toml"
             if not path.is_file():
+                for name, text in request.files.items():
+                    write_text(path.parent / name, text)
                 write_text(path, request.scene_toml)
             return path
         assert request.scene_file is not None
@@ -174,6 +198,7 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
         try:
             job_id, made = submit_job(engine, path, request.set, request.sweep,
                                       priority=request.priority, queue=queue,
+                                      limits=settings.limits,
                                       idempotency_key=idempotency_key)  # fmt: skip
         except SceneError as problem:
             field = "sweep" if request.sweep and "sweep" in str(problem.problems) else "scene"

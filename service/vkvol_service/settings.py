@@ -9,6 +9,8 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from .tasks import Limits
+
 __all__ = ["MAX_REQUEST_BYTES", "ServiceSettings", "is_loopback"]
 
 # The largest request body the API reads (a scene's TOML, its overrides and sweep).
@@ -31,6 +33,22 @@ class ServiceSettings(BaseSettings):
     timeout_s: float = Field(default=600.0, gt=0, description="one render's --timeout")
     # Scene files a submission may name by path must lie below one of these folders.
     scene_roots: list[Path] = Field(default_factory=list)
+    # What one job may ask for (each refused with a 422 that names its setting).
+    max_tasks: int = Field(default=1000, ge=1, le=100_000, description="renders in one job")
+    max_pixels: int = Field(default=4096 * 4096, ge=1, description="of one image")
+    max_steps: int = Field(default=4096, ge=1, description="ray-march or shadow steps")
+    max_source_bytes: int = Field(default=64 * 1024, ge=1, description="of one GLSL file")
+    # The runner's memory limit (MiB), and how long finished jobs and their artifacts are kept
+    # (by age, or the artifact store's size); none when unset.
+    runner_memory_mb: int | None = Field(default=None, ge=64)
+    retention_days: float | None = Field(default=None, gt=0)
+    retention_gb: float | None = Field(default=None, gt=0)
+
+    @property
+    def limits(self) -> Limits:
+        return Limits(max_tasks=self.max_tasks, max_pixels=self.max_pixels,
+                      max_steps=self.max_steps,
+                      max_source_bytes=self.max_source_bytes)  # fmt: skip
 
     @property
     def url(self) -> str:

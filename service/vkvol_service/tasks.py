@@ -16,6 +16,7 @@ import shutil
 import tempfile
 import threading
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,8 +34,8 @@ from vkvol.runner import (
     run_render,
 )
 from vkvol.runner.process import EXIT_TIMEOUT
-from vkvol.scene import SceneError, load_scene
-from vkvol.sweep.expand import expand
+from vkvol.scene import Scene, SceneError, load_scene
+from vkvol.sweep.expand import expand, sweep_size
 from vkvol.sweep.keys import canonical, sha256
 from vkvol.sweep.params import as_override, table_params
 
@@ -42,8 +43,8 @@ from .artifacts import ArtifactStore
 from .queue import Queue
 from .store import Claim, cached_render, finish, heartbeat, queued_tasks, record_render, submit
 
-__all__ = ["BACKOFF_S", "MAX_ATTEMPTS", "MAX_TASKS", "backoff_s", "plan_tasks", "run_task",
-           "submit_job"]  # fmt: skip
+__all__ = ["BACKOFF_S", "MAX_ATTEMPTS", "MAX_TASKS", "Limits", "backoff_s", "plan_tasks",
+           "run_task", "submit_job"]  # fmt: skip
 
 # A job of more renders than this is refused when it is planned (a bound that names itself).
 MAX_TASKS = 1000
@@ -58,17 +59,37 @@ def backoff_s(attempt: int) -> float:
     return BACKOFF_S * 2 ** (attempt - 1)
 
 
+@dataclass(frozen=True)
+class Limits:
+    """What one job may ask of the service; each is named by its setting when exceeded."""
+
+    max_tasks: int = MAX_TASKS  # renders in one job (sweep points)
+    max_pixels: int = 4096 * 4096  # of one image
+    max_steps: int = 4096  # ray-march steps (or slices) of one image, and its shadow steps
+    max_source_bytes: int = 64 * 1024  # of one user GLSL file
+
+
 def plan_tasks(
-    scene_path: Path, overrides: Sequence[str] = (), sweep: dict[str, Any] | None = None
+    scene_path: Path,
+    overrides: Sequence[str] = (),
+    sweep: dict[str, Any] | None = None,
+    limits: Limits = Limits(),
 ) -> list[dict[str, Any]]:
     """The tasks of a job: one per sweep point (or one), each {"name", "overrides"}, every
-    point's scene checked. Raises SceneError naming the key at fault or the bound exceeded."""
+    point's scene checked against the schema and the service's `limits`. Raises SceneError
+    naming the key at fault or the limit exceeded."""
     stem = scene_path.stem
     if not sweep:
-        load_scene(scene_path, overrides)
+        _check_limits(load_scene(scene_path, overrides), "the scene", limits)
         return [{"name": stem, "overrides": list(overrides)}]
     params = table_params(sweep, "sweep")
-    points = expand(scene_path, params, False, overrides, max_points=MAX_TASKS)
+    size = sweep_size(params)
+    if size > limits.max_tasks:
+        raise SceneError([f"sweep: {size} points, over the service's limit of {limits.max_tasks} "
+                          "renders in a job (VKVOL_SERVICE_MAX_TASKS)"])  # fmt: skip
+    points = expand(scene_path, params, False, overrides, max_points=limits.max_tasks)
+    for point in points:
+        _check_limits(point.scene, f"sweep point {point.index}", limits)
     return [
         {
             "name": f"{stem}-{point.index:04d}",
@@ -76,6 +97,31 @@ def plan_tasks(
         }
         for point in points
     ]
+
+
+def _check_limits(scene: Scene, where: str, limits: Limits) -> None:
+    problems = []
+    pixels = scene.image.width * scene.image.height
+    if pixels > limits.max_pixels:
+        problems.append(f"{where}: image {scene.image.width} x {scene.image.height} = {pixels} "
+                        f"pixels, over the service's limit of {limits.max_pixels} "
+                        "(VKVOL_SERVICE_MAX_PIXELS)")  # fmt: skip
+    steps = {"render.steps": scene.render.steps}
+    if scene.lighting is not None:
+        steps["lighting.shadow_steps"] = scene.lighting.shadow_steps
+    for key, value in steps.items():
+        if value > limits.max_steps:
+            problems.append(f"{where}: {key} = {value}, over the service's limit of "
+                            f"{limits.max_steps} (VKVOL_SERVICE_MAX_STEPS)")  # fmt: skip
+    source = getattr(scene.volume, "source", None)
+    if source is not None:
+        size = Path(source).stat().st_size
+        if size > limits.max_source_bytes:
+            problems.append(f"{where}: volume.source {Path(source).name} is {size} bytes, over "
+                            f"the service's limit of {limits.max_source_bytes} "
+                            "(VKVOL_SERVICE_MAX_SOURCE_BYTES)")  # fmt: skip
+    if problems:
+        raise SceneError(problems)
 
 
 # A running task asks this often whether its job was canceled (and extends its lease): a cancel
@@ -215,11 +261,12 @@ def submit_job(
     priority: int = 0,
     idempotency_key: str | None = None,
     queue: Queue | None = None,
+    limits: Limits = Limits(),
 ) -> tuple[str, bool]:
     """Plan a job (SceneError when its scene, overrides or sweep are wrong), submit it and
     announce its tasks on `queue`: its id, and whether it is new (an Idempotency-Key used
     before returns the job it made)."""
-    tasks = plan_tasks(scene_path, overrides, sweep)
+    tasks = plan_tasks(scene_path, overrides, sweep, limits)
     spec = {"scene_path": str(scene_path.absolute()), "overrides": list(overrides),
             "sweep": sweep}  # fmt: skip
     job_id, made = submit(engine, spec, tasks, priority=priority,

@@ -50,6 +50,26 @@ def test_a_job_renders_and_its_artifact_downloads_with_an_etag(service: Deployme
         assert client.get("/v1/openapi.json").json()["info"]["title"] == "vkvol render jobs"
 
 
+def test_an_inline_scene_renders_with_its_own_glsl(service: Deployment) -> None:
+    """A user volume function sent with its scene; a compile error in it fails the job at once,
+    naming the file and line."""
+    user = (SCENES / "user-volume.toml").read_text().replace('"user/soft_sphere.glsl"',
+                                                             '"soft_sphere.glsl"')  # fmt: skip
+    glsl = (SCENES / "user" / "soft_sphere.glsl").read_text()
+    small = ["image.width=32", "image.height=32"]
+    with service.client() as client:
+        good = client.post("/v1/jobs", json={"scene_toml": user, "name": "sphere", "set": small,
+                                             "files": {"soft_sphere.glsl": glsl}})  # fmt: skip
+        typo = {"soft_sphere.glsl": glsl + "\nbroken"}
+        broken = client.post("/v1/jobs", json={"scene_toml": user, "set": small, "files": typo})
+        assert good.status_code == 201 and broken.status_code == 201, (good.text, broken.text)
+        done = wait_for(client, good.json()["id"])
+        failed = wait_for(client, broken.json()["id"])
+    assert done["state"] == "completed" and done["tasks"][0]["name"] == "sphere"
+    assert failed["state"] == "failed" and failed["tasks"][0]["attempt"] == 1
+    assert "soft_sphere.glsl" in failed["error"], failed["error"]
+
+
 def test_bad_input_is_a_4xx_naming_the_field_or_the_limit(service: Deployment) -> None:
     with service.client() as client:
         bad_key = client.post("/v1/jobs", json={"scene_file": str(SCENES / "fireball.toml"),
@@ -68,6 +88,28 @@ def test_bad_input_is_a_4xx_naming_the_field_or_the_limit(service: Deployment) -
         assert state.status_code == 422 and "'running' is not one of" in state.text
         assert client.get("/v1/jobs/nope").status_code == 404
         assert client.get(f"/v1/artifacts/{'0' * 64}.exr").status_code == 404
+        # Every limit names itself.
+        box = {"scene_file": str(SCENES / "homogeneous-box.toml")}
+        pixels = client.post("/v1/jobs", json={**box, "set": ["image.width=8192",
+                                                              "image.height=8192"]})  # fmt: skip
+        assert pixels.status_code == 422 and "VKVOL_SERVICE_MAX_PIXELS" in pixels.text
+        assert "8192 x 8192 = 67108864 pixels" in pixels.text
+        steps = client.post("/v1/jobs", json={**box, "set": ["render.steps=5000"]})
+        assert steps.status_code == 422 and "render.steps = 5000" in steps.text
+        assert "VKVOL_SERVICE_MAX_STEPS" in steps.text
+        sweep = client.post("/v1/jobs", json={**box, "sweep": {"render.steps": "1:1001:1001"}})
+        assert sweep.status_code == 422 and "1001 points" in sweep.text
+        assert "VKVOL_SERVICE_MAX_TASKS" in sweep.text
+        user = (SCENES / "user-volume.toml").read_text()
+        glsl = (SCENES / "user" / "soft_sphere.glsl").read_text()
+        source = client.post("/v1/jobs", json={"scene_toml": user, "files": {
+            "soft_sphere.glsl": glsl + "//" + "x" * 70_000}})  # fmt: skip
+        assert source.status_code == 422 and "VKVOL_SERVICE_MAX_SOURCE_BYTES" in source.text
+        escape = client.post("/v1/jobs", json={"scene_toml": user,
+                                               "files": {"../soft_sphere.glsl": glsl}})  # fmt: skip
+        assert escape.status_code == 422 and "files" in escape.text
+        for name in ("..%2F..%2Fservice.db", "%2E%2E", f"{'0' * 64}.exr%2F..%2F..%2Fx"):
+            assert client.get(f"/v1/artifacts/{name}").status_code == 404
     with service.api.client(token=None) as anonymous:
         assert anonymous.get("/v1/jobs").status_code == 401
         assert anonymous.get("/v1/health").status_code == 200
