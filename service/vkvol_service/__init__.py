@@ -1,4 +1,5 @@
-"""The vkvol HTTP render-job service. So far its store: jobs and tasks in the database
-(`db`), their states and transitions (`states`), and the only ways they change (`store`:
-submit with an Idempotency-Key, claim with a lease and an attempt number, heartbeat, finish,
-requeue, cancel, retry). docs/service.md has the design."""
+"""The vkvol HTTP render-job service: jobs and tasks in the database (`db`, its migrations in
+`migrations`), their states and transitions (`states`), the only ways they change (`store`),
+`run_task` (`tasks`), the workers (`worker`) and what carries task ids to them (`queue`), the
+artifacts by content (`artifacts`, a job's own in `jobfiles`), the HTTP API (`api`, its live
+routes and page in `live` and `web`) and the settings. docs/service.md has the design."""

@@ -16,6 +16,7 @@ import contextlib
 import hashlib
 import hmac
 import json
+import threading
 from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -30,11 +31,15 @@ from vkvol.scene import SceneError
 
 from .artifacts import ArtifactStore
 from .db import JobRow, open_database
+from .jobfiles import finalize
+from .live import add_live_routes
+from .outputs import OUTPUTS
 from .queue import Polling, Queue, RedisQueue
+from .retention import keep_pruning
 from .settings import MAX_REQUEST_BYTES, ServiceSettings
 from .states import ENDED, JOB_STATES, IllegalTransition
 from .store import IdempotencyConflict, NotFound, cancel, queued_tasks, retry
-from .tasks import submit_job
+from .tasks import OutsideRoots, submit_job
 from .worker import Worker
 
 __all__ = ["create_app"]
@@ -42,8 +47,10 @@ __all__ = ["create_app"]
 MAX_SCENE_CHARS = 256 * 1024
 MAX_LIST = 500
 MAX_FILES = 16
-# A file name without a folder (so that nothing a request names escapes its scene's folder).
+# A file name without a folder, and a relative path of such names: no part starts with a dot,
+# so nothing a request names escapes its scene's folder.
 FILE_NAME = r"^[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}$"
+FILE_PATH = r"^([A-Za-z0-9_-][A-Za-z0-9._-]{0,99}/){0,4}[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}$"
 
 
 class JobRequest(BaseModel):
@@ -56,14 +63,18 @@ class JobRequest(BaseModel):
     scene_file: str | None = Field(default=None, max_length=4096)
     # The name of an inline scene (a file's stem): its images are named after it.
     name: str = Field(default="scene", pattern=FILE_NAME)
-    # Files an inline scene names (a user GLSL volume function, its includes), by file name;
-    # each within the service's max_source_bytes.
-    files: dict[Annotated[str, StringConstraints(pattern=FILE_NAME)], str] = Field(
+    # Files an inline scene names (a user GLSL volume function, its includes), by their paths
+    # relative to the scene; each within the service's max_source_bytes.
+    files: dict[Annotated[str, StringConstraints(pattern=FILE_PATH)], str] = Field(
         default_factory=dict, max_length=MAX_FILES
     )
     set: list[str] = Field(default_factory=list, max_length=200)
     sweep: dict[str, list[Any] | str] | None = Field(default=None, max_length=16)
     priority: int = Field(default=0, ge=-100, le=100)
+    # What the job lists for download (its images' EXR and PNG, its report, its flipbook).
+    outputs: list[Literal["exr", "png", "report", "flipbook"]] = Field(
+        default_factory=lambda: list(OUTPUTS), min_length=1, max_length=4
+    )
 
     @model_validator(mode="after")
     def _one_scene(self) -> JobRequest:
@@ -74,6 +85,28 @@ class JobRequest(BaseModel):
         if f"{self.name}.toml" in self.files:
             raise ValueError(f"files: {self.name}.toml is the scene's own name")
         return self
+
+
+class ErrorOut(BaseModel):
+    """Every 4xx: what is at fault, as a sentence, as {"field", "problems"} for a scene the
+    schema or a limit refused, or as FastAPI's list of request validation errors."""
+
+    detail: str | dict[str, Any] | list[dict[str, Any]]
+
+
+def _errors(*codes: int) -> dict[int | str, dict[str, Any]]:
+    meaning = {400: "a body that is not JSON", 401: "no valid bearer token",
+               403: "a file outside what the service may read",
+               404: "no such job or artifact", 409: "a conflict with the job's state or key",
+               413: "the request body is over MAX_REQUEST_BYTES",
+               422: "a field, a scene or a limit refused"}  # fmt: skip
+    return {code: {"model": ErrorOut, "description": meaning[code]} for code in codes}
+
+
+NOT_FOUND = _errors(404)
+# The same for a route whose own answers are not JSON (an event stream): its 404 is.
+JSON_NOT_FOUND = {404: {"description": "no such job", "content": {"application/json": {
+    "schema": {"$ref": "#/components/schemas/ErrorOut"}}}}}  # fmt: skip
 
 
 class TaskOut(BaseModel):
@@ -101,6 +134,15 @@ class JobOut(BaseModel):
     tasks: list[TaskOut]
 
 
+class ArtifactOut(BaseModel):
+    kind: Literal["exr", "png", "report", "flipbook"]
+    name: str  # a file name to save it as
+    file: str  # its name in the store: the SHA-256 of its bytes and its suffix
+    url: str
+    task: int | None  # the task whose image it is; None for the job's own
+    bytes: int | None  # None when retention removed it
+
+
 def _job_out(job: JobRow) -> JobOut:
     return JobOut(
         id=job.id, state=job.state, priority=job.priority, error=job.error,  # type: ignore[arg-type]
@@ -125,15 +167,29 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
         worker = None
         if settings.workers and settings.broker_url is None:
             worker = Worker(engine, store, threads=settings.workers, lease_s=settings.lease_s,
-                            timeout_s=settings.timeout_s, runner=runner).start()  # fmt: skip
+                            timeout_s=settings.timeout_s, runner=runner,
+                            memory_limit=settings.memory_limit).start()  # fmt: skip
+        stop = threading.Event()
+        pruner = None
+        if settings.retention_days or settings.retention_gb:
+            pruner = threading.Thread(target=keep_pruning, args=(engine, store, stop), kwargs={
+                "max_age_s": settings.retention_days and settings.retention_days * 86400,
+                "max_bytes": settings.retention_gb and int(settings.retention_gb * 1e9),
+                "grace_s": settings.retention_grace_s, "every_s": settings.retention_every_s,
+            }, daemon=True)  # fmt: skip
+            pruner.start()
         try:
             yield
         finally:
+            stop.set()
             if worker is not None:
                 worker.stop()
+            if pruner is not None:
+                pruner.join()
 
     app = FastAPI(title="vkvol render jobs", version="1", openapi_url="/v1/openapi.json",
-                  docs_url="/v1/docs", redoc_url=None, lifespan=lifespan)  # fmt: skip
+                  docs_url="/v1/docs", redoc_url=None, lifespan=lifespan,
+                  responses=_errors(400, 401, 413, 422))  # fmt: skip
 
     @app.middleware("http")
     async def limit_body(request: Request, call_next: Any) -> Any:
@@ -160,7 +216,8 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
     def health() -> dict[str, str]:
         return {"status": "ok"}
 
-    def scene_path(request: JobRequest) -> Path:
+    def scene_path(request: JobRequest) -> tuple[Path, list[Path]]:
+        """The scene's file, and the folders whose files it may name."""
         if request.scene_toml is not None:
             for name, text in request.files.items():
                 size = len(text.encode("utf-8"))
@@ -177,7 +234,7 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
                 for name, text in request.files.items():
                     write_text(path.parent / name, text)
                 write_text(path, request.scene_toml)
-            return path
+            return path, [path.parent]
         assert request.scene_file is not None
         path = Path(request.scene_file).resolve()
         if not any(path.is_relative_to(root.resolve()) for root in settings.scene_roots):
@@ -186,20 +243,25 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
             )
         if not path.is_file():
             raise HTTPException(422, f"scene_file: {request.scene_file} is not a file")
-        return path
+        return path, list(settings.scene_roots)
 
-    @app.post("/v1/jobs", status_code=201, dependencies=guarded, response_model=JobOut)
+    @app.post("/v1/jobs", status_code=201, dependencies=guarded, response_model=JobOut,
+              responses={200: {"model": JobOut, "description": "the job an Idempotency-Key "
+                               "made before"}, **_errors(403, 409)})  # fmt: skip
     def submit(
         request: JobRequest,
         response: Response,
         idempotency_key: Annotated[str | None, Header(max_length=200)] = None,
     ) -> JobOut:
-        path = scene_path(request)
+        path, roots = scene_path(request)
         try:
             job_id, made = submit_job(engine, path, request.set, request.sweep,
                                       priority=request.priority, queue=queue,
-                                      limits=settings.limits,
+                                      limits=settings.limits, outputs=request.outputs,
+                                      roots=roots,
                                       idempotency_key=idempotency_key)  # fmt: skip
+        except OutsideRoots as problem:
+            raise HTTPException(403, {"field": "scene", "problems": problem.problems}) from None
         except SceneError as problem:
             field = "sweep" if request.sweep and "sweep" in str(problem.problems) else "scene"
             raise HTTPException(422, {"field": field, "problems": problem.problems}) from None
@@ -222,15 +284,47 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
                 query = query.where(JobRow.state == state)
             return [_job_out(job) for job in session.scalars(query)]
 
-    @app.get("/v1/jobs/{job_id}", dependencies=guarded)
+    @app.get("/v1/jobs/{job_id}", dependencies=guarded, responses=NOT_FOUND)
     def get_job(job_id: str) -> JobOut:
         with Session(engine) as session:
             job = session.get(JobRow, job_id)
             if job is None:
                 raise HTTPException(404, f"no job {job_id}")
-            return _job_out(job)
+            if not (job.state == "completed" and job.artifacts is None):
+                return _job_out(job)
+        # Completed a moment ago, and its last worker has not made its report and flipbook
+        # yet (or was lost): made here, so that a completed job is never shown without them.
+        finalize(engine, job_id, store)
+        return get_job(job_id)
 
-    @app.post("/v1/jobs/{job_id}/cancel", dependencies=guarded)
+    @app.get("/v1/jobs/{job_id}/artifacts", dependencies=guarded, responses=NOT_FOUND)
+    def list_artifacts(job_id: str) -> list[ArtifactOut]:
+        """The job's artifacts that its `outputs` ask for: each image's EXR and PNG (once its
+        task completed), and the report and flipbook once the job completed."""
+        job = get_job(job_id)
+        wanted = set(job.spec.get("outputs", OUTPUTS))
+        listed = []
+        for task in job.tasks:
+            for image in (task.result or {}).get("images", []):
+                for kind in ("exr", "png"):
+                    if kind in wanted:
+                        listed.append(_artifact(kind, f"{image['name']}.{kind}",
+                                                f"{image[kind]}.{kind}", task.index))  # fmt: skip
+        stem = Path(job.spec["scene_path"]).stem
+        for kind, file in (job.artifacts or {}).items():
+            if kind in wanted:
+                suffix = file.partition(".")[2]
+                listed.append(_artifact(kind, f"{stem}-{kind}.{suffix}", file, None))
+        return listed
+
+    def _artifact(kind: str, name: str, file: str, task: int | None) -> ArtifactOut:
+        digest, _, suffix = file.partition(".")
+        path = store.path(digest, f".{suffix}")
+        size = path.stat().st_size if path.is_file() else None
+        return ArtifactOut(kind=kind, name=name, file=file, url=f"/v1/artifacts/{file}",
+                           task=task, bytes=size)  # fmt: skip
+
+    @app.post("/v1/jobs/{job_id}/cancel", dependencies=guarded, responses=NOT_FOUND)
     def cancel_job(job_id: str) -> JobOut:
         try:
             cancel(engine, job_id)
@@ -238,7 +332,7 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
             raise HTTPException(404, f"no job {job_id}") from None
         return get_job(job_id)
 
-    @app.post("/v1/jobs/{job_id}/retry", dependencies=guarded)
+    @app.post("/v1/jobs/{job_id}/retry", dependencies=guarded, responses=_errors(404, 409))
     def retry_job(job_id: str) -> JobOut:
         try:
             retry(engine, job_id)
@@ -249,7 +343,10 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
         queue.send(queued_tasks(engine, job_id=job_id))
         return get_job(job_id)
 
-    @app.get("/v1/artifacts/{name}", dependencies=guarded)
+    @app.get("/v1/artifacts/{name}", dependencies=guarded, responses={
+        200: {"content": {"application/octet-stream": {}, "image/png": {},
+                          "application/json": {}}, "description": "the file"},
+        304: {"description": "not modified (If-None-Match)"}, **NOT_FOUND})  # fmt: skip
     def artifact(name: str, if_none_match: Annotated[str | None, Header()] = None) -> Response:
         digest, dot, suffix = name.partition(".")
         if len(digest) != 64 or not all(c in "0123456789abcdef" for c in digest) or not dot:
@@ -262,4 +359,5 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
             return Response(status_code=304, headers={"ETag": etag})
         return FileResponse(path, headers={"ETag": etag})
 
+    add_live_routes(app, engine, guarded)
     return app

@@ -38,17 +38,25 @@ class ServiceSettings(BaseSettings):
     max_pixels: int = Field(default=4096 * 4096, ge=1, description="of one image")
     max_steps: int = Field(default=4096, ge=1, description="ray-march or shadow steps")
     max_source_bytes: int = Field(default=64 * 1024, ge=1, description="of one GLSL file")
-    # The runner's memory limit (MiB), and how long finished jobs and their artifacts are kept
-    # (by age, or the artifact store's size); none when unset.
-    runner_memory_mb: int | None = Field(default=None, ge=64)
+    # The runner's memory limit (MiB, its data segment: RLIMIT_DATA): lavapipe needs about
+    # 210 MiB to start and a 4096 x 4096 image about 1.5 GiB (measured). Then how long finished
+    # jobs and their artifacts are kept (by age, or the artifact store's size); none when unset.
+    runner_memory_mb: int | None = Field(default=4096, ge=512)
     retention_days: float | None = Field(default=None, gt=0)
     retention_gb: float | None = Field(default=None, gt=0)
+    # A file younger than this is never removed (a worker may be about to record it).
+    retention_grace_s: float = Field(default=3600.0, ge=0)
+    retention_every_s: float = Field(default=600.0, gt=0)
 
     @property
     def limits(self) -> Limits:
         return Limits(max_tasks=self.max_tasks, max_pixels=self.max_pixels,
                       max_steps=self.max_steps,
                       max_source_bytes=self.max_source_bytes)  # fmt: skip
+
+    @property
+    def memory_limit(self) -> int | None:
+        return None if self.runner_memory_mb is None else self.runner_memory_mb << 20
 
     @property
     def url(self) -> str:

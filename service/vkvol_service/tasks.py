@@ -15,20 +15,22 @@ from __future__ import annotations
 import shutil
 import tempfile
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pydantic import BaseModel
 from rich.console import Console
 from sqlalchemy import Engine
 from vkvol.bake import BakeError
 from vkvol.job.build import ASSETS_DIR, build_job, job_json, write_job
-from vkvol.job.stage import StageError, Stager
+from vkvol.job.stage import StageError, Stager, include_closure
 from vkvol.runner import (
     RunnerError,
     RunnerKilled,
     RunnerNotFoundError,
+    RunnerOutOfMemory,
     RunnerStopped,
     find_runner,
     run_render,
@@ -40,11 +42,13 @@ from vkvol.sweep.keys import canonical, sha256
 from vkvol.sweep.params import as_override, table_params
 
 from .artifacts import ArtifactStore
+from .jobfiles import finalize
+from .outputs import OUTPUTS
 from .queue import Queue
 from .store import Claim, cached_render, finish, heartbeat, queued_tasks, record_render, submit
 
-__all__ = ["BACKOFF_S", "MAX_ATTEMPTS", "MAX_TASKS", "Limits", "backoff_s", "plan_tasks",
-           "run_task", "submit_job"]  # fmt: skip
+__all__ = ["BACKOFF_S", "MAX_ATTEMPTS", "MAX_TASKS", "Limits", "OutsideRoots", "backoff_s",
+           "plan_tasks", "run_task", "submit_job"]  # fmt: skip
 
 # A job of more renders than this is refused when it is planned (a bound that names itself).
 MAX_TASKS = 1000
@@ -69,18 +73,26 @@ class Limits:
     max_source_bytes: int = 64 * 1024  # of one user GLSL file
 
 
+class OutsideRoots(SceneError):
+    """A scene that names a file outside the folders the service lets a job read."""
+
+
 def plan_tasks(
     scene_path: Path,
     overrides: Sequence[str] = (),
     sweep: dict[str, Any] | None = None,
     limits: Limits = Limits(),
+    roots: Sequence[Path] | None = None,
 ) -> list[dict[str, Any]]:
     """The tasks of a job: one per sweep point (or one), each {"name", "overrides"}, every
-    point's scene checked against the schema and the service's `limits`. Raises SceneError
-    naming the key at fault or the limit exceeded."""
+    point's scene checked against the schema and the service's `limits`, and (with `roots`)
+    every file it would read, a user GLSL file's includes too, below one of `roots`. Raises
+    SceneError naming the key at fault or the limit exceeded, OutsideRoots naming the file."""
     stem = scene_path.stem
     if not sweep:
-        _check_limits(load_scene(scene_path, overrides), "the scene", limits)
+        scene = load_scene(scene_path, overrides)
+        _check_limits(scene, "the scene", limits)
+        _check_files(scene, "the scene", roots)
         return [{"name": stem, "overrides": list(overrides)}]
     params = table_params(sweep, "sweep")
     size = sweep_size(params)
@@ -90,6 +102,7 @@ def plan_tasks(
     points = expand(scene_path, params, False, overrides, max_points=limits.max_tasks)
     for point in points:
         _check_limits(point.scene, f"sweep point {point.index}", limits)
+        _check_files(point.scene, f"sweep point {point.index}", roots)
     return [
         {
             "name": f"{stem}-{point.index:04d}",
@@ -97,6 +110,40 @@ def plan_tasks(
         }
         for point in points
     ]
+
+
+def _files(value: Any) -> Iterator[tuple[str, Path]]:
+    """Every file a scene names, with its key."""
+    if isinstance(value, BaseModel):
+        for name in type(value).model_fields:
+            for key, path in _files(getattr(value, name)):
+                yield (f"{name}.{key}" if key else name), path
+    elif isinstance(value, list | tuple):
+        for item in value:
+            yield from _files(item)
+    elif isinstance(value, Path):
+        yield "", value
+
+
+def _check_files(scene: Scene, where: str, roots: Sequence[Path] | None) -> None:
+    if roots is None:
+        return
+    allowed = [root.resolve() for root in roots]
+    problems = []
+    for key, path in _files(scene):
+        named = [path]
+        if key == "volume.source" and path.is_file():
+            try:
+                named = include_closure(path)
+            except StageError as problem:
+                raise SceneError([f"{where}: {key}: {problem}"]) from None
+        for file in named:
+            if not any(file.resolve().is_relative_to(root) for root in allowed):
+                problems.append(f"{where}: {key}: {file} is outside the folders this "
+                                "service lets a job read (its scene's folder, or a "
+                                "--scene-root)")  # fmt: skip
+    if problems:
+        raise OutsideRoots(problems)
 
 
 def _check_limits(scene: Scene, where: str, limits: Limits) -> None:
@@ -151,11 +198,12 @@ def run_task(
     runner: Path | None = None,
     device: str | None = None,
     queue: Queue | None = None,
+    memory_limit: int | None = None,
 ) -> str:
     """Render a claimed task and record how it ended: "completed", "failed", "queued" (an
     infrastructure fault, retried after its backoff and announced again on `queue`),
     "canceled", or "lost" when the attempt no longer held the task when it tried to finish
-    it."""
+    it. The runner may use `memory_limit` bytes (its data segment); over it, the task fails."""
     work = Path(tempfile.mkdtemp(prefix=f"vkvol-task-{claim.task_id}-"))
     stop, done = threading.Event(), threading.Event()
     beats = threading.Thread(
@@ -164,7 +212,8 @@ def run_task(
     beats.start()
     try:
         state, result, error, fault = _render(engine, claim, store, scene_path, work, stop,
-                                              lease_s, timeout_s, runner, device)  # fmt: skip
+                                              lease_s, timeout_s, runner, device,
+                                              memory_limit)  # fmt: skip
     finally:
         done.set()
         beats.join()
@@ -177,6 +226,8 @@ def run_task(
         return "lost"
     if state == "queued" and queue is not None:
         queue.send([claim.task_id], delay_s=delay)
+    if state == "completed":
+        finalize(engine, claim.job_id, store)  # when this was the job's last task
     return state
 
 
@@ -191,6 +242,7 @@ def _render(
     timeout_s: float,
     runner: Path | None,
     device: str | None,
+    memory_limit: int | None,
 ) -> tuple[str, dict[str, Any] | None, str | None, str | None]:
     """How the render ended: its state, result, error and the kind of fault."""
     name, overrides = claim.spec["name"], claim.spec["overrides"]
@@ -212,15 +264,19 @@ def _render(
         return "queued", None, f"cannot prepare the task's job: {problem}", "prepare"
     cached = cached_render(engine, key)
     if cached is not None:
+        store.touch(cached)
         return "completed", {**cached, "cached": True}, None, None
     try:
         rendered = run_render(
             job_path, work / "out", runner=runner, device=device,
             console=Console(stderr=True, quiet=True), names=stager.original_names,
-            timeout=timeout_s, kill_after=timeout_s + 10, stop=stop,
+            timeout=timeout_s, kill_after=timeout_s + 10, stop=stop, memory_limit=memory_limit,
         )  # fmt: skip
     except RunnerStopped:
         return "canceled", None, "canceled while rendering", "canceled"
+    except RunnerOutOfMemory as problem:
+        # The same job needs the same memory: a retry would only fail again.
+        return "failed", None, str(problem), "memory"
     except RunnerError as problem:
         message = f"{problem}\n{stager.original_names(problem.stderr).strip()}".strip()
         # A kill, a timeout or a signal may be the machine's fault: retried. Bad input (a scene,
@@ -262,13 +318,15 @@ def submit_job(
     idempotency_key: str | None = None,
     queue: Queue | None = None,
     limits: Limits = Limits(),
+    outputs: Sequence[str] = OUTPUTS,
+    roots: Sequence[Path] | None = None,
 ) -> tuple[str, bool]:
     """Plan a job (SceneError when its scene, overrides or sweep are wrong), submit it and
     announce its tasks on `queue`: its id, and whether it is new (an Idempotency-Key used
     before returns the job it made)."""
-    tasks = plan_tasks(scene_path, overrides, sweep, limits)
+    tasks = plan_tasks(scene_path, overrides, sweep, limits, roots)
     spec = {"scene_path": str(scene_path.absolute()), "overrides": list(overrides),
-            "sweep": sweep}  # fmt: skip
+            "sweep": sweep, "outputs": sorted(outputs)}  # fmt: skip
     job_id, made = submit(engine, spec, tasks, priority=priority,
                           idempotency_key=idempotency_key)  # fmt: skip
     if made and queue is not None:

@@ -20,6 +20,7 @@ from sqlalchemy.orm import Session
 
 from .artifacts import ArtifactStore
 from .db import JobRow
+from .jobfiles import finalize, pending_jobs
 from .queue import REDISPATCH_S, Queue, RedisQueue
 from .store import Claim, claim, queued_tasks, requeue_expired
 from .tasks import run_task
@@ -39,19 +40,27 @@ class _Runs:
         timeout_s: float = 600.0,
         runner: Path | None = None,
         device: str | None = None,
+        memory_limit: int | None = None,
     ) -> None:
         self.engine, self.store = engine, store
         self.lease_s, self.timeout_s = lease_s, timeout_s
-        self.runner, self.device = runner, device
+        self.runner, self.device, self.memory_limit = runner, device, memory_limit
         self.name = f"worker-{uuid.uuid4().hex[:8]}"
         self._stop = threading.Event()
+
+    def _finalize_pending(self) -> None:
+        """The report and flipbook of completed jobs whose last worker was lost before it
+        made them."""
+        for job_id in pending_jobs(self.engine):
+            finalize(self.engine, job_id, self.store)
 
     def _run(self, task: Claim, queue: Queue | None) -> str:
         with Session(self.engine) as session:
             scene_path = Path(session.get_one(JobRow, task.job_id).spec["scene_path"])
         return run_task(self.engine, task, self.store, scene_path=scene_path,
                         lease_s=self.lease_s, timeout_s=self.timeout_s, runner=self.runner,
-                        device=self.device, queue=queue)  # fmt: skip
+                        device=self.device, queue=queue,
+                        memory_limit=self.memory_limit)  # fmt: skip
 
 
 class Worker(_Runs):
@@ -82,6 +91,7 @@ class Worker(_Runs):
             requeue_expired(self.engine)
             task = claim(self.engine, name, self.lease_s)
             if task is None:
+                self._finalize_pending()
                 self._stop.wait(self.poll_s)
                 continue
             self._run(task, None)
@@ -111,3 +121,4 @@ class QueueWorker(_Runs):
         while not stop.wait(min(self.lease_s / 3, 5.0)):
             self.queue.send(requeue_expired(self.engine))
             self.queue.send(queued_tasks(self.engine, dispatched_before=time.time() - REDISPATCH_S))
+            self._finalize_pending()

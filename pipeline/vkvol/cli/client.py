@@ -13,6 +13,8 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+from vkvol_service.outputs import OUTPUTS
+
 from .common import add_overrides, error
 
 EXIT_FAILED = 1
@@ -44,7 +46,12 @@ def add_parser(commands: Any) -> None:
                         "(default: a new key)")  # fmt: skip
     submit.add_argument("--wait", action="store_true", help="wait for the job to end")
     submit.add_argument("--download", type=Path, metavar="DIR",
-                        help="with --wait: write each image's EXR and PNG into DIR")  # fmt: skip
+                        help="with --wait: write the job's artifacts into DIR (each image's "
+                        "EXR and PNG, the job's report and flipbook, as --output "
+                        "asks)")  # fmt: skip
+    submit.add_argument("--output", action="append", choices=OUTPUTS, metavar="KIND",
+                        help=f"what the job keeps for download, repeatable: {', '.join(OUTPUTS)} "
+                        "(default all)")  # fmt: skip
     submit.set_defaults(run=run_submit)
     jobs = commands.add_parser("jobs", help="list the jobs of a vkvol service")
     _add_server(jobs)
@@ -98,11 +105,14 @@ def run_submit(args: argparse.Namespace) -> int:
     try:
         sweep = _sweep(args.param)
         body: dict[str, Any] = {"set": args.overrides, "sweep": sweep, "priority": args.priority}
+        if args.output:
+            body["outputs"] = sorted(set(args.output))
         if args.by_path:
             body["scene_file"] = str(args.scene.absolute())
         else:
             body["scene_toml"] = args.scene.read_text(encoding="utf-8")
             body["name"] = args.scene.stem
+            body["files"] = _files(args.scene, args.overrides)
     except SceneError as problem:
         error("; ".join(problem.problems))
         return EXIT_USAGE
@@ -157,16 +167,31 @@ def _wait(client: Any, job: dict[str, Any]) -> dict[str, Any]:
     return job
 
 
+def _files(scene_path: Path, overrides: list[str]) -> dict[str, str]:
+    """The files an inline scene names beside it (a user volume's GLSL), by relative path."""
+    from ..scene import load_scene
+
+    source = getattr(load_scene(scene_path, overrides).volume, "source", None)
+    if source is None:
+        return {}
+    source = Path(source)
+    try:
+        relative = source.relative_to(scene_path.absolute().parent)
+    except ValueError:
+        raise OSError(f"{source} is not below the scene's folder: send it with --by-path") from None
+    return {relative.as_posix(): source.read_text(encoding="utf-8")}
+
+
 def _download(client: Any, job: dict[str, Any], folder: Path) -> None:
     from ..files import write_bytes
 
-    for task in job["tasks"]:
-        for image in task["result"]["images"]:
-            for kind in ("exr", "png"):
-                response = client.get(f"/v1/artifacts/{image[kind]}.{kind}")
-                response.raise_for_status()
-                path = write_bytes(folder / f"{task['name']}.{kind}", response.content)
-                print(f"  {path}")
+    listed = client.get(f"/v1/jobs/{job['id']}/artifacts")
+    listed.raise_for_status()
+    for artifact in listed.json():
+        response = client.get(artifact["url"])
+        response.raise_for_status()
+        path = write_bytes(folder / Path(artifact["name"]).name, response.content)
+        print(f"  {path}")
 
 
 def run_jobs(args: argparse.Namespace) -> int:

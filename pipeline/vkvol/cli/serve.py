@@ -91,5 +91,7 @@ def run(args: argparse.Namespace) -> int:
 
     runner = os.environ.get("VKVOL_RUNNER")
     app = create_app(settings, runner=Path(runner) if runner else None)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning")
+    # Open event streams (a browser tab) end 3 s after SIGTERM rather than holding it up.
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning",
+                timeout_graceful_shutdown=3)  # fmt: skip
     return 0

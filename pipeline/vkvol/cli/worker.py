@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     runner = os.environ.get("VKVOL_RUNNER")
     worker = QueueWorker(engine, store, RedisQueue(settings.broker_url, engine),
                          threads=args.threads, lease_s=settings.lease_s,
-                         timeout_s=settings.timeout_s,
+                         timeout_s=settings.timeout_s, memory_limit=settings.memory_limit,
                          runner=Path(runner) if runner else None)  # fmt: skip
     stop = threading.Event()
     for number in (signal.SIGTERM, signal.SIGINT):

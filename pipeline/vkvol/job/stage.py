@@ -25,7 +25,7 @@ from pathlib import Path
 
 from ..files import copy_file
 
-__all__ = ["INPUTS_DIR", "StageError", "Stager"]
+__all__ = ["INPUTS_DIR", "StageError", "Stager", "include_closure"]
 
 INPUTS_DIR = "inputs"
 SHADER_SUFFIXES = (".glsl", ".h")
@@ -99,7 +99,7 @@ class Stager:
         (vkvol's own headers, found in the shader tree, are not copied again); returns the
         staged path of `source`."""
         source = source.absolute()
-        closure = _include_closure(source)
+        closure = include_closure(source)
         base = Path(os.path.commonpath([p.parent for p in closure]))
         files = sorted(p.relative_to(base) for p in closure)
         staged = self._stage_tree("user", base, files)
@@ -165,7 +165,7 @@ class InPlace(Stager):
         return source.absolute()
 
 
-def _include_closure(source: Path) -> list[Path]:
+def include_closure(source: Path) -> list[Path]:
     """`source` and the files of the user's own that it includes, recursively. The runner's
     includer looks in the including file's folder first, then in the include folders (vkvol's
     own headers): an include found beside the file is the user's and is followed."""

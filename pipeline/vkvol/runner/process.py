@@ -1,11 +1,14 @@
 """Running `vkvol-runner render`: follow its JSON-lines events (`vkvol.job.manifest`) with a
 progress bar, read its manifest through the one model of it, and turn a failure into a
-RunnerError with the runner's own words."""
+RunnerError with the runner's own words. The runner may run under a memory limit
+(RLIMIT_DATA, set by util-linux's `prlimit`), and a run that went over it is told apart."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import signal
 import subprocess
 import threading
@@ -44,6 +47,8 @@ __all__ = [
     "RenderResult",
     "RunnerError",
     "RunnerKilled",
+    "RunnerOutOfMemory",
+    "RunnerStopped",
     "render_command",
     "run_render",
 ]
@@ -69,6 +74,15 @@ class RunnerStopped(RunnerError):
 class RunnerKilled(RunnerError):
     """The runner ran past the wall-clock limit its caller set (`kill_after`) and was killed:
     a shader that never finishes, whatever the runner's own --timeout could see."""
+
+
+class RunnerOutOfMemory(RunnerError):
+    """The runner went over the memory limit its caller set (`memory_limit`, in bytes): it
+    failed, crashed or hung because an allocation was refused."""
+
+    def __init__(self, message: str, exit_code: int, stderr: str, limit: int) -> None:
+        super().__init__(message, exit_code, stderr)
+        self.limit = limit
 
 
 @dataclass
@@ -129,9 +143,102 @@ def _progress(console: Console) -> Progress:
     )
 
 
+MIB = 2**20
+
+# The memory limit is RLIMIT_DATA, not RLIMIT_AS. Measured on lavapipe (Mesa 22.3, LLVM 15, two
+# llvmpipe threads), a 64 x 64 render peaks at 1363 MiB of address space (VmPeak) but 210 MiB of
+# private writable memory (VmData) and 217 MiB resident (VmHWM); a 4096 x 4096 one at 2649, 1496
+# and 1504 MiB. The other ~1.1 GiB of address space is code and reservations that are never
+# touched, and it grows with the threads (1907 MiB at 16), so an address-space limit low enough
+# to matter stops small renders. RLIMIT_DATA bounds the private writable mappings (Linux >= 4.7,
+# mm->data_vm, shown as VmData), which follow what a render uses; it counts each thread's stack
+# too (about 16 MiB per llvmpipe thread, so a limit must allow for the cores).
+#
+# What the runner and its libraries say when the limit refuses an allocation, as seen on
+# lavapipe: Vulkan's out-of-memory results (lavapipe's device memory is host memory; on a GPU
+# with memory of its own, ErrorOutOfDeviceMemory under a limit is counted too), std::bad_alloc,
+# OpenImageIO's and LLVM's "unable to allocate", strerror(ENOMEM), the dynamic loader's "failed
+# to map segment", and EAGAIN from a thread whose stack could not be mapped.
+_ALLOCATION_FAILED = re.compile(
+    r"ErrorOutOf(Host|Device)Memory|bad_alloc|unable to allocate|out of memory"
+    r"|Cannot allocate memory|failed to map segment|Resource temporarily unavailable",
+    re.IGNORECASE,
+)
+# Other failures at the limit say nothing of memory: a SIGSEGV (a refused allocation used
+# unchecked), lavapipe's ErrorInitializationFailed, or a render that hangs until --timeout (a
+# worker thread that never started). They count when the runner's VmData, the number the limit
+# bounds, was seen this close to it (the refused allocation is often a thread stack or smaller).
+_NEAR_LIMIT = 32 * MIB
+# How often VmData is read while the runner runs.
+_DATA_SAMPLE_S = 0.05
+
+
+def _limited(command: list[str], runner: Path, memory_limit: int) -> list[str]:
+    """The command run under `prlimit --data=LIMIT`: prlimit sets the limit on itself and execs
+    the runner (the same process, so a kill still reaches it). Setting it in the child through
+    preexec_fn is unsafe in a process with threads, as the service is."""
+    import resource  # POSIX only, as prlimit is
+
+    if memory_limit <= 0:
+        raise ValueError(f"a memory limit must be a positive number of bytes, not {memory_limit}")
+    _, hard = resource.getrlimit(resource.RLIMIT_DATA)
+    if hard != resource.RLIM_INFINITY and memory_limit > hard:
+        raise ValueError(
+            f"a memory limit of {memory_limit / MIB:g} MiB is above this process's own "
+            f"(hard RLIMIT_DATA of {hard / MIB:g} MiB)"
+        )
+    prlimit = shutil.which("prlimit")
+    if prlimit is None:
+        raise RunnerError("a memory limit needs util-linux's prlimit, which is not on PATH", 1, "")
+    # Checked here, as Popen would: with prlimit in front, a missing runner is prlimit's exit 127.
+    if shutil.which(command[0]) is None:
+        raise RunnerNotFoundError(f"cannot start the runner {runner}: no such executable file")
+    return [prlimit, f"--data={memory_limit}", "--", *command]
+
+
+class _DataWatch:
+    """The largest VmData (bytes) of a running process, read from /proc/PID/status every
+    `_DATA_SAMPLE_S`. Stop it before the process is reaped, so that a pid used again is never
+    read."""
+
+    def __init__(self, pid: int) -> None:
+        self.peak = 0
+        self._status = Path(f"/proc/{pid}/status")
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+        self._thread.start()
+
+    def _watch(self) -> None:
+        while True:
+            try:
+                for line in self._status.read_text(encoding="ascii").splitlines():
+                    if line.startswith("VmData:"):  # "VmData:    214016 kB"
+                        self.peak = max(self.peak, int(line.split()[1]) * 1024)
+            except (OSError, ValueError, IndexError):
+                pass  # not started yet, or gone (a zombie has no VmData line)
+            if self._done.wait(_DATA_SAMPLE_S):
+                return
+
+    def stop(self) -> int:
+        self._done.set()
+        self._thread.join()
+        return self.peak
+
+
+def _over_memory_limit(stderr: str, data_peak: int, limit: int) -> bool:
+    """Whether a failed run failed because of its memory limit: an allocation failure in its
+    own words, or its VmData seen within `_NEAR_LIMIT` of the limit."""
+    return _ALLOCATION_FAILED.search(stderr) is not None or data_peak >= limit - _NEAR_LIMIT
+
+
 def _start(
-    command: list[str], runner: Path, env: dict[str, str] | None = None
+    command: list[str],
+    runner: Path,
+    env: dict[str, str] | None = None,
+    memory_limit: int | None = None,
 ) -> subprocess.Popen[str]:
+    if memory_limit is not None:
+        command = _limited(command, runner, memory_limit)
     try:
         return subprocess.Popen(
             command,
@@ -173,6 +280,7 @@ def run_render(
     kill_after: float | None = None,
     env: dict[str, str] | None = None,
     stop: threading.Event | None = None,
+    memory_limit: int | None = None,
 ) -> RenderResult:
     """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr.
 
@@ -182,8 +290,10 @@ def run_render(
     seconds one render may take); with `partial`, a run in which some images failed alone (the
     runner's exit 5 after its manifest) returns, its manifest listing them in `failed`; past
     `kill_after` seconds of wall time the runner is killed (RunnerKilled), and as soon as `stop`
-    is set (RunnerStopped); `env` adds to its environment. Raises RunnerError with the
-    runner's stderr and exit code when it fails, or when its output breaks the protocol.
+    is set (RunnerStopped); `env` adds to its environment; `memory_limit` caps its private
+    writable memory (RLIMIT_DATA, bytes), and a run that failed, crashed or hung against it
+    raises RunnerOutOfMemory. Raises RunnerError with the runner's stderr and exit code when
+    it fails, or when its output breaks the protocol.
     """
     runner = find_runner() if runner is None else runner
     console = Console(stderr=True) if console is None else console
@@ -194,8 +304,9 @@ def run_render(
     events: list[Event] = []
     stray: list[str] = []
     stderr_lines: list[str] = []
-    process = _start(command, runner, env)
+    process = _start(command, runner, env, memory_limit)
     assert process.stdout is not None and process.stderr is not None
+    data = _DataWatch(process.pid) if memory_limit is not None else None
     fired = threading.Event()
 
     def kill() -> None:
@@ -236,11 +347,17 @@ def run_render(
                 _show(progress, task, event)
                 if on_event is not None:
                     on_event(event)
+        if data is not None:
+            # Linux frees a process's memory before it closes its files: once stdout is closed
+            # there is nothing left to read, and the pid is not reaped yet.
+            data.stop()
         returncode = process.wait()
     finally:
         done.set()
         if watchdog is not None:
             watchdog.cancel()
+        if data is not None:
+            data.stop()
         if process.poll() is None:
             process.kill()
             process.wait()
@@ -252,6 +369,19 @@ def run_render(
         stderr = names(stderr)
     if stopped.is_set() and returncode == -signal.SIGKILL:
         raise RunnerStopped("vkvol-runner was stopped, as asked", exit_code(returncode), stderr)
+    if (
+        data is not None
+        and memory_limit is not None
+        and not _returns(exit_code(returncode), events, partial)
+        and _over_memory_limit(stderr, data.peak, memory_limit)
+    ):
+        raise RunnerOutOfMemory(
+            f"the runner went over its memory limit of {memory_limit / MIB:g} MiB "
+            f"{where_it_stopped(events)}",
+            exit_code(returncode),
+            stderr,
+            memory_limit,
+        )
     if fired.is_set() and returncode == -signal.SIGKILL:
         raise RunnerKilled(
             f"vkvol-runner was killed after {kill_after:g} s of wall time "
@@ -323,12 +453,19 @@ def failure_message(code: int, events: Sequence[Event]) -> str:
 EXIT_IMAGES_FAILED = 5
 
 
+def _returns(code: int, events: Sequence[Event], partial: bool) -> bool:
+    """Whether a run's exit code is one `run_render` returns from: 0, or with `partial` the exit
+    code of some images failed after a manifest was written."""
+    done = any(isinstance(event, DoneEvent) for event in events)
+    return code == 0 or (partial and code == EXIT_IMAGES_FAILED and done)
+
+
 def _result(
     out_dir: Path, code: int, events: list[Event], stray: list[str], stderr: str, partial: bool
 ) -> RenderResult:
-    done = next((e for e in reversed(events) if isinstance(e, DoneEvent)), None)
-    if code != 0 and not (partial and code == EXIT_IMAGES_FAILED and done is not None):
+    if not _returns(code, events, partial):
         raise RunnerError(failure_message(code, events), code, stderr)
+    done = next((e for e in reversed(events) if isinstance(e, DoneEvent)), None)
     if done is None:
         detail = f"; its stdout had: {stray[-1]}" if stray else ""
         raise RunnerError(f"vkvol-runner exited 0 without a 'done' event{detail}", 1, stderr)

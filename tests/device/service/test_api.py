@@ -9,12 +9,14 @@ nothing; binding beyond loopback without a token is refused."""
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import signal
 import time
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 from support.paths import SCENES
 from support.runner import run_cli
 from support.service import Deployment, wait_for
@@ -47,6 +49,28 @@ def test_a_job_renders_and_its_artifact_downloads_with_an_etag(service: Deployme
         assert cached.status_code == 304
         listed = client.get("/v1/jobs", params={"state": "completed"}).json()
         assert [j["id"] for j in listed] == [job["id"]]
+        # The job's artifacts: each point's EXR and PNG, its report and its flipbook.
+        artifacts = client.get(f"/v1/jobs/{job['id']}/artifacts").json()
+        assert sorted(a["name"] for a in artifacts) == [
+            "scene-0000.exr", "scene-0000.png", "scene-0001.exr", "scene-0001.png",
+            "scene-flipbook.png", "scene-report.json",
+        ]  # fmt: skip
+        files = {a["kind"]: a for a in artifacts if a["task"] is None}
+        report = client.get(files["report"]["url"]).json()
+        assert [p["overrides"][-1] for p in report["points"]] == [
+            "volume.density=1.0", "volume.density=2.0"]  # fmt: skip
+        assert report["flipbook"] == {"frames": 2, "columns": 2, "rows": 1, "frame_width": 32,
+                                      "frame_height": 32}  # fmt: skip
+        sheet = client.get(files["flipbook"]["url"])
+        assert sheet.headers["etag"] == f'"{files["flipbook"]["file"].split(".")[0]}"'
+        flipbook = np.asarray(Image.open(io.BytesIO(sheet.content)))
+        assert flipbook.shape == (32, 64, 4)
+        for point, left in ((0, 0), (1, 32)):  # each frame is its point's PNG
+            png = client.get(
+                f"/v1/artifacts/{done['tasks'][point]['result']['images'][0]['png']}.png"
+            )
+            frame = np.asarray(Image.open(io.BytesIO(png.content)).convert("RGBA"))
+            assert np.array_equal(flipbook[:, left : left + 32], frame)
         assert client.get("/v1/openapi.json").json()["info"]["title"] == "vkvol render jobs"
 
 
@@ -108,6 +132,13 @@ def test_bad_input_is_a_4xx_naming_the_field_or_the_limit(service: Deployment) -
         escape = client.post("/v1/jobs", json={"scene_toml": user,
                                                "files": {"../soft_sphere.glsl": glsl}})  # fmt: skip
         assert escape.status_code == 422 and "files" in escape.text
+        # An inline scene reads only its own files: none elsewhere, not through an include.
+        elsewhere = client.post("/v1/jobs", json={"scene_toml": user.replace(
+            '"user/soft_sphere.glsl"', '"/etc/hostname"')})  # fmt: skip
+        assert elsewhere.status_code == 403 and "/etc/hostname is outside" in elsewhere.text
+        sneaky = client.post("/v1/jobs", json={"scene_toml": user, "files": {
+            "user/soft_sphere.glsl": '#include "/etc/hostname"\n' + glsl}})  # fmt: skip
+        assert sneaky.status_code == 403 and "/etc/hostname is outside" in sneaky.text
         for name in ("..%2F..%2Fservice.db", "%2E%2E", f"{'0' * 64}.exr%2F..%2F..%2Fx"):
             assert client.get(f"/v1/artifacts/{name}").status_code == 404
     with service.api.client(token=None) as anonymous:
@@ -273,6 +304,7 @@ def test_the_client_is_one_line_of_a_build_step(
     assert sorted(p.name for p in out.iterdir()) == [
         "homogeneous-box-0000.exr", "homogeneous-box-0000.png",
         "homogeneous-box-0001.exr", "homogeneous-box-0001.png",
+        "homogeneous-box-flipbook.png", "homogeneous-box-report.json",
     ]  # fmt: skip
     direct = tmp_path / "direct"
     rendered = run_cli("render", SCENES / "homogeneous-box.toml", "--out", direct, "--set",
@@ -283,10 +315,36 @@ def test_the_client_is_one_line_of_a_build_step(
                           read_rgba(direct / "homogeneous-box.exr"))  # fmt: skip
     listed = run_cli("jobs", *common, "--state", "completed", runner=runner)
     assert listed.returncode == 0 and "completed        2/2 done" in listed.stdout, listed.stdout
-    refused = run_cli("submit", SCENES / "fireball.toml", *common, "--set", "render.stepz=3",
-                      runner=runner)  # fmt: skip
+    # A scene sent by path is checked by the service; one sent as text is read here first.
+    refused = run_cli("submit", SCENES / "fireball.toml", "--by-path", *common, "--set",
+                      "render.stepz=3", runner=runner)  # fmt: skip
     assert refused.returncode == 2, refused.describe()
     assert "the service refused the job (422): scene: " in refused.stderr
     assert "render.stepz" in refused.stderr
+    local = run_cli("submit", SCENES / "fireball.toml", *common, "--set", "render.stepz=3",
+                    runner=runner)  # fmt: skip
+    assert local.returncode == 2 and "render.stepz: unknown key" in local.stderr
     missing = run_cli("cancel", "no-such-job", *common, runner=runner)
     assert missing.returncode == 2 and "404: no job no-such-job" in missing.stderr
+
+
+def test_retention_removes_finished_jobs_and_their_files(deploy: Deploy) -> None:
+    """With a retention age, a finished job goes with the files only it named, while a queued
+    one stays (the API's retention pass, configured by the environment)."""
+    service = deploy("embedded", env={"VKVOL_SERVICE_RETENTION_DAYS": str(2 / 86400),
+                                      "VKVOL_SERVICE_RETENTION_GRACE_S": "0",
+                                      "VKVOL_SERVICE_RETENTION_EVERY_S": "0.5"})  # fmt: skip
+    with service.client() as client:
+        small = {"scene_file": str(SCENES / "homogeneous-box.toml"),
+                 "set": ["image.width=16", "image.height=16"]}  # fmt: skip
+        job = client.post("/v1/jobs", json=small)
+        done = wait_for(client, job.json()["id"])
+        assert done["state"] == "completed"
+        png = f"/v1/artifacts/{done['tasks'][0]['result']['images'][0]['png']}.png"
+        assert client.get(png).status_code == 200
+        deadline = time.monotonic() + 30
+        while client.get(f"/v1/jobs/{done['id']}").status_code != 404:
+            assert time.monotonic() < deadline, "retention did not remove the job"
+            time.sleep(0.25)
+        assert client.get(png).status_code == 404
+        assert list((service.data / "artifacts").rglob("*.png")) == []

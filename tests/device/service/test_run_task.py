@@ -125,7 +125,7 @@ def test_a_bad_sweep_is_refused_when_the_job_is_planned() -> None:
     scene = SCENES / "homogeneous-box.toml"
     with pytest.raises(SceneError, match="volume.densty"):
         plan_tasks(scene, SMALL, {"volume.densty": [1.0]})
-    with pytest.raises(SceneError, match=f"over the limit of {MAX_TASKS}"):
+    with pytest.raises(SceneError, match=f"over the service.s limit of {MAX_TASKS} renders"):
         plan_tasks(scene, SMALL, {"volume.density": "0.1:10:1001"})
     assert [t["name"] for t in plan_tasks(scene, SMALL, {"render.steps": [8, 16]})] == [
         "homogeneous-box-0000", "homogeneous-box-0001",
