@@ -2,7 +2,8 @@
 job renders each point once into the content-addressed store, with the pixels a direct `vkvol
 render` gives; a shader error fails the job at once, naming the user's file and line; a job
 canceled while its runner renders is stopped within a heartbeat and leaves no artifact; a bad
-sweep is refused when the job is planned."""
+sweep is refused when the job is planned; a render over the runner's memory limit fails at once,
+naming the limit."""
 
 from __future__ import annotations
 
@@ -156,3 +157,23 @@ def test_a_task_rendered_before_is_not_rendered_again(
     assert reused["images"] == made["images"] and reused["key"] == made["key"]
     assert changed["key"] != made["key"]
     assert changed["images"][0]["exr"] != made["images"][0]["exr"]
+
+
+def test_a_render_over_the_memory_limit_fails_naming_it(
+    runner: Path, tmp_path: Path, engine: Engine
+) -> None:
+    """A 4096 x 4096 image needs about 1.5 GiB (measured); under a 512 MiB limit its task fails
+    at its first attempt (a retry would need the same memory), its fault "memory"."""
+    store = ArtifactStore(tmp_path / "artifacts")
+    scene = SCENES / "homogeneous-box.toml"
+    job, _ = submit_job(engine, scene, ["image.width=4096", "image.height=4096"])
+    worker = Worker(engine, store, lease_s=30.0, runner=runner, memory_limit=512 << 20).start()
+    try:
+        done = wait_for(engine, job, {"completed", "failed"}, seconds=60)
+    finally:
+        worker.stop()
+    assert done.state == "failed"
+    with Session(engine) as session:
+        (task,) = session.get_one(JobRow, job).tasks
+        assert (task.attempt, task.fault) == (1, "memory")
+        assert "the runner went over its memory limit of 512 MiB" in (task.error or "")
