@@ -35,6 +35,7 @@ bench: build
 	$(PY) bench/sweeps.py
 	$(PY) bench/vtk_compare.py
 	$(PY) bench/techniques.py
+	$(PY) bench/service.py
 
 lint: setup
 	$(VENV)/bin/ruff check pipeline service tests bench scripts

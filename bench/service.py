@@ -4,6 +4,8 @@
 
 1. submit latency, p50 and p99, with 50 concurrent clients (an API whose workers are off, so
    that only the API is measured): 50 threads, each with its own connection, submit 10 jobs;
+   with the submissions per second they make, and the p50 of one client alone (with 50
+   clients on 2 cores the latency is mostly the queue: about 50 times one submission's time);
 2. per-task overhead: a job of 8 small renders through the service, from submission until it
    completed, against the same 8 renders as 8 `vkvol-runner render` processes run directly one
    after another (what a task costs beyond its runner process);
@@ -73,10 +75,14 @@ def submit_latency(service: Deployment) -> dict[str, float]:
                 assert made.status_code == 201, made.text
         return times
 
+    alone = client(CLIENTS) + client(CLIENTS + 1)
+    start = time.perf_counter()
     with ThreadPoolExecutor(CLIENTS) as pool:
         latencies = [t for times in pool.map(client, range(CLIENTS)) for t in times]
+    rate = len(latencies) / (time.perf_counter() - start)
     return {"p50_ms": 1000 * _percentile(latencies, 0.5),
-            "p99_ms": 1000 * _percentile(latencies, 0.99), "count": len(latencies)}  # fmt: skip
+            "p99_ms": 1000 * _percentile(latencies, 0.99), "count": len(latencies),
+            "per_s": rate, "alone_p50_ms": 1000 * _percentile(alone, 0.5)}  # fmt: skip
 
 
 def _job_seconds(service: Deployment, request: dict[str, Any]) -> tuple[float, dict]:
@@ -174,13 +180,14 @@ def main() -> int:
         postgres.stop()
         shutil.rmtree(work, ignore_errors=True)
     lines = [
-        "| mode | submit p50 ms | submit p99 ms | per-task overhead ms | cache hit ms | "
-        "tasks/s, 1 worker | tasks/s, 2 workers | 2 / 1 |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| mode | submit p50 ms, 1 client | submit p50 ms, 50 clients | p99 ms | submits/s | "
+        "per-task overhead ms | cache hit ms | tasks/s, 1 worker | tasks/s, 2 workers | 2 / 1 |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for mode, r in found.items():
         lines.append(
-            f"| {mode} | {r['submit']['p50_ms']:.1f} | {r['submit']['p99_ms']:.1f} | "
+            f"| {mode} | {r['submit']['alone_p50_ms']:.1f} | {r['submit']['p50_ms']:.1f} | "
+            f"{r['submit']['p99_ms']:.1f} | {r['submit']['per_s']:.0f} | "
             f"{r['overhead']['per_task_ms']:.0f} | {r['cache_hit_ms']:.0f} | "
             f"{r['throughput_1']:.2f} | {r['throughput_2']:.2f} | "
             f"{r['throughput_2'] / r['throughput_1']:.2f} |"

@@ -21,11 +21,13 @@ from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from fastapi import Depends, FastAPI, Header, HTTPException, Query, Request, Response
+from fastapi import Depends, FastAPI, Header, HTTPException, Query, Response
 from fastapi.responses import FileResponse, JSONResponse
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 from sqlalchemy import select
 from sqlalchemy.orm import Session
+from starlette.datastructures import Headers
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from vkvol.files import write_text
 from vkvol.scene import SceneError
 
@@ -38,7 +40,14 @@ from .queue import Polling, Queue, RedisQueue
 from .retention import keep_pruning
 from .settings import MAX_REQUEST_BYTES, ServiceSettings
 from .states import ENDED, JOB_STATES, IllegalTransition
-from .store import IdempotencyConflict, NotFound, cancel, queued_tasks, retry
+from .store import (
+    IdempotencyConflict,
+    NotFound,
+    RetryWhileRunning,
+    cancel,
+    queued_tasks,
+    retry,
+)
 from .tasks import OutsideRoots, submit_job
 from .worker import Worker
 
@@ -155,6 +164,48 @@ def _job_out(job: JobRow) -> JobOut:
     )  # fmt: skip
 
 
+class BodyLimit:
+    """413 for a request body over `limit` bytes, by its Content-Length or, for a chunked one,
+    by counting what arrives (ASGI middleware: nothing past the limit is read into memory)."""
+
+    def __init__(self, app: ASGIApp, limit: int) -> None:
+        self.app, self.limit = app, limit
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        too_large = JSONResponse(status_code=413, content={
+            "detail": f"request body over {self.limit} bytes (MAX_REQUEST_BYTES)"})  # fmt: skip
+        length = Headers(scope=scope).get("content-length")
+        if length is not None and (not length.isdigit() or int(length) > self.limit):
+            await too_large(scope, receive, send)
+            return
+        seen, started, refused = 0, False, False
+
+        async def counted() -> Message:
+            nonlocal seen, refused
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.limit and not refused:
+                    refused = True
+                    if not started:
+                        await too_large(scope, receive, send)
+                    # The app hears a client that went away; its answer to that is dropped.
+                    return {"type": "http.disconnect"}
+            return message
+
+        async def sending(message: Message) -> None:
+            nonlocal started
+            if refused:
+                return
+            started = started or message["type"] == "http.response.start"
+            await send(message)
+
+        await self.app(scope, counted, sending)
+
+
 def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> FastAPI:
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     engine = open_database(settings.url)
@@ -191,22 +242,14 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
                   docs_url="/v1/docs", redoc_url=None, lifespan=lifespan,
                   responses=_errors(400, 401, 413, 422))  # fmt: skip
 
-    @app.middleware("http")
-    async def limit_body(request: Request, call_next: Any) -> Any:
-        length = request.headers.get("content-length")
-        if length is not None and (not length.isdigit() or int(length) > MAX_REQUEST_BYTES):
-            return JSONResponse(
-                status_code=413,
-                content={"detail": f"request body over {MAX_REQUEST_BYTES} bytes "
-                                   "(MAX_REQUEST_BYTES)"},
-            )  # fmt: skip
-        return await call_next(request)
+    app.add_middleware(BodyLimit, limit=MAX_REQUEST_BYTES)
 
     def authorized(authorization: Annotated[str | None, Header()] = None) -> None:
         if settings.token is None:
             return
         scheme, _, given = (authorization or "").partition(" ")
-        if scheme.lower() != "bearer" or not hmac.compare_digest(given, settings.token):
+        expected = settings.token.encode("utf-8")
+        if scheme.lower() != "bearer" or not hmac.compare_digest(given.encode("utf-8"), expected):
             raise HTTPException(401, "a bearer token is needed (Authorization: Bearer TOKEN)",
                                 headers={"WWW-Authenticate": "Bearer"})  # fmt: skip
 
@@ -228,7 +271,7 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
             # The folder is named by everything in it, so that a scene and its files are
             # written once and never changed.
             named = json.dumps([request.scene_toml, request.files], sort_keys=True)
-            digest = hashlib.sha256(named.encode("utf-8")).hexdigest()[:16]
+            digest = hashlib.sha256(named.encode("utf-8")).hexdigest()
             path = scenes / digest / f"{request.name}.toml"
             if not path.is_file():
                 for name, text in request.files.items():
@@ -338,7 +381,7 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
             retry(engine, job_id)
         except NotFound:
             raise HTTPException(404, f"no job {job_id}") from None
-        except IllegalTransition as problem:
+        except (IllegalTransition, RetryWhileRunning) as problem:
             raise HTTPException(409, str(problem)) from None
         queue.send(queued_tasks(engine, job_id=job_id))
         return get_job(job_id)

@@ -67,6 +67,8 @@ class TaskRow(Base):
     # Each claim is the next attempt; a write that names an older one is from a worker whose
     # lease was taken from it, and is refused (a fence against late writers).
     attempt: Mapped[int] = mapped_column(Integer, default=0)
+    # The attempt its job was last retried at: its tries since are `attempt - retry_base`.
+    retry_base: Mapped[int] = mapped_column(Integer, default=0)
     lease_owner: Mapped[str | None] = mapped_column(String(200))
     lease_expires: Mapped[float | None] = mapped_column(Float)
     progress: Mapped[float] = mapped_column(Float, default=0.0)
@@ -83,7 +85,7 @@ class TaskRow(Base):
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     error: Mapped[str | None] = mapped_column(Text)
     created_at: Mapped[float] = mapped_column(Float)
-    updated_at: Mapped[float] = mapped_column(Float)
+    updated_at: Mapped[float] = mapped_column(Float, index=True)  # the live routes watch it
     job: Mapped[JobRow] = relationship(back_populates="tasks")
 
 

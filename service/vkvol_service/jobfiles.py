@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -43,9 +44,19 @@ def pending_jobs(engine: Engine) -> list[str]:
         return list(session.scalars(query))
 
 
+# One job's files are made at a time in a process: readers of a job that completed a moment ago
+# wait for the one making them rather than each making a sheet of their own.
+_making = threading.Lock()
+
+
 def finalize(engine: Engine, job_id: str, store: ArtifactStore) -> dict[str, str] | None:
     """Make a completed job's report and flipbook: their artifact names, or None when the job is
-    not completed (or another worker made them first)."""
+    not completed."""
+    with _making:
+        return _finalize(engine, job_id, store)
+
+
+def _finalize(engine: Engine, job_id: str, store: ArtifactStore) -> dict[str, str] | None:
     with Session(engine) as session:
         job = session.get(JobRow, job_id)
         if job is None or job.state != "completed":

@@ -27,6 +27,8 @@ QUEUE = "vkvol"
 ACTOR = "vkvol_run_task"
 # A queued task whose message is older than this is announced again.
 REDISPATCH_S = 60.0
+# The longest a worker waits before it asks Redis for its next message.
+POLL_MS = 100
 
 
 class Queue(Protocol):
@@ -68,6 +70,18 @@ class RedisQueue:
             self.broker.enqueue(message, delay=int(delay_s * 1000) or None)  # type: ignore[attr-defined]
         mark_dispatched(self.engine, task_ids)
 
+    def pending(self) -> int:
+        """How many messages wait in Redis, now or delayed."""
+        client = self.broker.client  # type: ignore[attr-defined]
+        return sum(int(client.hlen(f"dramatiq:{name}.msgs")) for name in (QUEUE, f"{QUEUE}.DQ"))
+
+    def redispatch(self, task_ids: Sequence[int]) -> None:
+        """Announce again queued tasks whose message is old, when Redis holds fewer messages
+        than there are such tasks: a backlog that is only waiting for a worker is left alone,
+        so waiting never multiplies the messages."""
+        if task_ids and self.pending() < len(task_ids):
+            self.send(task_ids)
+
     def consume(self, run: Callable[[int], None], threads: int, stop: threading.Event) -> None:
         """Run `run(task_id)` for each message on `threads` threads until `stop` is set; the
         messages being run when it is set finish first."""
@@ -75,7 +89,11 @@ class RedisQueue:
 
         dramatiq.Actor(run, broker=self.broker, actor_name=ACTOR, queue_name=QUEUE, priority=0,
                        options={})  # type: ignore[arg-type]  # fmt: skip
-        worker = dramatiq.Worker(self.broker, worker_threads=threads)  # type: ignore[arg-type]
+        # A consumer that holds as many messages as it has threads polls Redis again after up to
+        # worker_timeout ms (Dramatiq's backoff): 100 ms rather than its 1 s, which added about
+        # 0.6 s between one task and the next (measured, bench/service.py).
+        worker = dramatiq.Worker(self.broker, worker_threads=threads,  # type: ignore[arg-type]
+                                 worker_timeout=POLL_MS)  # fmt: skip
         # Fetch no more messages than there are threads: a message waiting behind a long render
         # here is one another worker could be running.
         worker.queue_prefetch = threads

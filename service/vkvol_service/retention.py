@@ -53,7 +53,8 @@ _log = logging.getLogger(__name__)
 # The job states no worker acts on: a job leaves them only when it is retried.
 
 # A SHA-256 as the artifact store names files by it (and as a render's key is one).
-_SHA256 = re.compile(r"[0-9a-f]{64}")
+# A SHA-256, alone (a task's result) or as an artifact's file name (a job's own artifacts).
+_SHA256 = re.compile(r"([0-9a-f]{64})(?:\.[a-z0-9]+)?")
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,8 @@ class _File:
 def _digests(value: Any) -> set[str]:
     """Every SHA-256 in a result, wherever it is."""
     if isinstance(value, str):
-        return {value} if _SHA256.fullmatch(value) else set()
+        found = _SHA256.fullmatch(value)
+        return {found.group(1)} if found else set()
     if isinstance(value, dict):
         value = list(value.values())
     if isinstance(value, list):
@@ -139,6 +141,10 @@ def _doomed(
         ).all()
         results = session.execute(
             select(TaskRow.job_id, TaskRow.result).where(TaskRow.result.is_not(None))
+        ).all()
+        # A job's own artifacts (its report and flipbook) count as one more result of it.
+        results += session.execute(
+            select(JobRow.id, JobRow.artifacts).where(JobRow.artifacts.is_not(None))
         ).all()
         rows = session.execute(select(RenderRow.key, RenderRow.result, RenderRow.created_at))
         renders = {key: (result, created_at < recorded_before) for key, result, created_at in rows}
@@ -225,10 +231,12 @@ def _delete_unused_renders(engine: Engine, recorded_before: float) -> int:
 
 
 def _referenced(engine: Engine) -> set[str]:
-    """The digests the remaining task results and renders name."""
+    """The digests the remaining task results, jobs' own artifacts and renders name."""
     with Session(engine) as session:
         results = session.scalars(select(TaskRow.result).where(TaskRow.result.is_not(None)))
         digests = set().union(*(_digests(result) for result in results))
+        own = session.scalars(select(JobRow.artifacts).where(JobRow.artifacts.is_not(None)))
+        digests = digests.union(*(_digests(artifacts) for artifacts in own))
         renders = session.scalars(select(RenderRow.result))
         return digests.union(*(_digests(result) for result in renders))
 

@@ -12,26 +12,35 @@ transaction, each change of state checked against `states`:
 - `cancel` and `retry` act on a whole job.
 
 A job's state follows its tasks' (`_settle`): active while any is claimed, completed when all
-are, failed when one failed for good, canceled once no task of a cancel-requested job runs."""
+are, failed when one failed for good, canceled once no task of a cancel-requested job runs.
+
+Every change is made under a lock, so that what a function read is still so when it writes (a
+cancel racing the last task's finish must not be lost): on SQLite the transaction takes the
+database's write lock at its start (`BEGIN IMMEDIATE`); on PostgreSQL the job's row is locked
+(`SELECT ... FOR UPDATE`) before its tasks are read, always the job before its tasks."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Engine, or_, select, update
+from sqlalchemy import Engine, or_, select, text, update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from .db import JobRow, RenderRow, TaskRow
 from .states import check
 
 __all__ = [
+    "MAX_ATTEMPTS",
     "Claim",
+    "RetryWhileRunning",
     "IdempotencyConflict",
     "NotFound",
     "cancel",
@@ -48,8 +57,19 @@ __all__ = [
 ]
 
 
+# A task's tries (claims since it was last queued by a retry of its job) end here: an
+# infrastructure fault or a lost lease on the last one fails it.
+MAX_ATTEMPTS = 3
+# How many ids one statement names at most (SQLite allows 32,766 bound parameters).
+CHUNK = 500
+
+
 class NotFound(LookupError):
     """No job with that id."""
+
+
+class RetryWhileRunning(ValueError):
+    """A retry of a job some of whose tasks are still running."""
 
 
 class IdempotencyConflict(ValueError):
@@ -64,10 +84,25 @@ class Claim:
     attempt: int
     spec: dict[str, Any]
     lease_expires: float
+    tries: int = 1  # this attempt's place since the job was last retried (1 to MAX_ATTEMPTS)
 
 
 def _hash(value: Any) -> str:
     return hashlib.sha256(json.dumps(value, sort_keys=True).encode("utf-8")).hexdigest()
+
+
+@contextlib.contextmanager
+def _writing(engine: Engine) -> Iterator[Session]:
+    """A session in one write transaction (on SQLite, holding the write lock from its start)."""
+    with Session(engine) as session, session.begin():
+        if engine.dialect.name == "sqlite":
+            session.execute(text("BEGIN IMMEDIATE"))
+        yield session
+
+
+def _lock_job(session: Session, job_id: str) -> JobRow | None:
+    """The job, its row locked until the transaction ends (PostgreSQL), read afresh."""
+    return session.get(JobRow, job_id, with_for_update=True, populate_existing=True)
 
 
 def _set_state(row: JobRow | TaskRow, new: str, now: float) -> None:
@@ -89,7 +124,25 @@ def submit(
     existing job's id and False."""
     now = time.time() if now is None else now
     request_hash = _hash({"spec": spec, "tasks": list(tasks), "priority": priority})
-    with Session(engine) as session, session.begin():
+    try:
+        return _submit(engine, spec, tasks, priority, idempotency_key, request_hash, now)
+    except IntegrityError:
+        if idempotency_key is None:
+            raise
+        # The same key submitted at the same moment by another request, which won: its job.
+        return _submit(engine, spec, tasks, priority, idempotency_key, request_hash, now)
+
+
+def _submit(
+    engine: Engine,
+    spec: dict[str, Any],
+    tasks: Sequence[dict[str, Any]],
+    priority: int,
+    idempotency_key: str | None,
+    request_hash: str,
+    now: float,
+) -> tuple[str, bool]:
+    with _writing(engine) as session:
         if idempotency_key is not None:
             existing = session.scalar(
                 select(JobRow).where(JobRow.idempotency_key == idempotency_key)
@@ -134,9 +187,9 @@ def claim(
     skipped."""
     now = time.time() if now is None else now
     for _ in range(tries):
-        with Session(engine) as session, session.begin():
+        with _writing(engine) as session:
             query = (
-                select(TaskRow.id, TaskRow.attempt)
+                select(TaskRow.id, TaskRow.attempt, TaskRow.job_id)
                 .join(JobRow)
                 .where(TaskRow.state == "queued", JobRow.state.in_(("queued", "active")))
                 .where(or_(TaskRow.not_before.is_(None), TaskRow.not_before <= now))
@@ -148,11 +201,16 @@ def claim(
             candidate = session.execute(query).first()
             if candidate is None:
                 return None
-            task_id, attempt = candidate
+            found, attempt, job_id = candidate
+            job = _lock_job(session, job_id)
+            if job is None or job.state not in ("queued", "active"):
+                if task_id is not None:
+                    return None
+                continue  # canceled or failed meanwhile: look again
             check("task", "queued", "active")
             taken = session.execute(
                 update(TaskRow)
-                .where(TaskRow.id == task_id, TaskRow.state == "queued")
+                .where(TaskRow.id == found, TaskRow.state == "queued")
                 .values(
                     state="active",
                     attempt=attempt + 1,
@@ -167,12 +225,11 @@ def claim(
                 if task_id is not None:
                     return None
                 continue  # another worker took it first: look again
-            task = session.get_one(TaskRow, task_id)
-            session.refresh(task)
-            if task.job.state == "queued":
-                _set_state(task.job, "active", now)
+            task = session.get_one(TaskRow, found, populate_existing=True)
+            if job.state == "queued":
+                _set_state(job, "active", now)
             return Claim(task.id, task.job_id, task.index, task.attempt, dict(task.spec),
-                         now + lease_s)  # fmt: skip
+                         now + lease_s, task.attempt - task.retry_base)  # fmt: skip
     return None
 
 
@@ -188,11 +245,11 @@ def heartbeat(
     """Extend the lease of `attempt` of a task: "ok"; "cancel" when its job was canceled or
     failed (the worker stops its runner); "lost" when the attempt no longer holds the task."""
     now = time.time() if now is None else now
-    with Session(engine) as session, session.begin():
+    with _writing(engine) as session:
         task = session.get(TaskRow, task_id)
         if task is None or task.attempt != attempt or task.state != "active":
             return "lost"
-        if task.job.state in ("cancel-requested", "failed"):
+        if task.job.state in ("cancel-requested", "failed", "canceled"):
             return "cancel"
         task.lease_expires = now + lease_s
         task.updated_at = now
@@ -218,12 +275,19 @@ def finish(
     and nothing changed, when that attempt no longer holds the task; a task of a
     cancel-requested job can only be canceled, so no artifact of it appears."""
     now = time.time() if now is None else now
-    with Session(engine) as session, session.begin():
-        task = session.get(TaskRow, task_id)
-        if task is None or task.attempt != attempt or task.state != "active":
+    with _writing(engine) as session:
+        found = session.get(TaskRow, task_id)
+        if found is None:
             return False
-        if task.job.state == "cancel-requested":
+        job = _lock_job(session, found.job_id)
+        task = session.get_one(TaskRow, task_id, populate_existing=True)
+        if job is None or task.attempt != attempt or task.state != "active":
+            return False
+        if job.state == "cancel-requested":
             state, result, fault = "canceled", None, "canceled"
+        elif job.state != "active" and state in ("queued", "completed"):
+            # Its job failed while it ran: it does not run again, and its result is dropped.
+            state, result = "canceled", None
         _set_state(task, state, now)
         task.lease_owner = task.lease_expires = None
         task.finished_at = now
@@ -236,25 +300,36 @@ def finish(
 
 
 def requeue_expired(engine: Engine, *, now: float | None = None) -> list[int]:
-    """Put every active task whose lease expired back in the queue: the ids queued again."""
+    """Put every active task whose lease expired back in the queue (or fail it, when that was
+    its last try; cancel it, when its job is being canceled): the ids queued again."""
     now = time.time() if now is None else now
-    with Session(engine) as session, session.begin():
-        expired = session.scalars(
-            select(TaskRow).where(TaskRow.state == "active", TaskRow.lease_expires < now)
-        ).all()
-        jobs, queued = {}, []
-        for task in expired:
-            target = "canceled" if task.job.state == "cancel-requested" else "queued"
-            _set_state(task, target, now)
-            task.lease_owner = task.lease_expires = None
-            task.finished_at, task.fault = now, "lease"
-            task.error = f"the lease of attempt {task.attempt} expired (its worker was lost)"
-            jobs[task.job_id] = task.job
-            if target == "queued":
-                queued.append(task.id)
-        for job in jobs.values():
+    with Session(engine) as session:
+        jobs = sorted(set(session.scalars(
+            select(TaskRow.job_id).where(TaskRow.state == "active", TaskRow.lease_expires < now)
+        )))  # fmt: skip
+    queued = []
+    for job_id in jobs:
+        with _writing(engine) as session:
+            job = _lock_job(session, job_id)
+            if job is None:
+                continue
+            for task in job.tasks:
+                if task.state != "active" or (task.lease_expires or now) >= now:
+                    continue
+                error = f"the lease of attempt {task.attempt} expired (its worker was lost)"
+                if job.state != "active":
+                    target = "canceled"
+                elif task.attempt - task.retry_base >= MAX_ATTEMPTS:
+                    target, error = "failed", f"{error} (attempt {task.attempt} of {MAX_ATTEMPTS})"
+                else:
+                    target = "queued"
+                _set_state(task, target, now)
+                task.lease_owner = task.lease_expires = None
+                task.finished_at, task.fault, task.error = now, "lease", error
+                if target == "queued":
+                    queued.append(task.id)
             _settle(job, now)
-        return queued
+    return queued
 
 
 def cancel(engine: Engine, job_id: str, *, now: float | None = None) -> str:
@@ -262,8 +337,8 @@ def cancel(engine: Engine, job_id: str, *, now: float | None = None) -> str:
     (they hear it at their next heartbeat). The job's new state; a finished job is left as it
     is."""
     now = time.time() if now is None else now
-    with Session(engine) as session, session.begin():
-        job = session.get(JobRow, job_id)
+    with _writing(engine) as session:
+        job = _lock_job(session, job_id)
         if job is None:
             raise NotFound(job_id)
         if job.state in ("completed", "failed", "canceled", "cancel-requested"):
@@ -277,17 +352,23 @@ def cancel(engine: Engine, job_id: str, *, now: float | None = None) -> str:
 
 
 def retry(engine: Engine, job_id: str, *, now: float | None = None) -> str:
-    """Queue a failed or canceled job again: its tasks that did not complete. The new state."""
+    """Queue a failed or canceled job again: its tasks that did not complete, each with its
+    tries counted afresh. The new state. RetryWhileRunning while some of its tasks still run
+    (a failed job's other tasks are being stopped)."""
     now = time.time() if now is None else now
-    with Session(engine) as session, session.begin():
-        job = session.get(JobRow, job_id)
+    with _writing(engine) as session:
+        job = _lock_job(session, job_id)
         if job is None:
             raise NotFound(job_id)
         check("job", job.state, "queued")
+        if any(task.state == "active" for task in job.tasks):
+            raise RetryWhileRunning(f"job {job_id} still has running tasks: retry it when they "
+                                    "have stopped")  # fmt: skip
         for task in job.tasks:
             if task.state in ("failed", "canceled"):
                 _set_state(task, "queued", now)
                 task.error = task.fault = task.not_before = None
+                task.retry_base = task.attempt
         job.error = None
         _set_state(job, "queued", now)
         return job.state
@@ -320,7 +401,12 @@ def queued_tasks(
 ) -> list[int]:
     """The ids of the queued tasks (of one job; or only those last announced to the workers
     before `dispatched_before`, or never)."""
-    query = select(TaskRow.id).where(TaskRow.state == "queued").order_by(TaskRow.id)
+    query = (
+        select(TaskRow.id)
+        .join(JobRow)
+        .where(TaskRow.state == "queued", JobRow.state.in_(("queued", "active")))
+        .order_by(TaskRow.id)
+    )
     if job_id is not None:
         query = query.where(TaskRow.job_id == job_id)
     if dispatched_before is not None:
@@ -336,10 +422,11 @@ def mark_dispatched(engine: Engine, task_ids: Sequence[int], *, now: float | Non
     if not task_ids:
         return
     now = time.time() if now is None else now
-    with Session(engine) as session, session.begin():
-        session.execute(
-            update(TaskRow).where(TaskRow.id.in_(list(task_ids))).values(dispatched_at=now)
-        )
+    ids = list(task_ids)
+    for start in range(0, len(ids), CHUNK):
+        with Session(engine) as session, session.begin():
+            chunk = ids[start : start + CHUNK]
+            session.execute(update(TaskRow).where(TaskRow.id.in_(chunk)).values(dispatched_at=now))
 
 
 def cached_render(engine: Engine, key: str) -> dict[str, Any] | None:
@@ -351,6 +438,7 @@ def cached_render(engine: Engine, key: str) -> dict[str, Any] | None:
 
 def record_render(engine: Engine, key: str, result: dict[str, Any]) -> None:
     """Remember a render's result under its content key (the first one stays)."""
-    with Session(engine) as session, session.begin():
+    # A task of the same content may have recorded it a moment before: its record stays.
+    with contextlib.suppress(IntegrityError), Session(engine) as session, session.begin():
         if session.get(RenderRow, key) is None:
             session.add(RenderRow(key=key, result=result, created_at=time.time()))

@@ -12,6 +12,9 @@ infrastructure fault, and the task goes back to the queue while attempts remain.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import logging
 import shutil
 import tempfile
 import threading
@@ -45,17 +48,40 @@ from .artifacts import ArtifactStore
 from .jobfiles import finalize
 from .outputs import OUTPUTS
 from .queue import Queue
-from .store import Claim, cached_render, finish, heartbeat, queued_tasks, record_render, submit
+from .store import (
+    MAX_ATTEMPTS,
+    Claim,
+    cached_render,
+    finish,
+    heartbeat,
+    queued_tasks,
+    record_render,
+    submit,
+)
 
 __all__ = ["BACKOFF_S", "MAX_ATTEMPTS", "MAX_TASKS", "Limits", "OutsideRoots", "backoff_s",
            "plan_tasks", "run_task", "submit_job"]  # fmt: skip
 
+_log = logging.getLogger(__name__)
+
 # A job of more renders than this is refused when it is planned (a bound that names itself).
 MAX_TASKS = 1000
-# Infrastructure faults (a crash, the watchdog, a timeout) are retried until this attempt,
-# attempt N + 1 waiting BACKOFF_S * 2 ** (N - 1) seconds after attempt N failed.
-MAX_ATTEMPTS = 3
+# Infrastructure faults (a crash, the watchdog, a timeout) are retried until the task's
+# MAX_ATTEMPTS-th try (store.py), try N + 1 waiting BACKOFF_S * 2 ** (N - 1) seconds after try N.
 BACKOFF_S = 2.0
+
+
+@functools.lru_cache(maxsize=8)
+def _digest_of(path: Path, _signature: tuple[int, int, int, int]) -> str:
+    with open(path, "rb") as file:
+        return hashlib.file_digest(file, "sha256").hexdigest()
+
+
+def runner_digest(path: Path) -> str:
+    """The SHA-256 of the runner binary, read again only when the file changed (its device,
+    inode, size or time): hashing the 79 MB binary took 0.3-0.46 s of every task (measured)."""
+    info = path.stat()
+    return _digest_of(path.resolve(), (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns))
 
 
 def backoff_s(attempt: int) -> float:
@@ -91,8 +117,8 @@ def plan_tasks(
     stem = scene_path.stem
     if not sweep:
         scene = load_scene(scene_path, overrides)
-        _check_limits(scene, "the scene", limits)
         _check_files(scene, "the scene", roots)
+        _check_limits(scene, "the scene", limits)
         return [{"name": stem, "overrides": list(overrides)}]
     params = table_params(sweep, "sweep")
     size = sweep_size(params)
@@ -101,8 +127,8 @@ def plan_tasks(
                           "renders in a job (VKVOL_SERVICE_MAX_TASKS)"])  # fmt: skip
     points = expand(scene_path, params, False, overrides, max_points=limits.max_tasks)
     for point in points:
-        _check_limits(point.scene, f"sweep point {point.index}", limits)
         _check_files(point.scene, f"sweep point {point.index}", roots)
+        _check_limits(point.scene, f"sweep point {point.index}", limits)
     return [
         {
             "name": f"{stem}-{point.index:04d}",
@@ -180,9 +206,15 @@ def _heartbeats(
     engine: Engine, claim: Claim, lease_s: float, stop: threading.Event, done: threading.Event
 ) -> None:
     """Extend the lease every HEARTBEAT_S (or a third of the lease, if shorter) until `done`;
-    set `stop` when the job was canceled or the lease lost."""
+    set `stop` when the job was canceled or the lease lost. A heartbeat the database refused
+    (a restart, a busy timeout) is tried again at the next beat."""
     while not done.wait(min(HEARTBEAT_S, lease_s / 3)):
-        if heartbeat(engine, claim.task_id, claim.attempt, lease_s) != "ok":
+        try:
+            answer = heartbeat(engine, claim.task_id, claim.attempt, lease_s)
+        except Exception:
+            _log.exception("heartbeat of task %s", claim.task_id)
+            continue
+        if answer != "ok":
             stop.set()
             return
 
@@ -199,11 +231,13 @@ def run_task(
     device: str | None = None,
     queue: Queue | None = None,
     memory_limit: int | None = None,
+    roots: Sequence[Path] | None = None,
 ) -> str:
     """Render a claimed task and record how it ended: "completed", "failed", "queued" (an
     infrastructure fault, retried after its backoff and announced again on `queue`),
     "canceled", or "lost" when the attempt no longer held the task when it tried to finish
-    it. The runner may use `memory_limit` bytes (its data segment); over it, the task fails."""
+    it. The runner may use `memory_limit` bytes (its data segment); over it, the task fails.
+    With `roots`, every file the scene names must still lie below one of them."""
     work = Path(tempfile.mkdtemp(prefix=f"vkvol-task-{claim.task_id}-"))
     stop, done = threading.Event(), threading.Event()
     beats = threading.Thread(
@@ -213,21 +247,28 @@ def run_task(
     try:
         state, result, error, fault = _render(engine, claim, store, scene_path, work, stop,
                                               lease_s, timeout_s, runner, device,
-                                              memory_limit)  # fmt: skip
+                                              memory_limit, roots)  # fmt: skip
+    except Exception as problem:  # anything unforeseen is the machine's: the task is retried
+        _log.exception("task %s, attempt %s", claim.task_id, claim.attempt)
+        state, result = "queued", None
+        error, fault = f"the worker failed: {type(problem).__name__}: {problem}", "prepare"
     finally:
         done.set()
         beats.join()
         shutil.rmtree(work, ignore_errors=True)
-    if state == "queued" and claim.attempt >= MAX_ATTEMPTS:
-        state, error = "failed", f"{error} (attempt {claim.attempt} of {MAX_ATTEMPTS})"
-    delay = backoff_s(claim.attempt) if state == "queued" else 0.0
+    if state == "queued" and claim.tries >= MAX_ATTEMPTS:
+        state, error = "failed", f"{error} (try {claim.tries} of {MAX_ATTEMPTS})"
+    delay = backoff_s(claim.tries) if state == "queued" else 0.0
     if not finish(engine, claim.task_id, claim.attempt, state, result=result, error=error,
                   fault=fault, backoff_s=delay):  # fmt: skip
         return "lost"
     if state == "queued" and queue is not None:
         queue.send([claim.task_id], delay_s=delay)
     if state == "completed":
-        finalize(engine, claim.job_id, store)  # when this was the job's last task
+        try:
+            finalize(engine, claim.job_id, store)  # when this was the job's last task
+        except Exception:  # the maintenance and the API's next read make it again
+            _log.exception("the report and flipbook of job %s", claim.job_id)
     return state
 
 
@@ -243,19 +284,22 @@ def _render(
     runner: Path | None,
     device: str | None,
     memory_limit: int | None,
+    roots: Sequence[Path] | None,
 ) -> tuple[str, dict[str, Any] | None, str | None, str | None]:
     """How the render ended: its state, result, error and the kind of fault."""
     name, overrides = claim.spec["name"], claim.spec["overrides"]
     stager = Stager(work)
     try:
         scene = load_scene(scene_path, overrides)
+        # Checked again: a file a scene names may have changed since the job was submitted.
+        _check_files(scene, "the scene", roots)
         job = build_job(scene, name, stager, origin=str(scene_path), runner=runner,
                         assets_dir=work / ASSETS_DIR)  # fmt: skip
         job_path = write_job(job, work)
         runner_path = runner if runner is not None else find_runner()
         # Everything the images depend on: the job (every file named by content), the runner
         # binary and the device.
-        key = sha256(canonical({"job": job_json(job), "runner": stager.digest(runner_path),
+        key = sha256(canonical({"job": job_json(job), "runner": runner_digest(runner_path),
                                 "device": device or ""}))  # fmt: skip
     except (SceneError, BakeError) as problem:
         problems = getattr(problem, "problems", None) or [str(problem)]
@@ -326,7 +370,8 @@ def submit_job(
     before returns the job it made)."""
     tasks = plan_tasks(scene_path, overrides, sweep, limits, roots)
     spec = {"scene_path": str(scene_path.absolute()), "overrides": list(overrides),
-            "sweep": sweep, "outputs": sorted(outputs)}  # fmt: skip
+            "sweep": sweep, "outputs": sorted(outputs),
+            "roots": None if roots is None else [str(root) for root in roots]}  # fmt: skip
     job_id, made = submit(engine, spec, tasks, priority=priority,
                           idempotency_key=idempotency_key)  # fmt: skip
     if made and queue is not None:

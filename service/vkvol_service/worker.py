@@ -10,6 +10,7 @@ lost workers.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 import uuid
@@ -26,6 +27,10 @@ from .store import Claim, claim, queued_tasks, requeue_expired
 from .tasks import run_task
 
 __all__ = ["QueueWorker", "Worker"]
+
+_log = logging.getLogger(__name__)
+# How long a worker thread waits after an unforeseen failure before it tries again.
+FAULT_WAIT_S = 1.0
 
 
 class _Runs:
@@ -56,8 +61,10 @@ class _Runs:
 
     def _run(self, task: Claim, queue: Queue | None) -> str:
         with Session(self.engine) as session:
-            scene_path = Path(session.get_one(JobRow, task.job_id).spec["scene_path"])
-        return run_task(self.engine, task, self.store, scene_path=scene_path,
+            spec = session.get_one(JobRow, task.job_id).spec
+        scene_path = Path(spec["scene_path"])
+        roots = None if spec.get("roots") is None else [Path(root) for root in spec["roots"]]
+        return run_task(self.engine, task, self.store, scene_path=scene_path, roots=roots,
                         lease_s=self.lease_s, timeout_s=self.timeout_s, runner=self.runner,
                         device=self.device, queue=queue,
                         memory_limit=self.memory_limit)  # fmt: skip
@@ -88,13 +95,17 @@ class Worker(_Runs):
 
     def _loop(self, name: str) -> None:
         while not self._stop.is_set():
-            requeue_expired(self.engine)
-            task = claim(self.engine, name, self.lease_s)
-            if task is None:
-                self._finalize_pending()
-                self._stop.wait(self.poll_s)
-                continue
-            self._run(task, None)
+            try:
+                requeue_expired(self.engine)
+                task = claim(self.engine, name, self.lease_s)
+                if task is None:
+                    self._finalize_pending()
+                    self._stop.wait(self.poll_s)
+                    continue
+                self._run(task, None)
+            except Exception:  # a database restart, a full disk: logged, and the loop goes on
+                _log.exception("worker %s", name)
+                self._stop.wait(FAULT_WAIT_S)
 
 
 class QueueWorker(_Runs):
@@ -119,6 +130,11 @@ class QueueWorker(_Runs):
 
     def _maintain(self, stop: threading.Event) -> None:
         while not stop.wait(min(self.lease_s / 3, 5.0)):
-            self.queue.send(requeue_expired(self.engine))
-            self.queue.send(queued_tasks(self.engine, dispatched_before=time.time() - REDISPATCH_S))
-            self._finalize_pending()
+            try:
+                self.queue.send(requeue_expired(self.engine))
+                self.queue.redispatch(
+                    queued_tasks(self.engine, dispatched_before=time.time() - REDISPATCH_S)
+                )
+                self._finalize_pending()
+            except Exception:  # logged; the next round tries again
+                _log.exception("maintenance of worker %s", self.name)

@@ -97,6 +97,7 @@ def _sweep(params: list[str]) -> dict[str, Any] | None:
 def run_submit(args: argparse.Namespace) -> int:
     import httpx
 
+    from ..job.stage import StageError
     from ..scene import SceneError
 
     if args.download is not None and not args.wait:
@@ -118,6 +119,9 @@ def run_submit(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     except OSError as problem:
         error(f"{args.scene}: cannot read: {problem.strerror or problem}")
+        return EXIT_USAGE
+    except StageError as problem:
+        error(str(problem))
         return EXIT_USAGE
     key = args.idempotency_key or uuid.uuid4().hex
     try:
@@ -168,18 +172,24 @@ def _wait(client: Any, job: dict[str, Any]) -> dict[str, Any]:
 
 
 def _files(scene_path: Path, overrides: list[str]) -> dict[str, str]:
-    """The files an inline scene names beside it (a user volume's GLSL), by relative path."""
+    """The files an inline scene names below its folder (a user volume's GLSL and the files of
+    the user's that it includes), by relative path."""
+    from ..job.stage import include_closure
     from ..scene import load_scene
 
     source = getattr(load_scene(scene_path, overrides).volume, "source", None)
     if source is None:
         return {}
-    source = Path(source)
-    try:
-        relative = source.relative_to(scene_path.absolute().parent)
-    except ValueError:
-        raise OSError(f"{source} is not below the scene's folder: send it with --by-path") from None
-    return {relative.as_posix(): source.read_text(encoding="utf-8")}
+    folder = scene_path.absolute().parent
+    files = {}
+    for path in include_closure(Path(source)):
+        try:
+            relative = path.absolute().relative_to(folder)
+        except ValueError:
+            raise OSError(f"{path} is not below the scene's folder: send it with --by-path, "
+                          "to a server whose scene roots hold it") from None  # fmt: skip
+        files[relative.as_posix()] = path.read_text(encoding="utf-8")
+    return files
 
 
 def _download(client: Any, job: dict[str, Any], folder: Path) -> None:

@@ -108,6 +108,9 @@ def test_bad_input_is_a_4xx_naming_the_field_or_the_limit(service: Deployment) -
         huge = client.post("/v1/jobs", content=b"x" * (2 << 20),
                            headers={"Content-Type": "application/json"})  # fmt: skip
         assert huge.status_code == 413 and "MAX_REQUEST_BYTES" in huge.text
+        chunked = client.post("/v1/jobs", content=iter([b"x" * (1 << 20)] * 3),
+                              headers={"Content-Type": "application/json"})  # fmt: skip
+        assert chunked.status_code == 413 and "MAX_REQUEST_BYTES" in chunked.text
         state = client.get("/v1/jobs", params={"state": "running"})
         assert state.status_code == 422 and "'running' is not one of" in state.text
         assert client.get("/v1/jobs/nope").status_code == 404

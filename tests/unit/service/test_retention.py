@@ -264,3 +264,17 @@ def test_a_job_changed_since_it_was_chosen_stays(engine: Engine, store: Artifact
     assert jobs(engine) == {job}
     assert _delete_job(engine, job, NOW - 10 * DAY)
     assert jobs(engine) == set()
+
+
+def test_a_kept_jobs_report_and_flipbook_stay(engine: Engine, store: ArtifactStore) -> None:
+    """A job's own artifacts (named SHA.json and SHA.png) are references like its tasks'."""
+    job, result = render_and_record(engine, store, "kept", NOW - HOUR)
+    report, flipbook = artifact(store, "report", ".json"), artifact(store, "sheet", ".png")
+    with Session(engine) as session, session.begin():
+        session.execute(update(JobRow).where(JobRow.id == job).values(
+            artifacts={"report": f"{report}.json", "flipbook": f"{flipbook}.png"}))  # fmt: skip
+    orphan = artifact(store, "orphan", ".png")
+    prune(engine, store, max_age_s=DAY, now=NOW)
+    assert jobs(engine) == {job}
+    assert store.path(report, ".json").is_file() and store.path(flipbook, ".png").is_file()
+    assert not store.path(orphan, ".png").exists()

@@ -25,7 +25,9 @@ from vkvol_service.states import (
     transition_table,
 )
 from vkvol_service.store import (
+    MAX_ATTEMPTS,
     IdempotencyConflict,
+    RetryWhileRunning,
     cancel,
     claim,
     finish,
@@ -233,3 +235,68 @@ def test_the_migrations_make_the_models_schema(engine: Engine) -> None:
         context = MigrationContext.configure(connection)
         assert compare_metadata(context, Base.metadata) == []
         assert context.get_current_revision() is not None
+
+
+def test_a_lease_lost_on_the_last_try_fails_the_task(engine: Engine) -> None:
+    job, _ = submit(engine, {}, [{"i": 0}])
+    for attempt in range(1, MAX_ATTEMPTS + 1):
+        taken = claim(engine, "w", LEASE, now=100.0 * attempt)
+        assert taken is not None and taken.attempt == attempt and taken.tries == attempt
+        requeue_expired(engine, now=100.0 * attempt + LEASE + 1)
+    assert job_state(engine, job) == "failed"
+    assert task_states(engine, job) == ["failed"]
+
+
+def test_a_task_of_a_failed_job_neither_runs_again_nor_is_announced(engine: Engine) -> None:
+    job, _ = submit(engine, {}, [{"i": 0}, {"i": 1}])
+    first, second = claim(engine, "w1", LEASE), claim(engine, "w2", LEASE)
+    assert first is not None and second is not None
+    assert finish(engine, first.task_id, 1, "failed", error="bad shader", fault="runner")
+    assert job_state(engine, job) == "failed"
+    # The other one crashed meanwhile: a fault that would be retried, in a job that failed.
+    assert finish(engine, second.task_id, 1, "queued", error="crash", fault="crash")
+    assert task_states(engine, job) == ["failed", "canceled"]
+    assert queued_tasks(engine) == []
+
+
+def test_a_retry_waits_for_running_tasks_and_counts_tries_afresh(engine: Engine) -> None:
+    job, _ = submit(engine, {}, [{"i": 0}, {"i": 1}])
+    first, second = claim(engine, "w1", LEASE), claim(engine, "w2", LEASE)
+    assert first is not None and second is not None
+    assert finish(engine, first.task_id, 1, "failed", error="bad", fault="runner")
+    with pytest.raises(RetryWhileRunning, match="still has running tasks"):
+        retry(engine, job)
+    assert finish(engine, second.task_id, 1, "completed")  # dropped: its job failed
+    assert retry(engine, job) == "queued"
+    again = claim(engine, "w1", LEASE)
+    assert again is not None and again.attempt == 2 and again.tries == 1
+
+
+def test_cancels_racing_the_last_finish_are_never_lost(engine: Engine) -> None:
+    """A cancel and the last task's finish at the same moment, 40 times: each job ends
+    completed with its task completed, or canceled with its task canceled; none is left
+    cancel-requested with nothing running."""
+    jobs = [submit(engine, {}, [{"i": 0}])[0] for _ in range(40)]
+    claims = [claim(engine, "w", LEASE) for _ in jobs]
+    start = threading.Barrier(8)
+
+    def finisher(part: int) -> None:
+        start.wait()
+        for taken in claims[part::4]:
+            assert taken is not None
+            finish(engine, taken.task_id, 1, "completed", result={"exr": "x"})
+
+    def canceler(part: int) -> None:
+        start.wait()
+        for job in jobs[part::4]:
+            cancel(engine, job)
+
+    threads = [threading.Thread(target=work, args=(part,))
+               for part in range(4) for work in (finisher, canceler)]  # fmt: skip
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    for job in jobs:
+        state, tasks = job_state(engine, job), task_states(engine, job)
+        assert (state, tasks) in (("completed", ["completed"]), ("canceled", ["canceled"]))

@@ -49,6 +49,7 @@ def upgrade() -> None:
         sa.Column("state", sa.String(length=20), nullable=False),
         sa.Column("spec", sa.JSON(), nullable=False),
         sa.Column("attempt", sa.Integer(), nullable=False),
+        sa.Column("retry_base", sa.Integer(), nullable=False),
         sa.Column("lease_owner", sa.String(length=200), nullable=True),
         sa.Column("lease_expires", sa.Float(), nullable=True),
         sa.Column("progress", sa.Float(), nullable=False),
@@ -71,10 +72,12 @@ def upgrade() -> None:
     with op.batch_alter_table("tasks", schema=None) as batch_op:
         batch_op.create_index(batch_op.f("ix_tasks_job_id"), ["job_id"], unique=False)
         batch_op.create_index(batch_op.f("ix_tasks_state"), ["state"], unique=False)
+        batch_op.create_index(batch_op.f("ix_tasks_updated_at"), ["updated_at"], unique=False)
 
 
 def downgrade() -> None:
     with op.batch_alter_table("tasks", schema=None) as batch_op:
+        batch_op.drop_index(batch_op.f("ix_tasks_updated_at"))
         batch_op.drop_index(batch_op.f("ix_tasks_state"))
         batch_op.drop_index(batch_op.f("ix_tasks_job_id"))
 
