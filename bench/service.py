@@ -8,7 +8,8 @@
    clients on 2 cores the latency is mostly the queue: about 50 times one submission's time);
 2. per-task overhead: a job of 8 small renders through the service, from submission until it
    completed, against the same 8 renders as 8 `vkvol-runner render` processes run directly one
-   after another (what a task costs beyond its runner process);
+   after another (what a task costs beyond its runner process); three rounds, the two side by
+   side in each (a new step count each round, so that nothing is a cache hit), the medians;
 3. a cache hit: the same job submitted again (a new Idempotency-Key): from submission until it
    completed, no render being run;
 4. throughput with one worker against two (threads in the embedded mode, processes in the
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -48,6 +50,7 @@ SCENE = ROOT / "scenes" / "homogeneous-box.toml"
 SMALL = ["image.width=64", "image.height=64"]
 CLIENTS, PER_CLIENT = 50, 10
 TASKS = 8
+ROUNDS = 3
 THROUGHPUT_TASKS = 16
 
 
@@ -96,14 +99,14 @@ def _job_seconds(service: Deployment, request: dict[str, Any]) -> tuple[float, d
     return elapsed, done
 
 
-def direct_runs(work: Path, values: list[float]) -> float:
+def direct_runs(work: Path, values: list[float], extra: list[str]) -> float:
     """The same renders as one runner process each, one after another."""
     runner = find_runner()
     total = 0.0
     for n, value in enumerate(values):
         folder = work / f"direct{n}"
         stager = Stager(folder)
-        scene = load_scene(SCENE, [*SMALL, f"volume.density={value}"])
+        scene = load_scene(SCENE, [*SMALL, *extra, f"volume.density={value}"])
         job = write_job(build_job(scene, f"p{n}", stager, origin=str(SCENE)), folder)
         start = time.perf_counter()
         subprocess.run([str(runner), "render", str(job), "--out", str(folder / "out")],
@@ -142,11 +145,17 @@ def measure(mode: str, work: Path, postgres: Postgres | None) -> dict[str, Any]:
     # 2 and 3. Per-task overhead and the cache hit, one worker.
     values = [1.0 + i / 4 for i in range(TASKS)]
     service, redis = deploy("overhead", workers=1)
-    seconds, _ = _job_seconds(service, _request(values))
-    direct = direct_runs(work / f"{mode}-direct", values)
-    results["overhead"] = {"service_s": seconds, "direct_s": direct,
-                           "per_task_ms": 1000 * (seconds - direct) / TASKS}  # fmt: skip
-    hit, done = _job_seconds(service, _request(values))
+    rounds = []
+    for n in range(ROUNDS):
+        steps = [f"render.steps={64 + n}"]
+        seconds, _ = _job_seconds(service, _request(values, steps))
+        direct = direct_runs(work / f"{mode}-direct{n}", values, steps)
+        rounds.append((seconds, direct))
+    seconds = statistics.median(s for s, _ in rounds)
+    direct = statistics.median(d for _, d in rounds)
+    per_task = statistics.median(1000 * (s - d) / TASKS for s, d in rounds)
+    results["overhead"] = {"service_s": seconds, "direct_s": direct, "per_task_ms": per_task}
+    hit, done = _job_seconds(service, _request(values, ["render.steps=64"]))
     assert all(t["result"]["cached"] for t in done["tasks"])
     results["cache_hit_ms"] = 1000 * hit
     close(service, redis)

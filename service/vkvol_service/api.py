@@ -144,7 +144,7 @@ class JobOut(BaseModel):
 
 
 class ArtifactOut(BaseModel):
-    kind: Literal["exr", "png", "report", "flipbook"]
+    kind: Literal["exr", "png", "report", "flipbook", "flipbook_exr"]
     name: str  # a file name to save it as
     file: str  # its name in the store: the SHA-256 of its bytes and its suffix
     url: str
@@ -355,9 +355,10 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
                                                 f"{image[kind]}.{kind}", task.index))  # fmt: skip
         stem = Path(job.spec["scene_path"]).stem
         for kind, file in (job.artifacts or {}).items():
-            if kind in wanted:
+            output = kind.partition("_")[0]  # flipbook_exr: the flipbook's EXR
+            if output in wanted:
                 suffix = file.partition(".")[2]
-                listed.append(_artifact(kind, f"{stem}-{kind}.{suffix}", file, None))
+                listed.append(_artifact(kind, f"{stem}-{output}.{suffix}", file, None))
         return listed
 
     def _artifact(kind: str, name: str, file: str, task: int | None) -> ArtifactOut:

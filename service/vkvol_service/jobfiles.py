@@ -2,10 +2,11 @@
 
 - the report (`report.json`): the job's scene, overrides and sweep, and per point its
   overrides, its GPU time, its count of NaN/Inf pixels and its images by content;
-- the flipbook (`flipbook.png`): every point's PNG in one sheet, in point order, row by row,
-  `columns` = ceil(sqrt(N)) wide, each frame in a cell the size of the largest (the layout a
-  game's flipbook shader reads; the report gives columns, rows and the cell size), the frames
-  scaled down (Lanczos) when the sheet would be over MAX_SHEET pixels on a side.
+- the flipbook (`flipbook.exr` and `flipbook.png`): every point's image in one atlas, in point
+  order, the sweep tool's layout (`vkvol.report.flipbook.atlas`: rows from the top left,
+  ceil(sqrt(N)) columns; the EXR the frames' float pixels exactly, the PNG 8-bit sRGB with
+  straight alpha), each frame's cell and uv in the report. None when the frames differ in size
+  or the atlas would be over MAX_SHEET pixels on a side (the report says why).
 
 Each is made when the job's `outputs` ask for it.
 
@@ -23,10 +24,11 @@ import threading
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from PIL import Image
 from sqlalchemy import Engine, select, update
 from sqlalchemy.orm import Session
+from vkvol.files import read_rgba, write_rgba
+from vkvol.report.flipbook import atlas, straight_srgb8
 
 from .artifacts import ArtifactStore
 from .db import JobRow
@@ -68,9 +70,9 @@ def _finalize(engine: Engine, job_id: str, store: ArtifactStore) -> dict[str, st
     with tempfile.TemporaryDirectory(prefix="vkvol-job-") as folder:
         work = Path(folder)
         outputs = spec.get("outputs", ["report", "flipbook"])
-        frames = [store.path(image["png"], ".png")
+        frames = [(image["name"], store.path(image["exr"], ".exr"))
                   for _, _, result in tasks for image in result.get("images", [])]  # fmt: skip
-        layout = _flipbook(frames, work / "flipbook.png") if "flipbook" in outputs else None
+        layout = _flipbook(frames, work) if "flipbook" in outputs and frames else None
         report = {
             "version": REPORT_VERSION,
             "job": job_id,
@@ -101,8 +103,9 @@ def _finalize(engine: Engine, job_id: str, store: ArtifactStore) -> dict[str, st
             text = json.dumps(report, indent=2) + "\n"
             (work / "report.json").write_text(text, encoding="utf-8")
             made["report"] = f"{store.put(work / 'report.json')}.json"
-        if layout is not None:
+        if layout is not None and "cells" in layout:
             made["flipbook"] = f"{store.put(work / 'flipbook.png')}.png"
+            made["flipbook_exr"] = f"{store.put(work / 'flipbook.exr')}.exr"
     with Session(engine) as session, session.begin():
         session.execute(
             update(JobRow)
@@ -112,32 +115,27 @@ def _finalize(engine: Engine, job_id: str, store: ArtifactStore) -> dict[str, st
     return made
 
 
-def _flipbook(frames: list[Path], out: Path) -> dict[str, Any] | None:
-    """Write the frames as one sheet; its layout, or None without frames."""
-    if not frames:
-        return None
-    sizes = []
-    for frame in frames:
-        with Image.open(frame) as image:
-            sizes.append(image.size)
-    width, height = max(w for w, _ in sizes), max(h for _, h in sizes)
+def _flipbook(frames: list[tuple[str, Path]], work: Path) -> dict[str, Any]:
+    """Write WORK/flipbook.exr and .png from the frames (name, EXR): the atlas's layout, with
+    each frame's cell; or why there is none."""
+    size = _first_size(frames[0][1])
     columns = math.ceil(math.sqrt(len(frames)))
     rows = math.ceil(len(frames) / columns)
-    scale = min(1.0, MAX_SHEET / (columns * width), MAX_SHEET / (rows * height))
-    width, height = max(1, int(width * scale)), max(1, int(height * scale))
-    images = []
-    for frame, (w, h) in zip(frames, sizes, strict=True):
-        with Image.open(frame) as image:
-            image = image.convert("RGBA")
-            if scale < 1.0:
-                size = (max(1, int(w * scale)), max(1, int(h * scale)))
-                image = image.resize(size, Image.Resampling.LANCZOS)
-            images.append(np.asarray(image))
-    sheet = np.zeros((rows * height, columns * width, 4), dtype=np.uint8)
-    for n, image in enumerate(images):
-        row, column = divmod(n, columns)
-        top, left = row * height, column * width
-        sheet[top : top + image.shape[0], left : left + image.shape[1]] = image
-    Image.fromarray(sheet, "RGBA").save(out)
-    return {"frames": len(images), "columns": columns, "rows": rows,
-            "frame_width": width, "frame_height": height}  # fmt: skip
+    if max(columns * size[0], rows * size[1]) > MAX_SHEET:
+        return {"none": f"{len(frames)} frames of {size[0]}x{size[1]} would make an atlas over "
+                        f"{MAX_SHEET} pixels a side (MAX_SHEET)"}  # fmt: skip
+    try:
+        sheet = atlas([read_rgba(path) for _, path in frames], [name for name, _ in frames])
+    except ValueError as problem:
+        return {"none": str(problem)}
+    write_rgba(work / "flipbook.exr", sheet.pixels)
+    Image.fromarray(straight_srgb8(sheet.pixels), "RGBA").save(work / "flipbook.png")
+    cells = [{"name": name, **sheet.cell(n)} for n, (name, _) in enumerate(frames)]
+    return {"frames": len(frames), "columns": sheet.columns, "rows": sheet.rows,
+            "frame_width": sheet.frame_width, "frame_height": sheet.frame_height,
+            "cells": cells}  # fmt: skip
+
+
+def _first_size(exr: Path) -> tuple[int, int]:
+    height, width = read_rgba(exr).shape[:2]
+    return width, height

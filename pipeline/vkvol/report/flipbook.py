@@ -7,6 +7,7 @@ import contextlib
 import json
 import math
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ from ..files import atomic_path, read_rgba, write_rgba, write_text
 from ..metrics import linear_to_srgb
 from .summary import PointResult, SweepSummary, format_value
 
-__all__ = ["straight_srgb8", "write_flipbook"]
+__all__ = ["Atlas", "atlas", "straight_srgb8", "write_flipbook"]
 
 F32 = npt.NDArray[np.float32]
 
@@ -32,6 +33,48 @@ def straight_srgb8(premultiplied: F32) -> npt.NDArray[np.uint8]:
     rgb = np.where(alpha > 0, rgba[..., :3] / safe, rgba[..., :3])
     out = np.concatenate([linear_to_srgb(rgb), np.clip(alpha, 0.0, 1.0)], axis=-1)
     return (out * 255 + 0.5).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class Atlas:
+    """Frames of one size in rows from the top left, ceil(sqrt(n)) columns, unused cells
+    transparent zero: the layout a game's flipbook shader reads."""
+
+    pixels: F32
+    columns: int
+    rows: int
+    frame_width: int
+    frame_height: int
+
+    def cell(self, number: int) -> dict[str, Any]:
+        """Where frame `number` is: x, y, its size, and uv = [u0, v0, u1, v1] from the top left."""
+        row, column = divmod(number, self.columns)
+        x, y = column * self.frame_width, row * self.frame_height
+        width, height = self.columns * self.frame_width, self.rows * self.frame_height
+        return {"x": x, "y": y, "width": self.frame_width, "height": self.frame_height,
+                "uv": [x / width, y / height, (x + self.frame_width) / width,
+                       (y + self.frame_height) / height]}  # fmt: skip
+
+
+def atlas(images: list[F32], names: list[str]) -> Atlas:
+    """The frames `images` (premultiplied float RGBA, copied exactly) as one atlas; ValueError
+    naming the first frame whose size differs."""
+    frame_h, frame_w = images[0].shape[:2]
+    for name, image in zip(names, images, strict=True):
+        if image.shape[:2] != (frame_h, frame_w):
+            raise ValueError(
+                f"flipbook frames differ in size: {names[0]} is {frame_w}x{frame_h}, {name} is "
+                f"{image.shape[1]}x{image.shape[0]}"
+            )
+    columns = math.ceil(math.sqrt(len(images)))
+    rows = math.ceil(len(images) / columns)
+    pixels = np.zeros((rows * frame_h, columns * frame_w, 4), dtype=np.float32)
+    for number, image in enumerate(images):
+        row, column = divmod(number, columns)
+        pixels[row * frame_h : (row + 1) * frame_h, column * frame_w : (column + 1) * frame_w] = (
+            image
+        )
+    return Atlas(pixels, columns, rows, frame_w, frame_h)
 
 
 _FLIPBOOK_NAME = re.compile(r"flipbook(-g\d+)?\.(exr|png|json)")
@@ -93,24 +136,13 @@ def _write_one_flipbook(
     swept: list[str],
 ) -> list[Path]:
     frames = sorted(members, key=lambda p: (_sort_time(p.values[time_key]), p.index))
-    images = [read_rgba(out_dir / p.exr) for p in frames]
-    frame_h, frame_w = images[0].shape[:2]
-    for p, image in zip(frames, images, strict=True):
-        if image.shape[:2] != (frame_h, frame_w):
-            raise ValueError(
-                f"flipbook frames differ in size: {frames[0].name} ({frames[0].exr}) is "
-                f"{frame_w}x{frame_h}, {p.name} ({p.exr}) is {image.shape[1]}x{image.shape[0]}"
-            )
-    n = len(frames)
-    columns = math.ceil(math.sqrt(n))
-    rows = math.ceil(n / columns)
+    sheet = atlas([read_rgba(out_dir / p.exr) for p in frames],
+                  [f"{p.name} ({p.exr})" for p in frames])  # fmt: skip
+    columns, rows = sheet.columns, sheet.rows
+    frame_w, frame_h = sheet.frame_width, sheet.frame_height
     width, height = columns * frame_w, rows * frame_h
-    atlas = np.zeros((height, width, 4), dtype=np.float32)
     cells = []
-    for number, (p, image) in enumerate(zip(frames, images, strict=True)):
-        row, column = divmod(number, columns)
-        x, y = column * frame_w, row * frame_h
-        atlas[y : y + frame_h, x : x + frame_w] = image
+    for number, p in enumerate(frames):
         cells.append(
             {
                 "index": number,
@@ -123,17 +155,13 @@ def _write_one_flipbook(
                     else {}
                 ),
                 "name": p.name,
-                "x": x,
-                "y": y,
-                "width": frame_w,
-                "height": frame_h,
-                "uv": [x / width, y / height, (x + frame_w) / width, (y + frame_h) / height],
+                **sheet.cell(number),
             }
         )
     exr_path, png_path, json_path = (out_dir / f"{stem}.{ext}" for ext in ("exr", "png", "json"))
-    write_rgba(exr_path, atlas)
+    write_rgba(exr_path, sheet.pixels)
     with atomic_path(png_path) as temporary:
-        Image.fromarray(straight_srgb8(atlas), "RGBA").save(temporary, format="PNG")
+        Image.fromarray(straight_srgb8(sheet.pixels), "RGBA").save(temporary, format="PNG")
     index = {
         "version": 1,
         "rows": rows,

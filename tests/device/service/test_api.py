@@ -25,7 +25,9 @@ from vkvol.files import read_rgba
 from .conftest import Deploy
 
 
-def test_a_job_renders_and_its_artifact_downloads_with_an_etag(service: Deployment) -> None:
+def test_a_job_renders_and_its_artifact_downloads_with_an_etag(
+    service: Deployment, tmp_path: Path
+) -> None:
     scene = (SCENES / "homogeneous-box.toml").read_text()
     request = {"scene_toml": scene, "set": ["image.width=32", "image.height=32"],
                "sweep": {"volume.density": [1.0, 2.0]}}  # fmt: skip
@@ -53,24 +55,27 @@ def test_a_job_renders_and_its_artifact_downloads_with_an_etag(service: Deployme
         artifacts = client.get(f"/v1/jobs/{job['id']}/artifacts").json()
         assert sorted(a["name"] for a in artifacts) == [
             "scene-0000.exr", "scene-0000.png", "scene-0001.exr", "scene-0001.png",
-            "scene-flipbook.png", "scene-report.json",
+            "scene-flipbook.exr", "scene-flipbook.png", "scene-report.json",
         ]  # fmt: skip
         files = {a["kind"]: a for a in artifacts if a["task"] is None}
         report = client.get(files["report"]["url"]).json()
         assert [p["overrides"][-1] for p in report["points"]] == [
             "volume.density=1.0", "volume.density=2.0"]  # fmt: skip
-        assert report["flipbook"] == {"frames": 2, "columns": 2, "rows": 1, "frame_width": 32,
-                                      "frame_height": 32}  # fmt: skip
+        layout = {k: v for k, v in report["flipbook"].items() if k != "cells"}
+        assert layout == {"frames": 2, "columns": 2, "rows": 1, "frame_width": 32,
+                          "frame_height": 32}  # fmt: skip
+        assert report["flipbook"]["cells"][1]["uv"] == [0.5, 0.0, 1.0, 1.0]
         sheet = client.get(files["flipbook"]["url"])
         assert sheet.headers["etag"] == f'"{files["flipbook"]["file"].split(".")[0]}"'
-        flipbook = np.asarray(Image.open(io.BytesIO(sheet.content)))
-        assert flipbook.shape == (32, 64, 4)
-        for point, left in ((0, 0), (1, 32)):  # each frame is its point's PNG
-            png = client.get(
-                f"/v1/artifacts/{done['tasks'][point]['result']['images'][0]['png']}.png"
-            )
-            frame = np.asarray(Image.open(io.BytesIO(png.content)).convert("RGBA"))
-            assert np.array_equal(flipbook[:, left : left + 32], frame)
+        assert np.asarray(Image.open(io.BytesIO(sheet.content))).shape == (32, 64, 4)
+        atlas = tmp_path / "flipbook.exr"
+        atlas.write_bytes(client.get(files["flipbook_exr"]["url"]).content)
+        flipbook = read_rgba(atlas)
+        for point, left in ((0, 0), (1, 32)):  # each cell is its point's pixels, exactly
+            exr = tmp_path / f"point{point}.exr"
+            digest = done["tasks"][point]["result"]["images"][0]["exr"]
+            exr.write_bytes(client.get(f"/v1/artifacts/{digest}.exr").content)
+            assert np.array_equal(flipbook[:, left : left + 32], read_rgba(exr))
         assert client.get("/v1/openapi.json").json()["info"]["title"] == "vkvol render jobs"
 
 
@@ -307,7 +312,8 @@ def test_the_client_is_one_line_of_a_build_step(
     assert sorted(p.name for p in out.iterdir()) == [
         "homogeneous-box-0000.exr", "homogeneous-box-0000.png",
         "homogeneous-box-0001.exr", "homogeneous-box-0001.png",
-        "homogeneous-box-flipbook.png", "homogeneous-box-report.json",
+        "homogeneous-box-flipbook.exr", "homogeneous-box-flipbook.png",
+        "homogeneous-box-report.json",
     ]  # fmt: skip
     direct = tmp_path / "direct"
     rendered = run_cli("render", SCENES / "homogeneous-box.toml", "--out", direct, "--set",

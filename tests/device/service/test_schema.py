@@ -28,6 +28,6 @@ def test_no_request_the_schema_allows_makes_a_5xx(deploy: Deploy, tmp_path: Path
          "--max-examples", "10", "--seed", "20261215", "--workers", "2",
          "--request-timeout", "20", "--generation-database", "none",
          "--report", "junit", "--report-dir", str(tmp_path)],
-        capture_output=True, text=True, timeout=600,
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
     )  # fmt: skip
     assert done.returncode == 0, done.stdout[-6000:] + done.stderr[-2000:]
