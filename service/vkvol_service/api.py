@@ -21,6 +21,7 @@ from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import tomli_w
 from fastapi import Depends, FastAPI, Header, HTTPException, Query, Response
 from fastapi.responses import FileResponse, JSONResponse
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
@@ -69,6 +70,8 @@ class JobRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     scene_toml: str | None = Field(default=None, max_length=MAX_SCENE_CHARS)
+    # The same tables as JSON (written as TOML for the scene loader: one scene format).
+    scene: dict[str, Any] | None = None
     scene_file: str | None = Field(default=None, max_length=4096)
     # The name of an inline scene (a file's stem): its images are named after it.
     name: str = Field(default="scene", pattern=FILE_NAME)
@@ -87,10 +90,11 @@ class JobRequest(BaseModel):
 
     @model_validator(mode="after")
     def _one_scene(self) -> JobRequest:
-        if (self.scene_toml is None) == (self.scene_file is None):
-            raise ValueError("give exactly one of scene_toml and scene_file")
-        if self.files and self.scene_toml is None:
-            raise ValueError("files go with an inline scene_toml")
+        given = [self.scene_toml is not None, self.scene is not None, self.scene_file is not None]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of scene_toml, scene and scene_file")
+        if self.files and self.scene_file is not None:
+            raise ValueError("files go with an inline scene (scene_toml or scene)")
         if f"{self.name}.toml" in self.files:
             raise ValueError(f"files: {self.name}.toml is the scene's own name")
         return self
@@ -261,6 +265,15 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
 
     def scene_path(request: JobRequest) -> tuple[Path, list[Path]]:
         """The scene's file, and the folders whose files it may name."""
+        if request.scene is not None:
+            try:
+                request.scene_toml = tomli_w.dumps(request.scene)
+            except (TypeError, ValueError) as problem:
+                raise HTTPException(422, {"field": "scene", "problems": [
+                    f"scene: cannot be a TOML scene: {problem}"]}) from None  # fmt: skip
+            if len(request.scene_toml) > MAX_SCENE_CHARS:
+                over = f"scene: over {MAX_SCENE_CHARS} characters as TOML (MAX_SCENE_CHARS)"
+                raise HTTPException(422, {"field": "scene", "problems": [over]})
         if request.scene_toml is not None:
             for name, text in request.files.items():
                 size = len(text.encode("utf-8"))
@@ -306,6 +319,8 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
         except OutsideRoots as problem:
             raise HTTPException(403, {"field": "scene", "problems": problem.problems}) from None
         except SceneError as problem:
+            if request.scene_file is None:  # the service's own folder for it says nothing
+                problem.problems = [p.replace(f"{path.parent}/", "") for p in problem.problems]
             field = "sweep" if request.sweep and "sweep" in str(problem.problems) else "scene"
             raise HTTPException(422, {"field": field, "problems": problem.problems}) from None
         except IdempotencyConflict as problem:

@@ -13,6 +13,7 @@ import io
 import os
 import signal
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -79,7 +80,7 @@ def test_a_job_renders_and_its_artifact_downloads_with_an_etag(
         assert client.get("/v1/openapi.json").json()["info"]["title"] == "vkvol render jobs"
 
 
-def test_an_inline_scene_renders_with_its_own_glsl(service: Deployment) -> None:
+def test_an_inline_scene_renders_with_its_own_glsl(service: Deployment, tmp_path: Path) -> None:
     """A user volume function sent with its scene; a compile error in it fails the job at once,
     naming the file and line."""
     user = (SCENES / "user-volume.toml").read_text().replace('"user/soft_sphere.glsl"',
@@ -95,6 +96,22 @@ def test_an_inline_scene_renders_with_its_own_glsl(service: Deployment) -> None:
         done = wait_for(client, good.json()["id"])
         failed = wait_for(client, broken.json()["id"])
     assert done["state"] == "completed" and done["tasks"][0]["name"] == "sphere"
+    # The same scene as JSON: the same pixels.
+    with service.client() as client:
+        as_json = client.post("/v1/jobs", json={"scene": tomllib.loads(user), "name": "sphere",
+                                                "set": small,
+                                                "files": {"soft_sphere.glsl": glsl}})  # fmt: skip
+        assert as_json.status_code == 201, as_json.text
+        same = wait_for(client, as_json.json()["id"])
+        assert same["state"] == "completed"
+        pixels = []
+        for job in (done, same):
+            digest = job["tasks"][0]["result"]["images"][0]["exr"]
+            (tmp_path / f"{digest}.exr").write_bytes(
+                client.get(f"/v1/artifacts/{digest}.exr").content
+            )
+            pixels.append(read_rgba(tmp_path / f"{digest}.exr"))
+    assert np.array_equal(pixels[0], pixels[1])
     assert failed["state"] == "failed" and failed["tasks"][0]["attempt"] == 1
     assert "soft_sphere.glsl" in failed["error"], failed["error"]
 
@@ -107,7 +124,11 @@ def test_bad_input_is_a_4xx_naming_the_field_or_the_limit(service: Deployment) -
         detail = bad_key.json()["detail"]
         assert detail["field"] == "scene" and "render.stepz" in " ".join(detail["problems"])
         both = client.post("/v1/jobs", json={"scene_toml": "", "scene_file": "x.toml"})
-        assert both.status_code == 422 and "exactly one of scene_toml and scene_file" in both.text
+        assert both.status_code == 422
+        assert "exactly one of scene_toml, scene and scene_file" in both.text
+        typed = client.post("/v1/jobs", json={"scene": {"camera": 3}})
+        assert typed.status_code == 422 and "scene.toml: camera = 3: must be a table" in typed.text
+        assert str(service.data) not in typed.text
         outside = client.post("/v1/jobs", json={"scene_file": "/etc/passwd"})
         assert outside.status_code == 403 and "not below a scene root" in outside.text
         huge = client.post("/v1/jobs", content=b"x" * (2 << 20),
