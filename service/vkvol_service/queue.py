@@ -2,8 +2,9 @@
 
 - Embedded (`Polling`): nothing is sent; the in-process workers claim from the database.
 - Redis (`RedisQueue`): each queued task is a Dramatiq message holding its id on the `vkvol`
-  queue. A `vkvol worker` receives it, claims that task in the database (a conditional update,
-  so a message delivered twice runs the task once) and runs `run_task`. A task queued again
+  queue. A `vkvol worker` receives it, claims the most urgent queued task in the database (that
+  one, unless a job of higher priority waits; a conditional update, so no task is claimed
+  twice) and runs `run_task`. A task queued again
   after a fault is sent with its backoff as the message's delay. A message can be lost (a
   process killed between its commit and its send, a Redis restart): each worker's maintenance
   announces again a queued task whose message is older than `REDISPATCH_S`, and the claim drops

@@ -124,8 +124,14 @@ class QueueWorker(_Runs):
         maintenance.join()
 
     def _message(self, task_id: int) -> None:
-        task = claim(self.engine, self.name, self.lease_s, task_id=task_id)
-        if task is not None:  # else another delivery of it ran, or it was canceled
+        """A message says that task `task_id` was queued. The worker claims the most urgent
+        queued task (job priority, then age), which is that one unless a more urgent one
+        waits: Redis keeps the messages in the order they were sent, the database keeps the
+        priorities. Each queueing sends one message and each message claims at most one task,
+        so every queued task is claimed; one whose message found nothing to claim (another
+        delivery of it ran first, or it was canceled) is announced again by the maintenance."""
+        task = claim(self.engine, self.name, self.lease_s)
+        if task is not None:
             self._run(task, self.queue)
 
     def _maintain(self, stop: threading.Event) -> None:

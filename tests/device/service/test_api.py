@@ -378,3 +378,30 @@ def test_retention_removes_finished_jobs_and_their_files(deploy: Deploy) -> None
             time.sleep(0.25)
         assert client.get(png).status_code == 404
         assert list((service.data / "artifacts").rglob("*.png")) == []
+
+
+def test_priorities_order_the_work_in_both_modes(deploy: Deploy, mode: str) -> None:
+    """A low-priority job submitted first and an urgent one after, while no worker runs: the
+    one worker that then starts renders the urgent one first (in the redis mode although its
+    message was sent second)."""
+    box = {"scene_file": str(SCENES / "homogeneous-box.toml"),
+           "set": ["image.width=16", "image.height=16"]}  # fmt: skip
+    service = deploy(mode, workers=0) if mode == "redis" else deploy(mode)
+    if mode == "embedded":
+        service.kill_api(signal.SIGTERM)
+        service.start_api("--workers", "0")
+    with service.client() as client:
+        low = client.post("/v1/jobs", json={**box, "priority": -5}).json()
+        denser = [*box["set"], "volume.density=2.0"]
+        urgent = client.post("/v1/jobs", json={**box, "priority": 50, "set": denser})
+        assert urgent.status_code == 201, urgent.text
+    if mode == "embedded":
+        service.kill_api(signal.SIGTERM)
+        service.start_api("--workers", "1")
+    else:
+        service.start_worker()
+    with service.client() as client:
+        first = wait_for(client, urgent.json()["id"])
+        second = wait_for(client, low["id"])
+    assert first["state"] == second["state"] == "completed"
+    assert first["updated_at"] < second["updated_at"]
