@@ -418,5 +418,5 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
             return Response(status_code=304, headers={"ETag": etag})
         return FileResponse(path, headers={"ETag": etag})
 
-    add_live_routes(app, engine, guarded)
+    add_live_routes(app, engine, guarded, store)
     return app

@@ -38,7 +38,9 @@ from sqlalchemy import Connection, Engine, Select, and_, case, func, select
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
+from .artifacts import ArtifactStore
 from .db import JobRow, TaskRow
+from .jobfiles import finalize
 from .states import ENDED, JOB_STATES, TASK_STATES
 
 __all__ = ["DURATION_BUCKETS_S", "LIST_SIZE", "POLL_S", "ServiceCollector", "add_live_routes"]
@@ -200,14 +202,23 @@ class ServiceCollector:
         )  # fmt: skip
 
 
-def add_live_routes(app: FastAPI, engine: Engine, guarded: Sequence[Any]) -> None:
+def add_live_routes(
+    app: FastAPI, engine: Engine, guarded: Sequence[Any], store: ArtifactStore
+) -> None:
     """Add the event streams, /metrics (both behind `guarded`, the API's token) and the page."""
     from .api import JSON_NOT_FOUND, JobOut, _job_out  # called from create_app: no cycle
 
     def read_job(job_id: str) -> JobOut | None:
         with Session(engine) as session:
             job = session.get(JobRow, job_id)
-            return None if job is None else _job_out(job)
+            if job is None:
+                return None
+            if not (job.state == "completed" and job.artifacts is None):
+                return _job_out(job)
+        # As GET /v1/jobs/{id}: a completed job is never shown without its report and
+        # flipbook, which its last worker may not have made yet.
+        finalize(engine, job_id, store)
+        return read_job(job_id)
 
     def known_job(job_id: str) -> None:
         if _job_signature(engine, job_id) is None:
