@@ -118,14 +118,16 @@ def _finalize(engine: Engine, job_id: str, store: ArtifactStore) -> dict[str, st
 def _flipbook(frames: list[tuple[str, Path]], work: Path) -> dict[str, Any]:
     """Write WORK/flipbook.exr and .png from the frames (name, EXR): the atlas's layout, with
     each frame's cell; or why there is none."""
-    size = _first_size(frames[0][1])
+    first = read_rgba(frames[0][1])  # its size bounds the atlas before the others are read
+    height, width = first.shape[:2]
     columns = math.ceil(math.sqrt(len(frames)))
     rows = math.ceil(len(frames) / columns)
-    if max(columns * size[0], rows * size[1]) > MAX_SHEET:
-        return {"none": f"{len(frames)} frames of {size[0]}x{size[1]} would make an atlas over "
+    if max(columns * width, rows * height) > MAX_SHEET:
+        return {"none": f"{len(frames)} frames of {width}x{height} would make an atlas over "
                         f"{MAX_SHEET} pixels a side (MAX_SHEET)"}  # fmt: skip
     try:
-        sheet = atlas([read_rgba(path) for _, path in frames], [name for name, _ in frames])
+        images = [first, *(read_rgba(path) for _, path in frames[1:])]
+        sheet = atlas(images, [name for name, _ in frames])
     except ValueError as problem:
         return {"none": str(problem)}
     write_rgba(work / "flipbook.exr", sheet.pixels)
@@ -134,8 +136,3 @@ def _flipbook(frames: list[tuple[str, Path]], work: Path) -> dict[str, Any]:
     return {"frames": len(frames), "columns": sheet.columns, "rows": sheet.rows,
             "frame_width": sheet.frame_width, "frame_height": sheet.frame_height,
             "cells": cells}  # fmt: skip
-
-
-def _first_size(exr: Path) -> tuple[int, int]:
-    height, width = read_rgba(exr).shape[:2]
-    return width, height

@@ -13,7 +13,6 @@ infrastructure fault, and the task goes back to the queue while attempts remain.
 from __future__ import annotations
 
 import functools
-import hashlib
 import logging
 import shutil
 import tempfile
@@ -28,7 +27,7 @@ from rich.console import Console
 from sqlalchemy import Engine
 from vkvol.bake import BakeError
 from vkvol.job.build import ASSETS_DIR, build_job, job_json, write_job
-from vkvol.job.stage import StageError, Stager, include_closure
+from vkvol.job.stage import StageError, Stager, file_digest, include_closure
 from vkvol.runner import (
     RunnerError,
     RunnerKilled,
@@ -73,8 +72,7 @@ BACKOFF_S = 2.0
 
 @functools.lru_cache(maxsize=8)
 def _digest_of(path: Path, _signature: tuple[int, int, int, int]) -> str:
-    with open(path, "rb") as file:
-        return hashlib.file_digest(file, "sha256").hexdigest()
+    return file_digest(path)
 
 
 def runner_digest(path: Path) -> str:

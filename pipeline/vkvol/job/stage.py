@@ -25,7 +25,7 @@ from pathlib import Path
 
 from ..files import copy_file
 
-__all__ = ["INPUTS_DIR", "StageError", "Stager", "include_closure"]
+__all__ = ["INPUTS_DIR", "StageError", "Stager", "file_digest", "include_closure"]
 
 INPUTS_DIR = "inputs"
 SHADER_SUFFIXES = (".glsl", ".h")
@@ -39,7 +39,8 @@ class StageError(Exception):
     """A file a job needs cannot be staged; the message names it."""
 
 
-def _digest(path: Path) -> str:
+def file_digest(path: Path) -> str:
+    """The SHA-256 of a file's bytes (StageError when it cannot be read)."""
     try:
         with open(path, "rb") as file:
             return hashlib.file_digest(file, "sha256").hexdigest()
@@ -119,7 +120,7 @@ class Stager:
     def digest(self, path: Path) -> str:
         path = path.absolute()
         if path not in self._digests:
-            self._digests[path] = _digest(path)
+            self._digests[path] = file_digest(path)
         return self._digests[path]
 
     def _tree_digest(self, base: Path, files: list[Path]) -> str:

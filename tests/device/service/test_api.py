@@ -290,8 +290,7 @@ def test_200_concurrent_submissions_are_all_kept(deploy: Deploy, mode: str) -> N
     mode, with its message in Redis)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    options = {"workers": 0}
-    service = deploy(mode, **options) if mode == "redis" else deploy(mode)
+    service = deploy(mode, workers=0)  # worker processes: the redis mode's only
     if mode == "embedded":  # an API without a worker
         service.kill_api(signal.SIGTERM)
         service.start_api("--workers", "0")
@@ -386,7 +385,7 @@ def test_priorities_order_the_work_in_both_modes(deploy: Deploy, mode: str) -> N
     message was sent second)."""
     box = {"scene_file": str(SCENES / "homogeneous-box.toml"),
            "set": ["image.width=16", "image.height=16"]}  # fmt: skip
-    service = deploy(mode, workers=0) if mode == "redis" else deploy(mode)
+    service = deploy(mode, workers=0)  # worker processes: the redis mode's only
     if mode == "embedded":
         service.kill_api(signal.SIGTERM)
         service.start_api("--workers", "0")
