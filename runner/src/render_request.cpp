@@ -19,6 +19,34 @@ gpu::vec3 to_vec3(const Vec3& v) {
   return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
 }
 
+Vec3 minus(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+
+// The frame the shaders see: world units and axes, its origin at the centre of the volume's
+// bounds. Every position is moved into it here, in fp64, before it is rounded to fp32, so that
+// the values the shaders compute with stay as small as the scene around the volume: a volume
+// 1e5 units from the world origin renders as exactly as one at the origin, and a procedural
+// volume's noise, evaluated in the box's own coordinates, does not depend on where it is placed.
+// (Large-world engines render camera-relative for the same reason; relative to the volume, the
+// bounds, the box coordinates and the sample points inside it are the smallest numbers.)
+struct RenderFrame {
+  Vec3 origin{};
+  CameraBasis basis;  // the eye moved into the frame
+  Vec3 bounds_min{};
+  Vec3 bounds_max{};
+};
+
+RenderFrame render_frame(const CameraBasis& world, const VolumeSpec& v) {
+  RenderFrame f;
+  for (int axis = 0; axis < 3; ++axis) {
+    f.origin[axis] = 0.5 * (v.bounds_min[axis] + v.bounds_max[axis]);
+  }
+  f.basis = world;
+  f.basis.eye = minus(world.eye, f.origin);
+  f.bounds_min = minus(v.bounds_min, f.origin);
+  f.bounds_max = minus(v.bounds_max, f.origin);
+  return f;
+}
+
 // The camera's basis, and the direction towards the light normalised in fp64.
 void set_camera_and_light(gpu::FrameUniform& frame, const CameraBasis& b, const LightingSpec& l) {
   frame.eye = to_vec4(b.eye, 1);
@@ -63,13 +91,13 @@ Vec3 noise_offset(const VolumeSpec& v) {
   return offset;
 }
 
-gpu::MarchPush make_push(const ImageJob& image) {
+gpu::MarchPush make_push(const ImageJob& image, const RenderFrame& f) {
   const VolumeSpec& v = image.volume;
   const RenderSpec& r = image.render;
   gpu::MarchPush push{};
-  push.bounds_min = to_vec3(v.bounds_min);
+  push.bounds_min = to_vec3(f.bounds_min);
   push.density = static_cast<float>(v.density);
-  push.bounds_max = to_vec3(v.bounds_max);
+  push.bounds_max = to_vec3(f.bounds_max);
   push.step_length = static_cast<float>(r.step_length);
   const Vec4& bg = r.background;
   push.background = {static_cast<float>(bg[0]), static_cast<float>(bg[1]),
@@ -91,23 +119,25 @@ gpu::MarchPush make_push(const ImageJob& image) {
   return push;
 }
 
-// Up to two planes and one opaque box.
-void set_surfaces(gpu::FrameUniform& frame, const SurfacesSpec& surfaces) {
+// Up to two planes and one opaque box, in the render frame: the plane n.p + d = 0 of world
+// points p = q + origin is n.q + (d + n.origin) = 0.
+void set_surfaces(gpu::FrameUniform& frame, const SurfacesSpec& surfaces, const Vec3& origin) {
   for (std::size_t i = 0; i < surfaces.planes.size(); ++i) {
     const auto& p = surfaces.planes[i];
-    frame.planes[i] = to_vec4({p[0], p[1], p[2]}, p[3]);
+    const double d = p[3] + p[0] * origin[0] + p[1] * origin[1] + p[2] * origin[2];
+    frame.planes[i] = to_vec4({p[0], p[1], p[2]}, d);
   }
   if (!surfaces.boxes.empty()) {
-    frame.opaque_box_min = to_vec4(surfaces.boxes[0][0], 1);
-    frame.opaque_box_max = to_vec4(surfaces.boxes[0][1], 1);
+    frame.opaque_box_min = to_vec4(minus(surfaces.boxes[0][0], origin), 1);
+    frame.opaque_box_max = to_vec4(minus(surfaces.boxes[0][1], origin), 1);
   }
 }
 
 // The raster techniques' view-projection, and the slices' triangles with their spacing.
-void set_raster_geometry(RenderRequest& request, const ImageJob& image, const CameraBasis& b) {
-  const VolumeSpec& v = image.volume;
+void set_raster_geometry(RenderRequest& request, const ImageJob& image, const RenderFrame& f) {
+  const CameraBasis& b = f.basis;
   // Far beyond the box and near enough for a camera next to a face; depth is not tested.
-  const auto [nearest, farthest] = depth_range(b, v.bounds_min, v.bounds_max);
+  const auto [nearest, farthest] = depth_range(b, f.bounds_min, f.bounds_max);
   (void)nearest;
   const double far = std::max(farthest, 1e-6) * 2.0;
   const double near = far * 1e-7;
@@ -119,7 +149,7 @@ void set_raster_geometry(RenderRequest& request, const ImageJob& image, const Ca
   }
   if (image.technique == Technique::kSlices) {
     SliceGeometry slices =
-        make_slices(b, v.bounds_min, v.bounds_max, image.render.steps, near * 10);
+        make_slices(b, f.bounds_min, f.bounds_max, image.render.steps, near * 10);
     request.slice_positions = std::move(slices.positions);
     request.push.slice_spacing = static_cast<float>(slices.spacing);
   }
@@ -130,8 +160,8 @@ void set_raster_geometry(RenderRequest& request, const ImageJob& image, const Ca
 Result<RenderRequest> make_render_request(const ImageJob& image) {
   auto basis = make_camera_basis(image.camera, image.width, image.height);
   if (!basis) return input_error(image.name + ": " + basis.error().message);
-  const CameraBasis& b = basis.value();
   const VolumeSpec& v = image.volume;
+  const RenderFrame frame = render_frame(basis.value(), v);
   RenderRequest request;
   request.width = image.width;
   request.height = image.height;
@@ -143,11 +173,11 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.gradients = v.gradients;
   request.depth_image = image.depth_image.string();
   request.background_image = image.background_image.string();
-  set_camera_and_light(request.frame, b, image.lighting);
+  set_camera_and_light(request.frame, frame.basis, image.lighting);
   set_volume_uniforms(request.frame, v);
-  set_surfaces(request.frame, image.surfaces);
-  request.push = make_push(image);
-  if (image.technique != Technique::kCompute) set_raster_geometry(request, image, b);
+  set_surfaces(request.frame, image.surfaces, frame.origin);
+  request.push = make_push(image, frame);
+  if (image.technique != Technique::kCompute) set_raster_geometry(request, image, frame);
   return request;
 }
 

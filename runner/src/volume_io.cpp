@@ -1,5 +1,6 @@
 #include "volume_io.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -56,9 +57,21 @@ Result<VolumeData> load_raw(const TextureSpec& spec) {
   return volume;
 }
 
+// An OpenVDB grid's index-to-world transform, when it is axis-aligned: the world box its data
+// window covers and the axes along which it mirrors (a negative scale: world coordinates fall as
+// the index rises).
+struct VdbPlacement {
+  std::array<Vec3, 2> bounds{};
+  std::array<bool, 3> mirrored{};
+};
+
 // Index-space voxel centres sit at integer coordinates, so the voxels [x, x + w) cover
-// [x - 0.5, x + w - 0.5]; OpenVDB's matrix maps row vectors [i j k 1] to world space.
-Result<std::array<Vec3, 2>> vdb_world_bounds(const OIIO::ImageSpec& spec, const fs::path& path) {
+// [x - 0.5, x + w - 0.5]; the runner adds one background voxel on every side (pad_with_background),
+// so the box it renders is [x - 1.5, x + w + 0.5]. OpenVDB's matrix maps row vectors [i j k 1]
+// to world space. Any
+// axis-aligned scale (negative ones included) and translation is honoured; a rotation, a shear,
+// a projective part or a zero scale is refused, naming the file.
+Result<VdbPlacement> vdb_placement(const OIIO::ImageSpec& spec, const fs::path& path) {
   const OIIO::ParamValue* param = spec.find_attribute("openvdb:indextoworld");
   if (param == nullptr) return input_error(path.string() + ": no openvdb:indextoworld transform");
   double m[16];
@@ -71,22 +84,86 @@ Result<std::array<Vec3, 2>> vdb_world_bounds(const OIIO::ImageSpec& spec, const 
       if (row != col && m[row * 4 + col] != 0.0) {
         return input_error(path.string() +
                            ": the grid's transform rotates or shears; only axis-aligned scale "
-                           "and translation are supported");
+                           "(negative too) and translation are supported");
       }
     }
   }
+  if (m[3] != 0.0 || m[7] != 0.0 || m[11] != 0.0 || m[15] != 1.0) {
+    return input_error(path.string() +
+                       ": the grid's transform is projective (a frustum); only axis-aligned "
+                       "scale and translation are supported");
+  }
   const double origin[3] = {double(spec.x), double(spec.y), double(spec.z)};
   const double size[3] = {double(spec.width), double(spec.height), double(spec.depth)};
-  std::array<Vec3, 2> bounds{};
+  const char* const names = "xyz";
+  VdbPlacement placement;
   for (int axis = 0; axis < 3; ++axis) {
-    double scale = m[axis * 4 + axis];
-    double translate = m[12 + axis];
-    double a = (origin[axis] - 0.5) * scale + translate;
-    double b = (origin[axis] + size[axis] - 0.5) * scale + translate;
-    bounds[0][axis] = std::min(a, b);
-    bounds[1][axis] = std::max(a, b);
+    const double scale = m[axis * 4 + axis];
+    if (!(std::isfinite(scale) && scale != 0.0) || !std::isfinite(m[12 + axis])) {
+      return input_error(path.string() + ": the grid's transform has scale " +
+                         std::to_string(scale) + " on " + names[axis] +
+                         "; it must be a finite number other than 0");
+    }
+    const double translate = m[12 + axis];
+    const double a = (origin[axis] - 1.5) * scale + translate;
+    const double b = (origin[axis] + size[axis] + 0.5) * scale + translate;
+    placement.bounds[0][axis] = std::min(a, b);
+    placement.bounds[1][axis] = std::max(a, b);
+    placement.mirrored[axis] = scale < 0.0;
   }
-  return bounds;
+  return placement;
+}
+
+// Reverses the order of the voxels (x fastest) along each mirrored axis, so that the first
+// voxel along every axis is the one at the world box's minimum side, as the shaders assume.
+void unmirror(std::vector<float>& voxels, const std::array<std::uint32_t, 3>& dims,
+              const std::array<bool, 3>& mirrored) {
+  const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
+  for (std::size_t z = 0; z < nz; ++z) {
+    for (std::size_t y = 0; y < ny; ++y) {
+      float* row = voxels.data() + (z * ny + y) * nx;
+      if (mirrored[0]) std::reverse(row, row + nx);
+    }
+  }
+  if (mirrored[1]) {
+    for (std::size_t z = 0; z < nz; ++z) {
+      for (std::size_t y = 0; y < ny / 2; ++y) {
+        float* a = voxels.data() + (z * ny + y) * nx;
+        float* b = voxels.data() + (z * ny + (ny - 1 - y)) * nx;
+        std::swap_ranges(a, a + nx, b);
+      }
+    }
+  }
+  if (mirrored[2]) {
+    const std::size_t slice = nx * ny;
+    for (std::size_t z = 0; z < nz / 2; ++z) {
+      float* a = voxels.data() + z * slice;
+      float* b = voxels.data() + (nz - 1 - z) * slice;
+      std::swap_ranges(a, a + slice, b);
+    }
+  }
+}
+
+// Outside its active voxels an OpenVDB grid holds its background value (0 for a fog volume),
+// and OpenVDB's trilinear sampler fades the edge voxels to it over one voxel. The data window
+// OpenImageIO reads need not hold a background voxel beyond the active ones (it has none on
+// the side where the data starts on a leaf boundary), and the texture clamps to its edge
+// voxels, so a voxel of 0 is added on every side: the renderer's trilinear filter then fades to
+// the background as OpenVDB's does, on every face, and is 0 beyond.
+std::vector<float> pad_with_background(const std::vector<float>& voxels,
+                                       std::array<std::uint32_t, 3>& dims) {
+  const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
+  const std::size_t px = nx + 2, py = ny + 2, pz = nz + 2;
+  std::vector<float> padded(px * py * pz, 0.0f);
+  for (std::size_t z = 0; z < nz; ++z) {
+    for (std::size_t y = 0; y < ny; ++y) {
+      const float* from = voxels.data() + (z * ny + y) * nx;
+      std::copy(from, from + nx, padded.data() + ((z + 1) * py + (y + 1)) * px + 1);
+    }
+  }
+  dims = {static_cast<std::uint32_t>(px), static_cast<std::uint32_t>(py),
+          static_cast<std::uint32_t>(pz)};
+  return padded;
 }
 
 Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
@@ -109,6 +186,13 @@ Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
     }
   }
   OIIO::ImageSpec spec0 = input->spec();
+  // The transform is checked before any voxel is read.
+  VdbPlacement placement;
+  if (is_vdb) {
+    auto found = vdb_placement(spec0, spec.path);
+    if (!found) return found.error();
+    placement = found.value();
+  }
   VolumeData volume;
   volume.type = VoxelType::kF32;
   const auto width = static_cast<std::uint32_t>(spec0.width);
@@ -145,18 +229,18 @@ Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
       return input_error(name + ": voxel " + std::to_string(i) + " is not a finite number");
     }
   }
-  volume.voxels.resize(voxels.size() * sizeof(float));
-  std::memcpy(volume.voxels.data(), voxels.data(), volume.voxels.size());
   if (is_vdb) {
     input->seek_subimage(subimage, 0);
-    auto bounds = vdb_world_bounds(input->spec(), spec.path);
-    if (!bounds) return bounds.error();
-    volume.world_bounds = bounds.value();
+    unmirror(voxels, volume.dims, placement.mirrored);
+    voxels = pad_with_background(voxels, volume.dims);
+    volume.world_bounds = placement.bounds;
     volume.description =
         "openvdb grid " + std::string(input->spec().get_string_attribute("oiio:subimagename"));
   } else {
     volume.description = pages > 1 ? "tiff stack" : "tiff volume";
   }
+  volume.voxels.resize(voxels.size() * sizeof(float));
+  std::memcpy(volume.voxels.data(), voxels.data(), volume.voxels.size());
   return volume;
 }
 

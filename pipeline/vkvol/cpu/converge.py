@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from ..files import atomic_path
 from .camera import camera_rays
-from .integrator import Converged, View, VolumeFunction, march_rays
+from .integrator import Converged, Lighting, View, VolumeFunction, march_rays
 from .slab import intersect_box
 
 __all__ = ["WorkerDied", "converge_rays", "worker_count"]
@@ -91,20 +91,32 @@ def _march_chunk(task: tuple[Array, Array, Array, int]) -> Array:
     dirs, t_start, span, steps = task
     volume = _WORKER["volume"]
     assert callable(volume)
-    return march_rays(_WORKER["eye"], dirs, t_start, span, steps, volume)  # type: ignore[arg-type]
+    return march_rays(
+        _WORKER["eye"],
+        dirs,
+        t_start,
+        span,
+        steps,
+        volume,
+        _WORKER["lighting"],  # type: ignore[arg-type]
+    )
 
 
 @contextlib.contextmanager
-def _marcher(eye: Array, volume: VolumeFunction, workers: int) -> Iterator[object]:
+def _marcher(
+    eye: Array, volume: VolumeFunction, lighting: Lighting | None, workers: int
+) -> Iterator[object]:
     """A function (rays, steps) -> states that marches in `workers` processes (or in this one).
 
     The volume function is called once here before the workers fork, so that whatever it
     loads on first use (compiled noise, tables) is loaded once and inherited, not loaded by
     every worker at the same time. A worker that dies is an error (BrokenProcessPool), not a
     wait that never ends."""
-    _WORKER.update(eye=eye, volume=volume)
+    _WORKER.update(eye=eye, volume=volume, lighting=lighting)
     if workers <= 1:
-        yield lambda rays, steps: march_rays(eye, rays.dirs, rays.t_start, rays.span, steps, volume)
+        yield lambda rays, steps: march_rays(
+            eye, rays.dirs, rays.t_start, rays.span, steps, volume, lighting
+        )
         return
     volume(np.zeros((1, 3)))
     context = multiprocessing.get_context("fork")
@@ -212,7 +224,7 @@ def converge_rays(
     eye, rays = _crossing_rays(view)
     count = len(rays.span)
     key = f"{fingerprint}|{view.width}x{view.height}|{tolerance!r}|{start}|{max_steps}"
-    with _marcher(eye, volume, workers) as march:
+    with _marcher(eye, volume, view.lighting, workers) as march:
         state = _load(checkpoint, key, count)
         if state is None:
             never = np.full(count, np.inf)

@@ -22,6 +22,67 @@ Array = npt.NDArray[np.float64]
 VolumeFunction = Callable[[Array], tuple[Array, Array]]
 
 
+# Below this transmittance from the eye a sample's shadow ray is not marched (its light taken
+# as unshadowed): everything behind such a sample adds at most SHADOW_CUTOFF x albedo x the
+# light's colour to its pixel.
+SHADOW_CUTOFF = 1e-7
+# Shadow samples evaluated per call of the volume function (bounds the memory of one call).
+SHADOW_SAMPLES_PER_CALL = 1 << 18
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """Single scattering of a directional light (`vkvol_source` in march.glsl): each sample
+    sends its emission plus albedo x (ambient + colour x the light's transmittance to it), the
+    transmittance marched towards the light through the box when `shadows` is on."""
+
+    direction: Array  # unit, towards the light
+    color: Array
+    ambient: float
+    albedo: float
+    shadows: bool
+    box_min: Array
+    box_max: Array
+
+    def shadow_steps(self, steps: int) -> int:
+        """The shadow ray's midpoint samples at `steps` samples per eye ray: refined with them,
+        so that step doubling converges both."""
+        return max(steps // 2, 4)
+
+    def source(
+        self, points: Array, sigma: Array, colour: Array, volume: VolumeFunction, steps: int,
+        transmittance: Array,
+    ) -> Array:  # fmt: skip
+        """The light each sample sends towards the eye per unit opacity, (N, 3)."""
+        light = np.ones(len(points))
+        if self.shadows:
+            marched = np.flatnonzero((sigma > 0) & (transmittance > SHADOW_CUTOFF))
+            light[marched] = self.light_transmittance(points[marched], volume, steps)
+        return colour + self.albedo * (self.ambient + light[:, None] * self.color)
+
+    def light_transmittance(self, points: Array, volume: VolumeFunction, steps: int) -> Array:
+        """exp(-optical depth) from each point (inside the box) to the light, by midpoint
+        samples over the segment to where the light's ray leaves the box."""
+        if len(points) == 0:
+            return np.zeros(0)
+        hit, t_near, t_far = intersect_box(points, self.direction, self.box_min, self.box_max)
+        span = np.where(hit, t_far - t_near, 0.0)
+        count = self.shadow_steps(steps)
+        ds = span / count
+        depth = np.zeros(len(points))
+        offsets = (np.arange(count) + 0.5)[None, :]
+        # Every sample of a group of shadow rays in one call of the volume function (a call per
+        # shadow step cost more in numpy's per-call overhead than in the samples).
+        group = max(1, SHADOW_SAMPLES_PER_CALL // count)
+        for start in range(0, len(points), group):
+            rows = slice(start, start + group)
+            t = t_near[rows, None] + offsets * ds[rows, None]  # (n, count)
+            where = points[rows, None, :] + t[..., None] * self.direction
+            sigma, _ = volume(where.reshape(-1, 3))
+            depth[rows] = sigma.reshape(t.shape).sum(axis=1) * ds[rows]
+        return np.exp(-depth)
+
+
 @dataclass(frozen=True)
 class View:
     """What a march needs of the scene besides the volume function."""
@@ -33,6 +94,7 @@ class View:
     box_max: Array
     absorption: bool  # render.mode = "absorption": rgb = T x background
     background: tuple[float, float, float]
+    lighting: Lighting | None = None
 
 
 def march(view: View, volume: VolumeFunction, steps: int) -> Array:
@@ -43,8 +105,9 @@ def march(view: View, volume: VolumeFunction, steps: int) -> Array:
     crossing = span > 0
     # Only the rays that cross the box are marched, packed once.
     state = march_rays(
-        eye, d.reshape(-1, 3)[crossing], t_near.reshape(-1)[crossing], span[crossing], steps, volume
-    )
+        eye, d.reshape(-1, 3)[crossing], t_near.reshape(-1)[crossing], span[crossing], steps,
+        volume, view.lighting,
+    )  # fmt: skip
     radiance, depth = state[:, :3], state[:, 3]
     total = np.zeros(view.height * view.width)
     total[crossing] = depth
@@ -58,16 +121,20 @@ def march(view: View, volume: VolumeFunction, steps: int) -> Array:
 
 
 def march_rays(
-    eye: Array, dirs: Array, t_start: Array, span: Array, steps: int, volume: VolumeFunction
-) -> Array:
-    """(N, 4): each ray's emitted light (premultiplied rgb) and optical depth over its chord
-    `span` from `t_start`, at `steps` midpoint samples."""
+    eye: Array, dirs: Array, t_start: Array, span: Array, steps: int, volume: VolumeFunction,
+    lighting: Lighting | None = None,
+) -> Array:  # fmt: skip
+    """(N, 4): each ray's emitted (and, with `lighting`, scattered) light, premultiplied rgb,
+    and optical depth over its chord `span` from `t_start`, at `steps` midpoint samples."""
     dt = span / steps
     radiance = np.zeros((len(dt), 3))
     depth = np.zeros(len(dt))
     for k in range(steps):
         t = t_start + (k + 0.5) * dt
-        sigma, colour = volume(eye + t[:, None] * dirs)
+        points = eye + t[:, None] * dirs
+        sigma, colour = volume(points)
+        if lighting is not None:
+            colour = lighting.source(points, sigma, colour, volume, steps, np.exp(-depth))
         segment = sigma * dt
         radiance += (np.exp(-depth) * -np.expm1(-segment))[:, None] * colour
         depth += segment

@@ -1,6 +1,6 @@
 """The reference image of a scene in fp64: its closed form where it has one (the homogeneous
 box and the analytic media), else the converged integration of its ported volume function (the
-procedural volumes and unlit texture volumes)."""
+procedural volumes and texture volumes, lit or not)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from ..scene import Scene
 from .assets import volume_assets
 from .closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
 from .converge import converge_rays
-from .integrator import Converged, View, march
+from .integrator import Converged, Lighting, View, march
 from .volumes import VolumeAssets, bounds_of, volume_samples
 
 __all__ = [
@@ -52,18 +52,20 @@ def integrated_reference(
     and noise, made in `assets_dir` as a render makes them; a texture volume reads its voxels
     (TIFF and OpenVDB files through `runner`).
 
-    Emission and absorption only: a scene with [lighting] or [geometry] is a NoClosedFormError
-    (the integrator has no scattering and no opaque surfaces). Empty-space skipping does not
-    change the image, so it does not matter here."""
+    Emission, absorption and, with [lighting], single scattering of the directional light, its
+    shadow rays marched and refined with the eye rays (`integrator.Lighting`). A scene with
+    [geometry] or with baked gradients is a NoClosedFormError (the integrator has no opaque
+    surfaces and no Lambert term). Empty-space skipping does not change the image, so it does
+    not matter here."""
     kind = scene.volume.kind
     if kind not in INTEGRATED_KINDS:
         raise NoClosedFormError(
             f"volume.kind = {kind!r}: the fp64 integrator ports " + ", ".join(INTEGRATED_KINDS)
         )
-    if scene.lighting is not None:
+    if scene.lighting is not None and getattr(scene.volume, "gradients", False):
         raise NoClosedFormError(
-            f"volume.kind = {kind!r} with [lighting]: the fp64 integrator renders emission and "
-            "absorption only (no scattered light); remove the [lighting] table"
+            f"volume.kind = {kind!r} with volume.gradients: the fp64 integrator does not port "
+            "the baked gradients' Lambert term"
         )
     if scene.geometry is not None:
         raise NoClosedFormError(
@@ -93,6 +95,19 @@ def march_scene(scene: Scene, steps: int, assets: VolumeAssets) -> npt.NDArray[n
 def scene_view(scene: Scene, assets: VolumeAssets) -> View:
     """What the fp64 march needs of the scene besides its volume function."""
     box_min, box_max = bounds_of(scene.volume, assets)
+    lighting = None
+    if scene.lighting is not None:
+        light = scene.lighting
+        direction = np.array(light.direction, dtype=np.float64)
+        lighting = Lighting(
+            direction=direction / np.linalg.norm(direction),
+            color=np.array(light.color, dtype=np.float64),
+            ambient=light.ambient,
+            albedo=light.albedo,
+            shadows=light.shadow_steps > 0,
+            box_min=box_min,
+            box_max=box_max,
+        )
     return View(
         camera=scene.camera,
         width=scene.image.width,
@@ -101,6 +116,7 @@ def scene_view(scene: Scene, assets: VolumeAssets) -> View:
         box_max=box_max,
         absorption=scene.render.mode == "absorption",
         background=tuple(scene.render.background[:3]),
+        lighting=lighting,
     )
 
 

@@ -62,36 +62,44 @@ def reference_scene(
     return parse_scene(raw, origin)
 
 
+def _fp64_models(scene: Scene) -> str | None:
+    """Why the fp64 integrator cannot make this scene's reference, or None when it can."""
+    if scene.geometry is not None:
+        return "it has no opaque surfaces, depth or background images ([geometry])"
+    if scene.lighting is not None and getattr(scene.volume, "gradients", False):
+        return "it has no Lambert term for baked gradients (volume.gradients)"
+    if scene.volume.kind not in INTEGRATED_KINDS:
+        return (
+            f"volume.kind = {scene.volume.kind!r} is not ported to it "
+            f"({', '.join(INTEGRATED_KINDS)} are)"
+        )
+    return None
+
+
 def reference_method(scene: Scene, declared: str) -> str:
     plain = scene.lighting is None and scene.geometry is None
-    if declared != "auto":
-        if declared == "closed-form" and scene.volume.kind not in CLOSED_FORM_KINDS:
+    if declared == "closed-form":
+        if scene.volume.kind not in CLOSED_FORM_KINDS:
             raise SceneError(
                 [
                     f'sweep.reference = "closed-form": volume.kind = {scene.volume.kind!r} has '
                     f"none (closed forms exist for {' and '.join(CLOSED_FORM_KINDS)})"
                 ]
             )
-        if declared != "converged" and not plain:
+        if not plain:
             raise SceneError(
                 [
-                    f'sweep.reference = "{declared}": it models neither [lighting] nor [geometry]; '
-                    'use "converged"'
+                    'sweep.reference = "closed-form": it models neither [lighting] nor '
+                    '[geometry]; use "fp64" or "converged"'
                 ]
             )
-        if declared == "fp64" and scene.volume.kind not in INTEGRATED_KINDS:
-            raise SceneError(
-                [
-                    f'sweep.reference = "fp64": volume.kind = {scene.volume.kind!r} is not '
-                    f"ported to the fp64 integrator ({', '.join(INTEGRATED_KINDS)} are)"
-                ]
-            )
+    if declared == "fp64" and (why := _fp64_models(scene)) is not None:
+        raise SceneError([f'sweep.reference = "fp64": {why}; use "converged"'])
+    if declared != "auto":
         return declared
-    if not plain:
-        return "converged"
-    if scene.volume.kind in CLOSED_FORM_KINDS:
+    if plain and scene.volume.kind in CLOSED_FORM_KINDS:
         return "closed-form"
-    if scene.volume.kind in INTEGRATED_KINDS:
+    if _fp64_models(scene) is None:
         return "fp64"
     return "converged"
 

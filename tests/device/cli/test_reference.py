@@ -49,12 +49,15 @@ def test_vkvol_reference_integrates_the_fireball(runner: Path, tmp_path: Path) -
     assert image.shape == (40, 40, 4) and image[..., 3].max() > 0.9
 
 
-def test_a_lit_texture_volume_is_refused(runner: Path, tmp_path: Path) -> None:
-    """The integrator renders emission and absorption only: `vkvol reference` of the smoke (a
-    texture scene with [lighting]) says so and why."""
-    done = run_cli("reference", SCENES / "smoke-texture.toml", "--out", tmp_path, runner=runner)
+def test_a_texture_lit_through_its_gradients_is_refused(runner: Path, tmp_path: Path) -> None:
+    """The integrator has no Lambert term: `vkvol reference` of the smoke lit through baked
+    gradients says so and why, and writes nothing."""
+    done = run_cli(
+        "reference", SCENES / "smoke-texture.toml", "--out", tmp_path,
+        "--set", "volume.gradients=true", runner=runner,
+    )  # fmt: skip
     assert done.returncode != 0
-    assert "[lighting]" in done.stderr and "scattered light" in done.stderr, done.describe()
+    assert "volume.gradients" in done.stderr and "Lambert" in done.stderr, done.describe()
     assert not (tmp_path / "smoke-texture.exr").exists()
 
 

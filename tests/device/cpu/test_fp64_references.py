@@ -143,3 +143,64 @@ def test_texture_renders_converge_to_the_fp64_reference(
     assert errors[2].max_abs < 2e-4
     assert errors[2].flip < 1e-3
     assert all(e.nan == 0 and e.inf == 0 for e in errors)
+
+
+LIGHTING = """
+[lighting]
+direction = [1.0, 0.8, 0.25]
+color = [1.0, 0.9, 0.7]
+ambient = 0.15
+albedo = 0.8
+shadow_steps = {shadow_steps}
+"""
+
+
+def _lit(path: Path, shadow_steps: int, mode: str = "emission-absorption") -> Path:
+    """The scene at `path` with a lit copy beside it: the sun towards +x, +y, a little +z."""
+    text = path.read_text(encoding="utf-8")
+    if "mode = " not in text:
+        text = text.replace("[render]\n", f'[render]\nmode = "{mode}"\n')
+    lit = path.with_name(f"lit-{shadow_steps}-{path.name}")
+    lit.write_text(text + LIGHTING.format(shadow_steps=shadow_steps), encoding="utf-8")
+    return lit
+
+
+@pytest.mark.parametrize("shadow_steps", [0, 48])
+def test_the_lit_shader_matches_the_fp64_port_at_equal_steps(
+    render_scene: RenderScene, tmp_path: Path, shadow_steps: int
+) -> None:
+    """Single scattering (ambient plus the directional light, shadow rays of `shadow_steps`
+    midpoint samples, which the fp64 port takes at half the eye ray's 96) against the shader at
+    the same samples: f32 voxels through a ramp, so only the GPU's arithmetic differs."""
+    path = _lit(_texture_scene(tmp_path, "f32", ramp=True), shadow_steps)
+    rendered = render_scene(path)
+    scene = load_scene(path)
+    cpu = march_scene(scene, 96, volume_assets(scene))
+    unlit_scene = load_scene(_texture_scene(tmp_path, "f32", ramp=True))
+    unlit = march_scene(unlit_scene, 96, volume_assets(unlit_scene))
+    # The light shows: the scattered term changes the image, the shadows more where they fall.
+    assert np.max(np.abs(cpu - unlit)) > 0.1
+    difference = rendered.pixels() - cpu
+    assert np.max(np.abs(difference)) < 2e-5, np.max(np.abs(difference))
+
+
+def test_lit_renders_converge_to_the_fp64_reference(
+    render_scene: RenderScene, tmp_path: Path
+) -> None:
+    """Lit and shadowed: renders with more eye and shadow steps approach the fp64 reference (its
+    shadow rays marched and refined with the eye rays) as h^2 (measured RMSE 9.6e-3, 6.8e-4,
+    4.2e-5 at 8, 32, 128 steps; the reference at tolerance 1e-3 is within 7.6e-5 of one at
+    1e-4)."""
+    path = _lit(_texture_scene(tmp_path, "f32", ramp=True), shadow_steps=8)
+    small = ["image.width=32", "image.height=32"]
+    converged = integrated_reference(load_scene(path, small), tolerance=1e-3)
+    assert converged.change <= 1e-3
+    reference = converged.image.astype(np.float32)
+    errors = []
+    for steps in (8, 32, 128):
+        quality = [f"render.steps={steps}", f"lighting.shadow_steps={steps // 2}"]
+        errors.append(compare(reference, render_scene(path, *small, *quality).pixels(), "hdr"))
+    rmse = [e.rmse for e in errors]
+    assert rmse[0] > 8 * rmse[1] and rmse[1] > 8 * rmse[2], rmse
+    assert errors[2].max_abs < 1e-3, errors[2]
+    assert errors[2].flip < 1e-3, errors[2]

@@ -1,5 +1,6 @@
 """`vkvol.cpu.reference.integrated_reference`: the fp64 integrator converges to its tolerance on
-a procedural volume, and a scene it cannot integrate (scattered light) is refused saying why."""
+a procedural volume, and a scene it cannot integrate (a Lambert term from baked gradients) is
+refused saying why."""
 
 from __future__ import annotations
 
@@ -21,9 +22,10 @@ def test_the_fp64_integrator_converges_to_its_tolerance() -> None:
     assert np.isfinite(converged.image).all()
 
 
-def test_a_lit_texture_volume_has_no_fp64_reference() -> None:
-    """The integrator renders emission and absorption only: a texture scene with [lighting]
-    (the smoke) has no reference, and the error says so."""
+def test_a_texture_lit_through_baked_gradients_has_no_fp64_reference() -> None:
+    """The integrator ports single scattering with shadow rays, not the baked gradients' Lambert
+    term: the smoke lit through its gradients has no reference, and the error says so."""
     assert "texture" in INTEGRATED_KINDS
-    with pytest.raises(NoClosedFormError, match=r"\[lighting\]"):
-        integrated_reference(load_scene(SCENES / "smoke-texture.toml"))
+    scene = load_scene(SCENES / "smoke-texture.toml", ["volume.gradients=true"])
+    with pytest.raises(NoClosedFormError, match=r"volume.gradients: .* Lambert"):
+        integrated_reference(scene)

@@ -1,14 +1,17 @@
 """What a sweep's points are scored against (`vkvol.sweep.references`): the point's scene with the
-approximations dropped (jitter, early exit, the technique) and its steps, and converged shadow
-rays where it has lighting."""
+approximations dropped (jitter, early exit, the technique) and its steps, converged shadow rays
+where it has lighting, and the method: the closed form, else the fp64 integrator (lit scenes
+too), else a converged render."""
 
 from __future__ import annotations
 
+import pytest
 from support.paths import SCENES
-from vkvol.scene import load_scene
+from vkvol.scene import SceneError, load_scene
 from vkvol.sweep import (
     reference_scene,
 )
+from vkvol.sweep.references import reference_method
 
 FIREBALL = SCENES / "fireball.toml"
 
@@ -31,3 +34,33 @@ def test_a_shadowed_reference_has_converged_shadow_rays() -> None:
     reference = reference_scene(point, 256, str(smoke), shadow_steps=64)
     assert reference.lighting is not None and reference.lighting.shadow_steps == 64
     assert reference_scene(point, 256, str(smoke)).lighting.shadow_steps == 1  # type: ignore[union-attr]
+
+
+LIT = ["lighting.direction=[1.0, 0.8, 0.25]", "lighting.shadow_steps=16"]
+
+
+@pytest.mark.parametrize(
+    ("scene", "sets", "method"),
+    [
+        ("analytic/sphere.toml", [], "closed-form"),
+        ("homogeneous-box.toml", LIT, "converged"),  # its closed form is unlit
+        ("fireball.toml", [], "fp64"),
+        ("fireball.toml", LIT, "fp64"),  # scattered light and shadow rays are ported
+        ("smoke-texture.toml", [], "fp64"),
+        ("smoke-texture.toml", ["volume.gradients=true"], "converged"),  # no Lambert term
+        ("box-cut-by-plane.toml", [], "converged"),  # no opaque surfaces
+        ("user-volume.toml", [], "converged"),
+    ],
+)
+def test_auto_picks_the_most_exact_reference(scene: str, sets: list[str], method: str) -> None:
+    assert reference_method(load_scene(SCENES / scene, sets), "auto") == method
+
+
+def test_a_declared_reference_that_cannot_be_made_says_why() -> None:
+    cut = load_scene(SCENES / "box-cut-by-plane.toml")
+    with pytest.raises(SceneError, match=r'"fp64": it has no opaque surfaces.*use "converged"'):
+        reference_method(cut, "fp64")
+    lit = load_scene(SCENES / "fireball.toml", LIT)
+    with pytest.raises(SceneError, match=r'"closed-form": volume.kind = .fireball. has none'):
+        reference_method(lit, "closed-form")
+    assert reference_method(lit, "fp64") == "fp64"
