@@ -177,7 +177,12 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--device", help="the runner's --device")
     parser.add_argument("--only", choices=("processes", "gain", "throughput"), action="append")
+    parser.add_argument(
+        "--scenes", choices=("fireball", "smoke"), action="append",
+        help="the gain's scenes (default: both)",
+    )  # fmt: skip
     args = parser.parse_args()
+    gain_scenes = set(args.scenes or ("fireball", "smoke"))
     only = set(args.only or ("processes", "gain", "throughput"))
     args.out.mkdir(parents=True, exist_ok=True)
     lines: list[str] = []
@@ -211,39 +216,50 @@ def main() -> int:
     if "gain" in only:
         levels = [0.04, 0.02, 0.01]
         size = ["image.width=256", "image.height=256"]
-        fireball = pareto_gain(
-            FIREBALL,
-            {
-                "plain": [],
-                "jitter": ["render.jitter=true"],
-                "early exit": ["render.early_exit=0.99"],
-            },
-            "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
-            args.device, levels,
-        )  # fmt: skip
-        # The voxels as f32: lavapipe filters u8 textures in 8-bit fixed point, which alone
-        # keeps the u8 smoke at mean FLIP 0.045 from the fp64 reference at any step count.
-        voxels = args.out / "smoke64-f32.raw"
-        raw = np.fromfile(ROOT / "scenes" / "data" / "smoke64.raw", dtype=np.uint8)
-        (raw.astype("<f4") / 255.0).tofile(voxels)
-        smoke_base = [*size, f'volume.file="{voxels.absolute()}"', 'volume.type="f32"']
-        smoke = pareto_gain(
-            SMOKE,
-            {
-                "plain": [],
-                "jitter": ["render.jitter=true"],
-                "early exit": ["render.early_exit=0.99"],
-                "skipping": ["volume.empty_space_skipping=true"],
-                "all three": [
-                    "render.jitter=true", "render.early_exit=0.99",
-                    "volume.empty_space_skipping=true",
-                ],
-            },
-            "8,12,16,24,32,48,64,96,128,192,256", smoke_base, args.out / "gain", args.repeat,
-            args.device, levels,
-        )  # fmt: skip
-        results["gain"] = {"fireball": fireball, "smoke": smoke}
-        for title, gain in (("fireball", fireball), ("unlit smoke texture (f32 voxels)", smoke)):
+        results["gain"] = {}
+        gains = []
+        if "fireball" in gain_scenes:
+            fireball = pareto_gain(
+                FIREBALL,
+                {
+                    "plain": [],
+                    "jitter": ["render.jitter=true"],
+                    "early exit": ["render.early_exit=0.99"],
+                    "octaves 1": ["render.octave_limit=1"],
+                    "octaves 2": ["render.octave_limit=2"],
+                    "jitter + octaves 1": ["render.jitter=true", "render.octave_limit=1"],
+                    "jitter + octaves 2": ["render.jitter=true", "render.octave_limit=2"],
+                },
+                "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
+                args.device, levels,
+            )  # fmt: skip
+            results["gain"]["fireball"] = fireball
+            gains.append(("fireball", fireball))
+        if "smoke" in gain_scenes:
+            # The voxels as f32: lavapipe filters u8 textures in 8-bit fixed point, which alone
+            # keeps the u8 smoke at mean FLIP 0.045 from the fp64 reference at any step count.
+            voxels = args.out / "smoke64-f32.raw"
+            raw = np.fromfile(ROOT / "scenes" / "data" / "smoke64.raw", dtype=np.uint8)
+            (raw.astype("<f4") / 255.0).tofile(voxels)
+            smoke_base = [*size, f'volume.file="{voxels.absolute()}"', 'volume.type="f32"']
+            smoke = pareto_gain(
+                SMOKE,
+                {
+                    "plain": [],
+                    "jitter": ["render.jitter=true"],
+                    "early exit": ["render.early_exit=0.99"],
+                    "skipping": ["volume.empty_space_skipping=true"],
+                    "all three": [
+                        "render.jitter=true", "render.early_exit=0.99",
+                        "volume.empty_space_skipping=true",
+                    ],
+                },
+                "8,12,16,24,32,48,64,96,128,192,256", smoke_base, args.out / "gain", args.repeat,
+                args.device, levels,
+            )  # fmt: skip
+            results["gain"]["smoke"] = smoke
+            gains.append(("unlit smoke texture (f32 voxels)", smoke))
+        for title, gain in gains:
             labels = [k for k in gain["rows"][0] if k not in ("flip", "plain") and "gain" not in k]
             device = next(iter(gain["sweeps"].values()))["device"]
             lines += [

@@ -25,7 +25,7 @@ constexpr ExpectedMember kPushMembers[] = {
     VKVOL_MEMBER(distance_scale), VKVOL_MEMBER(octaves),       VKVOL_MEMBER(noise_offset),
     VKVOL_MEMBER(reference_step), VKVOL_MEMBER(steps),         VKVOL_MEMBER(mode),
     VKVOL_MEMBER(width),          VKVOL_MEMBER(height),        VKVOL_MEMBER(seed),
-    VKVOL_MEMBER(shadow_steps),   VKVOL_MEMBER(slice_spacing), VKVOL_MEMBER(reserved),
+    VKVOL_MEMBER(shadow_steps),   VKVOL_MEMBER(slice_spacing), VKVOL_MEMBER(octave_limit),
 };
 #undef VKVOL_MEMBER
 

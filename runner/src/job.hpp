@@ -104,6 +104,7 @@ struct RenderSpec {
   double early_exit = 1.0;       // VKVOL_FEATURE_EARLY_EXIT: opacity at which a ray stops
   std::uint32_t seed = 0;        // VKVOL_FEATURE_JITTER
   double reference_step = 0.01;  // classic compositing: the step of a sample's opacity
+  double octave_limit = 1.0;     // VKVOL_FEATURE_OCTAVE_LIMIT: finest wavelength in spacings
 };
 
 struct LightingSpec {

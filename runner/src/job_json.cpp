@@ -73,7 +73,8 @@ json render_json(const RenderSpec& r) {
           {"step_length", r.step_length},
           {"early_exit", r.early_exit},
           {"seed", r.seed},
-          {"reference_step", r.reference_step}};
+          {"reference_step", r.reference_step},
+          {"octave_limit", r.octave_limit}};
 }
 
 json image_json(const ImageJob& image) {

@@ -116,6 +116,7 @@ gpu::MarchPush make_push(const ImageJob& image, const RenderFrame& f) {
   push.height = image.height;
   push.seed = r.seed;
   push.shadow_steps = image.lighting.shadow_steps;
+  push.octave_limit = static_cast<float>(r.octave_limit);
   return push;
 }
 

@@ -11,6 +11,8 @@
 //   VKVOL_FEATURE_SURFACES       rays end at analytic opaque planes and a box (frame.planes ...)
 //   VKVOL_FEATURE_DEPTH_IMAGE    rays end at the view depth of a depth image
 //   VKVOL_FEATURE_BACKGROUND_IMAGE  the volume composites over a per-pixel background image
+//   VKVOL_FEATURE_OCTAVE_LIMIT   turbulence without the octaves finer than pc.octave_limit sample
+//                                spacings (volume.glsl), for the procedural volumes
 //   VKVOL_FEATURE_EMPTY_SPACE_SKIP  skip the samples in cells of a coarse max-density grid that
 //                                   hold no density (front to back); with a step count the chord
 //                                   is first cut to its first and last occupied cells, with a
@@ -96,6 +98,10 @@ float vkvol_light_transmittance(vec3 position, inout uint samples) {
     return 1.0;
   }
   float ds = (t_far - t_near) / float(pc.shadow_steps);
+#if VKVOL_FEATURE_OCTAVE_LIMIT
+  float eye_octaves = vkvol_octave_count;  // the shadow ray resolves its own spacing's noise
+  vkvol_set_sample_spacing(ds);
+#endif
   float optical_depth = 0.0;
   for (uint base = 0u; base < pc.shadow_steps; base += kLoopChunk) {
     [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n) {
@@ -107,6 +113,9 @@ float vkvol_light_transmittance(vec3 position, inout uint samples) {
     }
   }
   samples += pc.shadow_steps;
+#if VKVOL_FEATURE_OCTAVE_LIMIT
+  vkvol_octave_count = eye_octaves;
+#endif
   return exp(-optical_depth);
 }
 #endif
@@ -290,6 +299,9 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
 #else
   uint count = hit ? pc.steps : 0u;
   float dt = span / float(pc.steps);
+#endif
+#if VKVOL_FEATURE_OCTAVE_LIMIT
+  vkvol_set_sample_spacing(dt);
 #endif
 #if VKVOL_FEATURE_JITTER
   float offset = vkvol_jitter(pixel, pc.seed);

@@ -5,6 +5,10 @@
 #ifndef VKVOL_NOISE_GLSL
 #define VKVOL_NOISE_GLSL
 
+#ifndef VKVOL_FEATURE_OCTAVE_LIMIT
+#define VKVOL_FEATURE_OCTAVE_LIMIT 0
+#endif
+
 // The permutation table lives in a uniform buffer filled by the host from perlin_permutation.h.
 // Measured on lavapipe (256x256 fireball, 128 steps): a constant array indexed per call is copied
 // to scratch memory and ran over 100x slower; a storage buffer took ~500 ms, this ~250 ms.
@@ -73,5 +77,32 @@ float vkvol_turbulence(vec3 p, vec3 offset, int octaves) {
   }
   return sum;
 }
+
+#if VKVOL_FEATURE_OCTAVE_LIMIT
+// The mean of |noise| over space, 0.2203 (measured with the fp64 port, pipeline/vkvol/cpu/
+// noise.py, over 400,000 uniform points of the period): what an octave a sample cannot resolve
+// adds on average.
+const float kNoiseMeanAbs = 0.2203;
+
+// Turbulence of `octaves` octaves of which a sample resolves `resolved` (fractional): those are
+// summed, the first unresolved one weighted by the fraction, and the rest of each octave stands
+// in at its mean, so that leaving detail out keeps the average displacement (only its variation
+// is lost) and the sum changes continuously with the spacing.
+float vkvol_turbulence(vec3 p, vec3 offset, float resolved, int octaves) {
+  float sum = 0.0;
+  float scale = 1.0;
+  int whole = int(resolved);
+  for (int octave = 0; octave < octaves; ++octave) {
+    float weight = octave < whole ? 1.0 : (octave == whole ? resolved - float(whole) : 0.0);
+    if (weight > 0.0) {
+      vec3 octave_offset = mod(offset * scale, kNoisePeriod);
+      sum += weight * abs(vkvol_noise(p * scale + octave_offset)) / scale;
+    }
+    sum += (1.0 - weight) * kNoiseMeanAbs / scale;
+    scale *= 2.0;
+  }
+  return sum;
+}
+#endif
 
 #endif  // VKVOL_NOISE_GLSL

@@ -55,6 +55,7 @@ struct alignas(16) mat4 {
 #define VKVOL_MAX_LUT_ENTRIES 65536  // entries of a colour ramp
 #define VKVOL_MAX_PLANES 2           // surfaces.planes
 #define VKVOL_MAX_BOXES 1            // surfaces.boxes
+#define VKVOL_MAX_OCTAVE_LIMIT 64    // render.octave_limit (sample spacings)
 // The runner's --timeout: the seconds one submit to the device (a render) may take.
 #define VKVOL_DEFAULT_TIMEOUT_S 300
 #define VKVOL_MAX_TIMEOUT_S 86400
@@ -144,7 +145,7 @@ struct MarchPush {
   uint seed;            // render.seed (VKVOL_FEATURE_JITTER)
   uint shadow_steps;    // lighting.shadow_steps (VKVOL_FEATURE_SHADOWS)
   float slice_spacing;  // the slices technique: the distance between slices, set by the host
-  uint reserved;
+  float octave_limit;   // render.octave_limit (VKVOL_FEATURE_OCTAVE_LIMIT)
 };
 
 // volume.explosion: the explosion's shape and timing (shaders/volumes/explosion.glsl), with the

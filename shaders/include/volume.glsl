@@ -16,6 +16,32 @@ vec3 vkvol_box_coordinates(vec3 position) {
   return (position - centre) / half_extent;
 }
 
+#ifndef VKVOL_FEATURE_OCTAVE_LIMIT
+#define VKVOL_FEATURE_OCTAVE_LIMIT 0
+#endif
+#if VKVOL_FEATURE_OCTAVE_LIMIT
+// Only the noise a sample can resolve: octave o of turbulence (frequency noise_freq * 2^o in box
+// coordinates) aliases once its wavelength is shorter than octave_limit sample spacings, so the
+// octaves finer than that stand in at their mean (noise.glsl) and the last one resolved fades in
+// with the spacing. The marcher sets the count per ray (and per shadow ray) from its spacing,
+// before it samples.
+float vkvol_octave_count = float(VKVOL_MAX_OCTAVES);
+
+void vkvol_set_sample_spacing(float spacing) {
+  vec3 half_extent = 0.5 * (pc.bounds_max - pc.bounds_min);
+  // The spacing in box coordinates along the axis where it is longest.
+  float box_spacing = spacing / min(half_extent.x, min(half_extent.y, half_extent.z));
+  float finest = -log2(max(pc.octave_limit * box_spacing * pc.noise_freq, 1e-30));
+  vkvol_octave_count = clamp(finest + 1.0, 1.0, float(pc.octaves));
+}
+
+// The procedural volumes' turbulence at noise coordinates q (noise.glsl).
+#define VKVOL_TURBULENCE(q) \
+  vkvol_turbulence(q, pc.noise_offset, vkvol_octave_count, int(pc.octaves))
+#else
+#define VKVOL_TURBULENCE(q) vkvol_turbulence(q, pc.noise_offset, int(pc.octaves))
+#endif
+
 #ifndef VKVOL_VOLUME_KIND
 #error "VKVOL_VOLUME_KIND must be defined (see vkvol_interface.h)"
 #endif

@@ -29,6 +29,9 @@ void main() {
   float spacing = pc.slice_spacing;
   float segment = spacing / max(dot(dir, frame.forward.xyz), 1e-6);
   uint samples = 1u;
+#if VKVOL_FEATURE_OCTAVE_LIMIT
+  vkvol_set_sample_spacing(segment);
+#endif
   VolumeSample s = vkvol_volume(world_position);
   float alpha = vkvol_one_minus_exp_neg(vkvol_checked_extinction(s.extinction) * segment);
   vec3 source = alpha > 0.0 ? vkvol_source(world_position, s, samples) : vec3(0.0);

@@ -20,7 +20,7 @@ VolumeSample vkvol_volume(vec3 position) {
   float radius =
       e.final_radius + (e.start_radius - e.final_radius) * exp(-t / max(e.expansion_time, 1e-6));
   float d = length(p) - radius +
-            vkvol_turbulence(p * pc.noise_freq, pc.noise_offset, int(pc.octaves)) * pc.noise_amp;
+            VKVOL_TURBULENCE(p * pc.noise_freq) * pc.noise_amp;
   float occupancy = clamp(-d / max(e.thickness, 1e-6), 0.0, 1.0);
   float temperature = occupancy * exp(-t / max(e.cooling_time, 1e-6));
   vec4 c = texture(gradient_lut, 1.0 - temperature);

@@ -11,7 +11,7 @@ layout(binding = VKVOL_BINDING_LUT) uniform sampler1D gradient_lut;
 VolumeSample vkvol_volume(vec3 position) {
   vec3 p = vkvol_box_coordinates(position);
   float distance = length(p);
-  distance += vkvol_turbulence(p * pc.noise_freq, pc.noise_offset, int(pc.octaves)) * pc.noise_amp;
+  distance += VKVOL_TURBULENCE(p * pc.noise_freq) * pc.noise_amp;
   vec4 c = texture(gradient_lut, distance * pc.distance_scale);
   return VolumeSample(pc.density * c.a, c.rgb);
 }

@@ -118,6 +118,7 @@ def _render(scene: Scene) -> model.Render:
         early_exit=1.0 if render.early_exit is None else render.early_exit,
         seed=render.seed,
         reference_step=render.reference_step,
+        octave_limit=1.0 if render.octave_limit is None else render.octave_limit,
     )
 
 

@@ -34,6 +34,8 @@ def _render_defines(scene: Scene) -> dict[str, str]:
         defines["VKVOL_FEATURE_JITTER"] = "1"
     if render.early_exit is not None:
         defines["VKVOL_FEATURE_EARLY_EXIT"] = "1"
+    if render.octave_limit is not None:
+        defines["VKVOL_FEATURE_OCTAVE_LIMIT"] = "1"
     if lighting is not None:
         defines["VKVOL_FEATURE_LIGHTING"] = "1"
         if lighting.shadow_steps > 0:

@@ -191,6 +191,12 @@ class Render(Contract):
         default=0.01,
         description="the step length at which a classic sample's opacity is defined",
     )
+    octave_limit: Positive = Field(
+        default=1.0,
+        le=_LIMITS.limit("octave_limit"),
+        description="turbulence evaluates only the octaves whose wavelength is at least this "
+        "many sample spacings, the others at their mean (`VKVOL_FEATURE_OCTAVE_LIMIT`)",
+    )
 
 
 class Lighting(Contract):

@@ -13,6 +13,9 @@ from .sweep_table import Sweep
 from .tables import Camera, Geometry, Image, Lighting, Render
 from .volumes import TextureVolume, Volume
 
+# The volume kinds whose shaders sum octaves of turbulence (render.octave_limit limits them).
+TURBULENT_KINDS = ("fireball", "explosion")
+
 __all__ = ["Scene"]
 
 
@@ -42,6 +45,18 @@ class Scene(Table):
     lighting: Lighting | None = None
     geometry: Geometry | None = None
     sweep: Sweep | None = None
+
+    @model_validator(mode="after")
+    def _check_octave_limit(self) -> Scene:
+        if self.render.octave_limit is not None and self.volume.kind not in TURBULENT_KINDS:
+            raise keyed_error(
+                "render.octave_limit",
+                self.render.octave_limit,
+                f"volume.kind = {self.volume.kind!r} has no turbulence to limit (only "
+                + " and ".join(TURBULENT_KINDS)
+                + " have)",
+            )
+        return self
 
     @model_validator(mode="after")
     def _check_texture_features(self) -> Scene:

@@ -79,6 +79,22 @@ class Render(Table):
     opacity_correction: bool = True
     fp16: bool = False
     reference_step: Annotated[float, Field(gt=0.0)] = 0.01
+    # Turbulence evaluates only the octaves whose wavelength is at least this many sample
+    # spacings, the finer ones at their mean (the fireball and the explosion); none by default.
+    # `false` is none too, for sweeps.
+    octave_limit: Annotated[float, Field(gt=0.0, le=LIMITS.limit("octave_limit"))] | None = None
+
+    @field_validator("octave_limit", mode="before")
+    @classmethod
+    def _octave_limit_false_is_off(cls, value: Any) -> Any:
+        if value is False:
+            return None
+        if value is True:
+            raise PydanticCustomError(
+                "octave_limit_true",
+                "true is not a limit: give a number of sample spacings, or false for none",
+            )
+        return value
 
     @field_validator("step_mode")
     @classmethod

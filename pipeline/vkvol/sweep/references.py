@@ -41,6 +41,7 @@ _QUALITY_KEYS = (
     "opacity_correction",
     "fp16",
     "reference_step",
+    "octave_limit",
 )
 
 

@@ -86,6 +86,7 @@ def test_homogeneous_box_job(tmp_path: Path) -> None:
         "early_exit": 1.0,
         "seed": 0,
         "reference_step": 0.01,
+        "octave_limit": 1.0,
     }
     assert image["metadata"] == scene.model_dump(mode="json", exclude_none=True)
     assert "lighting" not in image["metadata"] and "early_exit" not in image["metadata"]["render"]
@@ -159,6 +160,7 @@ def test_render_keys_of_the_features() -> None:
         "early_exit": 0.9,
         "seed": 4294967295,
         "reference_step": 0.05,
+        "octave_limit": 1.0,
     }
     assert isinstance(image["render"]["seed"], int)
 
@@ -166,11 +168,13 @@ def test_render_keys_of_the_features() -> None:
 def test_render_keys_without_the_features() -> None:
     render = image_of(kind_raw())["render"]
     assert render["early_exit"] == 1.0, "early exit off: the threshold 1.0, no define"
+    assert render["octave_limit"] == 1.0, "octave limit off: 1.0, no define"
     assert (render["step_length"], render["seed"], render["reference_step"]) == (0.01, 0, 0.01)
     # Compile-time choices travel as defines only, never as job keys the runner would reject.
     classic = image_of(kind_raw(), "render.compositing=classic", "render.fp16=true")["render"]
     assert set(classic) == {
         "steps", "mode", "background", "step_length", "early_exit", "seed", "reference_step",
+        "octave_limit",
     }  # fmt: skip
 
 
