@@ -32,7 +32,8 @@ PERMUTATION_HEADER = Path("shaders") / "include" / "perlin_permutation.h"
 
 _DEFINE = re.compile(r"^[ \t]*#[ \t]*define[ \t]+(VKVOL_\w+)[ \t]+(-?\d+)u?\b", re.M)
 _CONST = re.compile(
-    r"^[ \t]*VKVOL_CONST[ \t]+(uint|int|float)[ \t]+(k\w+)[ \t]*=[ \t]*([-0-9.eE+]+)u?[ \t]*;", re.M
+    r"^[ \t]*VKVOL_CONST[ \t]+(uint|int|float)[ \t]+(k\w+)[ \t]*=[ \t]*([-0-9.eE+]+)[uf]?[ \t]*;",
+    re.M,
 )
 
 

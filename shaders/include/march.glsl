@@ -11,8 +11,9 @@
 //   VKVOL_FEATURE_SURFACES       rays end at analytic opaque planes and a box (frame.planes ...)
 //   VKVOL_FEATURE_DEPTH_IMAGE    rays end at the view depth of a depth image
 //   VKVOL_FEATURE_BACKGROUND_IMAGE  the volume composites over a per-pixel background image
-//   VKVOL_FEATURE_OCTAVE_LIMIT   turbulence without the octaves finer than pc.octave_limit sample
-//                                spacings (volume.glsl), for the procedural volumes
+//   VKVOL_FEATURE_OCTAVE_LIMIT   turbulence evaluates only the octaves of at least
+//                                pc.octave_limit sample spacings, the finer ones at their mean
+//                                (volume.glsl, noise.glsl), for the procedural volumes
 //   VKVOL_FEATURE_EMPTY_SPACE_SKIP  skip the samples in cells of a coarse max-density grid that
 //                                   hold no density (front to back); with a step count the chord
 //                                   is first cut to its first and last occupied cells, with a

@@ -79,11 +79,6 @@ float vkvol_turbulence(vec3 p, vec3 offset, int octaves) {
 }
 
 #if VKVOL_FEATURE_OCTAVE_LIMIT
-// The mean of |noise| over space, 0.2203 (measured with the fp64 port, pipeline/vkvol/cpu/
-// noise.py, over 400,000 uniform points of the period): what an octave a sample cannot resolve
-// adds on average.
-const float kNoiseMeanAbs = 0.2203;
-
 // Turbulence of `octaves` octaves of which a sample resolves `resolved` (fractional): those are
 // summed, the first unresolved one weighted by the fraction, and the rest of each octave stands
 // in at its mean, so that leaving detail out keeps the average displacement (only its variation

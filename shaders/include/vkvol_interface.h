@@ -120,6 +120,10 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // Noise lattice period: noise coordinates may be wrapped by this without changing the noise,
 // which keeps large times precise (the host wraps time * time_scale in fp64).
 VKVOL_CONST float kNoisePeriod = 256.0;
+// The mean of |noise| over space: what an octave of turbulence that a sample cannot resolve adds
+// on average (VKVOL_FEATURE_OCTAVE_LIMIT). tests/unit/cpu/test_noise.py measures it with the
+// fp64 port of the noise.
+VKVOL_CONST float kNoiseMeanAbs = 0.2203f;
 
 // Push constants: the parameters a sweep changes most, without a recompile (128 bytes, the
 // guaranteed minimum of maxPushConstantsSize). Members are named as the job's keys.

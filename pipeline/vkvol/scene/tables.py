@@ -59,6 +59,16 @@ def _not_with_slices(reason: str) -> PydanticCustomError:
     return conflict('not with technique = "slices", {reason}', reason=reason)
 
 
+def _false_is_none(value: Any, not_true: str) -> Any:
+    """An optional number's `false` is "none", so that a sweep can have it beside numbers
+    (`--param render.early_exit=false,0.99`; TOML has no null to write); `true` is an error."""
+    if value is False:
+        return None
+    if value is True:
+        raise PydanticCustomError("true_is_not_a_number", not_true + ", or false for none")
+    return value
+
+
 class Render(Table):
     steps: Annotated[int, Field(ge=1, le=LIMITS.limit("steps"))] = 128
     mode: Literal["absorption", "emission-absorption"] = "emission-absorption"
@@ -87,14 +97,7 @@ class Render(Table):
     @field_validator("octave_limit", mode="before")
     @classmethod
     def _octave_limit_false_is_off(cls, value: Any) -> Any:
-        if value is False:
-            return None
-        if value is True:
-            raise PydanticCustomError(
-                "octave_limit_true",
-                "true is not a limit: give a number of sample spacings, or false for none",
-            )
-        return value
+        return _false_is_none(value, "true is not a limit: give a number of sample spacings")
 
     @field_validator("step_mode")
     @classmethod
@@ -120,15 +123,7 @@ class Render(Table):
     @field_validator("early_exit", mode="before")
     @classmethod
     def _early_exit_false_is_off(cls, value: Any) -> Any:
-        # `false` is "no early exit", so that a sweep can have it beside thresholds
-        # (`--param render.early_exit=false,0.99`); TOML has no null to write.
-        if value is False:
-            return None
-        if value is True:
-            raise PydanticCustomError(
-                "early_exit_true", "true is not a threshold: give one in (0, 1], or false for none"
-            )
-        return value
+        return _false_is_none(value, "true is not a threshold: give one in (0, 1]")
 
     @field_validator("early_exit")
     @classmethod

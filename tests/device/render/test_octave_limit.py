@@ -15,6 +15,7 @@ from vkvol.cpu.integrator import march
 from vkvol.cpu.noise import turbulence
 from vkvol.cpu.reference import integrated_reference, scene_view
 from vkvol.cpu.volumes import VolumeAssets, bounds_of, box_coordinates, noise_offset
+from vkvol.interface import interface
 from vkvol.job.defines import shader_defines
 from vkvol.metrics import compare
 from vkvol.scene import load_scene
@@ -64,7 +65,7 @@ def test_a_long_spacing_keeps_the_unresolved_octaves_mean(render_scene: RenderSc
     volume = scene.volume
     lo, hi = bounds_of(volume, VolumeAssets())
     offset = noise_offset(volume.time, volume.time_scale)
-    rest = 0.2203 * (1 / 2 + 1 / 4 + 1 / 8)
+    rest = interface().constant("kNoiseMeanAbs") * (1 / 2 + 1 / 4 + 1 / 8)
 
     def one_octave_and_the_mean(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = box_coordinates(points, lo, hi)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from vkvol.cpu.noise import improved_noise
+from vkvol.interface import interface
 
 
 @pytest.mark.parametrize(
@@ -44,3 +45,11 @@ def test_periodic_noise_repeats(period: int) -> None:
         np.testing.assert_allclose(improved_noise(*shifted, period), base, rtol=0, atol=1e-12)
     if period < 256:
         assert not np.allclose(base, improved_noise(x, y, z)), "a shorter period is other noise"
+
+
+def test_the_interfaces_mean_of_abs_noise_is_the_noises() -> None:
+    # What an unresolved octave stands in for (VKVOL_FEATURE_OCTAVE_LIMIT): the mean of |noise|
+    # over the period, here over 400,000 uniform points (standard error 2.5e-4).
+    points = np.random.default_rng(1).uniform(0.0, 256.0, size=(400_000, 3))
+    mean = float(np.abs(improved_noise(points[:, 0], points[:, 1], points[:, 2])).mean())
+    assert abs(mean - interface().constant("kNoiseMeanAbs")) < 1e-3, mean
