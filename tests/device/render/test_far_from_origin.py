@@ -173,7 +173,7 @@ def test_slices_far_away_are_the_slices_at_the_origin(render_job: RenderJob) -> 
             np.testing.assert_allclose(far, twin, rtol=0, atol=1e-5, err_msg=case.name)
 
 
-OFFSET = np.array([1e5, -1e5, 0.6e5])
+OFFSET = np.array([98765.4321, -99999.123, 61234.5678])  # not round: the move is rounded
 
 
 def moved_scene(scene: Path, folder: Path, offset: Array) -> Path:

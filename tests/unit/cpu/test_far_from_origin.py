@@ -15,7 +15,7 @@ from vkvol.cpu.assets import volume_assets
 from vkvol.cpu.reference import march_scene
 from vkvol.scene import parse_scene
 
-OFFSET = np.array([1e5, -1e5, 0.6e5])
+OFFSET = np.array([98765.4321, -99999.123, 61234.5678])
 
 
 def moved(raw: dict, offset: np.ndarray) -> dict:
