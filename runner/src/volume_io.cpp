@@ -66,11 +66,10 @@ struct VdbPlacement {
 };
 
 // Index-space voxel centres sit at integer coordinates, so the voxels [x, x + w) cover
-// [x - 0.5, x + w - 0.5]; the runner adds one background voxel on every side (pad_with_background),
+// [x - 0.5, x + w - 0.5]; the runner adds one background voxel on every side (place_vdb_voxels),
 // so the box it renders is [x - 1.5, x + w + 0.5]. OpenVDB's matrix maps row vectors [i j k 1]
-// to world space. Any
-// axis-aligned scale (negative ones included) and translation is honoured; a rotation, a shear,
-// a projective part or a zero scale is refused, naming the file.
+// to world space. Any axis-aligned scale (negative ones included) and translation is honoured;
+// a rotation, a shear, a projective part or a zero scale is refused, naming the file.
 Result<VdbPlacement> vdb_placement(const OIIO::ImageSpec& spec, const fs::path& path) {
   const OIIO::ParamValue* param = spec.find_attribute("openvdb:indextoworld");
   if (param == nullptr) return input_error(path.string() + ": no openvdb:indextoworld transform");
@@ -114,56 +113,36 @@ Result<VdbPlacement> vdb_placement(const OIIO::ImageSpec& spec, const fs::path& 
   return placement;
 }
 
-// Reverses the order of the voxels (x fastest) along each mirrored axis, so that the first
-// voxel along every axis is the one at the world box's minimum side, as the shaders assume.
-void unmirror(std::vector<float>& voxels, const std::array<std::uint32_t, 3>& dims,
-              const std::array<bool, 3>& mirrored) {
-  const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
-  for (std::size_t z = 0; z < nz; ++z) {
-    for (std::size_t y = 0; y < ny; ++y) {
-      float* row = voxels.data() + (z * ny + y) * nx;
-      if (mirrored[0]) std::reverse(row, row + nx);
-    }
-  }
-  if (mirrored[1]) {
-    for (std::size_t z = 0; z < nz; ++z) {
-      for (std::size_t y = 0; y < ny / 2; ++y) {
-        float* a = voxels.data() + (z * ny + y) * nx;
-        float* b = voxels.data() + (z * ny + (ny - 1 - y)) * nx;
-        std::swap_ranges(a, a + nx, b);
-      }
-    }
-  }
-  if (mirrored[2]) {
-    const std::size_t slice = nx * ny;
-    for (std::size_t z = 0; z < nz / 2; ++z) {
-      float* a = voxels.data() + z * slice;
-      float* b = voxels.data() + (nz - 1 - z) * slice;
-      std::swap_ranges(a, a + slice, b);
-    }
-  }
-}
-
-// Outside its active voxels an OpenVDB grid holds its background value (0 for a fog volume),
-// and OpenVDB's trilinear sampler fades the edge voxels to it over one voxel. The data window
-// OpenImageIO reads need not hold a background voxel beyond the active ones (it has none on
-// the side where the data starts on a leaf boundary), and the texture clamps to its edge
-// voxels, so a voxel of 0 is added on every side: the renderer's trilinear filter then fades to
-// the background as OpenVDB's does, on every face, and is 0 beyond.
-std::vector<float> pad_with_background(const std::vector<float>& voxels,
-                                       std::array<std::uint32_t, 3>& dims) {
+// The grid's voxels (x fastest) as the texture holds them: each mirrored axis reversed, so that
+// the first voxel along every axis is the one on the world box's minimum side, as the shaders
+// assume; and one voxel of the background (0, a fog volume's) added on every side. Outside its
+// active voxels an OpenVDB grid holds its background, and OpenVDB's trilinear sampler fades the
+// edge voxels to it over one voxel; the data window OpenImageIO reads need not hold a background
+// voxel beyond the active ones (it has none on the side where the data starts on a leaf
+// boundary), and the texture clamps to its edge voxels, so with the padding the renderer's
+// trilinear filter fades to the background as OpenVDB's does, on every face, and is 0 beyond.
+std::vector<float> place_vdb_voxels(const std::vector<float>& voxels,
+                                    std::array<std::uint32_t, 3>& dims,
+                                    const std::array<bool, 3>& mirrored) {
   const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
   const std::size_t px = nx + 2, py = ny + 2, pz = nz + 2;
-  std::vector<float> padded(px * py * pz, 0.0f);
+  std::vector<float> placed(px * py * pz, 0.0f);
   for (std::size_t z = 0; z < nz; ++z) {
+    const std::size_t tz = (mirrored[2] ? nz - 1 - z : z) + 1;
     for (std::size_t y = 0; y < ny; ++y) {
+      const std::size_t ty = (mirrored[1] ? ny - 1 - y : y) + 1;
       const float* from = voxels.data() + (z * ny + y) * nx;
-      std::copy(from, from + nx, padded.data() + ((z + 1) * py + (y + 1)) * px + 1);
+      float* to = placed.data() + (tz * py + ty) * px + 1;
+      if (mirrored[0]) {
+        std::reverse_copy(from, from + nx, to);
+      } else {
+        std::copy(from, from + nx, to);
+      }
     }
   }
   dims = {static_cast<std::uint32_t>(px), static_cast<std::uint32_t>(py),
           static_cast<std::uint32_t>(pz)};
-  return padded;
+  return placed;
 }
 
 Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
@@ -231,8 +210,7 @@ Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
   }
   if (is_vdb) {
     input->seek_subimage(subimage, 0);
-    unmirror(voxels, volume.dims, placement.mirrored);
-    voxels = pad_with_background(voxels, volume.dims);
+    voxels = place_vdb_voxels(voxels, volume.dims, placement.mirrored);
     volume.world_bounds = placement.bounds;
     volume.description =
         "openvdb grid " + std::string(input->spec().get_string_attribute("oiio:subimagename"));

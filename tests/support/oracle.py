@@ -155,3 +155,47 @@ def analytic_optical_depth(
         length = np.where(vx == 0, np.where(ux > 0, t_exit - t_enter, 0.0), high - low)
         return density * np.maximum(length, 0.0)
     raise ValueError(f"no closed form for the shape {shape!r}")
+
+
+def absorbing_box_image(
+    eye: Sequence[float], target: Sequence[float], up: Sequence[float], fov_y_deg: float,
+    width: int, height: int, bounds: Sequence[Sequence[float]], density: float,
+    background: Sequence[float],
+) -> tuple[Array, Array]:  # fmt: skip
+    """A homogeneous absorbing box's image in absorption mode, rgb = T x background and alpha
+    = 1 - T with T = exp(-density x chord), and the signed overlap t_exit - t_enter of each ray
+    (its chord where positive; by how much it misses where negative)."""
+    origin, directions = pixel_rays(eye, target, up, fov_y_deg, width, height)
+    t_enter, t_exit = chord(origin, directions, bounds[0], bounds[1])
+    overlap = t_exit - t_enter
+    transmittance = np.exp(-density * np.maximum(0.0, overlap))
+    expected = np.empty((height, width, 4))
+    expected[..., :3] = transmittance[..., None] * np.asarray(background[:3], dtype=np.float64)
+    expected[..., 3] = 1.0 - transmittance
+    return expected, overlap
+
+
+def transmittance_error(
+    pixels: npt.NDArray[np.float32], expected: Array, rgb_relative: float, alpha_absolute: float
+) -> str | None:
+    """None when the image has the expected shape, every value is finite, rgb is within
+    `rgb_relative` of the expected and alpha within `alpha_absolute`; else what is not."""
+    if pixels.shape != expected.shape:
+        return f"image {pixels.shape}, expected {expected.shape}"
+    got = pixels.astype(np.float64)
+    if not np.all(np.isfinite(got)):
+        return f"{np.count_nonzero(~np.isfinite(got))} values are not finite"
+    rgb = np.abs(got[..., :3] - expected[..., :3]) / expected[..., :3]
+    alpha = np.abs(got[..., 3] - expected[..., 3])
+    if rgb.max() <= rgb_relative and alpha.max() <= alpha_absolute:
+        return None
+    worst = tuple(int(x) for x in np.unravel_index(np.argmax(rgb), rgb.shape))
+    worst_alpha = tuple(int(x) for x in np.unravel_index(np.argmax(alpha), alpha.shape))
+    return (
+        f"rgb relative error {rgb.max():.3g} at (row, col, channel) {worst}: got "
+        f"{got[worst]:.9g}, expected {expected[worst]:.9g}; "
+        f"{np.count_nonzero(rgb.max(axis=-1) > rgb_relative)} pixels over {rgb_relative:g}. "
+        f"Alpha error {alpha.max():.3g} at (row, col) {worst_alpha}: got "
+        f"{got[worst_alpha][3]:.9g}, expected {expected[worst_alpha][3]:.9g}; "
+        f"{np.count_nonzero(alpha > alpha_absolute)} pixels over {alpha_absolute:g}"
+    )

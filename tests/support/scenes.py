@@ -3,9 +3,12 @@ and the schema's problems, one line each, as a test reads them."""
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from vkvol.scene import SceneError, parse_scene
 
@@ -119,3 +122,23 @@ def kind_raw(kind: str = "homogeneous-box") -> dict[str, Any]:
         "image": {"width": 8, "height": 8},
         "volume": volume,
     }
+
+
+def moved_raw(raw: dict[str, Any], offset: Sequence[float]) -> dict[str, Any]:
+    """A copy of a raw scene with everything in it moved by `offset`: the camera's eye and
+    target, the volume's bounds and the opaque planes (n.(p - offset) + d = 0) and boxes."""
+    moved = copy.deepcopy(raw)
+    shift = np.asarray(offset, dtype=np.float64)
+
+    def at(point: Sequence[float]) -> list[float]:
+        return (np.asarray(point, dtype=np.float64) + shift).tolist()
+
+    moved["camera"]["eye"] = at(moved["camera"]["eye"])
+    moved["camera"]["target"] = at(moved["camera"]["target"])
+    moved["volume"]["bounds"] = [at(corner) for corner in moved["volume"]["bounds"]]
+    geometry = moved.get("geometry", {})
+    for plane in geometry.get("planes", []):
+        plane[3] = plane[3] - float(np.dot(plane[:3], shift))
+    if "boxes" in geometry:
+        geometry["boxes"] = [[at(corner) for corner in box] for box in geometry["boxes"]]
+    return moved

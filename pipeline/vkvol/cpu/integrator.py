@@ -133,10 +133,11 @@ def march_rays(
         t = t_start + (k + 0.5) * dt
         points = eye + t[:, None] * dirs
         sigma, colour = volume(points)
+        transmittance = np.exp(-depth)
         if lighting is not None:
-            colour = lighting.source(points, sigma, colour, volume, steps, np.exp(-depth))
+            colour = lighting.source(points, sigma, colour, volume, steps, transmittance)
         segment = sigma * dt
-        radiance += (np.exp(-depth) * -np.expm1(-segment))[:, None] * colour
+        radiance += (transmittance * -np.expm1(-segment))[:, None] * colour
         depth += segment
     return np.concatenate([radiance, depth[:, None]], axis=1)
 

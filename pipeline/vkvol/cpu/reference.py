@@ -24,6 +24,7 @@ __all__ = [
     "PROCEDURAL_KINDS",
     "integrated_reference",
     "march_scene",
+    "not_integrable",
     "scene_view",
     "write_reference",
 ]
@@ -32,6 +33,24 @@ __all__ = [
 # integrator renders: those and the (unlit) texture volumes, read from their files.
 PROCEDURAL_KINDS = ("fireball", "explosion", "flame")
 INTEGRATED_KINDS = (*PROCEDURAL_KINDS, "texture")
+
+
+def not_integrable(scene: Scene) -> str | None:
+    """Why the fp64 integrator cannot make the scene's image, or None when it can."""
+    kind = scene.volume.kind
+    if kind not in INTEGRATED_KINDS:
+        return f"volume.kind = {kind!r}: the fp64 integrator ports " + ", ".join(INTEGRATED_KINDS)
+    if scene.lighting is not None and getattr(scene.volume, "gradients", False):
+        return (
+            f"volume.kind = {kind!r} with volume.gradients: the fp64 integrator does not port "
+            "the baked gradients' Lambert term"
+        )
+    if scene.geometry is not None:
+        return (
+            f"volume.kind = {kind!r} with [geometry]: the fp64 integrator has no opaque "
+            "surfaces, depth or background images"
+        )
+    return None
 
 
 def integrated_reference(
@@ -57,21 +76,9 @@ def integrated_reference(
     [geometry] or with baked gradients is a NoClosedFormError (the integrator has no opaque
     surfaces and no Lambert term). Empty-space skipping does not change the image, so it does
     not matter here."""
-    kind = scene.volume.kind
-    if kind not in INTEGRATED_KINDS:
-        raise NoClosedFormError(
-            f"volume.kind = {kind!r}: the fp64 integrator ports " + ", ".join(INTEGRATED_KINDS)
-        )
-    if scene.lighting is not None and getattr(scene.volume, "gradients", False):
-        raise NoClosedFormError(
-            f"volume.kind = {kind!r} with volume.gradients: the fp64 integrator does not port "
-            "the baked gradients' Lambert term"
-        )
-    if scene.geometry is not None:
-        raise NoClosedFormError(
-            f"volume.kind = {kind!r} with [geometry]: the fp64 integrator has no opaque "
-            "surfaces, depth or background images; remove the [geometry] table"
-        )
+    refused = not_integrable(scene)
+    if refused is not None:
+        raise NoClosedFormError(refused)
     assets = volume_assets(scene, assets_dir, runner)
     return converge_rays(
         scene_view(scene, assets),

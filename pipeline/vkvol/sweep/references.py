@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..cpu.closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
-from ..cpu.reference import INTEGRATED_KINDS, integrated_reference
+from ..cpu.reference import integrated_reference, not_integrable
 from ..files import read_rgba, write_json, write_rgba
 from ..job.build import ASSETS_DIR, build_job, write_job
 from ..job.stage import Stager
@@ -63,20 +63,6 @@ def reference_scene(
     return parse_scene(raw, origin)
 
 
-def _fp64_models(scene: Scene) -> str | None:
-    """Why the fp64 integrator cannot make this scene's reference, or None when it can."""
-    if scene.geometry is not None:
-        return "it has no opaque surfaces, depth or background images ([geometry])"
-    if scene.lighting is not None and getattr(scene.volume, "gradients", False):
-        return "it has no Lambert term for baked gradients (volume.gradients)"
-    if scene.volume.kind not in INTEGRATED_KINDS:
-        return (
-            f"volume.kind = {scene.volume.kind!r} is not ported to it "
-            f"({', '.join(INTEGRATED_KINDS)} are)"
-        )
-    return None
-
-
 def reference_method(scene: Scene, declared: str) -> str:
     plain = scene.lighting is None and scene.geometry is None
     if declared == "closed-form":
@@ -94,13 +80,13 @@ def reference_method(scene: Scene, declared: str) -> str:
                     '[geometry]; use "fp64" or "converged"'
                 ]
             )
-    if declared == "fp64" and (why := _fp64_models(scene)) is not None:
+    if declared == "fp64" and (why := not_integrable(scene)) is not None:
         raise SceneError([f'sweep.reference = "fp64": {why}; use "converged"'])
     if declared != "auto":
         return declared
     if plain and scene.volume.kind in CLOSED_FORM_KINDS:
         return "closed-form"
-    if _fp64_models(scene) is None:
+    if not_integrable(scene) is None:
         return "fp64"
     return "converged"
 

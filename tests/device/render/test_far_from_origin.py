@@ -20,9 +20,10 @@ import numpy.typing as npt
 import pytest
 import tomli_w
 from support.jobs import image_spec, job_of
-from support.oracle import chord, pixel_rays
+from support.oracle import absorbing_box_image, pixel_rays, transmittance_error
 from support.paths import SCENES
 from support.runner import RenderJob, RenderScene
+from support.scenes import moved_raw
 from vkvol.metrics import compare
 
 Array = npt.NDArray[np.float64]
@@ -103,31 +104,10 @@ def case_image(case: Case, technique: str) -> dict[str, Any]:
 def closed_form(case: Case) -> tuple[Array, Array]:
     """The expected RGBA image of the case in fp64 world coordinates, and each pixel's chord."""
     eye, target, fov = case.eye_and_target()
-    origin, directions = pixel_rays(eye, target, [0.0, 1.0, 0.0], fov, W, H)
-    t_enter, t_exit = chord(origin, directions, *case.bounds())
-    length = np.maximum(0.0, t_exit - t_enter)
-    transmittance = np.exp(-case.density() * length)
-    expected = np.empty((H, W, 4))
-    expected[..., :3] = transmittance[..., None] * np.array(BACKGROUND[:3])
-    expected[..., 3] = 1.0 - transmittance
-    return expected, length
-
-
-def worst_error(pixels: npt.NDArray[np.float32], expected: Array) -> str | None:
-    """None when every pixel is within the bounds, else what is not."""
-    got = pixels.astype(np.float64)
-    if not np.all(np.isfinite(got)):
-        return f"{np.count_nonzero(~np.isfinite(got))} non-finite values"
-    rgb = np.abs(got[..., :3] - expected[..., :3]) / expected[..., :3]
-    alpha = np.abs(got[..., 3] - expected[..., 3])
-    if rgb.max() <= RGB_RELATIVE_TOLERANCE and alpha.max() <= ALPHA_ABSOLUTE_TOLERANCE:
-        return None
-    where = tuple(int(x) for x in np.unravel_index(np.argmax(rgb), rgb.shape))
-    return (
-        f"rgb relative error {rgb.max():.3g} at (row, col, channel) {where} (got "
-        f"{got[where]:.9g}, expected {expected[where]:.9g}), alpha error {alpha.max():.3g}; "
-        f"{np.count_nonzero(rgb.max(axis=-1) > RGB_RELATIVE_TOLERANCE)} of {W * H} pixels over"
+    expected, overlap = absorbing_box_image(
+        eye, target, [0.0, 1.0, 0.0], fov, W, H, case.bounds(), case.density(), BACKGROUND
     )
+    return expected, np.maximum(0.0, overlap)
 
 
 def test_the_cases_see_the_box_as_described() -> None:
@@ -156,7 +136,9 @@ def test_the_box_matches_its_closed_form_anywhere(render_job: RenderJob, techniq
     failures = []
     for case in all_cases:
         expected, _ = closed_form(case)
-        error = worst_error(pixels[case.name], expected)
+        error = transmittance_error(
+            pixels[case.name], expected, RGB_RELATIVE_TOLERANCE, ALPHA_ABSOLUTE_TOLERANCE
+        )
         if error:
             failures.append(f"{case.name}: {error}")
     assert not failures, "\n".join(failures)
@@ -180,16 +162,10 @@ def moved_scene(scene: Path, folder: Path, offset: Array) -> Path:
     """SCENE with everything in it (camera, bounds, opaque planes) moved by OFFSET, written to
     FOLDER; the user function's file named by absolute path."""
     with open(scene, "rb") as file:
-        raw = tomllib.load(file)
-    camera, volume = raw["camera"], raw["volume"]
-    camera["eye"] = (np.array(camera["eye"]) + offset).tolist()
-    camera["target"] = (np.array(camera["target"]) + offset).tolist()
-    volume["bounds"] = [(np.array(corner) + offset).tolist() for corner in volume["bounds"]]
+        raw = moved_raw(tomllib.load(file), offset)
+    volume = raw["volume"]
     if "source" in volume:
         volume["source"] = str((scene.parent / volume["source"]).resolve())
-    for plane in raw.get("geometry", {}).get("planes", []):
-        # n.(p - offset) + d = 0
-        plane[3] = plane[3] - float(np.dot(plane[:3], offset))
     raw.pop("sweep", None)
     path = folder / scene.name
     folder.mkdir(parents=True, exist_ok=True)

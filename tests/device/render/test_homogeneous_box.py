@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from support.images import assert_plausible
-from support.oracle import chord, pixel_rays
+from support.oracle import absorbing_box_image, transmittance_error
 from support.paths import SCENES
 from support.runner import RenderScene
 
@@ -28,20 +28,13 @@ def reference(scene: dict[str, Any]) -> tuple[Array, Array, Array]:
     """For an absorption-mode homogeneous box (a raw scene): the expected RGBA image, the chord
     length per pixel, and the signed overlap t_exit - t_enter (negative: by how much a ray
     misses)."""
-    camera, image = scene["camera"], scene["image"]
-    eye, directions = pixel_rays(
+    camera, image, volume = scene["camera"], scene["image"], scene["volume"]
+    expected, overlap = absorbing_box_image(
         camera["eye"], camera["target"], camera.get("up", [0.0, 1.0, 0.0]), camera["fov_y_deg"],
-        image["width"], image["height"],
+        image["width"], image["height"], volume["bounds"], volume["density"],
+        scene["render"]["background"],
     )  # fmt: skip
-    t_enter, t_exit = chord(eye, directions, *scene["volume"]["bounds"])
-    overlap = t_exit - t_enter
-    length = np.maximum(0.0, overlap)
-    transmittance = np.exp(-scene["volume"]["density"] * length)
-    background = np.array(scene["render"]["background"], dtype=np.float64)
-    expected = np.empty((image["height"], image["width"], 4))
-    expected[..., :3] = transmittance[..., None] * background[:3]
-    expected[..., 3] = 1.0 - transmittance
-    return expected, length, overlap
+    return expected, np.maximum(0.0, overlap), overlap
 
 
 def load_raw(path: Path) -> dict[str, Any]:
@@ -50,23 +43,8 @@ def load_raw(path: Path) -> dict[str, Any]:
 
 
 def compare(pixels: npt.NDArray[np.float32], expected: Array) -> None:
-    assert pixels.shape == expected.shape, f"image {pixels.shape}, expected {expected.shape}"
-    got = pixels.astype(np.float64)
-    assert np.all(np.isfinite(got))
-    rgb_error = np.abs(got[..., :3] - expected[..., :3]) / expected[..., :3]
-    alpha_error = np.abs(got[..., 3] - expected[..., 3])
-    worst_rgb = tuple(int(x) for x in np.unravel_index(np.argmax(rgb_error), rgb_error.shape))
-    worst_alpha = tuple(int(x) for x in np.unravel_index(np.argmax(alpha_error), alpha_error.shape))
-    assert rgb_error.max() <= RGB_RELATIVE_TOLERANCE, (
-        f"rgb relative error {rgb_error.max():.3g} at (row, col, channel) {worst_rgb}: got "
-        f"{got[worst_rgb]:.9g}, expected {expected[worst_rgb]:.9g}; "
-        f"{np.count_nonzero(rgb_error > RGB_RELATIVE_TOLERANCE)} values over tolerance"
-    )
-    assert alpha_error.max() <= ALPHA_ABSOLUTE_TOLERANCE, (
-        f"alpha error {alpha_error.max():.3g} at (row, col) {worst_alpha}: got "
-        f"{got[worst_alpha][3]:.9g}, expected {expected[worst_alpha][3]:.9g}; "
-        f"{np.count_nonzero(alpha_error > ALPHA_ABSOLUTE_TOLERANCE)} pixels over tolerance"
-    )
+    error = transmittance_error(pixels, expected, RGB_RELATIVE_TOLERANCE, ALPHA_ABSOLUTE_TOLERANCE)
+    assert error is None, error
 
 
 def test_the_reference_has_hits_and_misses() -> None:

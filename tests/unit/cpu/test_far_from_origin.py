@@ -11,19 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support.paths import SCENES
+from support.scenes import moved_raw
 from vkvol.cpu.assets import volume_assets
 from vkvol.cpu.reference import march_scene
 from vkvol.scene import parse_scene
 
 OFFSET = np.array([98765.4321, -99999.123, 61234.5678])
-
-
-def moved(raw: dict, offset: np.ndarray) -> dict:
-    raw = {key: dict(value) if isinstance(value, dict) else value for key, value in raw.items()}
-    raw["camera"]["eye"] = (np.array(raw["camera"]["eye"]) + offset).tolist()
-    raw["camera"]["target"] = (np.array(raw["camera"]["target"]) + offset).tolist()
-    raw["volume"]["bounds"] = [(np.array(c) + offset).tolist() for c in raw["volume"]["bounds"]]
-    return raw
 
 
 @pytest.mark.parametrize("name", ["fireball", "explosion", "flame"])
@@ -34,7 +27,7 @@ def test_a_reference_moved_by_1e5_is_the_one_at_the_origin(name: str, tmp_path: 
     raw["image"] = {"width": 24, "height": 24}
     images = []
     for offset in (np.zeros(3), OFFSET):
-        scene = parse_scene(moved(raw, offset), name, base_dir=SCENES)
+        scene = parse_scene(moved_raw(raw, offset), name, base_dir=SCENES)
         images.append(march_scene(scene, 48, volume_assets(scene, tmp_path / "assets")))
     assert images[0][..., 3].max() > 0.2
     np.testing.assert_allclose(images[1], images[0], rtol=0, atol=1e-8)

@@ -58,8 +58,12 @@ def test_auto_picks_the_most_exact_reference(scene: str, sets: list[str], method
 
 def test_a_declared_reference_that_cannot_be_made_says_why() -> None:
     cut = load_scene(SCENES / "box-cut-by-plane.toml")
-    with pytest.raises(SceneError, match=r'"fp64": it has no opaque surfaces.*use "converged"'):
+    with pytest.raises(SceneError, match=r'"fp64": .* the fp64 integrator ports .*use "converged"'):
         reference_method(cut, "fp64")
+    floor = load_scene(SCENES / "fireball.toml", ["geometry.planes=[[0.0, 1.0, 0.0, 0.5]]"])
+    geometry = r"volume.kind = .fireball. with \[geometry\]: the fp64 integrator has no"
+    with pytest.raises(SceneError, match=rf'"fp64": {geometry} opaque surfaces.*use "converged"'):
+        reference_method(floor, "fp64")
     lit = load_scene(SCENES / "fireball.toml", LIT)
     with pytest.raises(SceneError, match=r'"closed-form": volume.kind = .fireball. has none'):
         reference_method(lit, "closed-form")
