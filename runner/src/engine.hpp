@@ -55,6 +55,8 @@ struct RenderRequest {
   std::string gradients;
   std::string depth_image;  // names of uploaded pictures, when the modules read them
   std::string background_image;
+  // The light pass's grid, voxels per axis over the bounds (all 0: no light pass).
+  std::array<std::uint32_t, 3> light_volume{};
 };
 
 struct PixelCoords {

@@ -50,6 +50,8 @@ constexpr ExpectedBinding kBindings[] = {
     {VKVOL_BINDING_PROBE_INPUT, DescriptorKind::kStorageBuffer, 0},
     {VKVOL_BINDING_PROBE_OUTPUT, DescriptorKind::kStorageBuffer, 0},
     {VKVOL_BINDING_BACKGROUND, DescriptorKind::kCombinedImageSampler, 0},
+    {VKVOL_BINDING_LIGHT_VOLUME, DescriptorKind::kCombinedImageSampler, 0},
+    {VKVOL_BINDING_LIGHT_OUTPUT, DescriptorKind::kStorageImage, 0},
 };
 
 }  // namespace

@@ -45,4 +45,10 @@ static_assert(sizeof(gpu::FrameUniform) == 320);
 // differ from the interface header.
 Status check_interface(const Reflection& reflection, const std::string& module_name);
 
+// The light pass (shaders/techniques/light_volume.comp.glsl): the compute module that writes the
+// light-transmittance volume. It runs before the technique's own stages and is not one of them.
+inline bool is_light_pass(const Reflection& reflection) {
+  return reflection.compute && reflection.find_binding(0, VKVOL_BINDING_LIGHT_OUTPUT) != nullptr;
+}
+
 }  // namespace vkvol

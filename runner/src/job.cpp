@@ -303,7 +303,7 @@ RenderSpec parse_render(const json& j, const std::string& path) {
 }
 
 LightingSpec parse_lighting(const json& j, const std::string& path) {
-  check_keys(j, path, {"direction", "color", "ambient", "albedo", "shadow_steps"});
+  check_keys(j, path, {"direction", "color", "ambient", "albedo", "shadow_steps", "light_volume"});
   LightingSpec lighting;
   lighting.direction = vec<3>(require(j, path, "direction"), path + ".direction");
   const Vec3& d = lighting.direction;
@@ -314,6 +314,14 @@ LightingSpec parse_lighting(const json& j, const std::string& path) {
   if (const json* v = find(j, "shadow_steps")) {
     lighting.shadow_steps = static_cast<std::uint32_t>(
         integer_in(*v, path + ".shadow_steps", 0, VKVOL_MAX_SHADOW_STEPS));
+  }
+  if (const json* v = find(j, "light_volume")) {
+    lighting.light_volume = static_cast<std::uint32_t>(
+        integer_in(*v, path + ".light_volume", 0, VKVOL_MAX_LIGHT_VOLUME));
+    if (lighting.light_volume == 1) fail(path + ".light_volume", "must be 0 (none) or at least 2");
+    if (lighting.light_volume > 0 && lighting.shadow_steps == 0) {
+      fail(path + ".light_volume", "holds the shadow rays' transmittance: shadow_steps is 0");
+    }
   }
   return lighting;
 }

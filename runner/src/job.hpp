@@ -113,6 +113,9 @@ struct LightingSpec {
   double ambient = 0;
   double albedo = 1;
   std::uint32_t shadow_steps = 0;
+  // VKVOL_FEATURE_LIGHT_VOLUME: voxels of the light-transmittance volume along the bounds'
+  // longest axis (0: none); the other axes get as many as keep the voxels near cubes.
+  std::uint32_t light_volume = 0;
 };
 
 // Opaque geometry that ends the rays: up to two planes and one box.

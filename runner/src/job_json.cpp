@@ -94,7 +94,8 @@ json image_json(const ImageJob& image) {
         {"color", l.color},
         {"ambient", l.ambient},
         {"albedo", l.albedo},
-        {"shadow_steps", l.shadow_steps}}},
+        {"shadow_steps", l.shadow_steps},
+        {"light_volume", l.light_volume}}},
       // The runner keeps plane normals normalised, as it packs them.
       {"surfaces", {{"planes", image.surfaces.planes}, {"boxes", image.surfaces.boxes}}},
       {"metadata", image.metadata}};

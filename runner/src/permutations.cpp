@@ -16,20 +16,59 @@ namespace vkvol {
 
 namespace {
 
-// The stages a technique needs: a compute shader, or a vertex and a fragment shader.
-Status check_stages(const ImageJob& image, const std::vector<CompiledShader>& shaders,
+// The stages a technique needs: a compute shader, or a vertex and a fragment shader (besides a
+// light pass, which is checked on its own).
+Status check_stages(const ImageJob& image, const Permutation& permutation,
                     const std::string& where) {
   std::vector<ShaderStage> want = image.technique == Technique::kCompute
                                       ? std::vector{ShaderStage::kCompute}
                                       : std::vector{ShaderStage::kVertex, ShaderStage::kFragment};
   std::vector<ShaderStage> have;
-  for (const auto& shader : shaders) have.push_back(shader.stage);
+  for (std::size_t k = 0; k < permutation.shaders.size(); ++k) {
+    if (!is_light_pass(permutation.reflections[k])) have.push_back(permutation.shaders[k].stage);
+  }
   std::sort(have.begin(), have.end());
   if (have != want) {
     return input_error(where + ": technique " + technique_name(image.technique) + " needs " +
                        (image.technique == Technique::kCompute
                             ? "one compute shader (name.comp.glsl)"
                             : "a vertex and a fragment shader (name.vert.glsl, name.frag.glsl)"));
+  }
+  return ok_status();
+}
+
+// A light pass comes with a light volume to write and stages that read it, or not at all.
+Status check_light_pass(const ImageJob& image, const Permutation& permutation,
+                        const std::string& where) {
+  std::size_t passes = 0;
+  bool read = false;
+  for (const Reflection& reflection : permutation.reflections) {
+    if (is_light_pass(reflection)) {
+      ++passes;
+    } else if (reflection.find_binding(0, VKVOL_BINDING_LIGHT_VOLUME)) {
+      read = true;
+    }
+  }
+  const bool wanted = image.lighting.light_volume > 0;
+  if (passes > 1) return input_error(where + ": more than one light pass");
+  if (wanted && passes == 0) {
+    return input_error(where +
+                       ": lighting.light_volume is set, but no stage is a light pass "
+                       "(light_volume.comp.glsl, writing binding " +
+                       std::to_string(VKVOL_BINDING_LIGHT_OUTPUT) + ")");
+  }
+  if (!wanted && passes > 0) {
+    return input_error(where + ": a light pass, but lighting.light_volume is 0");
+  }
+  if (passes > 0 && !read) {
+    return input_error(where + ": a light pass, but no stage reads its volume (binding " +
+                       std::to_string(VKVOL_BINDING_LIGHT_VOLUME) +
+                       ", VKVOL_FEATURE_LIGHT_VOLUME)");
+  }
+  if (passes == 0 && read) {
+    return input_error(where + ": a stage reads the light volume (binding " +
+                       std::to_string(VKVOL_BINDING_LIGHT_VOLUME) +
+                       "), but no light pass writes it");
   }
   return ok_status();
 }
@@ -73,9 +112,12 @@ Result<Permutation> compile_permutation(const ImageJob& image, std::size_t index
     permutation.reflections.push_back(std::move(reflection).value());
   }
   const std::string where = "images[" + std::to_string(index) + "].shader";
-  if (Status ok = check_stages(image, permutation.shaders, where); !ok) return ok.error();
+  if (Status ok = check_stages(image, permutation, where); !ok) return ok.error();
+  if (Status ok = check_light_pass(image, permutation, where); !ok) return ok.error();
+  const auto technique_stage = std::find_if_not(permutation.reflections.begin(),
+                                                permutation.reflections.end(), is_light_pass);
   if (image.technique == Technique::kCompute &&
-      !permutation.reflections[0].find_binding(0, VKVOL_BINDING_OUTPUT)) {
+      !technique_stage->find_binding(0, VKVOL_BINDING_OUTPUT)) {
     return input_error(where + ": the compute shader writes no output image (binding " +
                        std::to_string(VKVOL_BINDING_OUTPUT) + ")");
   }

@@ -156,6 +156,21 @@ void set_raster_geometry(RenderRequest& request, const ImageJob& image, const Re
   }
 }
 
+// The light volume's voxels: lighting.light_volume along the longest axis of the bounds, and on
+// the others as many as make the voxels nearest to cubes (at least 2, so that each axis
+// interpolates).
+std::array<std::uint32_t, 3> light_volume_size(const LightingSpec& lighting, const VolumeSpec& v) {
+  std::array<std::uint32_t, 3> size{};
+  if (lighting.light_volume == 0) return size;
+  const Vec3 extent = minus(v.bounds_max, v.bounds_min);
+  const double longest = std::max({extent[0], extent[1], extent[2]});
+  for (int axis = 0; axis < 3; ++axis) {
+    const double voxels = std::round(lighting.light_volume * extent[axis] / longest);
+    size[axis] = std::max<std::uint32_t>(2, static_cast<std::uint32_t>(voxels));
+  }
+  return size;
+}
+
 }  // namespace
 
 Result<RenderRequest> make_render_request(const ImageJob& image) {
@@ -178,6 +193,7 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   set_volume_uniforms(request.frame, v);
   set_surfaces(request.frame, image.surfaces, frame.origin);
   request.push = make_push(image, frame);
+  request.light_volume = light_volume_size(image.lighting, v);
   if (image.technique != Technique::kCompute) set_raster_geometry(request, image, frame);
   return request;
 }

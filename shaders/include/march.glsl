@@ -5,6 +5,8 @@
 //   VKVOL_FEATURE_EARLY_EXIT     stop once the opacity reaches pc.early_exit
 //   VKVOL_FEATURE_LIGHTING       single scattering of a directional light (frame.light_*)
 //   VKVOL_FEATURE_SHADOWS        a secondary march towards the light (pc.shadow_steps)
+//   VKVOL_FEATURE_LIGHT_VOLUME   with shadows: the light's transmittance read from the volume
+//                                the light pass wrote once per image, not a march per sample
 //   VKVOL_COMPOSITING_CLASSIC    the talk's back-to-front loop c = s.a*s + (1 - s.a)*c
 //   VKVOL_FEATURE_OPACITY_CORRECTION  classic: rescale opacity to the actual step length
 //   VKVOL_CLASSIC_FP16           classic: round the accumulator to fp16 after every step (half4)
@@ -26,6 +28,7 @@
 #include "camera.glsl"
 #include "integrate.glsl"
 #include "ray_box.glsl"
+#include "shadow.glsl"
 #include "stats.glsl"
 
 #ifndef VKVOL_STEP_BY_LENGTH
@@ -39,9 +42,6 @@
 #endif
 #ifndef VKVOL_FEATURE_LIGHTING
 #define VKVOL_FEATURE_LIGHTING 0
-#endif
-#ifndef VKVOL_FEATURE_SHADOWS
-#define VKVOL_FEATURE_SHADOWS 0
 #endif
 #ifndef VKVOL_COMPOSITING_CLASSIC
 #define VKVOL_COMPOSITING_CLASSIC 0
@@ -63,6 +63,12 @@
 #endif
 #ifndef VKVOL_FEATURE_EMPTY_SPACE_SKIP
 #define VKVOL_FEATURE_EMPTY_SPACE_SKIP 0
+#endif
+#ifndef VKVOL_FEATURE_LIGHT_VOLUME
+#define VKVOL_FEATURE_LIGHT_VOLUME 0
+#endif
+#if VKVOL_FEATURE_LIGHT_VOLUME && !VKVOL_FEATURE_SHADOWS
+#error "the light volume holds the shadow rays' transmittance: it needs VKVOL_FEATURE_SHADOWS"
 #endif
 #if VKVOL_COMPOSITING_CLASSIC && VKVOL_FEATURE_EARLY_EXIT
 #error "the classic loop has no early exit"
@@ -88,37 +94,8 @@ float vkvol_jitter(uvec2 pixel, uint seed) {
 }
 #endif
 
-#if VKVOL_FEATURE_SHADOWS
-// Transmittance from a point inside the box to the light, by pc.shadow_steps midpoint samples.
-float vkvol_light_transmittance(vec3 position, inout uint samples) {
-  vec3 towards_light = frame.light_direction;
-  float t_near, t_far;
-  if (!vkvol_intersect_box(position, towards_light, pc.bounds_min, pc.bounds_max, t_near,
-                           t_far) ||
-      t_far <= t_near) {
-    return 1.0;
-  }
-  float ds = (t_far - t_near) / float(pc.shadow_steps);
-#if VKVOL_FEATURE_OCTAVE_LIMIT
-  float eye_octaves = vkvol_octave_count;  // the shadow ray resolves its own spacing's noise
-  vkvol_set_sample_spacing(ds);
-#endif
-  float optical_depth = 0.0;
-  for (uint base = 0u; base < pc.shadow_steps; base += kLoopChunk) {
-    [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n) {
-      uint k = base + n;
-      if (k < pc.shadow_steps) {
-        vec3 p = position + (t_near + (float(k) + 0.5) * ds) * towards_light;
-        optical_depth += vkvol_checked_extinction(vkvol_volume(p).extinction) * ds;
-      }
-    }
-  }
-  samples += pc.shadow_steps;
-#if VKVOL_FEATURE_OCTAVE_LIMIT
-  vkvol_octave_count = eye_octaves;
-#endif
-  return exp(-optical_depth);
-}
+#if VKVOL_FEATURE_LIGHT_VOLUME
+layout(binding = VKVOL_BINDING_LIGHT_VOLUME) uniform sampler3D light_volume;
 #endif
 
 // The light a sample sends towards the eye per unit opacity: its emission, plus with lighting
@@ -127,7 +104,12 @@ vec3 vkvol_source(vec3 position, VolumeSample s, inout uint samples) {
   vec3 source = s.emission;
 #if VKVOL_FEATURE_LIGHTING
   float light_transmittance = 1.0;
-#if VKVOL_FEATURE_SHADOWS
+#if VKVOL_FEATURE_LIGHT_VOLUME
+  // The light pass's transmittance at the voxel centres, filtered trilinearly.
+  light_transmittance =
+      textureLod(light_volume, (position - pc.bounds_min) / (pc.bounds_max - pc.bounds_min),
+                 0.0).r;
+#elif VKVOL_FEATURE_SHADOWS
   light_transmittance = vkvol_light_transmittance(position, samples);
 #endif
 #ifdef VKVOL_HAS_DIFFUSE

@@ -38,15 +38,22 @@ bool vkvol_loops_were_cut() {
   return turns != want;
 }
 
-// Called once at the end of every invocation that rendered `pixel`, after all of its loops.
-void vkvol_report_invocation(uvec2 pixel) {
+// Called once at the end of every invocation, after all of its loops; `cut_pixel` is
+// 1 + y * width + x of the pixel it rendered, or 0 for an invocation that rendered none (the
+// light pass).
+void vkvol_report_counters(uint cut_pixel) {
   if (vkvol_loops_were_cut()) {
     atomicAdd(stats_counters[VKVOL_STATS_CUT_INVOCATIONS], 1u);
-    atomicMax(stats_counters[VKVOL_STATS_CUT_PIXEL], 1u + pixel.y * pc.width + pixel.x);
+    if (cut_pixel > 0u) atomicMax(stats_counters[VKVOL_STATS_CUT_PIXEL], cut_pixel);
   }
   if (vkvol_invalid_samples > 0u) {
     atomicAdd(stats_counters[VKVOL_STATS_INVALID_SAMPLES], vkvol_invalid_samples);
   }
+}
+
+// Called once at the end of every invocation that rendered `pixel`, after all of its loops.
+void vkvol_report_invocation(uvec2 pixel) {
+  vkvol_report_counters(1u + pixel.y * pc.width + pixel.x);
 }
 
 // Adds a fragment's samples to its tile (the raster techniques; the compute marcher sums its

@@ -56,6 +56,7 @@ struct alignas(16) mat4 {
 #define VKVOL_MAX_PLANES 2           // surfaces.planes
 #define VKVOL_MAX_BOXES 1            // surfaces.boxes
 #define VKVOL_MAX_OCTAVE_LIMIT 64    // render.octave_limit (sample spacings)
+#define VKVOL_MAX_LIGHT_VOLUME 256   // lighting.light_volume (voxels along the longest axis)
 // The runner's --timeout: the seconds one submit to the device (a render) may take.
 #define VKVOL_DEFAULT_TIMEOUT_S 300
 #define VKVOL_MAX_TIMEOUT_S 86400
@@ -78,6 +79,9 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 // 9: sampler3D, a tileable noise texture (repeated)
 // 10: sampler3D, the coarse max-density grid of a static volume (VKVOL_FEATURE_EMPTY_SPACE_SKIP)
 // 11: sampler3D, the baked density gradient of a static volume, rgb (VKVOL_FEATURE_GRADIENTS)
+// 14: sampler3D, the light-transmittance volume the light pass wrote (VKVOL_FEATURE_LIGHT_VOLUME)
+// 15: r32f storage image3D, the light-transmittance volume, written by the light pass
+//     (shaders/techniques/light_volume.comp.glsl), which the runner tells by this binding
 #define VKVOL_BINDING_OUTPUT 0
 #define VKVOL_BINDING_CAMERA 1
 #define VKVOL_BINDING_LUT 2
@@ -95,6 +99,8 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_BINDING_PROBE_INPUT 12
 #define VKVOL_BINDING_PROBE_OUTPUT 13
 #define VKVOL_PROBE_WORKGROUP_SIZE 64
+#define VKVOL_BINDING_LIGHT_VOLUME 14
+#define VKVOL_BINDING_LIGHT_OUTPUT 15
 
 #define VKVOL_WORKGROUP_SIZE 8
 
@@ -111,7 +117,8 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_STATS_CUT_INVOCATIONS 0  // invocations whose loops the driver cut short
 #define VKVOL_STATS_CUT_PIXEL 1        // 1 + y * width + x of one of them (the largest), or 0
 #define VKVOL_STATS_INVALID_SAMPLES 2  // samples whose extinction was NaN, infinite or negative
-#define VKVOL_STATS_HEADER 3           // the per-tile sample counts follow
+#define VKVOL_STATS_LIGHT_SAMPLES 3    // samples the light pass took (VKVOL_FEATURE_LIGHT_VOLUME)
+#define VKVOL_STATS_HEADER 4           // the per-tile sample counts follow
 
 // Voxels per cell of the empty-space max grid along each axis (the pipeline's baker reads it
 // from here): the grid holds ceil(voxels / VKVOL_SKIP_GRID_BLOCK) cells per axis.

@@ -37,6 +37,8 @@ TECHNIQUE_SOURCES: dict[str, tuple[str, ...]] = {
     "fragment": ("box_proxy.vert.glsl", "box_proxy.frag.glsl"),
     "slices": ("slices.vert.glsl", "slices.frag.glsl"),
 }
+# The light pass, added to any technique's stages when the scene has a light volume.
+LIGHT_PASS_SOURCE = "light_volume.comp.glsl"
 
 # A flame's `pictures` entry (its profile) and `textures` entry (its noise), and the folder of
 # the render's output folder its baked assets go into.
@@ -95,6 +97,9 @@ def _shader(scene: Scene, stager: Stager, root: Path) -> model.Shader:
         stager.relative(shaders / "techniques" / name)
         for name in TECHNIQUE_SOURCES[scene.render.technique]
     ]
+    defines = shader_defines(scene)
+    if "VKVOL_FEATURE_LIGHT_VOLUME" in defines:
+        files.append(stager.relative(shaders / "techniques" / LIGHT_PASS_SOURCE))
     include_map = {}
     if isinstance(scene.volume, UserVolume):
         user = stager.user_function(scene.volume.source)
@@ -102,7 +107,7 @@ def _shader(scene: Scene, stager: Stager, root: Path) -> model.Shader:
     return model.Shader(
         source=files[0] if len(files) == 1 else files,
         include_dirs=[stager.relative(shaders / "include"), stager.relative(shaders)],
-        defines=shader_defines(scene),
+        defines=defines,
         include_map=include_map,
     )
 
@@ -126,7 +131,9 @@ def _lighting(scene: Scene) -> model.Lighting | None:
     lighting = scene.lighting
     if lighting is None:
         return None
-    return model.Lighting(**lighting.model_dump())
+    fields = lighting.model_dump()
+    fields["light_volume"] = fields["light_volume"] or 0  # the job's 0 is none
+    return model.Lighting(**fields)
 
 
 def _geometry(scene: Scene, stager: Stager) -> dict[str, Any]:

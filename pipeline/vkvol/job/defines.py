@@ -40,6 +40,8 @@ def _render_defines(scene: Scene) -> dict[str, str]:
         defines["VKVOL_FEATURE_LIGHTING"] = "1"
         if lighting.shadow_steps > 0:
             defines["VKVOL_FEATURE_SHADOWS"] = "1"
+        if lighting.light_volume is not None:
+            defines["VKVOL_FEATURE_LIGHT_VOLUME"] = "1"
     if render.compositing == "classic":
         defines["VKVOL_COMPOSITING_CLASSIC"] = "1"
         if render.opacity_correction:

@@ -212,11 +212,26 @@ class Lighting(Contract):
         le=_LIMITS.limit("shadow_steps"),
         description="samples of each shadow ray (`VKVOL_FEATURE_SHADOWS`)",
     )
+    light_volume: int = Field(
+        default=0,
+        ge=0,
+        le=_LIMITS.limit("light_volume"),
+        description="voxels along the bounds' longest axis of the light-transmittance volume the "
+        "light pass writes, 0 for none (`VKVOL_FEATURE_LIGHT_VOLUME`)",
+    )
 
     @model_validator(mode="after")
     def _check_direction(self) -> Self:
         if not any(self.direction):
             raise ValueError("direction must not be zero")
+        return self
+
+    @model_validator(mode="after")
+    def _check_light_volume(self) -> Self:
+        if self.light_volume == 1:
+            raise ValueError("light_volume must be 0 (none) or at least 2")
+        if self.light_volume > 0 and self.shadow_steps == 0:
+            raise ValueError("light_volume holds the shadow rays' transmittance: shadow_steps is 0")
         return self
 
 

@@ -155,6 +155,24 @@ class Lighting(Table):
     ambient: Annotated[float, Field(ge=0.0)] = 0.0
     albedo: Annotated[float, Field(ge=0.0, le=1.0)] = 1.0
     shadow_steps: Annotated[int, Field(ge=0, le=LIMITS.limit("shadow_steps"))] = 0
+    # The shadow rays marched once per image from the voxel centres of a grid over the bounds,
+    # this many voxels along its longest axis, and read trilinearly by every sample instead of a
+    # shadow ray each; none by default, `false` is none too, for sweeps.
+    light_volume: Annotated[int, Field(ge=2, le=LIMITS.limit("light_volume"))] | None = None
+
+    @field_validator("light_volume", mode="before")
+    @classmethod
+    def _light_volume_false_is_off(cls, value: Any) -> Any:
+        return _false_is_none(value, "true is not a size: give the voxels along the longest axis")
+
+    @field_validator("light_volume")
+    @classmethod
+    def _light_volume_needs_shadows(cls, value: int | None, info: ValidationInfo) -> int | None:
+        if value is not None and info.data.get("shadow_steps", 0) == 0:
+            raise conflict(
+                "the light volume holds the shadow rays' transmittance: set shadow_steps"
+            )
+        return value
 
 
 class Geometry(Table):

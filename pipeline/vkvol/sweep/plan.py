@@ -25,6 +25,7 @@ SERIES_FEATURES: dict[str, str] = {
     "VKVOL_FEATURE_EMPTY_SPACE_SKIP": "skipping",
     "VKVOL_FEATURE_LIGHTING": "lit",
     "VKVOL_FEATURE_SHADOWS": "shadows",
+    "VKVOL_FEATURE_LIGHT_VOLUME": "light-volume",
     "VKVOL_FEATURE_GRADIENTS": "gradients",
     "VKVOL_COMPOSITING_CLASSIC": "classic",
     "VKVOL_CLASSIC_FP16": "fp16",

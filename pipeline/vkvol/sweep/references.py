@@ -50,14 +50,16 @@ def reference_scene(
 ) -> Scene:
     """The scene as its reference renders it: the compute marcher at `steps` equal steps, with
     none of the approximations a point may sweep (jitter, early exit, length steps, the classic
-    loop, empty-space skipping) and, given `shadow_steps`, shadow rays of that many steps.
-    Everything the image depends on otherwise stays."""
+    loop, empty-space skipping, the light volume) and, given `shadow_steps`, shadow rays of that
+    many steps. Everything the image depends on otherwise stays."""
     raw = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
     render = raw.setdefault("render", {})
     for key in _QUALITY_KEYS:
         render.pop(key, None)
     render["steps"] = steps
     raw["volume"].pop("empty_space_skipping", None)
+    if "lighting" in raw:
+        raw["lighting"].pop("light_volume", None)  # a shadow ray from every sample
     if shadow_steps is not None and "lighting" in raw:
         raw["lighting"]["shadow_steps"] = shadow_steps
     return parse_scene(raw, origin)

@@ -5,10 +5,12 @@
 // (frame) and the probes (probe).
 #include <array>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <span>
 #include <vector>
 
+#include "interface.hpp"
 #include "perlin_permutation.h"
 #include "vulkan/buffers.hpp"
 #include "vulkan/commands.hpp"
@@ -60,6 +62,20 @@ std::uint32_t workgroups(std::uint32_t pixels) {
   return (pixels + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
 }
 
+// The light-transmittance volume's format: written as a storage image, filtered linearly.
+constexpr vk::Format kLightVolumeFormat = vk::Format::eR32Sfloat;
+
+Status check_light_volume_format(const Context& ctx) {
+  auto features = ctx.physical.getFormatProperties(kLightVolumeFormat).optimalTilingFeatures;
+  if (!(features & vk::FormatFeatureFlagBits::eStorageImage) ||
+      !(features & vk::FormatFeatureFlagBits::eSampledImageFilterLinear)) {
+    return vulkan_error(ctx.info.name +
+                        ": format R32_SFLOAT does not support storage images with linear "
+                        "filtering, which the light volume (lighting.light_volume) needs");
+  }
+  return ok_status();
+}
+
 class VulkanEngine final : public Engine {
  public:
   // Throws on a Vulkan failure.
@@ -83,9 +99,21 @@ class VulkanEngine final : public Engine {
                                          const std::string& debug_name) override {
     return catch_vulkan_errors(
         debug_name + ": cannot create the pipeline", [&]() -> Result<PipelineHandle> {
+          // The light pass is a pipeline of its own, run before the technique's.
+          std::vector<StageModule> own;
+          std::vector<StageModule> light;
+          for (const StageModule& stage : stages) {
+            (is_light_pass(*stage.reflection) ? light : own).push_back(stage);
+          }
           pipelines_.push_back(
-              make_pipeline(*ctx_, cache_.handle(), *render_pass_, technique, stages, debug_name));
-          return static_cast<PipelineHandle>(pipelines_.size() - 1);
+              make_pipeline(*ctx_, cache_.handle(), *render_pass_, technique, own, debug_name));
+          const auto handle = static_cast<PipelineHandle>(pipelines_.size() - 1);
+          if (!light.empty()) {
+            light_passes_.emplace(
+                handle, make_pipeline(*ctx_, cache_.handle(), *render_pass_, Technique::kCompute,
+                                      light, debug_name + ".light"));
+          }
+          return handle;
         });
   }
 
@@ -115,21 +143,64 @@ class VulkanEngine final : public Engine {
     const Pipeline& p = pipelines_[handle];
     auto images = find_sampled_images(p, textures_, samplers_, request);
     if (!images) return images.error();
+    const auto light = light_passes_.find(handle);
+    const Pipeline* light_pass = light == light_passes_.end() ? nullptr : &light->second;
+    std::optional<SampledImages> light_images;
+    if (light_pass != nullptr) {
+      if (request.light_volume[0] == 0) {
+        return input_error(p.name + " has a light pass, but the image asks for no light volume");
+      }
+      auto found = find_sampled_images(*light_pass, textures_, samplers_, request);
+      if (!found) return found.error();
+      light_images = std::move(found).value();
+    }
     return catch_vulkan_errors(p.name + ": render failed", [&]() -> Result<RenderResult> {
-      return render_frame(p, request, images.value());
+      if (light_pass != nullptr) {
+        if (Status ok = prepare_light_volume(request.light_volume); !ok) return ok.error();
+        // The technique samples the volume; the light pass writes it.
+        const vk::ImageView view = *light_volume_->view;
+        images.value().emplace_back(
+            VKVOL_BINDING_LIGHT_VOLUME,
+            vk::DescriptorImageInfo(*samplers_.clamp, view, vk::ImageLayout::eGeneral));
+        light_images->emplace_back(VKVOL_BINDING_LIGHT_OUTPUT,
+                                   vk::DescriptorImageInfo({}, view, vk::ImageLayout::eGeneral));
+      }
+      return render_frame(p, request, images.value(), light_pass,
+                          light_images ? &*light_images : nullptr);
     });
   }
 
  private:
+  // The light volume of the request's size, made again when the size changes.
+  Status prepare_light_volume(const std::array<std::uint32_t, 3>& size) {
+    if (light_volume_ && light_size_ == size) return ok_status();
+    if (Status ok = check_light_volume_format(*ctx_); !ok) return ok;
+    light_volume_.reset();
+    light_volume_ =
+        make_image(*ctx_, vk::ImageType::e3D, vk::ImageViewType::e3D, kLightVolumeFormat, size[0],
+                   size[1], vk::ImageUsageFlagBits::eStorage | vk::ImageUsageFlagBits::eSampled,
+                   "vkvol.light_volume", size[2]);
+    light_size_ = size;
+    return ok_status();
+  }
+
   RenderResult render_frame(const Pipeline& p, const RenderRequest& request,
-                            const SampledImages& images) {
+                            const SampledImages& images, const Pipeline* light_pass,
+                            const SampledImages* light_images) {
     const std::uint32_t groups_x = workgroups(request.width);
     const std::uint32_t groups_y = workgroups(request.height);
     prepare_target(*ctx_, *render_pass_, target_, request.width, request.height,
                    groups_x * groups_y);
     write_bytes(*ctx_, frame_, std::as_bytes(std::span(&request.frame, 1)));
     write_render_descriptors(*ctx_, p, {target_, frame_, noise_, images});
-    const Frame frame{commands_, target_, *render_pass_};
+    std::optional<LightPass> light;
+    if (light_pass != nullptr) {
+      write_render_descriptors(*ctx_, *light_pass, {target_, frame_, noise_, *light_images});
+      const auto& size = request.light_volume;
+      light.emplace(LightPass{
+          *light_pass, *light_volume_->image, {workgroups(size[0]), workgroups(size[1]), size[2]}});
+    }
+    const Frame frame{commands_, target_, *render_pass_, light ? &*light : nullptr};
     if (p.technique == Technique::kCompute) {
       record_dispatch(frame, p, request, groups_x, groups_y);
     } else {
@@ -153,6 +224,9 @@ class VulkanEngine final : public Engine {
   std::optional<HostBuffer> vertices_;  // the slices' triangles
   Textures textures_;
   std::vector<Pipeline> pipelines_;
+  std::map<PipelineHandle, Pipeline> light_passes_;  // of the pipelines that have one
+  std::optional<DeviceImage> light_volume_;
+  std::array<std::uint32_t, 3> light_size_{};
 };
 
 }  // namespace

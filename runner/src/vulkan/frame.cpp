@@ -22,7 +22,26 @@ void begin_frame(const Frame& frame, vk::PipelineStageFlags stage) {
   vk::BufferMemoryBarrier stats_ready(
       Access::eTransferWrite, Access::eShaderWrite | Access::eShaderRead, VK_QUEUE_FAMILY_IGNORED,
       VK_QUEUE_FAMILY_IGNORED, *stats.buffer, 0, VK_WHOLE_SIZE);
-  cmd.pipelineBarrier(Stage::eTransfer, stage, {}, {}, stats_ready, {});
+  // The light pass, when there is one, writes the counters too.
+  cmd.pipelineBarrier(Stage::eTransfer, stage | Stage::eComputeShader, {}, {}, stats_ready, {});
+}
+
+// The light pass's dispatch, after the first timestamp (its time is the frame's), and the
+// barrier that makes its volume visible to the technique's `stage`.
+void record_light_pass(const Frame& frame, const RenderRequest& request,
+                       vk::PipelineStageFlags stage) {
+  if (frame.light == nullptr) return;
+  const auto& cmd = frame.commands.buffer();
+  const LightPass& light = *frame.light;
+  const Pipeline& p = light.pipeline;
+  image_barrier(cmd, light.volume, vk::ImageLayout::eUndefined, vk::ImageLayout::eGeneral, {},
+                Access::eShaderWrite, Stage::eTopOfPipe, Stage::eComputeShader);
+  cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
+  cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
+  cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, request.push);
+  cmd.dispatch(light.groups[0], light.groups[1], light.groups[2]);
+  image_barrier(cmd, light.volume, vk::ImageLayout::eGeneral, vk::ImageLayout::eGeneral,
+                Access::eShaderWrite, Access::eShaderRead, Stage::eComputeShader, stage);
 }
 
 // Copies the target, already in TRANSFER_SRC layout, to the readback buffer, makes it and the
@@ -39,7 +58,8 @@ void end_frame(const Frame& frame, const RenderRequest& request, vk::PipelineSta
                               VK_QUEUE_FAMILY_IGNORED, *target.readback->buffer, 0, VK_WHOLE_SIZE),
       vk::BufferMemoryBarrier(Access::eShaderWrite, Access::eHostRead, VK_QUEUE_FAMILY_IGNORED,
                               VK_QUEUE_FAMILY_IGNORED, *target.stats->buffer, 0, VK_WHOLE_SIZE)};
-  cmd.pipelineBarrier(Stage::eTransfer | stage, Stage::eHost, {}, {}, to_host, {});
+  cmd.pipelineBarrier(Stage::eTransfer | stage | Stage::eComputeShader, Stage::eHost, {}, {},
+                      to_host, {});
   cmd.end();
 }
 
@@ -61,10 +81,11 @@ void record_dispatch(const Frame& frame, const Pipeline& p, const RenderRequest&
   begin_frame(frame, Stage::eComputeShader);
   image_barrier(cmd, output, vk::ImageLayout::eUndefined, vk::ImageLayout::eGeneral, {},
                 Access::eShaderWrite, Stage::eTopOfPipe, Stage::eComputeShader);
+  cmd.writeTimestamp(Stage::eTopOfPipe, *timestamps, 0);
+  record_light_pass(frame, request, Stage::eComputeShader);
   cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
   cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
   cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, request.push);
-  cmd.writeTimestamp(Stage::eTopOfPipe, *timestamps, 0);
   cmd.dispatch(groups_x, groups_y, 1);
   cmd.writeTimestamp(Stage::eBottomOfPipe, *timestamps, 1);
   image_barrier(cmd, output, vk::ImageLayout::eGeneral, vk::ImageLayout::eTransferSrcOptimal,
@@ -81,6 +102,7 @@ void record_draw(const Frame& frame, const Pipeline& p, const RenderRequest& req
   const vk::ClearValue clear = miss_colour(request);
   vk::Rect2D area({0, 0}, {request.width, request.height});
   cmd.writeTimestamp(Stage::eTopOfPipe, *timestamps, 0);
+  record_light_pass(frame, request, Stage::eFragmentShader);
   cmd.beginRenderPass(
       vk::RenderPassBeginInfo(frame.render_pass, *frame.target.framebuffer, area, clear),
       vk::SubpassContents::eInline);

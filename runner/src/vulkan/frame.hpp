@@ -3,6 +3,7 @@
 // readback buffer and both made visible to the host. The caller submits them.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -17,10 +18,19 @@
 
 namespace vkvol::vulkan {
 
+// The light pass of a frame, when its pipeline has one: a compute dispatch that writes the
+// light-transmittance volume (in GENERAL layout) before the technique reads it.
+struct LightPass {
+  const Pipeline& pipeline;
+  vk::Image volume;
+  std::array<std::uint32_t, 3> groups;
+};
+
 struct Frame {
   const Commands& commands;
   const RenderTarget& target;  // prepared for the request's size
   vk::RenderPass render_pass;
+  const LightPass* light = nullptr;  // none: no light pass
 };
 
 // The compute marcher, one invocation per pixel in groups_x x groups_y workgroups.

@@ -187,10 +187,23 @@ def test_lighting_object() -> None:
         "ambient": 0.1,
         "albedo": 0.8,
         "shadow_steps": 16,
+        "light_volume": 0,
     }
+    assert image["shader"]["source"].endswith("march.comp.glsl")
     assert isinstance(image["lighting"]["shadow_steps"], int)
     assert image["metadata"]["lighting"]["direction"] == [0.3, 1.0, 0.2]
     assert "lighting" not in image_of(kind_raw())
+
+
+def test_a_light_volume_adds_the_light_pass_to_every_technique() -> None:
+    for technique in ("compute", "fragment", "slices"):
+        image = image_of(kind_raw(), f"render.technique={technique}",
+                         "lighting.direction=[0, 1, 0]", "lighting.shadow_steps=16",
+                         "lighting.light_volume=48")  # fmt: skip
+        sources = image["shader"]["source"]
+        assert isinstance(sources, list) and sources[-1].endswith("light_volume.comp.glsl")
+        assert image["lighting"]["light_volume"] == 48
+        assert image["shader"]["defines"]["VKVOL_FEATURE_LIGHT_VOLUME"] == "1"
 
 
 def test_user_volume_job(tmp_path: Path) -> None:
