@@ -38,6 +38,7 @@ from vkvol.sweep import config_from, expand, merge_jobs, parse_param, run_sweep 
 
 FIREBALL = ROOT / "scenes" / "fireball.toml"
 SMOKE = ROOT / "bench" / "scenes" / "smoke-unlit.toml"
+LIT_SMOKE = ROOT / "scenes" / "smoke-texture.toml"
 
 
 def _runner(runner: Path, job: Path, out: Path, device: str | None) -> float:
@@ -163,6 +164,15 @@ def throughput(work: Path, repeat: int, device: str | None) -> dict[str, Any]:
     } | {"device": outcome.summary.device}
 
 
+def _f32_smoke(out: Path) -> Path:
+    """The smoke's voxels as f32: lavapipe filters u8 textures in 8-bit fixed point, which alone
+    keeps the u8 smoke at mean FLIP 0.045 from the fp64 reference at any step count."""
+    voxels = out / "smoke64-f32.raw"
+    raw = np.fromfile(ROOT / "scenes" / "data" / "smoke64.raw", dtype=np.uint8)
+    (raw.astype("<f4") / 255.0).tofile(voxels)
+    return voxels
+
+
 def _ms(value: float | None) -> str:
     return "not reached" if value is None else f"{value:.1f}"
 
@@ -178,11 +188,11 @@ def main() -> int:
     parser.add_argument("--device", help="the runner's --device")
     parser.add_argument("--only", choices=("processes", "gain", "throughput"), action="append")
     parser.add_argument(
-        "--scenes", choices=("fireball", "smoke"), action="append",
-        help="the gain's scenes (default: both)",
+        "--scenes", choices=("fireball", "smoke", "lit"), action="append",
+        help="the gain's scenes (default: all three)",
     )  # fmt: skip
     args = parser.parse_args()
-    gain_scenes = set(args.scenes or ("fireball", "smoke"))
+    gain_scenes = set(args.scenes or ("fireball", "smoke", "lit"))
     only = set(args.only or ("processes", "gain", "throughput"))
     args.out.mkdir(parents=True, exist_ok=True)
     lines: list[str] = []
@@ -236,11 +246,7 @@ def main() -> int:
             results["gain"]["fireball"] = fireball
             gains.append(("fireball", fireball))
         if "smoke" in gain_scenes:
-            # The voxels as f32: lavapipe filters u8 textures in 8-bit fixed point, which alone
-            # keeps the u8 smoke at mean FLIP 0.045 from the fp64 reference at any step count.
-            voxels = args.out / "smoke64-f32.raw"
-            raw = np.fromfile(ROOT / "scenes" / "data" / "smoke64.raw", dtype=np.uint8)
-            (raw.astype("<f4") / 255.0).tofile(voxels)
+            voxels = _f32_smoke(args.out)
             smoke_base = [*size, f'volume.file="{voxels.absolute()}"', 'volume.type="f32"']
             smoke = pareto_gain(
                 SMOKE,
@@ -259,6 +265,30 @@ def main() -> int:
             )  # fmt: skip
             results["gain"]["smoke"] = smoke
             gains.append(("unlit smoke texture (f32 voxels)", smoke))
+        if "lit" in gain_scenes:
+            # The lit smoke with 32-step shadow rays from every sample (plain) against the light
+            # volume, each variant at the same shadow steps, scored against the fp64 reference
+            # (its shadow rays refined with its eye rays).
+            voxels = _f32_smoke(args.out)
+            lit_base = [
+                *size, f'volume.file="{voxels.absolute()}"', 'volume.type="f32"',
+                "lighting.shadow_steps=32",
+            ]  # fmt: skip
+            faster = ["render.jitter=true", "volume.empty_space_skipping=true"]
+            lit = pareto_gain(
+                LIT_SMOKE,
+                {
+                    "plain": [],
+                    "jitter + skipping": faster,
+                    "light volume 32": ["lighting.light_volume=32"],
+                    "light volume 64": ["lighting.light_volume=64"],
+                    "light volume 64 + jitter + skipping": ["lighting.light_volume=64", *faster],
+                },
+                "8,12,16,24,32,48,64,96,128,192,256", lit_base, args.out / "gain", args.repeat,
+                args.device, levels,
+            )  # fmt: skip
+            results["gain"]["lit"] = lit
+            gains.append(("lit smoke texture (f32 voxels, 32 shadow steps)", lit))
         for title, gain in gains:
             labels = [k for k in gain["rows"][0] if k not in ("flip", "plain") and "gain" not in k]
             device = next(iter(gain["sweeps"].values()))["device"]

@@ -319,8 +319,9 @@ LightingSpec parse_lighting(const json& j, const std::string& path) {
     lighting.light_volume = static_cast<std::uint32_t>(
         integer_in(*v, path + ".light_volume", 0, VKVOL_MAX_LIGHT_VOLUME));
     if (lighting.light_volume == 1) fail(path + ".light_volume", "must be 0 (none) or at least 2");
-    if (lighting.light_volume > 0 && lighting.shadow_steps == 0) {
-      fail(path + ".light_volume", "holds the shadow rays' transmittance: shadow_steps is 0");
+    if (lighting.light_volume > 0 && lighting.shadow_steps > 0) {
+      fail(path + ".light_volume",
+           "shadows come from the light volume or from shadow rays: shadow_steps must be 0");
     }
   }
   return lighting;

@@ -114,7 +114,8 @@ struct LightingSpec {
   double albedo = 1;
   std::uint32_t shadow_steps = 0;
   // VKVOL_FEATURE_LIGHT_VOLUME: voxels of the light-transmittance volume along the bounds'
-  // longest axis (0: none); the other axes get as many as keep the voxels near cubes.
+  // longest axis (0: none), which shadows the light instead of shadow rays; the other axes get
+  // as many as keep the voxels near cubes.
   std::uint32_t light_volume = 0;
 };
 

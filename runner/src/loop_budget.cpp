@@ -1,6 +1,5 @@
 #include "loop_budget.hpp"
 
-#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <string>
@@ -48,22 +47,16 @@ std::uint64_t loop_iterations(const ImageJob& image, std::uint64_t grid_cells) {
   const std::uint64_t per_evaluation =
       noisy_kind(image.shader) ? std::uint64_t(image.volume.octaves) : 0;
   const std::uint64_t samples = image.technique == Technique::kSlices ? 1 : image.render.steps;
-  const std::uint64_t shadow_steps =
+  // With a light volume there are no shadow rays (the light pass takes one sample a voxel).
+  const std::uint64_t shadows =
       defines.contains("VKVOL_FEATURE_SHADOWS") ? image.lighting.shadow_steps : 0;
-  const std::uint64_t shadow_march =
-      (shadow_steps + unroll - 1) / unroll + shadow_steps * per_evaluation;
-  // With a light volume the eye march reads the shadows, and the light pass's invocations march
-  // one shadow ray each.
-  const bool light_volume = defines.contains("VKVOL_FEATURE_LIGHT_VOLUME");
-  const std::uint64_t shadows = light_volume ? 0 : shadow_steps;
   std::uint64_t total = (samples + unroll - 1) / unroll + samples * per_evaluation;
   // With a step count, skipping walks the grid from both ends of the chord (march.glsl).
   if (defines.contains("VKVOL_FEATURE_EMPTY_SPACE_SKIP") &&
       !defines.contains("VKVOL_STEP_BY_LENGTH")) {
     total += 2 * (grid_cells + 1);
   }
-  if (shadows > 0) total += samples * shadow_march;
-  if (light_volume) total = std::max(total, shadow_march);
+  if (shadows > 0) total += samples * ((shadows + unroll - 1) / unroll + shadows * per_evaluation);
   return total + 2 * unroll;  // the loops' own exits
 }
 

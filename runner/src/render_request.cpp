@@ -58,6 +58,16 @@ void set_camera_and_light(gpu::FrameUniform& frame, const CameraBasis& b, const 
                 l.direction[2] * l.direction[2]);
   frame.light_direction = to_vec3({l.direction[0] / light_length, l.direction[1] / light_length,
                                    l.direction[2] / light_length});
+  // The light pass sweeps its slices along the axis of the largest component, as the shader sees
+  // it (fp32; ties go to the first axis).
+  const float components[] = {frame.light_direction.x, frame.light_direction.y,
+                              frame.light_direction.z};
+  frame.light_axis = 0;
+  for (gpu::uint axis = 1; axis < 3; ++axis) {
+    if (std::abs(components[axis]) > std::abs(components[frame.light_axis])) {
+      frame.light_axis = axis;
+    }
+  }
   frame.ambient = static_cast<float>(l.ambient);
   frame.light_color = to_vec3(l.color);
   frame.albedo = static_cast<float>(l.albedo);

@@ -5,8 +5,8 @@
 //   VKVOL_FEATURE_EARLY_EXIT     stop once the opacity reaches pc.early_exit
 //   VKVOL_FEATURE_LIGHTING       single scattering of a directional light (frame.light_*)
 //   VKVOL_FEATURE_SHADOWS        a secondary march towards the light (pc.shadow_steps)
-//   VKVOL_FEATURE_LIGHT_VOLUME   with shadows: the light's transmittance read from the volume
-//                                the light pass wrote once per image, not a march per sample
+//   VKVOL_FEATURE_LIGHT_VOLUME   lighting's shadows read from the light-transmittance volume the
+//                                light pass wrote for the image, not a shadow ray per sample
 //   VKVOL_COMPOSITING_CLASSIC    the talk's back-to-front loop c = s.a*s + (1 - s.a)*c
 //   VKVOL_FEATURE_OPACITY_CORRECTION  classic: rescale opacity to the actual step length
 //   VKVOL_CLASSIC_FP16           classic: round the accumulator to fp16 after every step (half4)
@@ -67,8 +67,8 @@
 #ifndef VKVOL_FEATURE_LIGHT_VOLUME
 #define VKVOL_FEATURE_LIGHT_VOLUME 0
 #endif
-#if VKVOL_FEATURE_LIGHT_VOLUME && !VKVOL_FEATURE_SHADOWS
-#error "the light volume holds the shadow rays' transmittance: it needs VKVOL_FEATURE_SHADOWS"
+#if VKVOL_FEATURE_LIGHT_VOLUME && VKVOL_FEATURE_SHADOWS
+#error "shadows come from the light volume or from shadow rays, not both"
 #endif
 #if VKVOL_COMPOSITING_CLASSIC && VKVOL_FEATURE_EARLY_EXIT
 #error "the classic loop has no early exit"
@@ -105,7 +105,8 @@ vec3 vkvol_source(vec3 position, VolumeSample s, inout uint samples) {
 #if VKVOL_FEATURE_LIGHTING
   float light_transmittance = 1.0;
 #if VKVOL_FEATURE_LIGHT_VOLUME
-  // The light pass's transmittance at the voxel centres, filtered trilinearly.
+  // The light pass's transmittance at the voxel centres, filtered trilinearly
+  // (techniques/light_volume.comp.glsl).
   light_transmittance =
       textureLod(light_volume, (position - pc.bounds_min) / (pc.bounds_max - pc.bounds_min),
                  0.0).r;

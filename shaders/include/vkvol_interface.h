@@ -120,6 +120,10 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_STATS_LIGHT_SAMPLES 3    // samples the light pass took (VKVOL_FEATURE_LIGHT_VOLUME)
 #define VKVOL_STATS_HEADER 4           // the per-tile sample counts follow
 
+// The light pass's slices per dispatch (VKVOL_FEATURE_LIGHT_VOLUME): a voxel marches this many
+// slices towards the light and reads the transmittance there from the slices done before.
+#define VKVOL_LIGHT_VOLUME_STRIDE 4
+
 // Voxels per cell of the empty-space max grid along each axis (the pipeline's baker reads it
 // from here): the grid holds ceil(voxels / VKVOL_SKIP_GRID_BLOCK) cells per axis.
 #define VKVOL_SKIP_GRID_BLOCK 8
@@ -198,7 +202,8 @@ struct FrameUniform {
   vec4 skip_grid;
   ExplosionUniform explosion;
   float analytic_width;  // volume.width: the analytic Gaussian's width
-  float reserved0;
+  // The light pass's slice axis (0, 1, 2: x, y, z): the light direction's largest component
+  uint light_axis;
   float reserved1;
   float reserved2;
 };

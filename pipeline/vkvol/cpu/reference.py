@@ -111,7 +111,7 @@ def scene_view(scene: Scene, assets: VolumeAssets) -> View:
             color=np.array(light.color, dtype=np.float64),
             ambient=light.ambient,
             albedo=light.albedo,
-            shadows=light.shadow_steps > 0,
+            shadows=light.shadowed,
             box_min=box_min,
             box_max=box_max,
         )

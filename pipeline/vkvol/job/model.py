@@ -217,7 +217,8 @@ class Lighting(Contract):
         ge=0,
         le=_LIMITS.limit("light_volume"),
         description="voxels along the bounds' longest axis of the light-transmittance volume the "
-        "light pass writes, 0 for none (`VKVOL_FEATURE_LIGHT_VOLUME`)",
+        "light pass writes, which shadows the light instead of shadow rays; 0 for none "
+        "(`VKVOL_FEATURE_LIGHT_VOLUME`)",
     )
 
     @model_validator(mode="after")
@@ -230,8 +231,11 @@ class Lighting(Contract):
     def _check_light_volume(self) -> Self:
         if self.light_volume == 1:
             raise ValueError("light_volume must be 0 (none) or at least 2")
-        if self.light_volume > 0 and self.shadow_steps == 0:
-            raise ValueError("light_volume holds the shadow rays' transmittance: shadow_steps is 0")
+        if self.light_volume > 0 and self.shadow_steps > 0:
+            raise ValueError(
+                "light_volume: shadows come from the light volume or from shadow rays: "
+                "shadow_steps must be 0"
+            )
         return self
 
 

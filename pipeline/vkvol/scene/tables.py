@@ -155,9 +155,9 @@ class Lighting(Table):
     ambient: Annotated[float, Field(ge=0.0)] = 0.0
     albedo: Annotated[float, Field(ge=0.0, le=1.0)] = 1.0
     shadow_steps: Annotated[int, Field(ge=0, le=LIMITS.limit("shadow_steps"))] = 0
-    # The shadow rays marched once per image from the voxel centres of a grid over the bounds,
-    # this many voxels along its longest axis, and read trilinearly by every sample instead of a
-    # shadow ray each; none by default, `false` is none too, for sweeps.
+    # Shadows from a light-transmittance volume instead of shadow rays: a grid over the bounds,
+    # this many voxels along its longest axis, swept once per image away from the light and read
+    # trilinearly by every sample; none by default, `false` is none too, for sweeps.
     light_volume: Annotated[int, Field(ge=2, le=LIMITS.limit("light_volume"))] | None = None
 
     @field_validator("light_volume", mode="before")
@@ -167,12 +167,17 @@ class Lighting(Table):
 
     @field_validator("light_volume")
     @classmethod
-    def _light_volume_needs_shadows(cls, value: int | None, info: ValidationInfo) -> int | None:
-        if value is not None and info.data.get("shadow_steps", 0) == 0:
+    def _light_volume_or_shadow_rays(cls, value: int | None, info: ValidationInfo) -> int | None:
+        if value is not None and info.data.get("shadow_steps", 0) > 0:
             raise conflict(
-                "the light volume holds the shadow rays' transmittance: set shadow_steps"
+                "shadows come from the light volume or from shadow rays: set shadow_steps = 0"
             )
         return value
+
+    @property
+    def shadowed(self) -> bool:
+        """Whether the light is shadowed (by shadow rays or the light volume)."""
+        return self.shadow_steps > 0 or self.light_volume is not None
 
 
 class Geometry(Table):

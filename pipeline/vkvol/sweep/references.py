@@ -117,8 +117,7 @@ def _reference_keys(
     of_point: dict[str, str] = {}
     # Shadow rays converge too: when any point has them, every reference has many.
     shadowed = any(
-        p.point.scene.lighting is not None and p.point.scene.lighting.shadow_steps > 0
-        for p in planned
+        p.point.scene.lighting is not None and p.point.scene.lighting.shadowed for p in planned
     )
     shadow_steps = config.reference_shadow_steps if shadowed else None
     code = tree_digest(Path(__file__).resolve().parents[1], ".py", stager)  # the vkvol package

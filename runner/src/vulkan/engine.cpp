@@ -58,10 +58,6 @@ HostBuffer make_noise_permutation(const Context& ctx) {
   return noise;
 }
 
-std::uint32_t workgroups(std::uint32_t pixels) {
-  return (pixels + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
-}
-
 // The light-transmittance volume's format: written as a storage image, filtered linearly.
 constexpr vk::Format kLightVolumeFormat = vk::Format::eR32Sfloat;
 
@@ -109,9 +105,11 @@ class VulkanEngine final : public Engine {
               make_pipeline(*ctx_, cache_.handle(), *render_pass_, technique, own, debug_name));
           const auto handle = static_cast<PipelineHandle>(pipelines_.size() - 1);
           if (!light.empty()) {
+            // Its dispatches start at a slice (vkCmdDispatchBase).
             light_passes_.emplace(
-                handle, make_pipeline(*ctx_, cache_.handle(), *render_pass_, Technique::kCompute,
-                                      light, debug_name + ".light"));
+                handle,
+                make_pipeline(*ctx_, cache_.handle(), *render_pass_, Technique::kCompute, light,
+                              debug_name + ".light", vk::PipelineCreateFlagBits::eDispatchBase));
           }
           return handle;
         });
@@ -197,8 +195,7 @@ class VulkanEngine final : public Engine {
     if (light_pass != nullptr) {
       write_render_descriptors(*ctx_, *light_pass, {target_, frame_, noise_, *light_images});
       const auto& size = request.light_volume;
-      light.emplace(LightPass{
-          *light_pass, *light_volume_->image, {workgroups(size[0]), workgroups(size[1]), size[2]}});
+      light.emplace(LightPass{*light_pass, *light_volume_->image, size});
     }
     const Frame frame{commands_, target_, *render_pass_, light ? &*light : nullptr};
     if (p.technique == Technique::kCompute) {

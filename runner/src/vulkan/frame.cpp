@@ -1,5 +1,6 @@
 #include "vulkan/frame.hpp"
 
+#include <algorithm>
 #include <array>
 #include <span>
 
@@ -26,20 +27,39 @@ void begin_frame(const Frame& frame, vk::PipelineStageFlags stage) {
   cmd.pipelineBarrier(Stage::eTransfer, stage | Stage::eComputeShader, {}, {}, stats_ready, {});
 }
 
-// The light pass's dispatch, after the first timestamp (its time is the frame's), and the
-// barrier that makes its volume visible to the technique's `stage`.
+// The light pass's dispatches, after the first timestamp (their time is the frame's): one per
+// VKVOL_LIGHT_VOLUME_STRIDE slices along frame.light_axis (the first slice is the dispatch's base
+// z), from the slices nearest the light on, each reading those of the dispatch before; then the
+// barrier that makes the volume visible to the technique's `stage`.
 void record_light_pass(const Frame& frame, const RenderRequest& request,
                        vk::PipelineStageFlags stage) {
   if (frame.light == nullptr) return;
   const auto& cmd = frame.commands.buffer();
   const LightPass& light = *frame.light;
   const Pipeline& p = light.pipeline;
+  const gpu::uint axis = request.frame.light_axis;
+  const float d[] = {request.frame.light_direction.x, request.frame.light_direction.y,
+                     request.frame.light_direction.z};
+  const std::uint32_t slices = light.size[axis];
+  const std::uint32_t groups_1 = workgroups(light.size[(axis + 1) % 3]);
+  const std::uint32_t groups_2 = workgroups(light.size[(axis + 2) % 3]);
+  const bool from_top = d[axis] > 0;  // the light is on the axis' positive side
   image_barrier(cmd, light.volume, vk::ImageLayout::eUndefined, vk::ImageLayout::eGeneral, {},
                 Access::eShaderWrite, Stage::eTopOfPipe, Stage::eComputeShader);
   cmd.bindPipeline(vk::PipelineBindPoint::eCompute, *p.pipeline);
   cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *p.layout, 0, *p.set, {});
   cmd.pushConstants<gpu::MarchPush>(*p.layout, p.push_stages, 0, request.push);
-  cmd.dispatch(light.groups[0], light.groups[1], light.groups[2]);
+  constexpr std::uint32_t stride = VKVOL_LIGHT_VOLUME_STRIDE;
+  for (std::uint32_t done = 0; done < slices; done += stride) {
+    if (done > 0) {
+      image_barrier(cmd, light.volume, vk::ImageLayout::eGeneral, vk::ImageLayout::eGeneral,
+                    Access::eShaderWrite, Access::eShaderRead | Access::eShaderWrite,
+                    Stage::eComputeShader, Stage::eComputeShader);
+    }
+    const std::uint32_t count = std::min(stride, slices - done);
+    const std::uint32_t first = from_top ? slices - done - count : done;
+    cmd.dispatchBase(0, 0, first, groups_1, groups_2, count);
+  }
   image_barrier(cmd, light.volume, vk::ImageLayout::eGeneral, vk::ImageLayout::eGeneral,
                 Access::eShaderWrite, Access::eShaderRead, Stage::eComputeShader, stage);
 }
@@ -72,6 +92,10 @@ vk::ClearValue miss_colour(const RenderRequest& request) {
 }
 
 }  // namespace
+
+std::uint32_t workgroups(std::uint32_t n) {
+  return (n + VKVOL_WORKGROUP_SIZE - 1) / VKVOL_WORKGROUP_SIZE;
+}
 
 void record_dispatch(const Frame& frame, const Pipeline& p, const RenderRequest& request,
                      std::uint32_t groups_x, std::uint32_t groups_y) {

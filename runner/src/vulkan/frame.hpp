@@ -18,12 +18,12 @@
 
 namespace vkvol::vulkan {
 
-// The light pass of a frame, when its pipeline has one: a compute dispatch that writes the
-// light-transmittance volume (in GENERAL layout) before the technique reads it.
+// The light pass of a frame, when its pipeline has one: compute dispatches that write the
+// light-transmittance volume (in GENERAL layout) slice by slice before the technique reads it.
 struct LightPass {
   const Pipeline& pipeline;
   vk::Image volume;
-  std::array<std::uint32_t, 3> groups;
+  std::array<std::uint32_t, 3> size;  // voxels per axis
 };
 
 struct Frame {
@@ -32,6 +32,9 @@ struct Frame {
   vk::RenderPass render_pass;
   const LightPass* light = nullptr;  // none: no light pass
 };
+
+// Workgroups of VKVOL_WORKGROUP_SIZE that cover n pixels (or voxels) along an axis.
+std::uint32_t workgroups(std::uint32_t n);
 
 // The compute marcher, one invocation per pixel in groups_x x groups_y workgroups.
 void record_dispatch(const Frame& frame, const Pipeline& p, const RenderRequest& request,

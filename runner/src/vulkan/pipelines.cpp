@@ -191,7 +191,8 @@ vk::raii::RenderPass make_render_pass(const Context& ctx) {
 
 Pipeline make_pipeline(const Context& ctx, const vk::raii::PipelineCache& cache,
                        vk::RenderPass render_pass, Technique technique,
-                       std::span<const StageModule> stages, const std::string& debug_name) {
+                       std::span<const StageModule> stages, const std::string& debug_name,
+                       vk::PipelineCreateFlags flags) {
   Pipeline p;
   p.technique = technique;
   p.name = debug_name;
@@ -209,7 +210,7 @@ Pipeline make_pipeline(const Context& ctx, const vk::raii::PipelineCache& cache,
   }
   if (technique == Technique::kCompute) {
     p.pipeline = vk::raii::Pipeline(
-        ctx.device, cache, vk::ComputePipelineCreateInfo({}, stage_infos.at(0), *p.layout));
+        ctx.device, cache, vk::ComputePipelineCreateInfo(flags, stage_infos.at(0), *p.layout));
   } else {
     p.pipeline = make_raster_pipeline(ctx, cache, render_pass, technique, stage_infos, *p.layout);
   }

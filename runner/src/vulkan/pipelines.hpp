@@ -43,6 +43,7 @@ vk::raii::RenderPass make_render_pass(const Context& ctx);
 // Throws on a Vulkan failure, or when the slices' blending is not supported.
 Pipeline make_pipeline(const Context& ctx, const vk::raii::PipelineCache& cache,
                        vk::RenderPass render_pass, Technique technique,
-                       std::span<const StageModule> stages, const std::string& debug_name);
+                       std::span<const StageModule> stages, const std::string& debug_name,
+                       vk::PipelineCreateFlags flags = {});
 
 }  // namespace vkvol::vulkan

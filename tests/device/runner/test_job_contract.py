@@ -70,7 +70,7 @@ def base_job(folder: Path) -> dict[str, Any]:
                            "step_length": 0.01, "early_exit": 1.0, "seed": 0,
                            "reference_step": 0.01, "octave_limit": 1.0},
                 "lighting": {"direction": [0.0, 1.0, 0.0], "color": [1.0, 1.0, 1.0], "ambient": 0.0,
-                             "albedo": 1.0, "shadow_steps": 1, "light_volume": 0},
+                             "albedo": 1.0, "shadow_steps": 0, "light_volume": 0},
                 "surfaces": {"planes": [[0.0, 1.0, 0.0, 0.5]],
                              "boxes": [[[-0.5, -0.5, -0.5], [0.5, 0.5, 0.5]]]},
                 "depth_image": "depth.exr",

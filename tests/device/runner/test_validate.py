@@ -169,9 +169,9 @@ def test_the_projects_own_shaders_and_example_scenes_validate(runner: Path, tmp_
     assert done.returncode == 0, done.describe()
     document = json.loads(report.read_text())
     verdicts = document["files"]
-    # 5 technique stages and the light pass x 5 volume kinds, march x 5 analytic shapes,
-    # 3 probes.
-    assert len(verdicts) == 38 and all(v["status"] == "pass" for v in verdicts)
+    # 5 technique stages x 5 volume kinds, the light pass x 5 kinds x the octave limit on and
+    # off, march x 5 analytic shapes, 3 probes.
+    assert len(verdicts) == 43 and all(v["status"] == "pass" for v in verdicts)
     kinds = {v["defines"].get("VKVOL_VOLUME_KIND") for v in verdicts if "march" in v["file"]}
     assert len(kinds) == 6, kinds
     # Each permutation is its own module (the names resolve through vkvol_interface.h).

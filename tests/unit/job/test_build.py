@@ -198,8 +198,7 @@ def test_lighting_object() -> None:
 def test_a_light_volume_adds_the_light_pass_to_every_technique() -> None:
     for technique in ("compute", "fragment", "slices"):
         image = image_of(kind_raw(), f"render.technique={technique}",
-                         "lighting.direction=[0, 1, 0]", "lighting.shadow_steps=16",
-                         "lighting.light_volume=48")  # fmt: skip
+                         "lighting.direction=[0, 1, 0]", "lighting.light_volume=48")  # fmt: skip
         sources = image["shader"]["source"]
         assert isinstance(sources, list) and sources[-1].endswith("light_volume.comp.glsl")
         assert image["lighting"]["light_volume"] == 48
