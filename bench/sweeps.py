@@ -108,30 +108,40 @@ def _time_at(curve: list[tuple[float, float]], error: float) -> float | None:
 
 def pareto_gain(
     scene: Path, variants: dict[str, list[str]], steps: str, base: list[str], work: Path,
-    repeat: int, device: str | None, levels: list[float],
+    repeat: int, device: str | None, levels: list[float], rounds: int = 1,
 ) -> dict[str, Any]:  # fmt: skip
     """A sweep over the step count per variant; the time each takes to reach each error level
-    against the plain variant's."""
+    against the plain variant's. With several rounds every variant is swept once a round, the
+    rounds one after the other, and each point keeps its least time: this machine's speed
+    drifts by up to 2x over minutes, which a single sweep per variant turns into its ratio."""
+    points: dict[str, dict[int, dict[str, Any]]] = {label: {} for label in variants}
+    reports: dict[str, dict[str, Any]] = {}
+    for round_index in range(rounds):
+        for label, overrides in variants.items():
+            name = f"{scene.stem}-{label.replace(' ', '-')}"
+            out = work / (name if rounds == 1 else f"{name}-round{round_index + 1}")
+            config = config_from(
+                scene, out, params=[f"render.steps={steps}"], repeat=repeat,
+                overrides=[*base, *overrides], device=device,
+            )  # fmt: skip
+            config.references_dir = work / f"{scene.stem}-references"  # one for all the variants
+            outcome = run_sweep(config, say=lambda line: print(f"  {line}", flush=True))
+            assert outcome.summary is not None
+            for p in outcome.summary.points:
+                count = p.values["render.steps"]
+                seen = points[label].get(count)
+                if seen is None or p.gpu_ms < seen["gpu_ms"]:
+                    points[label][count] = {"steps": count, "gpu_ms": p.gpu_ms, "flip": p.flip}
+            reports[label] = {
+                "reference": outcome.summary.reference,
+                "device": outcome.summary.device,
+                "rounds": rounds,
+            }
     curves: dict[str, list[tuple[float, float]]] = {}
-    reports = {}
-    for label, overrides in variants.items():
-        out = work / f"{scene.stem}-{label.replace(' ', '-')}"
-        config = config_from(
-            scene, out, params=[f"render.steps={steps}"], repeat=repeat,
-            overrides=[*base, *overrides], device=device,
-        )  # fmt: skip
-        config.references_dir = work / f"{scene.stem}-references"  # one for all the variants
-        outcome = run_sweep(config, say=lambda line: print(f"  {line}", flush=True))
-        assert outcome.summary is not None
-        curves[label] = [(p.gpu_ms, p.flip) for p in outcome.summary.points]
-        reports[label] = {
-            "points": [
-                {"steps": p.values["render.steps"], "gpu_ms": p.gpu_ms, "flip": p.flip}
-                for p in outcome.summary.points
-            ],
-            "reference": outcome.summary.reference,
-            "device": outcome.summary.device,
-        }
+    for label, by_steps in points.items():
+        ordered = [by_steps[count] for count in sorted(by_steps)]
+        reports[label]["points"] = ordered
+        curves[label] = [(p["gpu_ms"], p["flip"]) for p in ordered]
     rows = []
     plain = curves["plain"]
     for level in levels:
@@ -186,6 +196,10 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "sweeps")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--device", help="the runner's --device")
+    parser.add_argument(
+        "--rounds", type=int, default=1,
+        help="sweeps of every variant of the lit scene, each point at its least time",
+    )  # fmt: skip
     parser.add_argument("--only", choices=("processes", "gain", "throughput"), action="append")
     parser.add_argument(
         "--scenes", choices=("fireball", "smoke", "lit"), action="append",
@@ -267,25 +281,26 @@ def main() -> int:
             gains.append(("unlit smoke texture (f32 voxels)", smoke))
         if "lit" in gain_scenes:
             # The lit smoke with 32-step shadow rays from every sample (plain) against the light
-            # volume, each variant at the same shadow steps, scored against the fp64 reference
-            # (its shadow rays refined with its eye rays).
+            # volume instead, scored against the fp64 reference (its shadow rays refined with its
+            # eye rays).
             voxels = _f32_smoke(args.out)
             lit_base = [
                 *size, f'volume.file="{voxels.absolute()}"', 'volume.type="f32"',
                 "lighting.shadow_steps=32",
             ]  # fmt: skip
             faster = ["render.jitter=true", "volume.empty_space_skipping=true"]
+            grid = ["lighting.shadow_steps=0", "lighting.light_volume"]
             lit = pareto_gain(
                 LIT_SMOKE,
                 {
                     "plain": [],
                     "jitter + skipping": faster,
-                    "light volume 32": ["lighting.light_volume=32"],
-                    "light volume 64": ["lighting.light_volume=64"],
-                    "light volume 64 + jitter + skipping": ["lighting.light_volume=64", *faster],
+                    "light volume 64": [grid[0], f"{grid[1]}=64"],
+                    "light volume 64 + jitter + skipping": [grid[0], f"{grid[1]}=64", *faster],
+                    "light volume 96 + jitter + skipping": [grid[0], f"{grid[1]}=96", *faster],
                 },
                 "8,12,16,24,32,48,64,96,128,192,256", lit_base, args.out / "gain", args.repeat,
-                args.device, levels,
+                args.device, levels, args.rounds,
             )  # fmt: skip
             results["gain"]["lit"] = lit
             gains.append(("lit smoke texture (f32 voxels, 32 shadow steps)", lit))

@@ -1,6 +1,6 @@
 // The shadow ray: the light's transmittance from a point inside the box, marched towards the
-// directional light. The eye march calls it per sample (VKVOL_FEATURE_SHADOWS), the light pass
-// once per voxel of the light-transmittance volume (VKVOL_FEATURE_LIGHT_VOLUME).
+// directional light, which the eye march calls per sample (VKVOL_FEATURE_SHADOWS). The light
+// volume (VKVOL_FEATURE_LIGHT_VOLUME, techniques/light_volume.comp.glsl) replaces it.
 #ifndef VKVOL_SHADOW_GLSL
 #define VKVOL_SHADOW_GLSL
 
