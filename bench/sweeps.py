@@ -198,7 +198,7 @@ def main() -> int:
     parser.add_argument("--device", help="the runner's --device")
     parser.add_argument(
         "--rounds", type=int, default=1,
-        help="sweeps of every variant of the lit scene, each point at its least time",
+        help="sweeps of every variant of a gain scene, each point at its least time",
     )  # fmt: skip
     parser.add_argument("--only", choices=("processes", "gain", "throughput"), action="append")
     parser.add_argument(
@@ -255,7 +255,7 @@ def main() -> int:
                     "jitter + octaves 2": ["render.jitter=true", "render.octave_limit=2"],
                 },
                 "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
-                args.device, levels,
+                args.device, levels, args.rounds,
             )  # fmt: skip
             results["gain"]["fireball"] = fireball
             gains.append(("fireball", fireball))
@@ -275,7 +275,7 @@ def main() -> int:
                     ],
                 },
                 "8,12,16,24,32,48,64,96,128,192,256", smoke_base, args.out / "gain", args.repeat,
-                args.device, levels,
+                args.device, levels, args.rounds,
             )  # fmt: skip
             results["gain"]["smoke"] = smoke
             gains.append(("unlit smoke texture (f32 voxels)", smoke))
