@@ -3,12 +3,14 @@
 1. one sweep against one process per image: 64 fireball images at 256x256 and 32 steps (a
    sweep over `volume.time`), as one `vkvol-runner` process against 64 separate runs of the
    same points (each with the warm SPIR-V and pipeline caches, as a user's loop would have);
-2. the Pareto gain of jitter, early exit and empty-space skipping against plain uniform
-   stepping: the GPU time each needs to reach the same error, on the fireball and on a 3D
-   texture scene, from `vkvol sweep` over the step count;
+2. the Pareto gain of jitter, early exit, empty-space skipping, the octave limit and the light
+   volume against plain uniform stepping (and shadow rays): the GPU time each needs to reach the
+   same error, on the fireball, on a 3D texture scene and on that scene lit, from `vkvol sweep`
+   over the step count (`--rounds N`: each point its least time over N rounds);
 3. throughput: samples per second per technique.
 
-    .venv/bin/python bench/sweeps.py [--out bench/out/sweeps] [--repeat 3] [--device SEL]
+    .venv/bin/python bench/sweeps.py [--out bench/out/sweeps] [--repeat 3] [--rounds 1]
+        [--device SEL] [--only processes|gain|throughput] [--scenes fireball|smoke|lit]
 
 Writes DIR/sweeps.md (copied into bench/RESULTS.md by hand) and the sweeps' own reports. Not a
 test: only the ratios of one run mean much on a shared machine.

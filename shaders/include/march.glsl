@@ -28,7 +28,6 @@
 #include "camera.glsl"
 #include "integrate.glsl"
 #include "ray_box.glsl"
-#include "shadow.glsl"
 #include "stats.glsl"
 
 #ifndef VKVOL_STEP_BY_LENGTH
@@ -42,6 +41,9 @@
 #endif
 #ifndef VKVOL_FEATURE_LIGHTING
 #define VKVOL_FEATURE_LIGHTING 0
+#endif
+#ifndef VKVOL_FEATURE_SHADOWS
+#define VKVOL_FEATURE_SHADOWS 0
 #endif
 #ifndef VKVOL_COMPOSITING_CLASSIC
 #define VKVOL_COMPOSITING_CLASSIC 0
@@ -91,6 +93,39 @@ float vkvol_jitter(uvec2 pixel, uint seed) {
   uvec2 shift = (uvec2(113u, 71u) * (seed >> 6u)) & uvec2(1023u);
   vec2 p = vec2(pixel + shift) + 5.588238 * float(seed & 63u);
   return fract(52.9829189 * fract(dot(p, vec2(0.06711056, 0.00583715))));
+}
+#endif
+
+#if VKVOL_FEATURE_SHADOWS
+// Transmittance from a point inside the box to the light, by pc.shadow_steps midpoint samples.
+float vkvol_light_transmittance(vec3 position, inout uint samples) {
+  vec3 towards_light = frame.light_direction;
+  float t_near, t_far;
+  if (!vkvol_intersect_box(position, towards_light, pc.bounds_min, pc.bounds_max, t_near,
+                           t_far) ||
+      t_far <= t_near) {
+    return 1.0;
+  }
+  float ds = (t_far - t_near) / float(pc.shadow_steps);
+#if VKVOL_FEATURE_OCTAVE_LIMIT
+  float eye_octaves = vkvol_octave_count;  // the shadow ray resolves its own spacing's noise
+  vkvol_set_sample_spacing(ds);
+#endif
+  float optical_depth = 0.0;
+  for (uint base = 0u; base < pc.shadow_steps; base += kLoopChunk) {
+    [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n) {
+      uint k = base + n;
+      if (k < pc.shadow_steps) {
+        vec3 p = position + (t_near + (float(k) + 0.5) * ds) * towards_light;
+        optical_depth += vkvol_checked_extinction(vkvol_volume(p).extinction) * ds;
+      }
+    }
+  }
+  samples += pc.shadow_steps;
+#if VKVOL_FEATURE_OCTAVE_LIMIT
+  vkvol_octave_count = eye_octaves;
+#endif
+  return exp(-optical_depth);
 }
 #endif
 
