@@ -16,14 +16,16 @@ import contextlib
 import hashlib
 import hmac
 import json
+import mimetypes
+import os
 import threading
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Iterator
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, BinaryIO, Literal
 
 import tomli_w
 from fastapi import Depends, FastAPI, Header, HTTPException, Query, Response
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi.responses import JSONResponse, StreamingResponse
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -154,6 +156,13 @@ class ArtifactOut(BaseModel):
     url: str
     task: int | None  # the task whose image it is; None for the job's own
     bytes: int | None  # None when retention removed it
+
+
+def _sent(file: BinaryIO, chunk: int = 1 << 20) -> Iterator[bytes]:
+    """An open file's bytes, in chunks, closed at the end (or when the client goes)."""
+    with file:
+        while data := file.read(chunk):
+            yield data
 
 
 def _job_out(job: JobRow) -> JobOut:
@@ -379,7 +388,10 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
     def _artifact(kind: str, name: str, file: str, task: int | None) -> ArtifactOut:
         digest, _, suffix = file.partition(".")
         path = store.path(digest, f".{suffix}")
-        size = path.stat().st_size if path.is_file() else None
+        try:  # retention may have removed it, or remove it now
+            size: int | None = path.stat().st_size
+        except FileNotFoundError:
+            size = None
         return ArtifactOut(kind=kind, name=name, file=file, url=f"/v1/artifacts/{file}",
                            task=task, bytes=size)  # fmt: skip
 
@@ -411,12 +423,21 @@ def create_app(settings: ServiceSettings, *, runner: Path | None = None) -> Fast
         if len(digest) != 64 or not all(c in "0123456789abcdef" for c in digest) or not dot:
             raise HTTPException(404, f"no artifact {name}")
         path = store.path(digest, f".{suffix}")
-        if not path.is_file():
-            raise HTTPException(404, f"no artifact {name}")
         etag = f'"{digest}"'
+        # Opened before the answer starts, and sent from that open file: retention may delete
+        # the file meanwhile, and an open file keeps its bytes (a FileResponse would open it
+        # again after sending its length, and cut the answer).
+        try:
+            file = open(path, "rb")  # noqa: SIM115 - closed by `_sent` (or just below)
+        except (FileNotFoundError, IsADirectoryError):
+            raise HTTPException(404, f"no artifact {name}") from None
         if if_none_match == etag:
+            file.close()
             return Response(status_code=304, headers={"ETag": etag})
-        return FileResponse(path, headers={"ETag": etag})
+        size = os.fstat(file.fileno()).st_size
+        media = mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+        return StreamingResponse(_sent(file), media_type=media,
+                                 headers={"ETag": etag, "Content-Length": str(size)})  # fmt: skip
 
     add_live_routes(app, engine, guarded, store)
     return app

@@ -371,11 +371,15 @@ def test_retention_removes_finished_jobs_and_their_files(deploy: Deploy) -> None
         assert done["state"] == "completed"
         png = f"/v1/artifacts/{done['tasks'][0]['result']['images'][0]['png']}.png"
         assert client.get(png).status_code == 200
+        # A pass deletes the job's rows first and its files after (never a job that names a
+        # missing file), so the job can be gone a moment before its files are.
         deadline = time.monotonic() + 30
-        while client.get(f"/v1/jobs/{done['id']}").status_code != 404:
-            assert time.monotonic() < deadline, "retention did not remove the job"
-            time.sleep(0.25)
-        assert client.get(png).status_code == 404
+        for url, what in ((f"/v1/jobs/{done['id']}", "the job"), (png, "its PNG")):
+            while (status := client.get(url).status_code) != 404:
+                log = service.log.read_text(errors="replace")[-4000:]
+                assert status == 200, f"GET {url}: {status}; the service's log:\n{log}"
+                assert time.monotonic() < deadline, f"retention did not remove {what}"
+                time.sleep(0.25)
         assert list((service.data / "artifacts").rglob("*.png")) == []
 
 
