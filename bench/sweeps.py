@@ -6,7 +6,8 @@
 2. the Pareto gain of jitter, early exit, empty-space skipping, the octave limit and the light
    volume against plain uniform stepping (and shadow rays): the GPU time each needs to reach the
    same error, on the fireball, on a 3D texture scene and on that scene lit, from `vkvol sweep`
-   over the step count (`--rounds N`: each point its least time over N rounds);
+   over the step count, the variants interleaved point by point in one sweep (`--rounds N`:
+   N such sweeps, each point its least time);
 3. throughput: samples per second per technique.
 
     .venv/bin/python bench/sweeps.py [--out bench/out/sweeps] [--repeat 3] [--rounds 1]
@@ -36,7 +37,9 @@ from vkvol.job.build import build_job, write_job  # noqa: E402
 from vkvol.job.manifest import read_manifest  # noqa: E402
 from vkvol.job.stage import Stager  # noqa: E402
 from vkvol.runner import find_runner  # noqa: E402
-from vkvol.sweep import config_from, expand, merge_jobs, parse_param, run_sweep  # noqa: E402  # noqa: E402
+from vkvol.scene import load_scene  # noqa: E402
+from vkvol.sweep import config_from, expand, merge_jobs, parse_param, run_sweep  # noqa: E402
+from vkvol.sweep.params import as_override  # noqa: E402
 
 FIREBALL = ROOT / "scenes" / "fireball.toml"
 SMOKE = ROOT / "bench" / "scenes" / "smoke-unlit.toml"
@@ -108,36 +111,63 @@ def _time_at(curve: list[tuple[float, float]], error: float) -> float | None:
     return None
 
 
+def _scene_value(scene: Any, key: str) -> Any:
+    """A dotted key's value in a loaded scene, as a sweep writes it (off is `false`)."""
+    value = scene
+    for part in key.split("."):
+        value = getattr(value, part)
+    return False if value is None else value
+
+
 def pareto_gain(
     scene: Path, variants: dict[str, list[str]], steps: str, base: list[str], work: Path,
     repeat: int, device: str | None, levels: list[float], rounds: int = 1,
 ) -> dict[str, Any]:  # fmt: skip
-    """A sweep over the step count per variant; the time each takes to reach each error level
-    against the plain variant's. With several rounds every variant is swept once a round, the
-    rounds one after the other, and each point keeps its least time: this machine's speed
-    drifts by up to 2x over minutes, which a single sweep per variant turns into its ratio."""
+    """The time each variant takes to reach each error level against the plain variant's, from
+    its renders over the step count. The variants are interleaved: a round is one sweep (one
+    runner process) of every step count with every variant rendered one after the other at it,
+    so that this machine's drift (its speed changes by up to 2x over minutes) moves every
+    variant's curve alike instead of becoming the ratio of two sweeps made minutes apart. With
+    several rounds each point keeps its least time."""
+    counts = [int(count) for count in steps.split(",")]
+    parsed = {
+        label: dict(o.split("=", 1) for o in overrides) for label, overrides in variants.items()
+    }
+    keys = sorted({key for sets in parsed.values() for key in sets})
+    loaded = load_scene(scene, base)
+    off = {key: as_override(key, _scene_value(loaded, key)).split("=", 1)[1] for key in keys}
+    labels = list(variants)
+    columns: dict[str, list[str]] = {"render.steps": []}
+    columns |= {key: [] for key in keys}
+    for count in counts:
+        for label in labels:
+            columns["render.steps"].append(str(count))
+            for key in keys:
+                columns[key].append(parsed[label].get(key, off[key]))
+    params = [f"{key}={','.join(values)}" for key, values in columns.items()]
     points: dict[str, dict[int, dict[str, Any]]] = {label: {} for label in variants}
     reports: dict[str, dict[str, Any]] = {}
     for round_index in range(rounds):
-        for label, overrides in variants.items():
-            name = f"{scene.stem}-{label.replace(' ', '-')}"
-            out = work / (name if rounds == 1 else f"{name}-round{round_index + 1}")
-            config = config_from(
-                scene, out, params=[f"render.steps={steps}"], repeat=repeat,
-                overrides=[*base, *overrides], device=device,
-            )  # fmt: skip
-            config.references_dir = work / f"{scene.stem}-references"  # one for all the variants
-            outcome = run_sweep(config, say=lambda line: print(f"  {line}", flush=True))
-            assert outcome.summary is not None
-            for p in outcome.summary.points:
-                count = p.values["render.steps"]
-                seen = points[label].get(count)
-                if seen is None or p.gpu_ms < seen["gpu_ms"]:
-                    points[label][count] = {"steps": count, "gpu_ms": p.gpu_ms, "flip": p.flip}
+        out = work / (scene.stem if rounds == 1 else f"{scene.stem}-round{round_index + 1}")
+        config = config_from(
+            scene, out, params=params, zip_values=True, repeat=repeat, overrides=base,
+            device=device,
+        )  # fmt: skip
+        config.references_dir = work / f"{scene.stem}-references"  # one for all the rounds
+        outcome = run_sweep(config, say=lambda line: print(f"  {line}", flush=True))
+        assert outcome.summary is not None
+        for p in outcome.summary.points:
+            label = labels[p.index % len(labels)]
+            count = p.values["render.steps"]
+            seen = points[label].get(count)
+            if seen is None or p.gpu_ms < seen["gpu_ms"]:
+                points[label][count] = {"steps": count, "gpu_ms": p.gpu_ms, "flip": p.flip}
+        for label in labels:
             reports[label] = {
                 "reference": outcome.summary.reference,
                 "device": outcome.summary.device,
                 "rounds": rounds,
+                "interleaved": True,
             }
     curves: dict[str, list[tuple[float, float]]] = {}
     for label, by_steps in points.items():
