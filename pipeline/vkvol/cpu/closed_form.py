@@ -1,6 +1,7 @@
 """Exact images in fp64 of the media that have one: the homogeneous box and the analytic media
 (a sphere, linear and quadratic ramps, a Gaussian, a step edge), from the scene conventions alone
-(pixel centres, row 0 at the top, the pinhole camera). The integrals are along each ray's chord
+(pixel centres, row 0 at the top, the pinhole camera), cut by opaque geometry as the shaders
+cut them. The integrals are along each ray's chord
 in the box coordinates u(t) = start + t * rate of `vkvol_box_coordinates`."""
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import numpy as np
 import numpy.typing as npt
 
 from .camera import camera_rays
+from .geometry import Surfaces, scene_geometry, scene_unreadable, surface_distance
+from .integrator import View, composite
 from .slab import intersect_box
 
 Array = npt.NDArray[np.float64]
@@ -60,8 +63,8 @@ def _shape_depth(
     raise NoClosedFormError(f"volume.shape = {shape!r}: no closed form")
 
 
-def optical_depth(scene: Any) -> Array:
-    """tau per pixel in closed form, (H, W)."""
+def optical_depth(scene: Any, surfaces: Surfaces | None = None) -> Array:
+    """tau per pixel in closed form, (H, W), each chord ending at the first of `surfaces`."""
     volume = scene.volume
     if volume.kind not in CLOSED_FORM_KINDS:
         raise NoClosedFormError(
@@ -71,6 +74,12 @@ def optical_depth(scene: Any) -> Array:
     lo, hi = (np.array(corner, dtype=np.float64) for corner in volume.bounds)
     eye, d = camera_rays(scene.camera, scene.image.width, scene.image.height)
     hit, t_near, t_far = intersect_box(eye, d, lo, hi)
+    if surfaces is not None:  # the chord ends at the first opaque surface
+        forward = np.asarray(scene.camera.target, dtype=np.float64) - eye
+        t_far = np.minimum(
+            t_far, surface_distance(surfaces, eye, d, forward / np.linalg.norm(forward))
+        )
+        hit &= t_far > t_near
     t0 = np.where(hit, t_near, 0.0)
     t1 = np.where(hit, t_far, 0.0)
     if volume.kind == "homogeneous-box":
@@ -82,20 +91,26 @@ def optical_depth(scene: Any) -> Array:
 
 
 def closed_form_image(scene: Any) -> npt.NDArray[np.float32]:
-    """The exact RGBA image (H, W, 4) as the runner writes it (render.mode). The closed forms
-    know neither light nor geometry: a scene with [lighting] or [geometry] is refused."""
-    for table, value in (("[lighting]", scene.lighting), ("[geometry]", scene.geometry)):
-        if value is not None:
-            raise NoClosedFormError(
-                f"the closed form has no {table}: it is the unlit medium alone; remove the table"
-            )
-    tau = optical_depth(scene)
-    transmittance = np.exp(-tau)
-    opacity = -np.expm1(-tau)
-    image = np.zeros((*tau.shape, 4))
-    if scene.render.mode == "absorption":
-        image[..., :3] = transmittance[..., None] * np.array(scene.render.background[:3])
-    else:  # constant emission colour: the integral of T sigma c dt is c (1 - T)
-        image[..., :3] = opacity[..., None] * np.array(scene.volume.color)
-    image[..., 3] = opacity
+    """The exact RGBA image (H, W, 4) as the runner writes it (render.mode), with [geometry]'s
+    surfaces ending the chords and its background image behind. The closed forms know no
+    light: a scene with [lighting] is refused."""
+    if scene.lighting is not None:
+        raise NoClosedFormError(
+            "the closed form has no [lighting]: it is the unlit medium alone; remove the table"
+        )
+    if (why := scene_unreadable(scene)) is not None:
+        raise NoClosedFormError(why)
+    surfaces, backdrop = scene_geometry(scene)
+    tau = optical_depth(scene, surfaces).reshape(-1)
+    state = np.zeros((len(tau), 4))
+    if scene.render.mode != "absorption":  # constant emission colour: the integral is c (1 - T)
+        state[:, :3] = -np.expm1(-tau)[:, None] * np.array(scene.volume.color)
+    state[:, 3] = tau
+    lo, hi = (np.array(corner, dtype=np.float64) for corner in scene.volume.bounds)
+    view = View(
+        camera=scene.camera, width=scene.image.width, height=scene.image.height, box_min=lo,
+        box_max=hi, absorption=scene.render.mode == "absorption",
+        background=tuple(scene.render.background), backdrop=backdrop,
+    )  # fmt: skip
+    image = composite(view, state).reshape(scene.image.height, scene.image.width, 4)
     return image.astype(np.float32)

@@ -30,9 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..files import atomic_path
-from .camera import camera_rays
-from .integrator import Converged, Lighting, View, VolumeFunction, march_rays
-from .slab import intersect_box
+from .integrator import Converged, Lighting, View, VolumeFunction, composite, march_rays, ray_chords
 
 __all__ = ["WorkerDied", "converge_rays", "worker_count"]
 
@@ -63,24 +61,14 @@ class _Rays:
 
 
 def _crossing_rays(view: View) -> tuple[Array, _Rays]:
-    eye, d = camera_rays(view.camera, view.width, view.height)
-    hit, t_near, t_far = intersect_box(eye, d, view.box_min, view.box_max)
-    span = np.where(hit, t_far - t_near, 0.0).reshape(-1)
+    eye, d, t_near, span = ray_chords(view)
     crossing = np.flatnonzero(span > 0)
-    rays = _Rays(crossing, d.reshape(-1, 3)[crossing], t_near.reshape(-1)[crossing], span[crossing])
-    return eye, rays
+    return eye, _Rays(crossing, d[crossing], t_near[crossing], span[crossing])
 
 
-def _pixels(state: Array, view: View) -> Array:
-    """The image's RGBA of the rays whose march state is `state` (N, 4)."""
-    depth = state[:, 3]
-    out = np.empty_like(state)
-    if view.absorption:
-        out[:, :3] = np.exp(-depth)[:, None] * np.array(view.background)
-    else:
-        out[:, :3] = state[:, :3]
-    out[:, 3] = -np.expm1(-depth)
-    return out
+def _pixels(state: Array, view: View, rays: _Rays, which: npt.NDArray[np.int64]) -> Array:
+    """The image's RGBA of the crossing rays `which`, whose march states are `state` (N, 4)."""
+    return composite(view, state, rays.pixel[which])
 
 
 # The worker processes' volume function and eye, set before the pool forks.
@@ -235,8 +223,8 @@ def converge_rays(
             steps = state.steps * 2
             active = state.active
             refined = march(_subset(rays, active), steps)  # type: ignore[operator]
-            before = _pixels(state.values[active], view)
-            change = np.max(np.abs(_pixels(refined, view) - before), axis=1)
+            before = _pixels(state.values[active], view, rays, active)
+            change = np.max(np.abs(_pixels(refined, view, rays, active) - before), axis=1)
             state.values[active] = refined
             state.previous[active] = state.change[active]
             state.change[active] = change
@@ -244,10 +232,9 @@ def converge_rays(
             state.active = active[~done]
             state.steps = steps
             _save(checkpoint, key, state)
-    image = np.zeros((view.height * view.width, 4))
-    if view.absorption:
-        image[:, :3] = np.array(view.background)
-    image[rays.pixel] = _pixels(state.values, view)
+    marched = np.zeros((view.height * view.width, 4))  # the rays that cross nothing: T = 1
+    marched[rays.pixel] = state.values
+    image = composite(view, marched)
     if checkpoint is not None:
         checkpoint.unlink(missing_ok=True)
     finite = state.change[np.isfinite(state.change)]

@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .camera import PinholeCamera, camera_rays
+from .geometry import Surfaces, surface_distance
 from .slab import intersect_box
 
 Array = npt.NDArray[np.float64]
@@ -93,31 +94,61 @@ class View:
     box_min: Array
     box_max: Array
     absorption: bool  # render.mode = "absorption": rgb = T x background
-    background: tuple[float, float, float]
+    background: tuple[float, ...]  # render.background: rgb (and alpha)
     lighting: Lighting | None = None
+    surfaces: Surfaces | None = None  # opaque geometry that ends the eye rays
+    backdrop: Array | None = None  # (H, W, 4): a background image instead of `background`
+
+
+def ray_chords(view: View) -> tuple[Array, Array, Array, Array]:
+    """The eye, every pixel's unit direction (H*W, 3), where it enters the box and the chord it
+    marches there: 0 where it misses the box or a surface is in front of it, else cut at the
+    first surface."""
+    eye, d = camera_rays(view.camera, view.width, view.height)
+    hit, t_near, t_far = intersect_box(eye, d, view.box_min, view.box_max)
+    if view.surfaces is not None:
+        forward = np.asarray(view.camera.target, dtype=np.float64) - eye
+        t_far = np.minimum(
+            t_far, surface_distance(view.surfaces, eye, d, forward / np.linalg.norm(forward))
+        )
+    span = np.where(hit & (t_far > t_near), t_far - t_near, 0.0)
+    return eye, d.reshape(-1, 3), t_near.reshape(-1), span.reshape(-1)
+
+
+def composite(
+    view: View, state: Array, pixels: npt.NDArray[np.int64] | slice = slice(None)
+) -> Array:
+    """The RGBA the runner writes for march states (N, 4) (premultiplied rgb, optical depth) of
+    the image's `pixels` (`vkvol_march`'s end): in absorption mode T x the background; else the
+    emission, over the background image when there is one."""
+    depth = state[:, 3]
+    transmittance = np.exp(-depth)
+    out = np.empty_like(state)
+    out[:, 3] = -np.expm1(-depth)
+    if view.absorption or view.backdrop is not None:
+        if view.backdrop is not None:
+            background = view.backdrop.reshape(-1, 4)[pixels]
+        else:
+            background = np.asarray(view.background[:3], dtype=np.float64)[None, :]
+        out[:, :3] = transmittance[:, None] * background[:, :3]
+        if not view.absorption:  # the premultiplied volume over the background image
+            out[:, :3] += state[:, :3]
+            out[:, 3] = 1.0 - transmittance * (1.0 - background[:, 3])
+    else:
+        out[:, :3] = state[:, :3]
+    return out
 
 
 def march(view: View, volume: VolumeFunction, steps: int) -> Array:
     """The (H, W, 4) image the runner writes, marched in fp64 at `steps` samples per ray."""
-    eye, d = camera_rays(view.camera, view.width, view.height)
-    hit, t_near, t_far = intersect_box(eye, d, view.box_min, view.box_max)
-    span = np.where(hit, t_far - t_near, 0.0).reshape(-1)
+    eye, d, t_near, span = ray_chords(view)
     crossing = span > 0
     # Only the rays that cross the box are marched, packed once.
-    state = march_rays(
-        eye, d.reshape(-1, 3)[crossing], t_near.reshape(-1)[crossing], span[crossing], steps,
-        volume, view.lighting,
-    )  # fmt: skip
-    radiance, depth = state[:, :3], state[:, 3]
-    total = np.zeros(view.height * view.width)
-    total[crossing] = depth
-    image = np.zeros((view.height * view.width, 4))
-    if view.absorption:
-        image[:, :3] = np.exp(-total)[:, None] * np.array(view.background)
-    else:
-        image[crossing, :3] = radiance
-    image[:, 3] = -np.expm1(-total)
-    return image.reshape(view.height, view.width, 4)
+    state = np.zeros((view.height * view.width, 4))
+    state[crossing] = march_rays(
+        eye, d[crossing], t_near[crossing], span[crossing], steps, volume, view.lighting
+    )
+    return composite(view, state).reshape(view.height, view.width, 4)
 
 
 def march_rays(

@@ -15,6 +15,7 @@ from ..scene import Scene
 from .assets import volume_assets
 from .closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
 from .converge import converge_rays
+from .geometry import scene_geometry, scene_unreadable
 from .integrator import Converged, Lighting, View, march
 from .volumes import VolumeAssets, bounds_of, volume_samples
 
@@ -45,12 +46,7 @@ def not_integrable(scene: Scene) -> str | None:
             f"volume.kind = {kind!r} with volume.gradients: the fp64 integrator does not port "
             "the baked gradients' Lambert term"
         )
-    if scene.geometry is not None:
-        return (
-            f"volume.kind = {kind!r} with [geometry]: the fp64 integrator has no opaque "
-            "surfaces, depth or background images"
-        )
-    return None
+    return scene_unreadable(scene)
 
 
 def integrated_reference(
@@ -72,10 +68,10 @@ def integrated_reference(
     (TIFF and OpenVDB files through `runner`).
 
     Emission, absorption and, with [lighting], single scattering of the directional light, its
-    shadow rays marched and refined with the eye rays (`integrator.Lighting`). A scene with
-    [geometry] or with baked gradients is a NoClosedFormError (the integrator has no opaque
-    surfaces and no Lambert term). Empty-space skipping does not change the image, so it does
-    not matter here."""
+    shadow rays marched and refined with the eye rays (`integrator.Lighting`); [geometry]'s
+    surfaces end the eye rays and its background image is composited (`geometry`). A lit scene
+    with baked gradients, or an image the integrator cannot read, is a NoClosedFormError.
+    Empty-space skipping does not change the image, so it does not matter here."""
     refused = not_integrable(scene)
     if refused is not None:
         raise NoClosedFormError(refused)
@@ -115,6 +111,7 @@ def scene_view(scene: Scene, assets: VolumeAssets) -> View:
             box_min=box_min,
             box_max=box_max,
         )
+    surfaces, backdrop = scene_geometry(scene)
     return View(
         camera=scene.camera,
         width=scene.image.width,
@@ -122,8 +119,10 @@ def scene_view(scene: Scene, assets: VolumeAssets) -> View:
         box_min=box_min,
         box_max=box_max,
         absorption=scene.render.mode == "absorption",
-        background=tuple(scene.render.background[:3]),
+        background=tuple(scene.render.background),
         lighting=lighting,
+        surfaces=surfaces,
+        backdrop=backdrop,
     )
 
 

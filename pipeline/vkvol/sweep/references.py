@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..cpu.closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
+from ..cpu.geometry import scene_unreadable
 from ..cpu.reference import integrated_reference, not_integrable
 from ..files import read_rgba, write_json, write_rgba
 from ..job.build import ASSETS_DIR, build_job, write_job
@@ -66,7 +67,7 @@ def reference_scene(
 
 
 def reference_method(scene: Scene, declared: str) -> str:
-    plain = scene.lighting is None and scene.geometry is None
+    plain = scene.lighting is None and scene_unreadable(scene) is None
     if declared == "closed-form":
         if scene.volume.kind not in CLOSED_FORM_KINDS:
             raise SceneError(
@@ -75,13 +76,13 @@ def reference_method(scene: Scene, declared: str) -> str:
                     f"none (closed forms exist for {' and '.join(CLOSED_FORM_KINDS)})"
                 ]
             )
-        if not plain:
+        if scene.lighting is not None:
             raise SceneError(
-                [
-                    'sweep.reference = "closed-form": it models neither [lighting] nor '
-                    '[geometry]; use "fp64" or "converged"'
-                ]
-            )
+                ['sweep.reference = "closed-form": it models no [lighting]; use "fp64" or '
+                 '"converged"']
+            )  # fmt: skip
+        if (why := scene_unreadable(scene)) is not None:
+            raise SceneError([f'sweep.reference = "closed-form": {why}; use "converged"'])
     if declared == "fp64" and (why := not_integrable(scene)) is not None:
         raise SceneError([f'sweep.reference = "fp64": {why}; use "converged"'])
     if declared != "auto":

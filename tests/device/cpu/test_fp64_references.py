@@ -9,9 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.images import write_exr
 from support.paths import SCENES
 from support.runner import RenderScene
 from vkvol.cpu.assets import volume_assets
+from vkvol.cpu.closed_form import closed_form_image
 from vkvol.cpu.reference import integrated_reference, march_scene
 from vkvol.metrics import compare
 from vkvol.scene import load_scene
@@ -204,3 +206,36 @@ def test_lit_renders_converge_to_the_fp64_reference(
     assert rmse[0] > 8 * rmse[1] and rmse[1] > 8 * rmse[2], rmse
     assert errors[2].max_abs < 1e-3, errors[2]
     assert errors[2].flip < 1e-3, errors[2]
+
+
+def test_the_fp64_port_has_the_shaders_geometry(render_scene: RenderScene, tmp_path: Path) -> None:
+    """[geometry] at equal steps, device against fp64: the fireball cut by a tilted plane and an
+    opaque box, and again by a depth image over a background image; the fireball box cut by
+    the plane in closed form. Only the GPU's arithmetic differs, except where a ray grazes a
+    surface and fp32 cuts it on the other side of a sample (a few pixels at most)."""
+    width, height = 48, 40
+    small = [f"image.width={width}", f"image.height={height}", "render.steps=96"]
+    cut = [*small, "geometry.planes=[[0.3, 1.0, 0.2, 0.25]]",
+           "geometry.boxes=[[[-0.2, -0.3, 0.1], [0.35, 0.25, 0.6]]]"]  # fmt: skip
+    # View depth of the plane z = 0.15 (the camera looks down -z from z = 3.5) on the left half.
+    depth = np.zeros((height, width), np.float32)
+    depth[:, : width // 2] = 3.5 - 0.15
+    rng = np.random.default_rng(5)
+    backdrop = rng.uniform(0.0, 1.0, (height, width, 4)).astype(np.float32)
+    depth_path = write_exr(tmp_path / "depth.exr", {"Z": depth})
+    backdrop_path = write_exr(tmp_path / "backdrop.exr", backdrop)
+    imaged = [*small, f'geometry.depth_image="{depth_path}"',
+              f'geometry.background_image="{backdrop_path}"']  # fmt: skip
+    for sets in (cut, imaged):
+        scene = load_scene(SCENES / "fireball.toml", sets)
+        plain = march_scene(load_scene(SCENES / "fireball.toml", small), 96, volume_assets(scene))
+        cpu = march_scene(scene, 96, volume_assets(scene))
+        assert np.mean(np.abs(cpu - plain) > 0.02) > 0.1  # the geometry changes the image
+        off = np.abs(render_scene(SCENES / "fireball.toml", *sets).pixels() - cpu)
+        assert np.count_nonzero(off.max(axis=-1) > 2e-5) <= 4, np.sort(off.max(axis=-1), None)[-8:]
+    box = SCENES / "box-cut-by-plane.toml"
+    exact = closed_form_image(load_scene(box))
+    rendered = render_scene(box).pixels()
+    # Absorption: rgb is the transmittance times the background, to the analytic bound.
+    assert np.max(np.abs(rendered[..., :3] - exact[..., :3]) / exact[..., :3]) < 1e-5
+    assert np.max(np.abs(rendered[..., 3] - exact[..., 3])) < 1e-5

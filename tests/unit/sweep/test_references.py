@@ -1,9 +1,11 @@
 """What a sweep's points are scored against (`vkvol.sweep.references`): the point's scene with the
 approximations dropped (jitter, early exit, the technique) and its steps, converged shadow rays
 where it has lighting, and the method: the closed form, else the fp64 integrator (lit scenes
-too), else a converged render."""
+too, and opaque geometry read from EXR images), else a converged render."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 from support.paths import SCENES
@@ -48,7 +50,8 @@ LIT = ["lighting.direction=[1.0, 0.8, 0.25]", "lighting.shadow_steps=16"]
         ("fireball.toml", LIT, "fp64"),  # scattered light and shadow rays are ported
         ("smoke-texture.toml", [], "fp64"),
         ("smoke-texture.toml", ["volume.gradients=true"], "converged"),  # no Lambert term
-        ("box-cut-by-plane.toml", [], "converged"),  # no opaque surfaces
+        ("box-cut-by-plane.toml", [], "closed-form"),  # the chord cut at the plane
+        ("fireball.toml", ["geometry.planes=[[0.0, 1.0, 0.0, 0.5]]"], "fp64"),
         ("user-volume.toml", [], "converged"),
     ],
 )
@@ -56,14 +59,17 @@ def test_auto_picks_the_most_exact_reference(scene: str, sets: list[str], method
     assert reference_method(load_scene(SCENES / scene, sets), "auto") == method
 
 
-def test_a_declared_reference_that_cannot_be_made_says_why() -> None:
+def test_a_declared_reference_that_cannot_be_made_says_why(tmp_path: Path) -> None:
     cut = load_scene(SCENES / "box-cut-by-plane.toml")
     with pytest.raises(SceneError, match=r'"fp64": .* the fp64 integrator ports .*use "converged"'):
         reference_method(cut, "fp64")
-    floor = load_scene(SCENES / "fireball.toml", ["geometry.planes=[[0.0, 1.0, 0.0, 0.5]]"])
-    geometry = r"volume.kind = .fireball. with \[geometry\]: the fp64 integrator has no"
-    with pytest.raises(SceneError, match=rf'"fp64": {geometry} opaque surfaces.*use "converged"'):
+    png = tmp_path / "depth.png"
+    png.write_bytes(b"\x89PNG\r\n\x1a\n")  # a PNG's signature: the scene takes it by name
+    floor = load_scene(FIREBALL, [f'geometry.depth_image="{png}"'])
+    geometry = r"geometry.depth_image = depth.png: the fp64 integrator reads EXR images only"
+    with pytest.raises(SceneError, match=rf'"fp64": {geometry}; use "converged"'):
         reference_method(floor, "fp64")
+    assert reference_method(floor, "auto") == "converged"
     lit = load_scene(SCENES / "fireball.toml", LIT)
     with pytest.raises(SceneError, match=r'"closed-form": volume.kind = .fireball. has none'):
         reference_method(lit, "closed-form")
