@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bake import NOISE_SIZE, flame_assets
+from ..bake import NOISE_SIZE, flame_assets, gradients
 from ..files import read_rgba
 from ..lut import bake_gradient
 from ..runner import RunnerNotFoundError
@@ -39,7 +39,14 @@ def _texture(scene: Scene, runner: Path | None) -> VolumeAssets:
             f"does: {error}"
         ) from None
     ramp = bake_gradient(volume.ramp) if volume.ramp is not None else None
-    return VolumeAssets(voxels=voxels, ramp=ramp, bounds=np.array(bounds, dtype=np.float64))
+    lo, hi = np.array(bounds, dtype=np.float64)
+    baked = None
+    if volume.gradients and scene.lighting is not None:  # as the bake makes them for the runner
+        size = (hi - lo) / np.array(voxels.shape[::-1])
+        baked = gradients(voxels, size.tolist()).astype(np.float64)
+    return VolumeAssets(
+        voxels=voxels, ramp=ramp, bounds=np.array(bounds, dtype=np.float64), gradients=baked
+    )
 
 
 def volume_assets(

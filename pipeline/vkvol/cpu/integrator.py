@@ -35,7 +35,8 @@ SHADOW_SAMPLES_PER_CALL = 1 << 18
 class Lighting:
     """Single scattering of a directional light (`vkvol_source` in march.glsl): each sample
     sends its emission plus albedo x (ambient + colour x the light's transmittance to it), the
-    transmittance marched towards the light through the box when `shadows` is on."""
+    transmittance marched towards the light through the box when `shadows` is on, times
+    Lambert's term of the baked gradients when the volume has them."""
 
     direction: Array  # unit, towards the light
     color: Array
@@ -44,6 +45,8 @@ class Lighting:
     shadows: bool
     box_min: Array
     box_max: Array
+    # Lambert's term at points (N, 3) from baked gradients (`vkvol_diffuse`), or None.
+    diffuse: Callable[[Array], Array] | None = None
 
     def shadow_steps(self, steps: int) -> int:
         """The shadow ray's midpoint samples at `steps` samples per eye ray: refined with them,
@@ -59,6 +62,8 @@ class Lighting:
         if self.shadows:
             marched = np.flatnonzero((sigma > 0) & (transmittance > SHADOW_CUTOFF))
             light[marched] = self.light_transmittance(points[marched], volume, steps)
+        if self.diffuse is not None:
+            light *= self.diffuse(points)
         return colour + self.albedo * (self.ambient + light[:, None] * self.color)
 
     def light_transmittance(self, points: Array, volume: VolumeFunction, steps: int) -> Array:

@@ -17,7 +17,7 @@ from .closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
 from .converge import converge_rays
 from .geometry import scene_geometry, scene_unreadable
 from .integrator import Converged, Lighting, View, march
-from .volumes import VolumeAssets, bounds_of, volume_samples
+from .volumes import VolumeAssets, bounds_of, diffuse, volume_samples
 
 __all__ = [
     "CLOSED_FORM_KINDS",
@@ -41,11 +41,6 @@ def not_integrable(scene: Scene) -> str | None:
     kind = scene.volume.kind
     if kind not in INTEGRATED_KINDS:
         return f"volume.kind = {kind!r}: the fp64 integrator ports " + ", ".join(INTEGRATED_KINDS)
-    if scene.lighting is not None and getattr(scene.volume, "gradients", False):
-        return (
-            f"volume.kind = {kind!r} with volume.gradients: the fp64 integrator does not port "
-            "the baked gradients' Lambert term"
-        )
     return scene_unreadable(scene)
 
 
@@ -69,8 +64,8 @@ def integrated_reference(
 
     Emission, absorption and, with [lighting], single scattering of the directional light, its
     shadow rays marched and refined with the eye rays (`integrator.Lighting`); [geometry]'s
-    surfaces end the eye rays and its background image is composited (`geometry`). A lit scene
-    with baked gradients, or an image the integrator cannot read, is a NoClosedFormError.
+    surfaces end the eye rays and its background image is composited (`geometry`); baked
+    gradients add Lambert's term. An image the integrator cannot read is a NoClosedFormError.
     Empty-space skipping does not change the image, so it does not matter here."""
     refused = not_integrable(scene)
     if refused is not None:
@@ -102,14 +97,18 @@ def scene_view(scene: Scene, assets: VolumeAssets) -> View:
     if scene.lighting is not None:
         light = scene.lighting
         direction = np.array(light.direction, dtype=np.float64)
+        direction /= np.linalg.norm(direction)
         lighting = Lighting(
-            direction=direction / np.linalg.norm(direction),
+            direction=direction,
             color=np.array(light.color, dtype=np.float64),
             ambient=light.ambient,
             albedo=light.albedo,
             shadows=light.shadowed,
             box_min=box_min,
             box_max=box_max,
+            diffuse=None
+            if assets.gradients is None
+            else lambda p: diffuse(p, direction, box_min, box_max, assets),
         )
     surfaces, backdrop = scene_geometry(scene)
     return View(

@@ -26,6 +26,7 @@ class VolumeAssets:
     voxels: Array | None = None  # a texture volume's, (D, H, W), u8 and u16 scaled to [0, 1]
     ramp: Array | None = None  # its baked transfer function, (LUT_SIZE, 4)
     bounds: Array | None = None  # (2, 3): the texture's bounds (an OpenVDB file's own)
+    gradients: Array | None = None  # its baked gradients (D, H, W, 3), when lit through them
 
 
 def box_coordinates(points: Array, lo: Array, hi: Array) -> Array:
@@ -98,6 +99,20 @@ def texture(volume: Any, points: Array, lo: Array, hi: Array, assets: VolumeAsse
         return volume.density * value, colour
     rgba = read_lut(assets.ramp, value)
     return volume.density * rgba[:, 3], rgba[:, :3]
+
+
+def diffuse(
+    points: Array, towards_light: Array, lo: Array, hi: Array, assets: VolumeAssets
+) -> Array:
+    """`vkvol_diffuse` (volumes/texture.glsl): Lambert's term of the baked gradient, filtered
+    like the density, as the normal (1 where the gradient vanishes: no surface there)."""
+    assert assets.gradients is not None
+    g = sample_linear(assets.gradients, (points - lo) / (hi - lo), repeat=False)
+    length_squared = np.sum(g * g, axis=1)
+    flat = length_squared < 1e-12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lambert = np.maximum(-(g @ towards_light) / np.sqrt(length_squared), 0.0)
+    return np.where(flat, 1.0, lambert)
 
 
 def bounds_of(volume: Any, assets: VolumeAssets) -> tuple[Array, Array]:

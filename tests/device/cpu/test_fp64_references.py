@@ -167,14 +167,20 @@ def _lit(path: Path, shadow_steps: int, mode: str = "emission-absorption") -> Pa
     return lit
 
 
-@pytest.mark.parametrize("shadow_steps", [0, 48])
+@pytest.mark.parametrize(("shadow_steps", "gradients"), [(0, False), (48, False), (48, True)])
 def test_the_lit_shader_matches_the_fp64_port_at_equal_steps(
-    render_scene: RenderScene, tmp_path: Path, shadow_steps: int
+    render_scene: RenderScene, tmp_path: Path, shadow_steps: int, gradients: bool
 ) -> None:
     """Single scattering (ambient plus the directional light, shadow rays of `shadow_steps`
-    midpoint samples, which the fp64 port takes at half the eye ray's 96) against the shader at
-    the same samples: f32 voxels through a ramp, so only the GPU's arithmetic differs."""
+    midpoint samples, which the fp64 port takes at half the eye ray's 96; with `gradients`,
+    Lambert's term of the baked gradients) against the shader at the same samples: f32 voxels
+    through a ramp, so only the GPU's arithmetic differs."""
     path = _lit(_texture_scene(tmp_path, "f32", ramp=True), shadow_steps)
+    if gradients:
+        text = path.read_text(encoding="utf-8").replace(
+            "density = 2.0\n", "density = 2.0\ngradients = true\n"
+        )
+        path.write_text(text, encoding="utf-8")
     rendered = render_scene(path)
     scene = load_scene(path)
     cpu = march_scene(scene, 96, volume_assets(scene))
@@ -182,6 +188,9 @@ def test_the_lit_shader_matches_the_fp64_port_at_equal_steps(
     unlit = march_scene(unlit_scene, 96, volume_assets(unlit_scene))
     # The light shows: the scattered term changes the image, the shadows more where they fall.
     assert np.max(np.abs(cpu - unlit)) > 0.1
+    if gradients:  # and Lambert's term more again
+        flat = load_scene(path, ["volume.gradients=false"])
+        assert np.max(np.abs(cpu - march_scene(flat, 96, volume_assets(flat)))) > 0.05
     difference = rendered.pixels() - cpu
     assert np.max(np.abs(difference)) < 2e-5, np.max(np.abs(difference))
 

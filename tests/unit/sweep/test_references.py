@@ -49,7 +49,7 @@ LIT = ["lighting.direction=[1.0, 0.8, 0.25]", "lighting.shadow_steps=16"]
         ("fireball.toml", [], "fp64"),
         ("fireball.toml", LIT, "fp64"),  # scattered light and shadow rays are ported
         ("smoke-texture.toml", [], "fp64"),
-        ("smoke-texture.toml", ["volume.gradients=true"], "converged"),  # no Lambert term
+        ("smoke-texture.toml", ["volume.gradients=true"], "fp64"),  # Lambert's term ported
         ("box-cut-by-plane.toml", [], "closed-form"),  # the chord cut at the plane
         ("fireball.toml", ["geometry.planes=[[0.0, 1.0, 0.0, 0.5]]"], "fp64"),
         ("user-volume.toml", [], "converged"),
