@@ -31,9 +31,10 @@ __all__ = [
 ]
 
 # The procedural volumes, whose shader functions are ported to fp64, and every kind the fp64
-# integrator renders: those and the (unlit) texture volumes, read from their files.
+# integrator renders: those, the texture volumes (read from their files) and the media that have
+# a closed form unlit (integrated when they are lit). Only a user's GLSL function is not ported.
 PROCEDURAL_KINDS = ("fireball", "explosion", "flame")
-INTEGRATED_KINDS = (*PROCEDURAL_KINDS, "texture")
+INTEGRATED_KINDS = (*PROCEDURAL_KINDS, "texture", *CLOSED_FORM_KINDS)
 
 
 def not_integrable(scene: Scene) -> str | None:
@@ -128,7 +129,8 @@ def scene_view(scene: Scene, assets: VolumeAssets) -> View:
 def write_reference(scene: Scene, path: Path, tolerance: float = 1e-3) -> str:
     """Write the reference EXR: closed form where there is one, else the converged fp64
     integration. Returns how it was made."""
-    if scene.volume.kind in INTEGRATED_KINDS:
+    exact = scene.volume.kind in CLOSED_FORM_KINDS and scene.lighting is None
+    if not exact:
         # Kept after each doubling beside the reference, so that an interrupted one resumes.
         converged = integrated_reference(
             scene,

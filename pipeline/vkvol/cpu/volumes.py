@@ -115,6 +115,31 @@ def diffuse(
     return np.where(flat, 1.0, lambert)
 
 
+def homogeneous(volume: Any, points: Array) -> Sample:
+    """volumes/homogeneous_box.glsl: the density and colour everywhere in the box."""
+    colour = np.broadcast_to(np.array(volume.color, dtype=np.float64), (len(points), 3))
+    return np.full(len(points), float(volume.density)), colour
+
+
+def analytic(volume: Any, u: Array) -> Sample:
+    """volumes/analytic.glsl: density times the shape s(u) in box coordinates u."""
+    x = u[:, 0]
+    if volume.shape == "sphere":
+        s = (np.sum(u * u, axis=1) <= 1.0).astype(np.float64)
+    elif volume.shape == "linear-ramp":
+        s = 0.5 * (1.0 + x)
+    elif volume.shape == "quadratic-ramp":
+        s = x * x
+    elif volume.shape == "gaussian":
+        s = np.exp(-np.sum(u * u, axis=1) / (2.0 * volume.width**2))
+    elif volume.shape == "step-edge":
+        s = (x > 0.0).astype(np.float64)
+    else:
+        raise ValueError(f"volume.shape = {volume.shape!r}: not ported to fp64")
+    colour = np.broadcast_to(np.array(volume.color, dtype=np.float64), (len(u), 3))
+    return volume.density * s, colour
+
+
 def bounds_of(volume: Any, assets: VolumeAssets) -> tuple[Array, Array]:
     corners = assets.bounds if assets.bounds is not None else volume.bounds
     lo, hi = (np.array(c, dtype=np.float64) for c in corners)
@@ -122,11 +147,15 @@ def bounds_of(volume: Any, assets: VolumeAssets) -> tuple[Array, Array]:
 
 
 def volume_samples(volume: Any, points: Array, assets: VolumeAssets) -> Sample:
-    """`vkvol_volume` (volume.glsl) of a procedural or texture volume at world points (N, 3)."""
+    """`vkvol_volume` (volume.glsl) of a built-in volume at world points (N, 3)."""
     lo, hi = bounds_of(volume, assets)
     if volume.kind == "texture":
         return texture(volume, points, lo, hi, assets)
+    if volume.kind == "homogeneous-box":
+        return homogeneous(volume, points)
     p = box_coordinates(points, lo, hi)
+    if volume.kind == "analytic":
+        return analytic(volume, p)
     offset = noise_offset(volume.time, volume.time_scale)
     if volume.kind == "fireball":
         return fireball(volume, p, offset)

@@ -248,3 +248,22 @@ def test_the_fp64_port_has_the_shaders_geometry(render_scene: RenderScene, tmp_p
     # Absorption: rgb is the transmittance times the background, to the analytic bound.
     assert np.max(np.abs(rendered[..., :3] - exact[..., :3]) / exact[..., :3]) < 1e-5
     assert np.max(np.abs(rendered[..., 3] - exact[..., 3])) < 1e-5
+
+
+@pytest.mark.parametrize("name", ["homogeneous-box", "analytic/gaussian", "analytic/linear-ramp"])
+def test_lit_closed_form_media_are_integrated_as_the_shader_has_them(
+    render_scene: RenderScene, name: str
+) -> None:
+    """The media with a closed form unlit have none lit: their volume functions are ported, and
+    the lit shader matches the fp64 port at equal steps (64 eye steps, 32 shadow steps, the
+    port's half)."""
+    sets = ["image.width=40", "image.height=32", "render.steps=64",
+            'render.mode="emission-absorption"', "lighting.direction=[1.0, 0.8, 0.25]",
+            "lighting.shadow_steps=32", "lighting.albedo=0.8", "lighting.ambient=0.1"]  # fmt: skip
+    path = SCENES / f"{name}.toml"
+    scene = load_scene(path, sets)
+    cpu = march_scene(scene, 64, volume_assets(scene))
+    unlit = load_scene(path, [*sets[:4]])
+    assert np.max(np.abs(cpu - march_scene(unlit, 64, volume_assets(unlit)))) > 0.05
+    difference = np.abs(render_scene(path, *sets).pixels() - cpu)
+    assert np.max(difference) < 2e-5, np.max(difference)

@@ -45,7 +45,7 @@ LIT = ["lighting.direction=[1.0, 0.8, 0.25]", "lighting.shadow_steps=16"]
     ("scene", "sets", "method"),
     [
         ("analytic/sphere.toml", [], "closed-form"),
-        ("homogeneous-box.toml", LIT, "converged"),  # its closed form is unlit
+        ("homogeneous-box.toml", LIT, "fp64"),  # its closed form is unlit: integrated
         ("fireball.toml", [], "fp64"),
         ("fireball.toml", LIT, "fp64"),  # scattered light and shadow rays are ported
         ("smoke-texture.toml", [], "fp64"),
@@ -60,9 +60,9 @@ def test_auto_picks_the_most_exact_reference(scene: str, sets: list[str], method
 
 
 def test_a_declared_reference_that_cannot_be_made_says_why(tmp_path: Path) -> None:
-    cut = load_scene(SCENES / "box-cut-by-plane.toml")
+    user = load_scene(SCENES / "user-volume.toml")
     with pytest.raises(SceneError, match=r'"fp64": .* the fp64 integrator ports .*use "converged"'):
-        reference_method(cut, "fp64")
+        reference_method(user, "fp64")
     png = tmp_path / "depth.png"
     png.write_bytes(b"\x89PNG\r\n\x1a\n")  # a PNG's signature: the scene takes it by name
     floor = load_scene(FIREBALL, [f'geometry.depth_image="{png}"'])
