@@ -26,6 +26,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -119,8 +120,11 @@ def _scene_value(scene: Any, key: str) -> Any:
     return False if value is None else value
 
 
+Variant = list[str] | Callable[[int], list[str]]
+
+
 def pareto_gain(
-    scene: Path, variants: dict[str, list[str]], steps: str, base: list[str], work: Path,
+    scene: Path, variants: dict[str, Variant], steps: str, base: list[str], work: Path,
     repeat: int, device: str | None, levels: list[float], rounds: int = 1,
 ) -> dict[str, Any]:  # fmt: skip
     """The time each variant takes to reach each error level against the plain variant's, from
@@ -130,20 +134,24 @@ def pareto_gain(
     variant's curve alike instead of becoming the ratio of two sweeps made minutes apart. With
     several rounds each point keeps its least time."""
     counts = [int(count) for count in steps.split(",")]
-    parsed = {
-        label: dict(o.split("=", 1) for o in overrides) for label, overrides in variants.items()
-    }
-    keys = sorted({key for sets in parsed.values() for key in sets})
+    labels = list(variants)
+
+    def sets_of(label: str, count: int) -> dict[str, str]:
+        """A variant's overrides at a step count: a list, or a function of the count (a length
+        step, say); `render.steps` is the count unless the variant sets it."""
+        overrides = variants[label]
+        listed = overrides(count) if callable(overrides) else overrides
+        return {"render.steps": str(count), **dict(o.split("=", 1) for o in listed)}
+
+    table = {(label, count): sets_of(label, count) for count in counts for label in labels}
+    keys = sorted({key for sets in table.values() for key in sets} - {"render.steps"})
     loaded = load_scene(scene, base)
     off = {key: as_override(key, _scene_value(loaded, key)).split("=", 1)[1] for key in keys}
-    labels = list(variants)
-    columns: dict[str, list[str]] = {"render.steps": []}
-    columns |= {key: [] for key in keys}
+    columns: dict[str, list[str]] = {key: [] for key in ["render.steps", *keys]}
     for count in counts:
         for label in labels:
-            columns["render.steps"].append(str(count))
-            for key in keys:
-                columns[key].append(parsed[label].get(key, off[key]))
+            for key, values in columns.items():
+                values.append(table[label, count].get(key, off.get(key, "")))
     params = [f"{key}={','.join(values)}" for key, values in columns.items()]
     points: dict[str, dict[int, dict[str, Any]]] = {label: {} for label in variants}
     reports: dict[str, dict[str, Any]] = {}
@@ -158,7 +166,7 @@ def pareto_gain(
         assert outcome.summary is not None
         for p in outcome.summary.points:
             label = labels[p.index % len(labels)]
-            count = p.values["render.steps"]
+            count = counts[p.index // len(labels)]
             seen = points[label].get(count)
             if seen is None or p.gpu_ms < seen["gpu_ms"]:
                 points[label][count] = {"steps": count, "gpu_ms": p.gpu_ms, "flip": p.flip}
@@ -204,6 +212,13 @@ def throughput(work: Path, repeat: int, device: str | None) -> dict[str, Any]:
         p.technique: {"gpu_ms": p.gpu_ms, "samples": p.samples, "rate": p.samples_per_second}
         for p in outcome.summary.points
     } | {"device": outcome.summary.device}
+
+
+def _length_steps(count: int) -> list[str]:
+    """A fixed world-space step of 1/count of the box's side (2 units for the fireball) instead
+    of `count` steps over every ray's chord, whatever its length; the cap well above any chord."""
+    return ['render.step_mode="length"', f"render.step_length={2.0 / count:.6g}",
+            f"render.steps={4 * count}"]  # fmt: skip
 
 
 def _f32_smoke(out: Path) -> Path:
@@ -285,6 +300,8 @@ def main() -> int:
                     "octaves 2": ["render.octave_limit=2"],
                     "jitter + octaves 1": ["render.jitter=true", "render.octave_limit=1"],
                     "jitter + octaves 2": ["render.jitter=true", "render.octave_limit=2"],
+                    "length": _length_steps,
+                    "length + jitter": lambda count: [*_length_steps(count), "render.jitter=true"],
                 },
                 "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
                 args.device, levels, args.rounds,
