@@ -118,7 +118,14 @@ def _finalize(engine: Engine, job_id: str, store: ArtifactStore) -> dict[str, st
 def _flipbook(frames: list[tuple[str, Path]], work: Path) -> dict[str, Any]:
     """Write WORK/flipbook.exr and .png from the frames (name, EXR): the atlas's layout, with
     each frame's cell; or why there is none."""
-    first = read_rgba(frames[0][1])  # its size bounds the atlas before the others are read
+    missing = [name for name, path in frames if not path.is_file()]
+    if missing:  # removed from the store (retention with a grace shorter than a task's writes)
+        return {"none": f"{len(missing)} frame(s) missing from the artifact store: "
+                        + ", ".join(missing[:5])}  # fmt: skip
+    try:
+        first = read_rgba(frames[0][1])  # its size bounds the atlas before the others are read
+    except (OSError, RuntimeError) as problem:
+        return {"none": f"{frames[0][0]}: cannot read its EXR: {problem}"}
     height, width = first.shape[:2]
     columns = math.ceil(math.sqrt(len(frames)))
     rows = math.ceil(len(frames) / columns)
@@ -128,7 +135,7 @@ def _flipbook(frames: list[tuple[str, Path]], work: Path) -> dict[str, Any]:
     try:
         images = [first, *(read_rgba(path) for _, path in frames[1:])]
         sheet = atlas(images, [name for name, _ in frames])
-    except ValueError as problem:
+    except (ValueError, OSError, RuntimeError) as problem:  # a frame removed meanwhile, too
         return {"none": str(problem)}
     write_rgba(work / "flipbook.exr", sheet.pixels)
     Image.fromarray(straight_srgb8(sheet.pixels), "RGBA").save(work / "flipbook.png")

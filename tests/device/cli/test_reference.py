@@ -1,6 +1,6 @@
 """`vkvol reference` end to end: the closed form of an analytic scene (the oracle's, to fp32),
-the fp64 integration of the fireball, and the scenes it has no reference for refused, saying
-why, with nothing written."""
+the fp64 integration of the fireball and of a texture lit through its gradients, and a scene it
+has no reference for (a user's GLSL function) refused, saying why, with nothing written."""
 
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ def test_vkvol_reference_writes_the_closed_form(runner: Path, tmp_path: Path) ->
         "reference", SCENES / "user-volume.toml", "--out", tmp_path / "user", runner=runner
     )
     assert not_analytic.returncode == 2, not_analytic.describe()
-    assert "closed forms exist for homogeneous-box and analytic" in not_analytic.stderr
+    assert "volume.kind = 'user': the fp64 integrator ports" in not_analytic.stderr
     assert not (tmp_path / "user" / "user-volume.exr").exists()
 
 
@@ -49,16 +49,17 @@ def test_vkvol_reference_integrates_the_fireball(runner: Path, tmp_path: Path) -
     assert image.shape == (40, 40, 4) and image[..., 3].max() > 0.9
 
 
-def test_a_texture_lit_through_its_gradients_is_refused(runner: Path, tmp_path: Path) -> None:
-    """The integrator has no Lambert term: `vkvol reference` of the smoke lit through baked
-    gradients says so and why, and writes nothing."""
+def test_a_texture_lit_through_its_gradients_is_integrated(runner: Path, tmp_path: Path) -> None:
+    """The smoke lit through its baked gradients has an fp64 reference (the Lambert term is
+    ported; its match with the shader is tested in tests/device/cpu)."""
     done = run_cli(
         "reference", SCENES / "smoke-texture.toml", "--out", tmp_path,
-        "--set", "volume.gradients=true", runner=runner,
+        "--set", "volume.gradients=true", "--set", "image.width=16", "--set", "image.height=16",
+        runner=runner,
     )  # fmt: skip
-    assert done.returncode != 0
-    assert "volume.gradients" in done.stderr and "Lambert" in done.stderr, done.describe()
-    assert not (tmp_path / "smoke-texture.exr").exists()
+    assert done.returncode == 0, done.describe()
+    assert "fp64 integration" in done.stdout
+    assert read_exr(tmp_path / "smoke-texture.exr").shape == (16, 16, 4)
 
 
 def test_an_out_folder_that_cannot_be_made_is_one_line_before_any_work(

@@ -361,7 +361,8 @@ def test_retention_removes_finished_jobs_and_their_files(deploy: Deploy) -> None
     """With a retention age, a finished job goes with the files only it named, while a queued
     one stays (the API's retention pass, configured by the environment)."""
     service = deploy("embedded", env={"VKVOL_SERVICE_RETENTION_DAYS": str(2 / 86400),
-                                      "VKVOL_SERVICE_RETENTION_GRACE_S": "0",
+                                      # A grace over a task's store-then-record gap.
+                                      "VKVOL_SERVICE_RETENTION_GRACE_S": "1",
                                       "VKVOL_SERVICE_RETENTION_EVERY_S": "0.5"})  # fmt: skip
     with service.client() as client:
         small = {"scene_file": str(SCENES / "homogeneous-box.toml"),
