@@ -12,10 +12,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .camera import camera_rays
-from .geometry import Surfaces, scene_geometry, scene_unreadable, surface_distance
-from .integrator import View, composite
-from .slab import intersect_box
+from .geometry import Surfaces, scene_geometry, scene_unreadable
+from .integrator import View, box_chords, composite
 
 Array = npt.NDArray[np.float64]
 _erf = np.frompyfunc(math.erf, 1, 1)
@@ -72,14 +70,9 @@ def optical_depth(scene: Any, surfaces: Surfaces | None = None) -> Array:
             + " and ".join(CLOSED_FORM_KINDS)
         )
     lo, hi = (np.array(corner, dtype=np.float64) for corner in volume.bounds)
-    eye, d = camera_rays(scene.camera, scene.image.width, scene.image.height)
-    hit, t_near, t_far = intersect_box(eye, d, lo, hi)
-    if surfaces is not None:  # the chord ends at the first opaque surface
-        forward = np.asarray(scene.camera.target, dtype=np.float64) - eye
-        t_far = np.minimum(
-            t_far, surface_distance(surfaces, eye, d, forward / np.linalg.norm(forward))
-        )
-        hit &= t_far > t_near
+    eye, d, hit, t_near, t_far = box_chords(
+        scene.camera, scene.image.width, scene.image.height, lo, hi, surfaces
+    )
     t0 = np.where(hit, t_near, 0.0)
     t1 = np.where(hit, t_far, 0.0)
     if volume.kind == "homogeneous-box":

@@ -105,18 +105,29 @@ class View:
     backdrop: Array | None = None  # (H, W, 4): a background image instead of `background`
 
 
+def box_chords(
+    camera: PinholeCamera, width: int, height: int, box_min: Array, box_max: Array,
+    surfaces: Surfaces | None = None,
+) -> tuple[Array, Array, npt.NDArray[np.bool_], Array, Array]:  # fmt: skip
+    """The eye, every pixel's unit direction (H, W, 3), whether its ray has a chord in the box
+    before the first opaque surface (`vkvol_march`'s `hit`), and the chord's ends."""
+    eye, d = camera_rays(camera, width, height)
+    hit, t_near, t_far = intersect_box(eye, d, box_min, box_max)
+    if surfaces is not None:  # the chord ends at the first opaque surface
+        forward = np.asarray(camera.target, dtype=np.float64) - eye
+        cut = surface_distance(surfaces, eye, d, forward / np.linalg.norm(forward))
+        t_far = np.minimum(t_far, cut)
+    return eye, d, hit & (t_far > t_near), t_near, t_far
+
+
 def ray_chords(view: View) -> tuple[Array, Array, Array, Array]:
     """The eye, every pixel's unit direction (H*W, 3), where it enters the box and the chord it
     marches there: 0 where it misses the box or a surface is in front of it, else cut at the
     first surface."""
-    eye, d = camera_rays(view.camera, view.width, view.height)
-    hit, t_near, t_far = intersect_box(eye, d, view.box_min, view.box_max)
-    if view.surfaces is not None:
-        forward = np.asarray(view.camera.target, dtype=np.float64) - eye
-        t_far = np.minimum(
-            t_far, surface_distance(view.surfaces, eye, d, forward / np.linalg.norm(forward))
-        )
-    span = np.where(hit & (t_far > t_near), t_far - t_near, 0.0)
+    eye, d, hit, t_near, t_far = box_chords(
+        view.camera, view.width, view.height, view.box_min, view.box_max, view.surfaces
+    )
+    span = np.where(hit, t_far - t_near, 0.0)
     return eye, d.reshape(-1, 3), t_near.reshape(-1), span.reshape(-1)
 
 
