@@ -47,8 +47,11 @@ def unreadable(path: Path) -> str | None:
     """Why the fp64 integrator cannot read an image the runner reads, or None."""
     if path.suffix.lower() != ".exr":
         return f"{path.name}: the fp64 integrator reads EXR images only"
-    with OpenEXR.File(str(path)) as exr:
-        channels = exr.channels()
+    try:
+        with OpenEXR.File(str(path)) as exr:
+            channels = exr.channels()
+    except (OSError, RuntimeError) as problem:  # the runner names it when it reads it
+        return f"{path.name}: cannot be read as an EXR ({problem})"
     if "RGBA" in channels or "RGB" in channels or len(channels) == 1:
         return None
     return f"{path.name}: the fp64 integrator reads RGBA, RGB or one-channel EXRs only"

@@ -74,3 +74,14 @@ def test_a_declared_reference_that_cannot_be_made_says_why(tmp_path: Path) -> No
     with pytest.raises(SceneError, match=r'"closed-form": volume.kind = .fireball. has none'):
         reference_method(lit, "closed-form")
     assert reference_method(lit, "fp64") == "fp64"
+
+
+def test_a_geometry_image_that_is_not_a_readable_exr_falls_back_to_converged(
+    tmp_path: Path,
+) -> None:
+    broken = tmp_path / "depth.exr"
+    broken.write_bytes(b"v/1\x01 not an EXR")  # EXR's magic number, then nothing it can read
+    scene = load_scene(FIREBALL, [f'geometry.depth_image="{broken}"'])
+    assert reference_method(scene, "auto") == "converged"
+    with pytest.raises(SceneError, match=r"depth.exr: cannot be read as an EXR"):
+        reference_method(scene, "fp64")
