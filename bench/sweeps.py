@@ -150,8 +150,9 @@ def pareto_gain(
     columns: dict[str, list[str]] = {key: [] for key in ["render.steps", *keys]}
     for count in counts:
         for label in labels:
+            point = {**off, **table[label, count]}
             for key, values in columns.items():
-                values.append(table[label, count].get(key, off.get(key, "")))
+                values.append(point[key])
     params = [f"{key}={','.join(values)}" for key, values in columns.items()]
     points: dict[str, dict[int, dict[str, Any]]] = {label: {} for label in variants}
     reports: dict[str, dict[str, Any]] = {}

@@ -39,14 +39,12 @@ def _texture(scene: Scene, runner: Path | None) -> VolumeAssets:
             f"does: {error}"
         ) from None
     ramp = bake_gradient(volume.ramp) if volume.ramp is not None else None
-    lo, hi = np.array(bounds, dtype=np.float64)
+    corners = np.array(bounds, dtype=np.float64)
     baked = None
     if volume.gradients and scene.lighting is not None:  # as the bake makes them for the runner
-        size = (hi - lo) / np.array(voxels.shape[::-1])
+        size = (corners[1] - corners[0]) / np.array(voxels.shape[::-1])
         baked = gradients(voxels, size.tolist()).astype(np.float64)
-    return VolumeAssets(
-        voxels=voxels, ramp=ramp, bounds=np.array(bounds, dtype=np.float64), gradients=baked
-    )
+    return VolumeAssets(voxels=voxels, ramp=ramp, bounds=corners, gradients=baked)
 
 
 def volume_assets(

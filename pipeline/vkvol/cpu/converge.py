@@ -66,11 +66,6 @@ def _crossing_rays(view: View) -> tuple[Array, _Rays]:
     return eye, _Rays(crossing, d[crossing], t_near[crossing], span[crossing])
 
 
-def _pixels(state: Array, view: View, rays: _Rays, which: npt.NDArray[np.int64]) -> Array:
-    """The image's RGBA of the crossing rays `which`, whose march states are `state` (N, 4)."""
-    return composite(view, state, rays.pixel[which])
-
-
 # The worker processes' volume function and eye, set before the pool forks.
 _WORKER: dict[str, object] = {}
 
@@ -223,8 +218,9 @@ def converge_rays(
             steps = state.steps * 2
             active = state.active
             refined = march(_subset(rays, active), steps)  # type: ignore[operator]
-            before = _pixels(state.values[active], view, rays, active)
-            change = np.max(np.abs(_pixels(refined, view, rays, active) - before), axis=1)
+            pixels = rays.pixel[active]
+            before = composite(view, state.values[active], pixels)
+            change = np.max(np.abs(composite(view, refined, pixels) - before), axis=1)
             state.values[active] = refined
             state.previous[active] = state.change[active]
             state.change[active] = change

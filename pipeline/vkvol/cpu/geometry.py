@@ -43,37 +43,36 @@ class Surfaces:
     depth: Array | None = None
 
 
+def _channels(path: Path) -> list[str]:
+    """An EXR's channel names, from its header alone."""
+    with OpenEXR.File(str(path), header_only=True) as exr:
+        return [channel.name for channel in exr.header()["channels"]]
+
+
 def unreadable(path: Path) -> str | None:
     """Why the fp64 integrator cannot read an image the runner reads, or None."""
     if path.suffix.lower() != ".exr":
-        return f"{path.name}: the fp64 integrator reads EXR images only"
+        return "the fp64 integrator reads EXR images only"
     try:
-        with OpenEXR.File(str(path)) as exr:
-            channels = exr.channels()
-    except (OSError, RuntimeError) as problem:  # the runner names it when it reads it
-        return f"{path.name}: cannot be read as an EXR ({problem})"
-    if "RGBA" in channels or "RGB" in channels or len(channels) == 1:
+        names = set(_channels(path))
+    except (OSError, RuntimeError, KeyError) as problem:  # the runner names it when it reads it
+        return f"cannot be read as an EXR ({problem})"
+    if {"R", "G", "B"} <= names or len(names) == 1:
         return None
-    return f"{path.name}: the fp64 integrator reads RGBA, RGB or one-channel EXRs only"
+    return "the fp64 integrator reads RGBA, RGB or one-channel EXRs only"
 
 
-def read_picture(path: Path, width: int, height: int) -> Array:
+def read_picture(path: Path) -> Array:
     """An EXR as the runner reads it, (H, W, 4) in fp64: RGBA, RGB with alpha 1, or one
-    channel as R (G and B 0, alpha 1)."""
+    channel as R (G and B 0, alpha 1). Its size is the image's: the scene checks that."""
+    names = _channels(path)
+    if len(names) != 1 or names[0] in ("R", "G", "B"):
+        return read_rgba(path).astype(np.float64)
     with OpenEXR.File(str(path)) as exr:
-        channels = exr.channels()
-        if "RGBA" not in channels and "RGB" not in channels and len(channels) == 1:
-            (only,) = channels.values()
-            value = np.asarray(only.pixels, dtype=np.float64)
-            picture = np.zeros((*value.shape[:2], 4))
-            picture[..., 0] = value.reshape(value.shape[:2])
-            picture[..., 3] = 1.0
-        else:
-            picture = read_rgba(path).astype(np.float64)
-    if picture.shape[:2] != (height, width):
-        raise ValueError(
-            f"{path}: is {picture.shape[1]}x{picture.shape[0]}, the image is {width}x{height}"
-        )
+        value = np.asarray(exr.channels()[names[0]].pixels, dtype=np.float64)
+    picture = np.zeros((*value.shape[:2], 4))
+    picture[..., 0] = value.reshape(value.shape[:2])
+    picture[..., 3] = 1.0
     return picture
 
 
@@ -112,7 +111,7 @@ def scene_unreadable(scene: Any) -> str | None:
     for key in ("depth_image", "background_image"):
         path = getattr(geometry, key)
         if path is not None and (why := unreadable(Path(path))) is not None:
-            return f"geometry.{key} = {path.name}: {why.split(': ', 1)[1]}"
+            return f"geometry.{key} = {path.name}: {why}"
     return None
 
 
@@ -122,13 +121,12 @@ def scene_geometry(scene: Any) -> tuple[Surfaces | None, Array | None]:
     geometry = scene.geometry
     if geometry is None:
         return None, None
-    width, height = scene.image.width, scene.image.height
     depth = None
     if geometry.depth_image is not None:
-        depth = read_picture(Path(geometry.depth_image), width, height)[..., 0]
+        depth = read_picture(Path(geometry.depth_image))[..., 0]
     backdrop = None
     if geometry.background_image is not None:
-        backdrop = read_picture(Path(geometry.background_image), width, height)
+        backdrop = read_picture(Path(geometry.background_image))
     surfaces = None
     if geometry.planes or geometry.boxes or depth is not None:
         surfaces = Surfaces(

@@ -219,9 +219,8 @@ def test_lit_renders_converge_to_the_fp64_reference(
 
 def test_the_fp64_port_has_the_shaders_geometry(render_scene: RenderScene, tmp_path: Path) -> None:
     """[geometry] at equal steps, device against fp64: the fireball cut by a tilted plane and an
-    opaque box, and again by a depth image over a background image; the fireball box cut by
-    the plane in closed form. Only the GPU's arithmetic differs, except where a ray grazes a
-    surface and fp32 cuts it on the other side of a sample (a few pixels at most)."""
+    opaque box, and again by a depth image over a background image; box-cut-by-plane against its
+    closed form. Only the GPU's arithmetic differs (measured: at most 1.1e-6)."""
     width, height = 48, 40
     small = [f"image.width={width}", f"image.height={height}", "render.steps=96"]
     cut = [*small, "geometry.planes=[[0.3, 1.0, 0.2, 0.25]]",
@@ -241,7 +240,7 @@ def test_the_fp64_port_has_the_shaders_geometry(render_scene: RenderScene, tmp_p
         cpu = march_scene(scene, 96, volume_assets(scene))
         assert np.mean(np.abs(cpu - plain) > 0.02) > 0.1  # the geometry changes the image
         off = np.abs(render_scene(SCENES / "fireball.toml", *sets).pixels() - cpu)
-        assert np.count_nonzero(off.max(axis=-1) > 2e-5) <= 4, np.sort(off.max(axis=-1), None)[-8:]
+        assert np.max(off) < 2e-5, np.max(off)
     box = SCENES / "box-cut-by-plane.toml"
     exact = closed_form_image(load_scene(box))
     rendered = render_scene(box).pixels()

@@ -377,8 +377,10 @@ def test_retention_removes_finished_jobs_and_their_files(deploy: Deploy) -> None
         deadline = time.monotonic() + 30
         for url, what in ((f"/v1/jobs/{done['id']}", "the job"), (png, "its PNG")):
             while (status := client.get(url).status_code) != 404:
-                log = service.log.read_text(errors="replace")[-4000:]
-                assert status == 200, f"GET {url}: {status}; the service's log:\n{log}"
+                assert status == 200, (
+                    f"GET {url}: {status}; the service's log:\n"
+                    + service.log.read_text(errors="replace")[-4000:]
+                )
                 assert time.monotonic() < deadline, f"retention did not remove {what}"
                 time.sleep(0.25)
         assert list((service.data / "artifacts").rglob("*.png")) == []
