@@ -222,6 +222,14 @@ def _length_steps(count: int) -> list[str]:
             f"render.steps={4 * count}"]  # fmt: skip
 
 
+def _majorant_steps(count: int) -> list[str]:
+    """Steps sized by the max grid's majorant, `8 / count` of optical depth each at a cell's
+    majorant (the smoke's densest cells then take steps near those of `count` equal steps over
+    its box); the cap well above any ray's need."""
+    return ['render.step_mode="majorant"', f"render.optical_step={8.0 / count:.6g}",
+            "render.steps=4096", "volume.empty_space_skipping=true"]  # fmt: skip
+
+
 def _f32_smoke(out: Path) -> Path:
     """The smoke's voxels as f32: lavapipe filters u8 textures in 8-bit fixed point, which alone
     keeps the u8 smoke at mean FLIP 0.045 from the fp64 reference at any step count."""
@@ -322,6 +330,13 @@ def main() -> int:
                     "all three": [
                         "render.jitter=true", "render.early_exit=0.99",
                         "volume.empty_space_skipping=true",
+                    ],
+                    "majorant": _majorant_steps,
+                    "majorant + jitter": lambda count: [
+                        *_majorant_steps(count), "render.jitter=true"
+                    ],
+                    "majorant + jitter + early exit": lambda count: [
+                        *_majorant_steps(count), "render.jitter=true", "render.early_exit=0.99"
                     ],
                 },
                 "8,12,16,24,32,48,64,96,128,192,256", smoke_base, args.out / "gain", args.repeat,

@@ -17,6 +17,7 @@ set(permutations
     "march.texture.skip|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_FEATURE_EMPTY_SPACE_SKIP=1"
     "march.texture.lit|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_FEATURE_LIGHTING=1,VKVOL_FEATURE_GRADIENTS=1,VKVOL_FEATURE_SHADOWS=1"
     "march.texture.ramp|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_TEXTURE_RAMP=1"
+    "march.texture.majorant|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=4,VKVOL_TEXTURE_RAMP=1,VKVOL_FEATURE_EMPTY_SPACE_SKIP=1,VKVOL_STEP_BY_MAJORANT=1,VKVOL_FEATURE_JITTER=1,VKVOL_FEATURE_EARLY_EXIT=1"
     "march.fireball.all_features|techniques/march.comp.glsl|comp|VKVOL_VOLUME_KIND=2,VKVOL_STEP_BY_LENGTH=1,VKVOL_FEATURE_JITTER=1,VKVOL_FEATURE_EARLY_EXIT=1,VKVOL_FEATURE_LIGHTING=1,VKVOL_FEATURE_SHADOWS=1"
     "box_proxy.vert|techniques/box_proxy.vert.glsl|vert|VKVOL_VOLUME_KIND=2"
     "box_proxy.frag.fireball|techniques/box_proxy.frag.glsl|frag|VKVOL_VOLUME_KIND=2"

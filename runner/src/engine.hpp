@@ -73,6 +73,7 @@ struct RenderResult {
   std::uint32_t cut_invocations = 0;
   std::optional<PixelCoords> cut_pixel;
   std::uint64_t invalid_samples = 0;  // extinction NaN, infinite or negative, taken as 0
+  std::uint64_t capped_rays = 0;      // rays that reached render.steps with medium left
 };
 
 using PipelineHandle = std::uint32_t;

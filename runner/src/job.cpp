@@ -263,7 +263,7 @@ VolumeSpec parse_volume(const json& j, const std::string& path) {
 RenderSpec parse_render(const json& j, const std::string& path) {
   check_keys(j, path,
              {"steps", "mode", "background", "step_length", "early_exit", "seed", "reference_step",
-              "octave_limit"});
+              "octave_limit", "optical_step"});
   RenderSpec render;
   render.steps = static_cast<std::uint32_t>(
       integer_in(require(j, path, "steps"), path + ".steps", 1, VKVOL_MAX_STEPS));
@@ -292,6 +292,12 @@ RenderSpec parse_render(const json& j, const std::string& path) {
   }
   if (const json* v = find(j, "reference_step")) {
     render.reference_step = positive(*v, path + ".reference_step");
+  }
+  if (const json* v = find(j, "optical_step")) {
+    render.optical_step = positive(*v, path + ".optical_step");
+    if (render.optical_step > VKVOL_MAX_OPTICAL_STEP) {
+      fail(path + ".optical_step", "must be at most " + std::to_string(VKVOL_MAX_OPTICAL_STEP));
+    }
   }
   if (const json* v = find(j, "octave_limit")) {
     render.octave_limit = positive(*v, path + ".octave_limit");

@@ -105,6 +105,7 @@ struct RenderSpec {
   std::uint32_t seed = 0;        // VKVOL_FEATURE_JITTER
   double reference_step = 0.01;  // classic compositing: the step of a sample's opacity
   double octave_limit = 1.0;     // VKVOL_FEATURE_OCTAVE_LIMIT: finest wavelength in spacings
+  double optical_step = 0.1;     // VKVOL_STEP_BY_MAJORANT: optical depth per step at the majorant
 };
 
 struct LightingSpec {

@@ -1,5 +1,6 @@
 #include "job_inputs.hpp"
 
+#include <algorithm>
 #include <utility>
 
 #include "render_request.hpp"
@@ -9,11 +10,27 @@ namespace vkvol {
 
 namespace {
 
+// The look-up coordinate from which a linearly filtered, edge-clamped ramp has opacity 0: a
+// sample at u reads texels floor(u * n - 0.5) and the next, so from (last + 1.5) / n on it reads
+// only texels past the last one with opacity; half a texel more keeps the driver's filter
+// rounding out of it. Never (3.4e38) when the last texel has opacity.
+float transparent_from(const std::vector<RGBA32F>& lut) {
+  const auto last =
+      std::find_if(lut.rbegin(), lut.rend(), [](const RGBA32F& e) { return e[3] != 0; });
+  if (last == lut.rend()) return 0.0f;
+  const auto index = static_cast<std::size_t>(lut.rend() - last) - 1;
+  if (index + 1 == lut.size()) return 3.4e38f;
+  return static_cast<float>(double(index + 2) / double(lut.size()));
+}
+
 Result<std::vector<RenderRequest>> make_requests(const Job& job) {
   std::vector<RenderRequest> requests;
   for (const ImageJob& image : job.images) {
     auto request = make_render_request(image);
     if (!request) return request.error();
+    const auto lut = job.luts.find(image.volume.lut);
+    request.value().frame.transparent_from =
+        lut == job.luts.end() ? 3.4e38f : transparent_from(lut->second);
     requests.push_back(std::move(request).value());
   }
   return requests;

@@ -74,7 +74,8 @@ json render_json(const RenderSpec& r) {
           {"early_exit", r.early_exit},
           {"seed", r.seed},
           {"reference_step", r.reference_step},
-          {"octave_limit", r.octave_limit}};
+          {"octave_limit", r.octave_limit},
+          {"optical_step", r.optical_step}};
 }
 
 json image_json(const ImageJob& image) {

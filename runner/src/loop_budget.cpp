@@ -51,9 +51,12 @@ std::uint64_t loop_iterations(const ImageJob& image, std::uint64_t grid_cells) {
   const std::uint64_t shadows =
       defines.contains("VKVOL_FEATURE_SHADOWS") ? image.lighting.shadow_steps : 0;
   std::uint64_t total = (samples + unroll - 1) / unroll + samples * per_evaluation;
-  // With a step count, skipping walks the grid from both ends of the chord (march.glsl).
-  if (defines.contains("VKVOL_FEATURE_EMPTY_SPACE_SKIP") &&
-      !defines.contains("VKVOL_STEP_BY_LENGTH")) {
+  if (defines.contains("VKVOL_STEP_BY_MAJORANT")) {
+    // One walk through the grid along the chord, besides the samples (march.glsl).
+    total += grid_cells + 4;
+  } else if (defines.contains("VKVOL_FEATURE_EMPTY_SPACE_SKIP") &&
+             !defines.contains("VKVOL_STEP_BY_LENGTH")) {
+    // With a step count, skipping walks the grid from both ends of the chord (march.glsl).
     total += 2 * (grid_cells + 1);
   }
   if (shadows > 0) total += samples * ((shadows + unroll - 1) / unroll + shadows * per_evaluation);

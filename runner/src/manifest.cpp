@@ -67,6 +67,7 @@ json image_entry(const ImageJob& image, std::size_t index, const std::string& sh
           {"samples", times.samples},
           {"samples_per_second", samples_per_second},
           {"invalid_samples", times.invalid_samples},
+          {"capped_rays", times.capped_rays},
           {"nonfinite_pixels", times.nonfinite_pixels},
           {"shader_hash", shader_hash},
           {"technique", technique_name(image.technique)},

@@ -34,6 +34,7 @@ struct ImageTimes {
   double cpu_ms = 0;  // the median wall time of a render call
   std::uint64_t samples = 0;
   std::uint64_t invalid_samples = 0;   // extinction NaN, infinite or negative (taken as 0)
+  std::uint64_t capped_rays = 0;       // rays that reached render.steps with medium left
   std::uint64_t nonfinite_pixels = 0;  // pixels with a NaN or infinite channel
 };
 

@@ -117,6 +117,7 @@ Result<TimedRender> render_timed(Engine& engine, PipelineHandle pipeline,
   timed.times.cpu_ms = median(cpu_runs);
   timed.times.samples = timed.result.samples;
   timed.times.invalid_samples = timed.result.invalid_samples;
+  timed.times.capped_rays = timed.result.capped_rays;
   timed.times.nonfinite_pixels = count_nonfinite_pixels(timed.result.image);
   return timed;
 }

@@ -201,6 +201,7 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   request.background_image = image.background_image.string();
   set_camera_and_light(request.frame, frame.basis, image.lighting);
   set_volume_uniforms(request.frame, v);
+  request.frame.optical_step = static_cast<float>(image.render.optical_step);
   set_surfaces(request.frame, image.surfaces, frame.origin);
   request.push = make_push(image, frame);
   request.light_volume = light_volume_size(image.lighting, v);

@@ -1,6 +1,9 @@
 // Marching one eye ray through the bounding box, shared by the techniques. Each feature is a
 // define chosen by the pipeline from the scene: a feature left off is not in the module at all.
 //   VKVOL_STEP_BY_LENGTH         fixed world-space step (pc.step_length), pc.steps is the cap
+//   VKVOL_STEP_BY_MAJORANT       steps sized by the max grid's majorant, frame.optical_step of
+//                                optical depth at the majorant each, pc.steps the cap (needs
+//                                VKVOL_FEATURE_EMPTY_SPACE_SKIP's grid; front to back only)
 //   VKVOL_FEATURE_JITTER         per-pixel start offset from a deterministic hash (pc.seed)
 //   VKVOL_FEATURE_EARLY_EXIT     stop once the opacity reaches pc.early_exit
 //   VKVOL_FEATURE_LIGHTING       single scattering of a directional light (frame.light_*)
@@ -32,6 +35,9 @@
 
 #ifndef VKVOL_STEP_BY_LENGTH
 #define VKVOL_STEP_BY_LENGTH 0
+#endif
+#ifndef VKVOL_STEP_BY_MAJORANT
+#define VKVOL_STEP_BY_MAJORANT 0
 #endif
 #ifndef VKVOL_FEATURE_JITTER
 #define VKVOL_FEATURE_JITTER 0
@@ -71,6 +77,10 @@
 #endif
 #if VKVOL_FEATURE_LIGHT_VOLUME && VKVOL_FEATURE_SHADOWS
 #error "shadows come from the light volume or from shadow rays, not both"
+#endif
+#if VKVOL_STEP_BY_MAJORANT && (!VKVOL_FEATURE_EMPTY_SPACE_SKIP || VKVOL_STEP_BY_LENGTH || \
+                               VKVOL_COMPOSITING_CLASSIC)
+#error "majorant steps need the max grid (VKVOL_FEATURE_EMPTY_SPACE_SKIP), front to back"
 #endif
 #if VKVOL_COMPOSITING_CLASSIC && VKVOL_FEATURE_EARLY_EXIT
 #error "the classic loop has no early exit"
@@ -263,6 +273,87 @@ float vkvol_distance_to_occupied(vec3 start, vec3 direction, float length) {
   }
   return t;
 }
+
+#if VKVOL_STEP_BY_MAJORANT
+#ifndef VKVOL_OPTICAL_STEP
+#define VKVOL_OPTICAL_STEP frame.optical_step
+#endif
+// A walk through the max grid's cells along one chord (Amanatides and Woo, as above), for the
+// steps sized by the majorant: distances are from the chord's start.
+struct MajorantWalk {
+  ivec3 cell;
+  ivec3 step_to;
+  vec3 t_max;    // the distance to the next cell boundary on each axis (1e30: never)
+  vec3 t_delta;  // the distance between boundaries on each axis
+  float t_enter;  // where the chord enters the current cell
+  float t_exit;   // where it leaves it, at most the chord's length
+  uint cells_left;  // a bound on the cells one chord can cross
+};
+
+MajorantWalk vkvol_walk_begin(vec3 start, vec3 direction) {
+  vec3 to_grid = frame.skip_grid.xyz / (pc.bounds_max - pc.bounds_min);
+  vec3 origin = (start - pc.bounds_min) * to_grid;  // in cells
+  vec3 d = direction * to_grid;
+  ivec3 last = vkvol_last_cell();
+  MajorantWalk w;
+  w.cell = clamp(ivec3(floor(origin)), ivec3(0), last);
+  w.step_to = ivec3(sign(d));
+  vec3 boundary = vec3(w.cell) + vec3(greaterThan(d, vec3(0.0)));
+  vec3 safe_d = mix(d, vec3(1.0), equal(d, vec3(0.0)));
+  w.t_max = mix((boundary - origin) / safe_d, vec3(1e30), equal(d, vec3(0.0)));
+  w.t_delta = mix(abs(1.0 / safe_d), vec3(1e30), equal(d, vec3(0.0)));
+  w.t_enter = 0.0;
+  w.t_exit = 0.0;
+  w.cells_left = uint(last.x + last.y + last.z) + 4u;
+  return w;
+}
+
+// The bound on the extinction in a cell: the density times the cell's largest value (the
+// grid's maxima include the trilinear filter's reach), through the ramp when there is one
+// (the pipeline allows majorant steps only with a ramp whose opacity never decreases).
+float vkvol_majorant(ivec3 cell) {
+  float value = texelFetch(skip_grid, cell, 0).r;
+#if VKVOL_TEXTURE_RAMP
+  value = texture(transfer_lut, value).a;
+#endif
+  return pc.density * value;
+}
+
+// Moves the walk past the current cell, into the next one along the ray.
+void vkvol_walk_leave(inout MajorantWalk w) {
+  w.t_enter = w.t_exit;
+  float t_next = min(w.t_max.x, min(w.t_max.y, w.t_max.z));
+  if (t_next == w.t_max.x) {
+    w.cell.x += w.step_to.x;
+    w.t_max.x += w.t_delta.x;
+  } else if (t_next == w.t_max.y) {
+    w.cell.y += w.step_to.y;
+    w.t_max.y += w.t_delta.y;
+  } else {
+    w.cell.z += w.step_to.z;
+    w.t_max.z += w.t_delta.z;
+  }
+}
+
+// From the current cell on, the first cell the chord crosses for a length > 0 whose majorant is
+// > 0: returns that majorant, with t_enter and t_exit set to the cell's part of the chord, or 0
+// when the chord (or the grid) ends first. Corners crossed on two axes at once take a cell of
+// length 0, which is passed over.
+float vkvol_walk_to_medium(inout MajorantWalk w, float chord) {
+  ivec3 last = vkvol_last_cell();
+  for (; w.cells_left > 0u; --w.cells_left) {
+    if (any(lessThan(w.cell, ivec3(0))) || any(greaterThan(w.cell, last))) return 0.0;
+    w.t_exit = min(min(w.t_max.x, min(w.t_max.y, w.t_max.z)), chord);
+    if (w.t_exit > w.t_enter) {
+      float majorant = vkvol_majorant(w.cell);
+      if (majorant > 0.0) return majorant;
+    }
+    if (w.t_exit >= chord) return 0.0;
+    vkvol_walk_leave(w);
+  }
+  return 0.0;
+}
+#endif
 #endif
 
 vec4 vkvol_background(uvec2 pixel) {
@@ -293,7 +384,8 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     hit = t_far > t_near;
   }
 #endif
-#if VKVOL_FEATURE_EMPTY_SPACE_SKIP && !VKVOL_STEP_BY_LENGTH && !VKVOL_COMPOSITING_CLASSIC
+#if VKVOL_FEATURE_EMPTY_SPACE_SKIP && !VKVOL_STEP_BY_LENGTH && !VKVOL_COMPOSITING_CLASSIC && \
+    !VKVOL_STEP_BY_MAJORANT
   // With a step count, the steps go where there is something: the chord is cut to its first
   // and last cells that are not empty, so the same count samples only that part of it. What is
   // cut off holds no density at all (the grid's maxima include the filter's reach).
@@ -315,6 +407,7 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   float dt = pc.step_length;
   float wanted = ceil(span / dt);
   uint count = hit ? (wanted >= float(pc.steps) ? pc.steps : max(uint(wanted), 1u)) : 0u;
+  vkvol_ray_capped = hit && wanted > float(pc.steps);
 #else
   uint count = hit ? pc.steps : 0u;
   float dt = span / float(pc.steps);
@@ -376,6 +469,65 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   // threshold of 1 never stops a ray before its end).
   float exit_depth = pc.early_exit < 1.0 ? -log(1.0 - pc.early_exit) : 3.0e38;
 #endif
+#if VKVOL_STEP_BY_MAJORANT
+  // Each cell of the max grid the chord crosses takes ceil(majorant * length / optical_step)
+  // equal steps over its part of the chord (at least one), so a step's optical depth is at most
+  // optical_step wherever the medium is, and an empty cell takes none. The steps run in one
+  // loop, moving on to the next occupied cell when a cell's steps are done, so that the
+  // invocations of a SIMD group stay busy whatever their cells. pc.steps caps a ray's samples.
+  MajorantWalk walk = vkvol_walk_begin(ray.origin + t_near * ray.dir, ray.dir);
+  float chord = span;
+  float majorant = hit ? vkvol_walk_to_medium(walk, chord) : 0.0;
+  float optical_step = VKVOL_OPTICAL_STEP;
+  uint left = pc.steps;  // samples this ray may still take
+  uint cell_steps = 0u, k = 0u;
+  float ds = 0.0;
+  bool marching = majorant > 0.0;
+  if (marching) {
+    float length = walk.t_exit - walk.t_enter;
+    float wanted = max(ceil(majorant * length / optical_step), 1.0);
+    vkvol_ray_capped = wanted > float(left);
+    cell_steps = uint(min(wanted, float(left)));
+    ds = length / float(cell_steps);
+  }
+  for (uint chunk = 0u; marching && chunk < kMaxChunks; ++chunk) {
+  [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n) {
+    if (!marching) break;
+    // From the cell's entry and the step's index, so positions never drift.
+    float t = t_near + walk.t_enter + (float(k) + offset) * ds;
+    vec3 position = ray.origin + t * ray.dir;
+    VolumeSample s = vkvol_volume(position);
+    ++samples;
+    float extinction = vkvol_checked_extinction(s.extinction);
+    if (extinction > 0.0) {
+      vkvol_integrate_segment(state, extinction, vkvol_source(position, s, samples), ds);
+    }
+    if (++k >= cell_steps) {
+      left -= cell_steps;
+      marching = walk.t_exit < chord;
+      if (marching) {
+        vkvol_walk_leave(walk);
+        majorant = vkvol_walk_to_medium(walk, chord);
+        marching = majorant > 0.0;
+        if (left == 0u) {
+          // The cap: the ray says whether medium was left, and ends.
+          vkvol_ray_capped = vkvol_ray_capped || marching;
+          marching = false;
+        }
+        float length = walk.t_exit - walk.t_enter;
+        float wanted = max(ceil(majorant * length / optical_step), 1.0);
+        vkvol_ray_capped = vkvol_ray_capped || (marching && wanted > float(left));
+        cell_steps = uint(min(wanted, float(max(left, 1u))));
+        ds = length / float(cell_steps);
+        k = 0u;
+      }
+    }
+  }
+#if VKVOL_FEATURE_EARLY_EXIT
+  if (state.optical_depth >= exit_depth) marching = false;
+#endif
+  }
+#else
   uint k = 0u;
   bool marching = count > 0u;
   for (uint chunk = 0u; marching && chunk < kMaxChunks; ++chunk) {
@@ -430,6 +582,7 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   if (state.optical_depth >= exit_depth) marching = false;
 #endif
   }
+#endif
   vec4 background = vkvol_background(pixel);
   float transmittance = vkvol_transmittance(state);
   if (pc.mode == kModeAbsorption) {

@@ -65,12 +65,17 @@ float vkvol_noise(vec3 p) {
 // Turbulence (Perlin 1985): the sum of |noise| over octaves of doubling frequency and halving
 // amplitude. The offset (already wrapped to [0, 256)) is scaled per octave and wrapped again;
 // both steps are exact in fp32, since the scale is a power of two.
-float vkvol_turbulence(vec3 p, vec3 offset, int octaves) {
+//
+// It stops early once the sum reaches `ceiling`: every octave left adds a term >= 0, and fp32
+// addition of a term >= 0 never lowers a sum, so the whole sum would be >= ceiling too; a caller
+// to which any sum past the ceiling gives the same sample (a transparent one) needs no more.
+float vkvol_turbulence(vec3 p, vec3 offset, int octaves, float ceiling) {
   float sum = 0.0;
   float scale = 1.0;
   // A loop, not unrolled over the 8 octaves the scenes allow: the unrolled form measured 1.5x
   // slower on lavapipe. Its iterations count against lavapipe's loop budget (the runner checks).
   for (int octave = 0; octave < octaves; ++octave) {
+    if (sum >= ceiling) break;
     vec3 octave_offset = mod(offset * scale, kNoisePeriod);
     sum += abs(vkvol_noise(p * scale + octave_offset)) / scale;
     scale *= 2.0;
@@ -83,11 +88,12 @@ float vkvol_turbulence(vec3 p, vec3 offset, int octaves) {
 // summed, the first unresolved one weighted by the fraction, and the rest of each octave stands
 // in at its mean, so that leaving detail out keeps the average displacement (only its variation
 // is lost) and the sum changes continuously with the spacing.
-float vkvol_turbulence(vec3 p, vec3 offset, float resolved, int octaves) {
+float vkvol_turbulence(vec3 p, vec3 offset, float resolved, int octaves, float ceiling) {
   float sum = 0.0;
   float scale = 1.0;
   int whole = int(resolved);
   for (int octave = 0; octave < octaves; ++octave) {
+    if (sum >= ceiling) break;  // as above: the terms left are >= 0
     float weight = octave < whole ? 1.0 : (octave == whole ? resolved - float(whole) : 0.0);
     if (weight > 0.0) {
       vec3 octave_offset = mod(offset * scale, kNoisePeriod);

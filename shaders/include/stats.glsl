@@ -12,6 +12,10 @@ layout(binding = VKVOL_BINDING_STATS) buffer StatsBlock {
 // Samples of this invocation whose extinction was refused (see vkvol_checked_extinction).
 uint vkvol_invalid_samples = 0u;
 
+// Whether this invocation's ray reached its cap of pc.steps samples with medium left on its chord
+// (a step length or majorant steps), so that the runner reports it.
+bool vkvol_ray_capped = false;
+
 // A sample's extinction as every march uses it: NaN, infinite and negative values count as no
 // medium at all (0), the same in the eye march, the shadow march and the slices, and are counted,
 // so that the runner reports them instead of an image that hides them or is poisoned by them.
@@ -46,6 +50,7 @@ void vkvol_report_counters(uint cut_pixel) {
     atomicAdd(stats_counters[VKVOL_STATS_CUT_INVOCATIONS], 1u);
     if (cut_pixel > 0u) atomicMax(stats_counters[VKVOL_STATS_CUT_PIXEL], cut_pixel);
   }
+  if (vkvol_ray_capped) atomicAdd(stats_counters[VKVOL_STATS_CAPPED_RAYS], 1u);
   if (vkvol_invalid_samples > 0u) {
     atomicAdd(stats_counters[VKVOL_STATS_INVALID_SAMPLES], vkvol_invalid_samples);
   }

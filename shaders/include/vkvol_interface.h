@@ -57,6 +57,7 @@ struct alignas(16) mat4 {
 #define VKVOL_MAX_BOXES 1            // surfaces.boxes
 #define VKVOL_MAX_OCTAVE_LIMIT 64    // render.octave_limit (sample spacings)
 #define VKVOL_MAX_LIGHT_VOLUME 256   // lighting.light_volume (voxels along the longest axis)
+#define VKVOL_MAX_OPTICAL_STEP 64    // render.optical_step (optical depth per step)
 // The runner's --timeout: the seconds one submit to the device (a render) may take.
 #define VKVOL_DEFAULT_TIMEOUT_S 300
 #define VKVOL_MAX_TIMEOUT_S 86400
@@ -118,7 +119,8 @@ VKVOL_CONST uint kModeEmissionAbsorption = 1u;
 #define VKVOL_STATS_CUT_PIXEL 1        // 1 + y * width + x of one of them (the largest), or 0
 #define VKVOL_STATS_INVALID_SAMPLES 2  // samples whose extinction was NaN, infinite or negative
 #define VKVOL_STATS_LIGHT_SAMPLES 3    // samples the light pass took (VKVOL_FEATURE_LIGHT_VOLUME)
-#define VKVOL_STATS_HEADER 4           // the per-tile sample counts follow
+#define VKVOL_STATS_CAPPED_RAYS 4      // rays that reached render.steps with medium left unsampled
+#define VKVOL_STATS_HEADER 5           // the per-tile sample counts follow
 
 // The light pass's slices per dispatch (VKVOL_FEATURE_LIGHT_VOLUME): a voxel marches this many
 // slices towards the light and reads the transmittance there from the slices done before.
@@ -204,8 +206,11 @@ struct FrameUniform {
   float analytic_width;  // volume.width: the analytic Gaussian's width
   // The light pass's slice axis (0, 1, 2: x, y, z): the light direction's largest component
   uint light_axis;
-  float reserved1;
-  float reserved2;
+  float optical_step;  // render.optical_step (VKVOL_STEP_BY_MAJORANT)
+  // The gradient ramp's look-up coordinate from which its opacity is 0 for good, half a texel
+  // past the last texel with opacity (3.4e38: never, the last texel has opacity), set by the
+  // runner from the job's LUT (VKVOL_FEATURE_NOISE_EARLY_OUT)
+  float transparent_from;
 };
 
 #ifdef __cplusplus

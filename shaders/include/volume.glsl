@@ -35,11 +35,18 @@ void vkvol_set_sample_spacing(float spacing) {
   vkvol_octave_count = clamp(finest + 1.0, 1.0, float(pc.octaves));
 }
 
-// The procedural volumes' turbulence at noise coordinates q (noise.glsl).
-#define VKVOL_TURBULENCE(q) \
-  vkvol_turbulence(q, pc.noise_offset, vkvol_octave_count, int(pc.octaves))
+// The procedural volumes' turbulence at noise coordinates q (noise.glsl), which may stop once
+// it reaches `ceiling`.
+#define VKVOL_TURBULENCE_TO(q, ceiling) \
+  vkvol_turbulence(q, pc.noise_offset, vkvol_octave_count, int(pc.octaves), ceiling)
 #else
-#define VKVOL_TURBULENCE(q) vkvol_turbulence(q, pc.noise_offset, int(pc.octaves))
+#define VKVOL_TURBULENCE_TO(q, ceiling) \
+  vkvol_turbulence(q, pc.noise_offset, int(pc.octaves), ceiling)
+#endif
+#define VKVOL_TURBULENCE(q) VKVOL_TURBULENCE_TO(q, 3.402823e38)
+
+#ifndef VKVOL_FEATURE_NOISE_EARLY_OUT
+#define VKVOL_FEATURE_NOISE_EARLY_OUT 0
 #endif
 
 #ifndef VKVOL_VOLUME_KIND

@@ -30,5 +30,5 @@ void main() {
   uint i = gl_GlobalInvocationID.x;
   if (i >= pc.width) return;
   NoiseCase c = cases[i];
-  results[i] = vec4(vkvol_noise(c.p.xyz), vkvol_turbulence(c.p.xyz, c.offset.xyz, 4), 0.0, 0.0);
+  results[i] = vec4(vkvol_noise(c.p.xyz), vkvol_turbulence(c.p.xyz, c.offset.xyz, 4, 3.402823e38), 0.0, 0.0);
 }

@@ -13,7 +13,12 @@ import numpy.typing as npt
 from ..files import write_rgba
 from ..scene import Scene
 from .assets import volume_assets
-from .closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
+from .closed_form import (
+    CLOSED_FORM_KINDS,
+    NoClosedFormError,
+    closed_form_image,
+    closed_form_refusal,
+)
 from .converge import converge_rays
 from .geometry import scene_geometry, scene_unreadable
 from .integrator import Converged, Lighting, View, march
@@ -34,7 +39,7 @@ __all__ = [
 # integrator renders: those, the texture volumes (read from their files) and the media that have
 # a closed form unlit (integrated when they are lit). Only a user's GLSL function is not ported.
 PROCEDURAL_KINDS = ("fireball", "explosion", "flame")
-INTEGRATED_KINDS = (*PROCEDURAL_KINDS, "texture", *CLOSED_FORM_KINDS)
+INTEGRATED_KINDS = tuple(dict.fromkeys((*PROCEDURAL_KINDS, "texture", *CLOSED_FORM_KINDS)))
 
 
 def not_integrable(scene: Scene) -> str | None:
@@ -129,8 +134,7 @@ def scene_view(scene: Scene, assets: VolumeAssets) -> View:
 def write_reference(scene: Scene, path: Path, tolerance: float = 1e-3) -> str:
     """Write the reference EXR: closed form where there is one, else the converged fp64
     integration. Returns how it was made."""
-    exact = scene.volume.kind in CLOSED_FORM_KINDS and scene.lighting is None
-    if not exact:
+    if closed_form_refusal(scene) is not None:
         # Kept after each doubling beside the reference, so that an interrupted one resumes.
         converged = integrated_reference(
             scene,

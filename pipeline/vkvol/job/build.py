@@ -124,6 +124,7 @@ def _render(scene: Scene) -> model.Render:
         seed=render.seed,
         reference_step=render.reference_step,
         octave_limit=1.0 if render.octave_limit is None else render.octave_limit,
+        optical_step=render.optical_step,
     )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ..interface import interface
 from ..scene import AnalyticVolume, Scene, TextureVolume
+from ..scene.model import TURBULENT_KINDS
 
 __all__ = ["shader_defines"]
 
@@ -30,12 +31,16 @@ def _render_defines(scene: Scene) -> dict[str, str]:
     defines = {}
     if render.step_mode == "length":
         defines["VKVOL_STEP_BY_LENGTH"] = "1"
+    if render.step_mode == "majorant":
+        defines["VKVOL_STEP_BY_MAJORANT"] = "1"
     if render.jitter:
         defines["VKVOL_FEATURE_JITTER"] = "1"
     if render.early_exit is not None:
         defines["VKVOL_FEATURE_EARLY_EXIT"] = "1"
     if render.octave_limit is not None:
         defines["VKVOL_FEATURE_OCTAVE_LIMIT"] = "1"
+    if render.noise_early_out and scene.volume.kind in TURBULENT_KINDS:
+        defines["VKVOL_FEATURE_NOISE_EARLY_OUT"] = "1"
     if lighting is not None:
         defines["VKVOL_FEATURE_LIGHTING"] = "1"
         if lighting.shadow_steps > 0:

@@ -77,6 +77,11 @@ class ImageTimes(Contract):
         ge=0, description="samples whose extinction was NaN, infinite or negative (taken as 0)"
     )
     nonfinite_pixels: int = Field(ge=0, description="pixels with a NaN or infinite channel")
+    capped_rays: int = Field(
+        ge=0,
+        description="rays that reached `render.steps` samples before the end of their chord "
+        "(a step length) or with medium left on it (majorant steps): the image lacks the rest",
+    )
 
     def not_finite(self) -> str:
         """What is not finite about the image, for a warning; empty when nothing is."""
@@ -87,6 +92,11 @@ class ImageTimes(Contract):
             found.append(
                 f"{self.invalid_samples} sample(s) with NaN, infinite or negative extinction "
                 "(taken as no medium)"
+            )
+        if self.capped_rays:
+            found.append(
+                f"{self.capped_rays} ray(s) reached render.steps with part of their chord "
+                "unsampled (raise render.steps)"
             )
         return "; ".join(found)
 

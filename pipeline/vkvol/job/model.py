@@ -197,6 +197,12 @@ class Render(Contract):
         description="turbulence evaluates only the octaves whose wavelength is at least this "
         "many sample spacings, the others at their mean (`VKVOL_FEATURE_OCTAVE_LIMIT`)",
     )
+    optical_step: Positive = Field(
+        default=0.1,
+        le=_LIMITS.limit("optical_step"),
+        description="the optical depth of a step at its cell's majorant, the density times the "
+        "max grid's value (`VKVOL_STEP_BY_MAJORANT`; `steps` caps the samples per ray)",
+    )
 
 
 class Lighting(Contract):

@@ -57,7 +57,9 @@ def check_fits_before_staging(
     # volume, which is what this check comes before. The volume itself is checked; a baked
     # texture too large is still refused by the render, after it is baked.
     volume = scene.volume.model_copy(update={"empty_space_skipping": False, "gradients": False})
-    unbaked = scene.model_copy(update={"volume": volume})
+    # Majorant steps read the max grid too: the unbaked job steps by count.
+    render = scene.render.model_copy(update={"step_mode": "count"})
+    unbaked = scene.model_copy(update={"volume": volume, "render": render})
     job = build_job(unbaked, name, InPlace(out), runner=runner, assets_dir=assets_dir)
     with tempfile.NamedTemporaryFile("w", suffix=".json", encoding="utf-8") as file:
         json.dump(job_json(job), file)

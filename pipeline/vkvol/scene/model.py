@@ -59,6 +59,40 @@ class Scene(Table):
         return self
 
     @model_validator(mode="after")
+    def _check_majorant_steps(self) -> Scene:
+        if self.render.step_mode != "majorant":
+            return self
+        volume = self.volume
+        if not isinstance(volume, TextureVolume):
+            raise keyed_error(
+                "render.step_mode",
+                "majorant",
+                f"sizes steps by a texture's max grid; volume.kind = {volume.kind!r} has none",
+            )
+        if not volume.empty_space_skipping:
+            raise keyed_error(
+                "render.step_mode",
+                "majorant",
+                "reads the texture's max grid: set volume.empty_space_skipping = true",
+            )
+        if self.render.compositing == "classic":
+            raise keyed_error(
+                "render.step_mode",
+                "majorant",
+                'not with render.compositing = "classic", which marches back to front',
+            )
+        if volume.ramp is not None:
+            opacity = [stop[4] for stop in volume.ramp]  # the stops' values increase
+            if any(b < a for a, b in zip(opacity, opacity[1:], strict=False)):
+                raise keyed_error(
+                    "render.step_mode",
+                    "majorant",
+                    "the ramp's opacity falls somewhere as the value rises, so a cell's largest "
+                    "value does not bound its extinction",
+                )
+        return self
+
+    @model_validator(mode="after")
     def _check_texture_features(self) -> Scene:
         volume = self.volume
         if not isinstance(volume, TextureVolume):

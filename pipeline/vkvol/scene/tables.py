@@ -78,9 +78,12 @@ class Render(Table):
     # before the keys that slices cannot do: their validators read it from `info.data`.
     technique: Literal["compute", "fragment", "slices"] = "compute"
     # "count": `steps` samples at the midpoints of equal intervals of the chord (the talk's fixed
-    # step count); "length": a fixed world-space step `step_length`, `steps` caps the samples.
-    step_mode: Literal["count", "length"] = "count"
+    # step count); "length": a fixed world-space step `step_length`, `steps` caps the samples;
+    # "majorant" (a texture with its max grid): each cell of the grid a ray crosses takes equal
+    # steps of at most `optical_step` optical depth at the cell's majorant, `steps` caps them.
+    step_mode: Literal["count", "length", "majorant"] = "count"
     step_length: Annotated[float, Field(gt=0.0)] = 0.01
+    optical_step: Annotated[float, Field(gt=0.0, le=LIMITS.limit("optical_step"))] = 0.1
     jitter: bool = False
     seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 0
     # Declared before the keys that depend on it: their validators read it from `info.data`.
@@ -93,6 +96,10 @@ class Render(Table):
     # spacings, the finer ones at their mean (the fireball and the explosion); none by default.
     # `false` is none too, for sweeps.
     octave_limit: Annotated[float, Field(gt=0.0, le=LIMITS.limit("octave_limit"))] | None = None
+    # The fireball and the explosion stop a sample's turbulence once the octaves so far make it
+    # transparent (the rest only push it further out): the same image, fewer octaves. Kinds
+    # without turbulence have nothing to stop. Off only to measure what it saves.
+    noise_early_out: bool = True
 
     @field_validator("octave_limit", mode="before")
     @classmethod
@@ -102,7 +109,7 @@ class Render(Table):
     @field_validator("step_mode")
     @classmethod
     def _step_mode_not_slices(cls, value: str, info: ValidationInfo) -> str:
-        if value == "length" and info.data.get("technique") == "slices":
+        if value != "count" and info.data.get("technique") == "slices":
             raise _not_with_slices("whose steps are the slice count")
         return value
 

@@ -20,6 +20,7 @@ __all__ = ["SERIES_FEATURES", "Planned", "plan", "series"]
 # Features of a module, as a plot series names them (vkvol.job.defines).
 SERIES_FEATURES: dict[str, str] = {
     "VKVOL_STEP_BY_LENGTH": "length-steps",
+    "VKVOL_STEP_BY_MAJORANT": "majorant-steps",
     "VKVOL_FEATURE_JITTER": "jitter",
     "VKVOL_FEATURE_EARLY_EXIT": "early-exit",
     "VKVOL_FEATURE_EMPTY_SPACE_SKIP": "skipping",

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from ..cpu.closed_form import CLOSED_FORM_KINDS, NoClosedFormError, closed_form_image
+from ..cpu.closed_form import NoClosedFormError, closed_form_image, closed_form_refusal
 from ..cpu.geometry import scene_unreadable
 from ..cpu.reference import integrated_reference, not_integrable
 from ..files import read_rgba, write_json, write_rgba
@@ -35,6 +35,7 @@ _QUALITY_KEYS = (
     "steps",
     "step_mode",
     "step_length",
+    "optical_step",
     "jitter",
     "seed",
     "early_exit",
@@ -50,9 +51,9 @@ def reference_scene(
     scene: Scene, steps: int, origin: str, shadow_steps: int | None = None
 ) -> Scene:
     """The scene as its reference renders it: the compute marcher at `steps` equal steps, with
-    none of the approximations a point may sweep (jitter, early exit, length steps, the classic
-    loop, empty-space skipping, the light volume) and, given `shadow_steps`, shadow rays of that
-    many steps. Everything the image depends on otherwise stays."""
+    none of the approximations a point may sweep (jitter, early exit, length or majorant steps,
+    the classic loop, empty-space skipping, the light volume) and, given `shadow_steps`, shadow
+    rays of that many steps. Everything the image depends on otherwise stays."""
     raw = scene.model_dump(mode="json", exclude_none=True, exclude={"sweep"})
     render = raw.setdefault("render", {})
     for key in _QUALITY_KEYS:
@@ -67,27 +68,15 @@ def reference_scene(
 
 
 def reference_method(scene: Scene, declared: str) -> str:
-    plain = scene.lighting is None and scene_unreadable(scene) is None
-    if declared == "closed-form":
-        if scene.volume.kind not in CLOSED_FORM_KINDS:
-            raise SceneError(
-                [
-                    f'sweep.reference = "closed-form": volume.kind = {scene.volume.kind!r} has '
-                    f"none (closed forms exist for {' and '.join(CLOSED_FORM_KINDS)})"
-                ]
-            )
-        if scene.lighting is not None:
-            raise SceneError(
-                ['sweep.reference = "closed-form": it models no [lighting]; use "fp64" or '
-                 '"converged"']
-            )  # fmt: skip
-        if (why := scene_unreadable(scene)) is not None:
-            raise SceneError([f'sweep.reference = "closed-form": {why}; use "converged"'])
+    refused = closed_form_refusal(scene)
+    if declared == "closed-form" and refused is not None:
+        other = '"converged"' if scene_unreadable(scene) is not None else '"fp64" or "converged"'
+        raise SceneError([f'sweep.reference = "closed-form": {refused}; use {other}'])
     if declared == "fp64" and (why := not_integrable(scene)) is not None:
         raise SceneError([f'sweep.reference = "fp64": {why}; use "converged"'])
     if declared != "auto":
         return declared
-    if plain and scene.volume.kind in CLOSED_FORM_KINDS:
+    if refused is None:
         return "closed-form"
     if not_integrable(scene) is None:
         return "fp64"

@@ -53,6 +53,7 @@ RenderResult read_back(const Context& ctx, const Commands& commands, const Rende
     result.cut_pixel = {index % request.width, index / request.width};
   }
   result.invalid_samples = stats[VKVOL_STATS_INVALID_SAMPLES];
+  result.capped_rays = stats[VKVOL_STATS_CAPPED_RAYS];
   result.samples = stats[VKVOL_STATS_LIGHT_SAMPLES];
   for (vk::DeviceSize i = VKVOL_STATS_HEADER; i < target.stats->size / sizeof(std::uint32_t); ++i) {
     result.samples += stats[i];

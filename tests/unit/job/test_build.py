@@ -87,6 +87,7 @@ def test_homogeneous_box_job(tmp_path: Path) -> None:
         "seed": 0,
         "reference_step": 0.01,
         "octave_limit": 1.0,
+        "optical_step": 0.1,
     }
     assert image["metadata"] == scene.model_dump(mode="json", exclude_none=True)
     assert "lighting" not in image["metadata"] and "early_exit" not in image["metadata"]["render"]
@@ -98,7 +99,11 @@ def test_fireball_job(tmp_path: Path) -> None:
     assert set(job) == {"version", "luts", "textures", "pictures", "images"}
     assert list(job["luts"]) == ["gradient"] and (job["textures"], job["pictures"]) == ({}, {})
     (image,) = job["images"]
-    assert image["shader"]["defines"] == {"VKVOL_VOLUME_KIND": FIREBALL}
+    # Stopping transparent samples' turbulence changes no pixel: on by default.
+    assert image["shader"]["defines"] == {
+        "VKVOL_VOLUME_KIND": FIREBALL,
+        "VKVOL_FEATURE_NOISE_EARLY_OUT": "1",
+    }
     volume = image["volume"]
     assert set(volume) == {
         "bounds_min", "bounds_max", "density", "lut", "noise_freq", "noise_amp",
@@ -161,6 +166,7 @@ def test_render_keys_of_the_features() -> None:
         "seed": 4294967295,
         "reference_step": 0.05,
         "octave_limit": 1.0,
+        "optical_step": 0.1,
     }
     assert isinstance(image["render"]["seed"], int)
 
@@ -174,7 +180,7 @@ def test_render_keys_without_the_features() -> None:
     classic = image_of(kind_raw(), "render.compositing=classic", "render.fp16=true")["render"]
     assert set(classic) == {
         "steps", "mode", "background", "step_length", "early_exit", "seed", "reference_step",
-        "octave_limit",
+        "octave_limit", "optical_step",
     }  # fmt: skip
 
 

@@ -32,6 +32,7 @@ from vkvol.job.build import (
 )
 from vkvol.scene import (
     VOLUME_KINDS,
+    SceneError,
     load_scene,
     parse_scene,
 )
@@ -50,7 +51,11 @@ def defines_of(*overrides: str, kind: str = "homogeneous-box") -> dict[str, str]
 
 @pytest.mark.parametrize("kind", ["homogeneous-box", "fireball", "user"])
 def test_volume_kind_define(kind: str) -> None:
-    assert defines_of(kind=kind) == {"VKVOL_VOLUME_KIND": str(kind_id(kind))}
+    # The turbulent kinds stop a transparent sample's turbulence unless told not to.
+    early_out = {"VKVOL_FEATURE_NOISE_EARLY_OUT": "1"} if kind == "fireball" else {}
+    assert defines_of(kind=kind) == {"VKVOL_VOLUME_KIND": str(kind_id(kind)), **early_out}
+    off = defines_of("render.noise_early_out=false", kind=kind)
+    assert off == {"VKVOL_VOLUME_KIND": str(kind_id(kind))}
 
 
 @pytest.mark.parametrize(
@@ -165,4 +170,23 @@ def test_the_new_kinds_have_their_defines() -> None:
     for kind, raw in (("flame", flame_raw()), ("explosion", explosion_raw())):
         define = f"VKVOL_VOLUME_{kind.upper()}"
         (value,) = re.findall(rf"#define {define} (\d+)", header)
-        assert shader_defines(parse_scene(raw)) == {"VKVOL_VOLUME_KIND": value}
+        early_out = {"VKVOL_FEATURE_NOISE_EARLY_OUT": "1"} if kind == "explosion" else {}
+        assert shader_defines(parse_scene(raw)) == {"VKVOL_VOLUME_KIND": value, **early_out}
+
+
+def test_majorant_steps_have_their_define_and_none_when_off() -> None:
+    smoke = SCENES / "smoke-texture.toml"
+    skipping = ["volume.empty_space_skipping=true"]
+    off = shader_defines(load_scene(smoke, [*skipping, "render.optical_step=0.3"]))
+    on = shader_defines(load_scene(smoke, [*skipping, 'render.step_mode="majorant"']))
+    assert "VKVOL_STEP_BY_MAJORANT" not in off
+    assert on == {**off, "VKVOL_STEP_BY_MAJORANT": "1"}
+
+
+def test_majorant_steps_need_a_texture() -> None:
+    with pytest.raises(SceneError) as error:
+        load_scene(SCENES / "fireball.toml", ['render.step_mode="majorant"'])
+    assert (
+        'render.step_mode = "majorant": sizes steps by a texture\'s max grid; volume.kind = '
+        "'fireball' has none"
+    ) in str(error.value)

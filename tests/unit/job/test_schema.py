@@ -89,7 +89,7 @@ def image_times(index: int = 0) -> dict[str, Any]:
     return {
         "name": f"i{index}", "index": index, "exr": f"i{index}.exr", "png": f"i{index}.png",
         "width": 4, "height": 3, "gpu_ms": 1.5, "gpu_ms_runs": [1.5], "cpu_ms": 2.0,
-        "samples": 12, "samples_per_second": 8000.0, "invalid_samples": 0,
+        "samples": 12, "samples_per_second": 8000.0, "invalid_samples": 0, "capped_rays": 0,
         "nonfinite_pixels": 0, "shader_hash": "ab12",
         "technique": "compute",
     }  # fmt: skip

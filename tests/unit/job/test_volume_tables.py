@@ -71,7 +71,10 @@ def test_explosion_job(tmp_path: Path) -> None:
         np.array(job["luts"]["gradient"]), lut_of(volume.gradient), rtol=0, atol=1e-12
     )
     (image,) = job["images"]
-    assert image["shader"]["defines"] == {"VKVOL_VOLUME_KIND": EXPLOSION}
+    assert image["shader"]["defines"] == {
+        "VKVOL_VOLUME_KIND": EXPLOSION,
+        "VKVOL_FEATURE_NOISE_EARLY_OUT": "1",
+    }
     assert image["volume"] == {
         **VOLUME_DEFAULTS,
         "bounds_min": volume.bounds[0],

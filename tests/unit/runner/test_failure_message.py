@@ -14,6 +14,7 @@ def image_event(index: int, images: int, name: str) -> ImageEvent:
         "event": "image", "images": images, "name": name, "index": index, "exr": f"{name}.exr",
         "png": f"{name}.png", "width": 4, "height": 4, "gpu_ms": 1.0, "gpu_ms_runs": [1.0],
         "cpu_ms": 1.0, "samples": 1, "samples_per_second": 1.0, "invalid_samples": 0,
+        "capped_rays": 0,
         "nonfinite_pixels": 0, "shader_hash": "ab", "technique": "compute",
     }  # fmt: skip
     return ImageEvent.model_validate(fields)

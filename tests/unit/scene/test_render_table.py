@@ -59,7 +59,7 @@ def test_classic_compositing_accepted() -> None:
     [
         ("technique", "raster", 'must be "compute", "fragment" or "slices"'),
         ("technique", 1, 'must be "compute", "fragment" or "slices"'),
-        ("step_mode", "fixed", 'must be "count" or "length"'),
+        ("step_mode", "fixed", 'must be "count", "length" or "majorant"'),
         ("step_length", 0, "must be > 0"),
         ("step_length", -0.01, "must be > 0"),
         ("step_length", float("inf"), "must be a finite number"),

@@ -205,8 +205,22 @@ def test_dump_round_trips(volume_files: Path) -> None:
             ["volume.empty_space_skipping=true", 'render.compositing="classic"'],
             'volume.empty_space_skipping = true: not with render.compositing = "classic"',
         ),
+        (
+            ['render.step_mode="majorant"'],
+            'render.step_mode = "majorant": reads the texture\'s max grid: set '
+            "volume.empty_space_skipping = true",
+        ),
+        (
+            ['render.step_mode="majorant"', 'render.technique="slices"'],
+            'render.step_mode = "majorant": not with technique = "slices"',
+        ),
+        (
+            ['render.step_mode="majorant"', "volume.empty_space_skipping=true",
+             "render.optical_step=65"],
+            "render.optical_step = 65",
+        ),
     ],
-)
+)  # fmt: skip
 def test_feature_conflicts_are_named(overrides: list[str], message: str) -> None:
     with pytest.raises(SceneError) as error:
         load_scene(SMOKE, overrides)
@@ -253,3 +267,19 @@ def test_the_formats_signatures_are_enough_for_the_schema(tmp_path: Path) -> Non
     parse_texture(texture_raw("head.vdb"), tmp_path)
     parse_texture(texture_raw("head.tif", bounds=BOUNDS), tmp_path)
     parse_texture(texture_raw("big.tiff", bounds=BOUNDS), tmp_path)
+
+
+@pytest.mark.parametrize(("alphas", "refused"), [((0.0, 0.5, 0.5), False), ((0.0, 0.8, 0.2), True)])
+def test_majorant_steps_take_only_a_ramp_whose_opacity_never_falls(
+    volume_files: Path, alphas: tuple[float, ...], refused: bool
+) -> None:
+    ramp = [[pos, 1.0, 1.0, 1.0, a] for pos, a in zip((0.0, 0.5, 1.0), alphas, strict=True)]
+    raw = texture_raw(ramp=ramp, empty_space_skipping=True)
+    raw["render"] = {"step_mode": "majorant"}
+    if not refused:
+        assert parse_scene(raw, ORIGIN, base_dir=volume_files).render.step_mode == "majorant"
+        return
+    assert problems(raw, base=volume_files) == [
+        f'{ORIGIN}: render.step_mode = "majorant": the ramp\'s opacity falls somewhere as the '
+        "value rises, so a cell's largest value does not bound its extinction"
+    ]
