@@ -215,13 +215,6 @@ def throughput(work: Path, repeat: int, device: str | None) -> dict[str, Any]:
     } | {"device": outcome.summary.device}
 
 
-def _length_steps(count: int) -> list[str]:
-    """A fixed world-space step of 1/count of the box's side (2 units for the fireball) instead
-    of `count` steps over every ray's chord, whatever its length; the cap well above any chord."""
-    return ['render.step_mode="length"', f"render.step_length={2.0 / count:.6g}",
-            f"render.steps={4 * count}"]  # fmt: skip
-
-
 def _majorant_steps(count: int) -> list[str]:
     """Steps sized by the max grid's majorant, `8 / count` of optical depth each at a cell's
     majorant (the smoke's densest cells then take steps near those of `count` equal steps over
@@ -302,15 +295,15 @@ def main() -> int:
             fireball = pareto_gain(
                 FIREBALL,
                 {
-                    "plain": [],
-                    "jitter": ["render.jitter=true"],
-                    "early exit": ["render.early_exit=0.99"],
-                    "octaves 1": ["render.octave_limit=1"],
-                    "octaves 2": ["render.octave_limit=2"],
-                    "jitter + octaves 1": ["render.jitter=true", "render.octave_limit=1"],
-                    "jitter + octaves 2": ["render.jitter=true", "render.octave_limit=2"],
-                    "length": _length_steps,
-                    "length + jitter": lambda count: [*_length_steps(count), "render.jitter=true"],
+                    # Plain stops no transparent sample's turbulence early (the default does).
+                    "plain": ["render.noise_early_out=false"],
+                    "jitter": ["render.noise_early_out=false", "render.jitter=true"],
+                    "early exit": ["render.noise_early_out=false", "render.early_exit=0.99"],
+                    "noise early out": [],
+                    "noise early out + jitter": ["render.jitter=true"],
+                    "noise early out + jitter + octaves 1": [
+                        "render.jitter=true", "render.octave_limit=1",
+                    ],
                 },
                 "8,12,16,24,32,48,64,96,128,192,256", size, args.out / "gain", args.repeat,
                 args.device, levels, args.rounds,
@@ -325,7 +318,6 @@ def main() -> int:
                 {
                     "plain": [],
                     "jitter": ["render.jitter=true"],
-                    "early exit": ["render.early_exit=0.99"],
                     "skipping": ["volume.empty_space_skipping=true"],
                     "all three": [
                         "render.jitter=true", "render.early_exit=0.99",
@@ -334,9 +326,6 @@ def main() -> int:
                     "majorant": _majorant_steps,
                     "majorant + jitter": lambda count: [
                         *_majorant_steps(count), "render.jitter=true"
-                    ],
-                    "majorant + jitter + early exit": lambda count: [
-                        *_majorant_steps(count), "render.jitter=true", "render.early_exit=0.99"
                     ],
                 },
                 "8,12,16,24,32,48,64,96,128,192,256", smoke_base, args.out / "gain", args.repeat,
