@@ -202,6 +202,8 @@ Result<RenderRequest> make_render_request(const ImageJob& image) {
   set_camera_and_light(request.frame, frame.basis, image.lighting);
   set_volume_uniforms(request.frame, v);
   request.frame.optical_step = static_cast<float>(image.render.optical_step);
+  // Never transparent until the job's LUT says where its ramp is (job_inputs.cpp).
+  request.frame.transparent_from = 3.4e38f;
   set_surfaces(request.frame, image.surfaces, frame.origin);
   request.push = make_push(image, frame);
   request.light_volume = light_volume_size(image.lighting, v);

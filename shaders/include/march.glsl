@@ -337,15 +337,16 @@ void vkvol_walk_leave(inout MajorantWalk w) {
 
 // From the current cell on, the first cell the chord crosses for a length > 0 whose majorant is
 // > 0: returns that majorant, with t_enter and t_exit set to the cell's part of the chord, or 0
-// when the chord (or the grid) ends first. Corners crossed on two axes at once take a cell of
-// length 0, which is passed over.
+// when the chord ends first. Corners crossed on two axes at once take a cell of length 0, which
+// is passed over. A chord that starts a rounding outside the grid on an axis it leaves along
+// (a ray grazing a face) steps out of the grid at once; the cell is clamped back into it for its
+// maximum, as `vkvol_empty_cell` clamps, so that the chord keeps its medium.
 float vkvol_walk_to_medium(inout MajorantWalk w, float chord) {
   ivec3 last = vkvol_last_cell();
   for (; w.cells_left > 0u; --w.cells_left) {
-    if (any(lessThan(w.cell, ivec3(0))) || any(greaterThan(w.cell, last))) return 0.0;
     w.t_exit = min(min(w.t_max.x, min(w.t_max.y, w.t_max.z)), chord);
     if (w.t_exit > w.t_enter) {
-      float majorant = vkvol_majorant(w.cell);
+      float majorant = vkvol_majorant(clamp(w.cell, ivec3(0), last));
       if (majorant > 0.0) return majorant;
     }
     if (w.t_exit >= chord) return 0.0;
@@ -407,7 +408,8 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   float dt = pc.step_length;
   float wanted = ceil(span / dt);
   uint count = hit ? (wanted >= float(pc.steps) ? pc.steps : max(uint(wanted), 1u)) : 0u;
-  vkvol_ray_capped = hit && wanted > float(pc.steps);
+  // A chord longer than the cap's steps (with a margin for the rounding of span / dt).
+  vkvol_ray_capped = hit && span > float(pc.steps) * dt * (1.0 + 1e-5);
 #else
   uint count = hit ? pc.steps : 0u;
   float dt = span / float(pc.steps);
@@ -582,6 +584,9 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   if (state.optical_depth >= exit_depth) marching = false;
 #endif
   }
+#endif
+#if VKVOL_FEATURE_EARLY_EXIT
+  if (state.optical_depth >= exit_depth) vkvol_ray_capped = false;  // it stopped before its cap
 #endif
   vec4 background = vkvol_background(pixel);
   float transmittance = vkvol_transmittance(state);

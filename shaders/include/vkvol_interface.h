@@ -207,9 +207,9 @@ struct FrameUniform {
   // The light pass's slice axis (0, 1, 2: x, y, z): the light direction's largest component
   uint light_axis;
   float optical_step;  // render.optical_step (VKVOL_STEP_BY_MAJORANT)
-  // The gradient ramp's look-up coordinate from which its opacity is 0 for good, half a texel
-  // past the last texel with opacity (3.4e38: never, the last texel has opacity), set by the
-  // runner from the job's LUT (VKVOL_FEATURE_NOISE_EARLY_OUT)
+  // The gradient ramp's look-up coordinate from which its opacity is 0 for good: half a texel
+  // past where the linear filter stops reading the last texel with opacity (3.4e38: never, the
+  // last texel has opacity), set by the runner from the job's LUT (VKVOL_FEATURE_NOISE_EARLY_OUT)
   float transparent_from;
 };
 

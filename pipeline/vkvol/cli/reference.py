@@ -16,9 +16,10 @@ from .common import EXIT_ENVIRONMENT, EXIT_SCENE, add_out, add_overrides, error,
 def add_parser(commands: Any) -> None:
     reference = commands.add_parser(
         "reference",
-        help="write the exact (closed-form, fp64) image of an analytic scene",
-        description="Write DIR/NAME.exr, the exact image of a homogeneous-box or analytic scene "
-        "in fp64 from the scene conventions, as the runner would write it (render.mode).",
+        help="write a scene's fp64 reference image (exact where there is a closed form)",
+        description="Write DIR/NAME.exr, the scene's image in fp64 from the scene conventions, "
+        "as the runner would write it (render.mode): exact for the homogeneous box, the "
+        "analytic media and a texture without a ramp, unlit; else the fp64 integration.",
     )
     reference.add_argument("scene", type=Path, metavar="SCENE.toml")
     add_out(reference)

@@ -123,13 +123,16 @@ def optical_depth(
     scene: Any, surfaces: Surfaces | None = None, assets: VolumeAssets | None = None
 ) -> Array:
     """tau per pixel in closed form, (H, W), each chord ending at the first of `surfaces`; a
-    texture reads its voxels from `assets`."""
+    texture reads its voxels from `assets` (loaded from its file when not given)."""
+    from .assets import volume_assets  # noqa: PLC0415 (it raises this module's error)
+
     volume = scene.volume
     if volume.kind not in CLOSED_FORM_KINDS or (
         volume.kind == "texture" and volume.ramp is not None
     ):
         raise NoClosedFormError(str(closed_form_refusal(scene)))
-    assets = assets or VolumeAssets()
+    if assets is None:
+        assets = volume_assets(scene) if volume.kind == "texture" else VolumeAssets()
     lo, hi = bounds_of(volume, assets) if volume.kind == "texture" else (
         np.array(corner, dtype=np.float64) for corner in volume.bounds
     )  # fmt: skip

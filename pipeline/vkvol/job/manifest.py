@@ -79,8 +79,9 @@ class ImageTimes(Contract):
     nonfinite_pixels: int = Field(ge=0, description="pixels with a NaN or infinite channel")
     capped_rays: int = Field(
         ge=0,
-        description="rays that reached `render.steps` samples before the end of their chord "
-        "(a step length) or with medium left on it (majorant steps): the image lacks the rest",
+        description="rays that reached `render.steps` samples before the end of their chord (a "
+        "step length), or with medium left on it or with steps deeper than `optical_step` "
+        "(majorant steps): the image is not what those steps ask for",
     )
 
     def not_finite(self) -> str:
@@ -96,7 +97,7 @@ class ImageTimes(Contract):
         if self.capped_rays:
             found.append(
                 f"{self.capped_rays} ray(s) reached render.steps with part of their chord "
-                "unsampled (raise render.steps)"
+                "unsampled or undersampled (raise render.steps)"
             )
         return "; ".join(found)
 

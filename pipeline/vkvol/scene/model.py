@@ -8,6 +8,7 @@ from pathlib import Path
 import OpenEXR
 from pydantic import Field, model_validator
 
+from ..lut import LUT_SIZE, bake_gradient
 from .fields import Table, keyed_error, suffix
 from .sweep_table import Sweep
 from .tables import Camera, Geometry, Image, Lighting, Render
@@ -114,11 +115,16 @@ class Scene(Table):
                     True,
                     'not with render.technique = "slices", which draws every slice',
                 )
-            if volume.ramp is not None and volume.ramp[0][0] == 0.0 and volume.ramp[0][4] > 0.0:
+            # A value of 0 reads the baked ramp's first entry (the filter clamps to it below
+            # its centre), so the ramp must be transparent there, wherever its first stop is.
+            first = bake_gradient(volume.ramp)[0, 3] if volume.ramp is not None else 0.0
+            if first > 0.0:
                 raise keyed_error(
                     "volume.empty_space_skipping",
                     True,
-                    "the ramp is not transparent at value 0, so empty cells are not empty",
+                    f"the ramp is not transparent at value 0 (a value of 0 reads its first "
+                    f"entry, the ramp at {0.5 / LUT_SIZE:g}: alpha {first:.3g}), so empty cells "
+                    f"are not empty; make the ramp transparent up to {1 / LUT_SIZE:g}",
                 )
         return self
 

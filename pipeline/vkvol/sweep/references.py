@@ -15,7 +15,6 @@ import numpy as np
 import numpy.typing as npt
 
 from ..cpu.closed_form import NoClosedFormError, closed_form_image, closed_form_refusal
-from ..cpu.geometry import scene_unreadable
 from ..cpu.reference import integrated_reference, not_integrable
 from ..files import read_rgba, write_json, write_rgba
 from ..job.build import ASSETS_DIR, build_job, write_job
@@ -44,6 +43,7 @@ _QUALITY_KEYS = (
     "fp16",
     "reference_step",
     "octave_limit",
+    "noise_early_out",
 )
 
 
@@ -70,7 +70,7 @@ def reference_scene(
 def reference_method(scene: Scene, declared: str) -> str:
     refused = closed_form_refusal(scene)
     if declared == "closed-form" and refused is not None:
-        other = '"converged"' if scene_unreadable(scene) is not None else '"fp64" or "converged"'
+        other = '"fp64" or "converged"' if not_integrable(scene) is None else '"converged"'
         raise SceneError([f'sweep.reference = "closed-form": {refused}; use {other}'])
     if declared == "fp64" and (why := not_integrable(scene)) is not None:
         raise SceneError([f'sweep.reference = "fp64": {why}; use "converged"'])
@@ -144,23 +144,26 @@ def _cached(folder: Path, key: str, out: Path) -> Reference | None:
     return None
 
 
-def _fp64(key: str, method: str, scene: Scene, config: SweepConfig) -> Reference:
-    """A closed-form or fp64-integrated reference, written to the cache."""
-    if method == "closed-form":
-        image = closed_form_image(scene)
-        how = "closed form, fp64"
-    else:
-        try:
+def _fp64(key: str, method: str, scene: Scene, config: SweepConfig, runner: Path) -> Reference:
+    """A closed-form or fp64-integrated reference, written to the cache; a texture's voxels are
+    read through `runner` where they need it (OpenVDB, TIFF)."""
+    try:
+        if method == "closed-form":
+            image = closed_form_image(scene, runner=runner)
+            how = "closed form, fp64"
+        else:
             # Kept after each doubling, so that an interrupted sweep resumes its reference.
             converged = integrated_reference(
                 scene,
                 config.reference_tolerance,
                 assets_dir=config.out / ASSETS_DIR,
+                runner=runner,
                 checkpoint=config.references / f"{key}.partial.npz",
                 fingerprint=key,
             )
-        except NoClosedFormError as error:
-            raise SceneError([f'{config.scene_path}: sweep.reference = "fp64": {error}']) from None
+    except NoClosedFormError as error:
+        raise SceneError([f'{config.scene_path}: sweep.reference = "{method}": {error}']) from None
+    if method != "closed-form":
         image = converged.image.astype(np.float32)
         state = "within" if converged.change <= config.reference_tolerance else "NOT within"
         how = (
@@ -194,7 +197,7 @@ def make_references(
             to_render[key] = scene
         else:
             say(f"vkvol: reference {key} ({method}) ...")
-            made[key] = _fp64(key, method, scene, config)
+            made[key] = _fp64(key, method, scene, config, runner)
     if to_render:
         made.update(converged_references(to_render, config, runner, say))
     return {point: made[key] for point, key in of_point.items()}

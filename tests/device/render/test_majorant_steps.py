@@ -8,7 +8,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from support.runner import RenderScene, run_cli
+from support.jobs import job_of, texture_image
+from support.runner import RenderJob, RenderScene, run_cli
+from vkvol.bake import max_grid
 from vkvol.cpu.closed_form import closed_form_image
 from vkvol.metrics import compare
 from vkvol.scene import load_scene
@@ -57,7 +59,8 @@ def test_majorant_steps_converge_to_the_exact_image(
     render_scene: RenderScene, tmp_path: Path
 ) -> None:
     """A quarter of the optical step takes about four times the steps in every occupied cell:
-    the error falls about as h^2 (midpoint samples)."""
+    the error falls at least 6x each time (h^2 would be 16x; each cell's count is rounded up
+    to a whole step, which weighs most at the coarse end)."""
     path = _scene(tmp_path)
     reference = closed_form_image(load_scene(path))
     errors, samples = [], []
@@ -115,3 +118,37 @@ def test_length_steps_report_rays_capped_by_the_step_count(
     )  # fmt: skip
     assert capped.returncode == 0, capped.describe()
     assert "ray(s) reached render.steps" in capped.stderr
+
+
+def test_majorant_steps_keep_the_density_of_rays_that_graze_a_face(
+    render_job: RenderJob, tmp_path: Path
+) -> None:
+    """The near half of a cube of density; the middle row of the image runs along the box's top
+    face, tilted down by about a float's rounding of it, so that a chord can start a rounding
+    outside the grid on the axis it leaves along: the walk must keep the cell's medium."""
+    volume = np.ones((32, 32, 32), np.float32)
+    volume[:16] = 0  # z < 0
+    volume.tofile(tmp_path / "v.raw")
+    grid = max_grid(volume)
+    grid.astype(np.float32).tofile(tmp_path / "g.raw")
+    textures = {
+        "v": {"path": str(tmp_path / "v.raw"), "dims": [32, 32, 32], "type": "f32"},
+        "g": {"path": str(tmp_path / "g.raw"), "dims": list(grid.shape[::-1]), "type": "f32"},
+    }
+    for dy in (0.0, 1.2e-7, 1e-6):
+        camera = {"eye": [0.3, 1.0, 4.0], "target": [0.3, 1.0 - dy, -100.0], "fov_y_deg": 20}
+        images = []
+        for name, majorant in (("plain", False), ("majorant", True)):
+            image = texture_image(name, "v", [[-1, -1, -1], [1, 1, 1]])
+            image.update(width=9, height=9, camera=camera)
+            image["render"]["steps"] = 256
+            if majorant:
+                image["render"].update(steps=4096, optical_step=0.05)
+                defines = image["shader"]["defines"]
+                defines.update(VKVOL_FEATURE_EMPTY_SPACE_SKIP="1", VKVOL_STEP_BY_MAJORANT="1")
+                image["volume"]["skip_grid"] = "g"
+            images.append(image)
+        done = render_job(job_of(*images, textures=textures))
+        plain, majorant = done.pixels("plain"), done.pixels("majorant")
+        assert plain[:, :, 3].max() > 0.8  # the rays cross the density
+        assert np.abs(plain - majorant).max() < 1e-3, dy

@@ -68,7 +68,7 @@ def base_job(folder: Path) -> dict[str, Any]:
                 },
                 "render": {"steps": 8, "mode": "absorption", "background": [1.0, 1.0, 1.0, 1.0],
                            "step_length": 0.01, "early_exit": 1.0, "seed": 0,
-                           "reference_step": 0.01, "octave_limit": 1.0},
+                           "reference_step": 0.01, "octave_limit": 1.0, "optical_step": 0.1},
                 "lighting": {"direction": [0.0, 1.0, 0.0], "color": [1.0, 1.0, 1.0], "ambient": 0.0,
                              "albedo": 1.0, "shadow_steps": 0, "light_volume": 0},
                 "surfaces": {"planes": [[0.0, 1.0, 0.0, 0.5]],

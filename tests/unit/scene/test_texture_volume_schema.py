@@ -269,11 +269,14 @@ def test_the_formats_signatures_are_enough_for_the_schema(tmp_path: Path) -> Non
     parse_texture(texture_raw("big.tiff", bounds=BOUNDS), tmp_path)
 
 
-@pytest.mark.parametrize(("alphas", "refused"), [((0.0, 0.5, 0.5), False), ((0.0, 0.8, 0.2), True)])
+@pytest.mark.parametrize(
+    ("alphas", "refused"), [((0.0, 0.0, 0.5, 0.5), False), ((0.0, 0.0, 0.8, 0.2), True)]
+)
 def test_majorant_steps_take_only_a_ramp_whose_opacity_never_falls(
     volume_files: Path, alphas: tuple[float, ...], refused: bool
 ) -> None:
-    ramp = [[pos, 1.0, 1.0, 1.0, a] for pos, a in zip((0.0, 0.5, 1.0), alphas, strict=True)]
+    stops = (0.0, 0.01, 0.5, 1.0)  # transparent up to 0.01, as skipping needs
+    ramp = [[pos, 1.0, 1.0, 1.0, a] for pos, a in zip(stops, alphas, strict=True)]
     raw = texture_raw(ramp=ramp, empty_space_skipping=True)
     raw["render"] = {"step_mode": "majorant"}
     if not refused:
@@ -283,3 +286,22 @@ def test_majorant_steps_take_only_a_ramp_whose_opacity_never_falls(
         f'{ORIGIN}: render.step_mode = "majorant": the ramp\'s opacity falls somewhere as the '
         "value rises, so a cell's largest value does not bound its extinction"
     ]
+
+
+@pytest.mark.parametrize(
+    "ramp",
+    [
+        [[0.1, 1.0, 1.0, 1.0, 0.5], [1.0, 1.0, 1.0, 1.0, 1.0]],  # held below its first stop
+        [[0.0, 1.0, 1.0, 1.0, 0.0], [0.001, 1.0, 1.0, 1.0, 1.0]],  # opaque in the first texel
+    ],
+)
+def test_skipping_refuses_a_ramp_that_is_not_transparent_at_value_0(
+    volume_files: Path, ramp: list[list[float]]
+) -> None:
+    raw = texture_raw(ramp=ramp, empty_space_skipping=True)
+    (problem,) = problems(raw, base=volume_files)
+    assert problem.startswith(
+        f"{ORIGIN}: volume.empty_space_skipping = true: the ramp is not transparent at value 0 "
+        "(a value of 0 reads its first entry, the ramp at 0.00195312: alpha "
+    )
+    assert problem.endswith("empty cells are not empty; make the ramp transparent up to 0.00390625")
