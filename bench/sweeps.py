@@ -217,8 +217,8 @@ def throughput(work: Path, repeat: int, device: str | None) -> dict[str, Any]:
 
 def _majorant_steps(count: int) -> list[str]:
     """Steps sized by the max grid's majorant, `8 / count` of optical depth each at a cell's
-    majorant (the smoke's densest cells then take steps near those of `count` equal steps over
-    its box); the cap well above any ray's need."""
+    majorant (the smoke's densest cells, extinction 10, then take steps of 0.8 / count, finer
+    than `count` equal steps over its box's side of 2); the cap well above any ray's need."""
     return ['render.step_mode="majorant"', f"render.optical_step={8.0 / count:.6g}",
             "render.steps=4096", "volume.empty_space_skipping=true"]  # fmt: skip
 

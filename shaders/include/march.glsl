@@ -235,77 +235,91 @@ bool vkvol_empty_cell(Ray ray, vec3 position, out float t_exit) {
   return texelFetch(skip_grid, cell, 0).r <= 0.0;
 }
 
-// The distance along a ray from `start` (inside the box) to the first coarse cell that is not
-// empty, walking the grid cell by cell (Amanatides and Woo, "A Fast Voxel Traversal Algorithm
-// for Ray Tracing", 1987) for at most `length`; `length` when every cell on the way is empty.
-// Conservative: a walk that leaves the grid before `length` (a ray grazing a face, rounded onto
-// it) claims only the distance it walked.
-float vkvol_distance_to_occupied(vec3 start, vec3 direction, float length) {
-  vec3 to_grid = frame.skip_grid.xyz / (pc.bounds_max - pc.bounds_min);
-  vec3 origin = (start - pc.bounds_min) * to_grid;  // in cells
-  vec3 d = direction * to_grid;
-  ivec3 last = vkvol_last_cell();
-  ivec3 cell = clamp(ivec3(floor(origin)), ivec3(0), last);
-  ivec3 step_to = ivec3(sign(d));
-  // The ray distance to the next boundary on each axis, and between boundaries (1e30: never).
-  vec3 boundary = vec3(cell) + vec3(greaterThan(d, vec3(0.0)));
-  vec3 safe_d = mix(d, vec3(1.0), equal(d, vec3(0.0)));
-  vec3 t_max = mix((boundary - origin) / safe_d, vec3(1e30), equal(d, vec3(0.0)));
-  vec3 t_delta = mix(abs(1.0 / safe_d), vec3(1e30), equal(d, vec3(0.0)));
-  float t = 0.0;
-  uint limit = uint(last.x + last.y + last.z) + 4u;
-  for (uint n = 0u; n < limit; ++n) {
-    if (texelFetch(skip_grid, cell, 0).r > 0.0) return t;
-    float t_next = min(t_max.x, min(t_max.y, t_max.z));
-    if (t_next >= length) return length;  // every cell up to the chord's end is empty
-    t = max(t_next, 0.0);
-    if (t == t_max.x) {
-      cell.x += step_to.x;
-      t_max.x += t_delta.x;
-    } else if (t == t_max.y) {
-      cell.y += step_to.y;
-      t_max.y += t_delta.y;
-    } else {
-      cell.z += step_to.z;
-      t_max.z += t_delta.z;
-    }
-    if (any(lessThan(cell, ivec3(0))) || any(greaterThan(cell, last))) return t;
-  }
-  return t;
-}
-
-#if VKVOL_STEP_BY_MAJORANT
-#ifndef VKVOL_OPTICAL_STEP
-#define VKVOL_OPTICAL_STEP frame.optical_step
-#endif
-// A walk through the max grid's cells along one chord (Amanatides and Woo, as above), for the
-// steps sized by the majorant: distances are from the chord's start.
-struct MajorantWalk {
+// A walk through the grid's cells along a ray (Amanatides and Woo, "A Fast Voxel Traversal
+// Algorithm for Ray Tracing", 1987), distances from the walk's start.
+struct GridWalk {
   ivec3 cell;
   ivec3 step_to;
   vec3 t_max;    // the distance to the next cell boundary on each axis (1e30: never)
   vec3 t_delta;  // the distance between boundaries on each axis
-  float t_enter;  // where the chord enters the current cell
-  float t_exit;   // where it leaves it, at most the chord's length
-  uint cells_left;  // a bound on the cells one chord can cross
 };
 
-MajorantWalk vkvol_walk_begin(vec3 start, vec3 direction) {
+// The walk from `start` (inside the box) along `direction`, in the cell holding `start`.
+GridWalk vkvol_grid_walk(vec3 start, vec3 direction) {
   vec3 to_grid = frame.skip_grid.xyz / (pc.bounds_max - pc.bounds_min);
   vec3 origin = (start - pc.bounds_min) * to_grid;  // in cells
   vec3 d = direction * to_grid;
-  ivec3 last = vkvol_last_cell();
-  MajorantWalk w;
-  w.cell = clamp(ivec3(floor(origin)), ivec3(0), last);
+  GridWalk w;
+  w.cell = clamp(ivec3(floor(origin)), ivec3(0), vkvol_last_cell());
   w.step_to = ivec3(sign(d));
   vec3 boundary = vec3(w.cell) + vec3(greaterThan(d, vec3(0.0)));
   vec3 safe_d = mix(d, vec3(1.0), equal(d, vec3(0.0)));
   w.t_max = mix((boundary - origin) / safe_d, vec3(1e30), equal(d, vec3(0.0)));
   w.t_delta = mix(abs(1.0 / safe_d), vec3(1e30), equal(d, vec3(0.0)));
-  w.t_enter = 0.0;
-  w.t_exit = 0.0;
-  w.cells_left = uint(last.x + last.y + last.z) + 4u;
   return w;
+}
+
+// Where the ray leaves the walk's current cell.
+float vkvol_grid_exit(GridWalk w) {
+  return min(w.t_max.x, min(w.t_max.y, w.t_max.z));
+}
+
+// Moves the walk into the next cell along the ray (it may leave the grid).
+void vkvol_grid_step(inout GridWalk w) {
+  float t_next = vkvol_grid_exit(w);
+  if (t_next == w.t_max.x) {
+    w.cell.x += w.step_to.x;
+    w.t_max.x += w.t_delta.x;
+  } else if (t_next == w.t_max.y) {
+    w.cell.y += w.step_to.y;
+    w.t_max.y += w.t_delta.y;
+  } else {
+    w.cell.z += w.step_to.z;
+    w.t_max.z += w.t_delta.z;
+  }
+}
+
+bool vkvol_outside_grid(ivec3 cell) {
+  return any(lessThan(cell, ivec3(0))) || any(greaterThan(cell, vkvol_last_cell()));
+}
+
+// A bound on the cells one walk through the grid crosses.
+uint vkvol_grid_crossings() {
+  ivec3 last = vkvol_last_cell();
+  return uint(last.x + last.y + last.z) + 4u;
+}
+
+// The distance along a ray from `start` (inside the box) to the first coarse cell that is not
+// empty, walking the grid cell by cell for at most `length`; `length` when every cell on the way
+// is empty. Conservative: a walk that leaves the grid before `length` (a ray grazing a face,
+// rounded onto it) claims only the distance it walked.
+float vkvol_distance_to_occupied(vec3 start, vec3 direction, float length) {
+  GridWalk w = vkvol_grid_walk(start, direction);
+  float t = 0.0;
+  uint limit = vkvol_grid_crossings();
+  for (uint n = 0u; n < limit; ++n) {
+    if (texelFetch(skip_grid, w.cell, 0).r > 0.0) return t;
+    float t_next = vkvol_grid_exit(w);
+    if (t_next >= length) return length;  // every cell up to the chord's end is empty
+    t = max(t_next, 0.0);
+    vkvol_grid_step(w);
+    if (vkvol_outside_grid(w.cell)) return t;
+  }
+  return t;
+}
+
+#if VKVOL_STEP_BY_MAJORANT
+// The walk of majorant steps along one chord: the grid walk, and the current cell's part of
+// the chord.
+struct MajorantWalk {
+  GridWalk grid;
+  float t_enter;    // where the chord enters the current cell
+  float t_exit;     // where it leaves it, at most the chord's length
+  uint cells_left;  // a bound on the cells one chord can cross
+};
+
+MajorantWalk vkvol_walk_begin(vec3 start, vec3 direction) {
+  return MajorantWalk(vkvol_grid_walk(start, direction), 0.0, 0.0, vkvol_grid_crossings());
 }
 
 // The bound on the extinction in a cell: the density times the cell's largest value (the
@@ -322,17 +336,7 @@ float vkvol_majorant(ivec3 cell) {
 // Moves the walk past the current cell, into the next one along the ray.
 void vkvol_walk_leave(inout MajorantWalk w) {
   w.t_enter = w.t_exit;
-  float t_next = min(w.t_max.x, min(w.t_max.y, w.t_max.z));
-  if (t_next == w.t_max.x) {
-    w.cell.x += w.step_to.x;
-    w.t_max.x += w.t_delta.x;
-  } else if (t_next == w.t_max.y) {
-    w.cell.y += w.step_to.y;
-    w.t_max.y += w.t_delta.y;
-  } else {
-    w.cell.z += w.step_to.z;
-    w.t_max.z += w.t_delta.z;
-  }
+  vkvol_grid_step(w.grid);
 }
 
 // From the current cell on, the first cell the chord crosses for a length > 0 whose majorant is
@@ -344,15 +348,23 @@ void vkvol_walk_leave(inout MajorantWalk w) {
 float vkvol_walk_to_medium(inout MajorantWalk w, float chord) {
   ivec3 last = vkvol_last_cell();
   for (; w.cells_left > 0u; --w.cells_left) {
-    w.t_exit = min(min(w.t_max.x, min(w.t_max.y, w.t_max.z)), chord);
+    w.t_exit = min(vkvol_grid_exit(w.grid), chord);
     if (w.t_exit > w.t_enter) {
-      float majorant = vkvol_majorant(clamp(w.cell, ivec3(0), last));
+      float majorant = vkvol_majorant(clamp(w.grid.cell, ivec3(0), last));
       if (majorant > 0.0) return majorant;
     }
     if (w.t_exit >= chord) return 0.0;
     vkvol_walk_leave(w);
   }
   return 0.0;
+}
+
+// The steps of the walk's current cell: ceil(majorant * length / optical_step), at least one,
+// and no more than `left` when that is at least one; a cell that needs more caps the ray.
+uint vkvol_cell_steps(MajorantWalk w, float majorant, uint left) {
+  float wanted = max(ceil(majorant * (w.t_exit - w.t_enter) / frame.optical_step), 1.0);
+  if (wanted > float(left)) vkvol_ray_capped = true;
+  return uint(min(wanted, float(max(left, 1u))));
 }
 #endif
 #endif
@@ -478,19 +490,14 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
   // loop, moving on to the next occupied cell when a cell's steps are done, so that the
   // invocations of a SIMD group stay busy whatever their cells. pc.steps caps a ray's samples.
   MajorantWalk walk = vkvol_walk_begin(ray.origin + t_near * ray.dir, ray.dir);
-  float chord = span;
-  float majorant = hit ? vkvol_walk_to_medium(walk, chord) : 0.0;
-  float optical_step = VKVOL_OPTICAL_STEP;
+  float majorant = hit ? vkvol_walk_to_medium(walk, span) : 0.0;
   uint left = pc.steps;  // samples this ray may still take
   uint cell_steps = 0u, k = 0u;
   float ds = 0.0;
   bool marching = majorant > 0.0;
   if (marching) {
-    float length = walk.t_exit - walk.t_enter;
-    float wanted = max(ceil(majorant * length / optical_step), 1.0);
-    vkvol_ray_capped = wanted > float(left);
-    cell_steps = uint(min(wanted, float(left)));
-    ds = length / float(cell_steps);
+    cell_steps = vkvol_cell_steps(walk, majorant, left);
+    ds = (walk.t_exit - walk.t_enter) / float(cell_steps);
   }
   for (uint chunk = 0u; marching && chunk < kMaxChunks; ++chunk) {
   [[unroll]] for (uint n = 0u; n < kLoopChunk; ++n) {
@@ -506,22 +513,21 @@ vec4 vkvol_march(Ray ray, uvec2 pixel, out uint samples) {
     }
     if (++k >= cell_steps) {
       left -= cell_steps;
-      marching = walk.t_exit < chord;
+      marching = walk.t_exit < span;
       if (marching) {
         vkvol_walk_leave(walk);
-        majorant = vkvol_walk_to_medium(walk, chord);
+        majorant = vkvol_walk_to_medium(walk, span);
         marching = majorant > 0.0;
         if (left == 0u) {
           // The cap: the ray says whether medium was left, and ends.
           vkvol_ray_capped = vkvol_ray_capped || marching;
           marching = false;
         }
-        float length = walk.t_exit - walk.t_enter;
-        float wanted = max(ceil(majorant * length / optical_step), 1.0);
-        vkvol_ray_capped = vkvol_ray_capped || (marching && wanted > float(left));
-        cell_steps = uint(min(wanted, float(max(left, 1u))));
-        ds = length / float(cell_steps);
-        k = 0u;
+        if (marching) {
+          cell_steps = vkvol_cell_steps(walk, majorant, left);
+          ds = (walk.t_exit - walk.t_enter) / float(cell_steps);
+          k = 0u;
+        }
       }
     }
   }

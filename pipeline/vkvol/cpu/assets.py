@@ -14,7 +14,7 @@ from ..lut import bake_gradient
 from ..runner import RunnerNotFoundError
 from ..runner.volume_files import VolumeFileError, read_voxels, texture_bounds
 from ..scene import Scene, SceneError, TextureVolume
-from .closed_form import NoClosedFormError
+from .errors import NoClosedFormError
 from .volumes import VolumeAssets
 
 

@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .assets import volume_assets
+from .errors import NoClosedFormError
 from .geometry import Surfaces, scene_geometry, scene_unreadable
 from .integrator import View, box_chords, composite
 from .volumes import VolumeAssets, bounds_of, texture
@@ -25,14 +27,18 @@ CLOSED_FORM_KINDS = ("homogeneous-box", "analytic", "texture")
 # Rays of a texture integrated at once: each takes 2 points per piece, up to 2 (x + y + z + 1).
 _TEXTURE_RAYS = 512
 
+__all__ = [
+    "CLOSED_FORM_KINDS",
+    "NoClosedFormError",
+    "closed_form_image",
+    "closed_form_refusal",
+    "optical_depth",
+    "texture_depth",
+]
 
-class NoClosedFormError(ValueError):
-    """The scene has no closed form (or no fp64 reference) here; the message says why."""
 
-
-def closed_form_refusal(scene: Any) -> str | None:
-    """Why the scene has no closed-form image, or None when it has one."""
-    volume = scene.volume
+def _medium_refusal(volume: Any) -> str | None:
+    """Why the volume's medium has no closed form, or None when it has one."""
     if volume.kind not in CLOSED_FORM_KINDS:
         return (
             f"volume.kind = {volume.kind!r} has none: closed forms exist for homogeneous-box, "
@@ -43,6 +49,13 @@ def closed_form_refusal(scene: Any) -> str | None:
             "volume.ramp: a transfer function makes a texture's extinction no polynomial along "
             "a ray, so it has no closed form"
         )
+    return None
+
+
+def closed_form_refusal(scene: Any) -> str | None:
+    """Why the scene has no closed-form image, or None when it has one."""
+    if (why := _medium_refusal(scene.volume)) is not None:
+        return why
     if scene.lighting is not None:
         return "the closed form has no [lighting]: it is the unlit medium alone; remove the table"
     return scene_unreadable(scene)
@@ -124,18 +137,12 @@ def optical_depth(
 ) -> Array:
     """tau per pixel in closed form, (H, W), each chord ending at the first of `surfaces`; a
     texture reads its voxels from `assets` (loaded from its file when not given)."""
-    from .assets import volume_assets  # noqa: PLC0415 (it raises this module's error)
-
     volume = scene.volume
-    if volume.kind not in CLOSED_FORM_KINDS or (
-        volume.kind == "texture" and volume.ramp is not None
-    ):
-        raise NoClosedFormError(str(closed_form_refusal(scene)))
+    if (why := _medium_refusal(volume)) is not None:
+        raise NoClosedFormError(why)
     if assets is None:
-        assets = volume_assets(scene) if volume.kind == "texture" else VolumeAssets()
-    lo, hi = bounds_of(volume, assets) if volume.kind == "texture" else (
-        np.array(corner, dtype=np.float64) for corner in volume.bounds
-    )  # fmt: skip
+        assets = volume_assets(scene)  # nothing for the kinds without files
+    lo, hi = bounds_of(volume, assets)
     eye, d, hit, t_near, t_far = box_chords(
         scene.camera, scene.image.width, scene.image.height, lo, hi, surfaces
     )
@@ -160,17 +167,15 @@ def closed_form_image(scene: Any, runner: Any = None) -> npt.NDArray[np.float32]
     are read as the fp64 integrator reads them (OpenVDB and TIFF files through `runner`)."""
     if (why := closed_form_refusal(scene)) is not None:
         raise NoClosedFormError(why)
-    from .assets import volume_assets  # noqa: PLC0415 (it raises this module's error)
-
     surfaces, backdrop = scene_geometry(scene)
-    assets = volume_assets(scene, runner=runner) if scene.volume.kind == "texture" else None
+    assets = volume_assets(scene, runner=runner)
     tau = optical_depth(scene, surfaces, assets).reshape(-1)
     state = np.zeros((len(tau), 4))
     if scene.render.mode != "absorption":  # constant emission colour: the integral is c (1 - T)
         colour = scene.volume.emission if scene.volume.kind == "texture" else scene.volume.color
         state[:, :3] = -np.expm1(-tau)[:, None] * np.array(colour)
     state[:, 3] = tau
-    lo, hi = bounds_of(scene.volume, assets or VolumeAssets())
+    lo, hi = bounds_of(scene.volume, assets)
     view = View(
         camera=scene.camera, width=scene.image.width, height=scene.image.height, box_min=lo,
         box_max=hi, absorption=scene.render.mode == "absorption",

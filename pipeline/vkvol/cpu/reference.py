@@ -39,7 +39,7 @@ __all__ = [
 # integrator renders: those, the texture volumes (read from their files) and the media that have
 # a closed form unlit (integrated when they are lit). Only a user's GLSL function is not ported.
 PROCEDURAL_KINDS = ("fireball", "explosion", "flame")
-INTEGRATED_KINDS = tuple(dict.fromkeys((*PROCEDURAL_KINDS, "texture", *CLOSED_FORM_KINDS)))
+INTEGRATED_KINDS = (*PROCEDURAL_KINDS, *CLOSED_FORM_KINDS)  # the latter include "texture"
 
 
 def not_integrable(scene: Scene) -> str | None:

@@ -85,7 +85,8 @@ class ImageTimes(Contract):
     )
 
     def not_finite(self) -> str:
-        """What is not finite about the image, for a warning; empty when nothing is."""
+        """What is not as the shader's steps ask about the image, for a warning (pixels that are
+        not finite, samples refused, rays capped); empty when nothing is."""
         found = []
         if self.nonfinite_pixels:
             found.append(f"{self.nonfinite_pixels} pixel(s) NaN or infinite")

@@ -161,15 +161,14 @@ def _fp64(key: str, method: str, scene: Scene, config: SweepConfig, runner: Path
                 checkpoint=config.references / f"{key}.partial.npz",
                 fingerprint=key,
             )
+            image = converged.image.astype(np.float32)
+            state = "within" if converged.change <= config.reference_tolerance else "NOT within"
+            how = (
+                f"fp64 CPU integration, {converged.steps} steps; the last doubling changed "
+                f"{converged.change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
+            )
     except NoClosedFormError as error:
         raise SceneError([f'{config.scene_path}: sweep.reference = "{method}": {error}']) from None
-    if method != "closed-form":
-        image = converged.image.astype(np.float32)
-        state = "within" if converged.change <= config.reference_tolerance else "NOT within"
-        how = (
-            f"fp64 CPU integration, {converged.steps} steps; the last doubling changed "
-            f"{converged.change:.2e}, {state} the tolerance {config.reference_tolerance:g}"
-        )
     exr = config.references / f"{key}.exr"
     write_rgba(exr, image)
     write_json(config.references / f"{key}.json", {"how": how, "method": method})
