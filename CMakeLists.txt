@@ -16,9 +16,15 @@ find_package(spirv_cross_core CONFIG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(PNG REQUIRED)
 find_package(PkgConfig REQUIRED)
-# OpenImageIO's CMake config needs OpenCV's headers on Debian 12; its pkg-config file does not.
-pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# Only the optional module that reads OpenVDB, TIFF and other pictures links OpenImageIO. Its
+# CMake config needs OpenCV's headers on Debian 12; its pkg-config file does not.
+pkg_check_modules(OIIO IMPORTED_TARGET OpenImageIO)
+if(NOT OIIO_FOUND)
+  message(STATUS "OpenImageIO not found: building the runner without vkvol-oiio.so (no .vdb, "
+                 ".tif or non-EXR pictures)")
+endif()
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
 add_library(vkvol_warnings INTERFACE)

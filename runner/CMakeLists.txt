@@ -1,5 +1,6 @@
 # The runner: a core library (job, compiler, reflection, images, job loop; no Vulkan), the Vulkan
-# engine, and the vkvol-runner executable. The headless core never links GLFW.
+# engine, and the vkvol-runner executable. The headless core never links GLFW, nor OpenImageIO:
+# the formats read through it are a module (vkvol-oiio.so) the runner loads on first use.
 add_library(vkvol_core STATIC
   src/camera.cpp
   src/device_limits.cpp
@@ -11,6 +12,7 @@ add_library(vkvol_core STATIC
   src/job_inputs.cpp
   src/loop_budget.cpp
   src/manifest.cpp
+  src/oiio_loader.cpp
   src/permutations.cpp
   src/reflection.cpp
   src/render_loop.cpp
@@ -25,7 +27,18 @@ target_compile_definitions(vkvol_core PUBLIC VKVOL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(vkvol_core
   PUBLIC nlohmann_json::nlohmann_json
   PRIVATE vkvol_warnings glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits
-          SPIRV-Tools-static spirv-cross-core OpenEXR::OpenEXR PkgConfig::OIIO)
+          SPIRV-Tools-static spirv-cross-core OpenEXR::OpenEXR PNG::PNG ${CMAKE_DL_LIBS})
+
+# Built beside vkvol-runner, where the runner looks for it; where OpenImageIO is absent the
+# runner still builds, and reading .vdb, .tif and non-EXR pictures fails naming the module.
+if(OIIO_FOUND)
+  add_library(vkvol_oiio MODULE src/oiio_module.cpp)
+  set_target_properties(vkvol_oiio PROPERTIES PREFIX "" OUTPUT_NAME vkvol-oiio
+                                              CXX_VISIBILITY_PRESET hidden)
+  target_include_directories(vkvol_oiio PRIVATE src ${PROJECT_SOURCE_DIR}/shaders/include)
+  target_link_libraries(vkvol_oiio PRIVATE vkvol_warnings nlohmann_json::nlohmann_json
+                                           PkgConfig::OIIO)
+endif()
 
 add_library(vkvol_vulkan STATIC
   src/vulkan/buffers.cpp
@@ -53,6 +66,9 @@ add_executable(vkvol-runner
   src/cli_volume_info.cpp)
 target_link_libraries(vkvol-runner PRIVATE vkvol_vulkan CLI11::CLI11 vkvol_warnings)
 add_dependencies(vkvol-runner vkvol_shaders)
+if(TARGET vkvol_oiio)
+  add_dependencies(vkvol-runner vkvol_oiio)
+endif()
 
 if(VKVOL_BUILD_TESTS)
   # C++ unit tests sit beside their code (pbrt, Amber) and build into one binary.
@@ -68,7 +84,14 @@ if(VKVOL_BUILD_TESTS)
     src/vulkan/errors_test.cpp)
   target_compile_definitions(vkvol_unit_tests PRIVATE VKVOL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(vkvol_unit_tests PRIVATE vkvol_vulkan GTest::gtest_main OpenEXR::OpenEXR
-                                                 PkgConfig::OIIO vkvol_warnings)
+                                                 PNG::PNG vkvol_warnings)
+  if(TARGET vkvol_oiio)
+    # The core's EXR and PNG code against OpenImageIO's, and the module loaded from beside the
+    # test binary (both are built into this folder).
+    target_sources(vkvol_unit_tests PRIVATE src/oiio_module_test.cpp)
+    target_link_libraries(vkvol_unit_tests PRIVATE PkgConfig::OIIO)
+    add_dependencies(vkvol_unit_tests vkvol_oiio)
+  endif()
   include(GoogleTest)
   gtest_discover_tests(vkvol_unit_tests DISCOVERY_TIMEOUT 60)
 endif()

@@ -17,13 +17,15 @@
 #include <OpenEXR/ImfDoubleAttribute.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfThreading.h>
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
+#include <png.h>
+
+#include "oiio_module.hpp"
+#include "vkvol_interface.h"
 
 namespace vkvol {
 
@@ -34,6 +36,21 @@ namespace {
 fs::path temporary_name(const fs::path& path) {
   return path.parent_path() /
          ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()));
+}
+
+void use_every_core_for_exr() {
+  static std::once_flag threads;
+  std::call_once(threads, [] {
+    Imf::setGlobalThreadCount(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  });
+}
+
+bool starts_with_bytes(const fs::path& path, std::span<const unsigned char> magic) {
+  std::ifstream file(path, std::ios::binary);
+  std::vector<char> head(magic.size());
+  if (!file.read(head.data(), static_cast<std::streamsize>(head.size()))) return false;
+  return std::equal(magic.begin(), magic.end(), head.begin(),
+                    [](unsigned char a, char b) { return a == static_cast<unsigned char>(b); });
 }
 
 Status commit(const fs::path& temporary, const fs::path& path);
@@ -147,11 +164,7 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
     // ZIP at level 1 on OpenEXR's thread pool, one thread per core: a 256x256 RGBA float image
     // took 17.7 ms at the default level 4 on one thread, 10.0 ms like this on 2 cores, 0.4% bigger.
     // (RLE took 2.9 ms but 10% bigger; uncompressed 1.7 ms, 56% bigger.)
-    static std::once_flag threads;
-    std::call_once(threads, [] {
-      Imf::setGlobalThreadCount(
-          static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-    });
+    use_every_core_for_exr();
     header.compression() = Imf::ZIP_COMPRESSION;
     header.zipCompressionLevel() = 1;
     for (const char* channel : {"R", "G", "B", "A"}) {
@@ -194,70 +207,158 @@ Status write_exr(const fs::path& path, const ImageRGBA& image, const std::string
   return sync_and_commit(temporary, path);
 }
 
-Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::uint32_t height) {
-  namespace oiio = OIIO;
-  auto input = oiio::ImageInput::open(path.string());
-  if (!input)
-    return input_error(path.string() + ": cannot open: " + library_message(oiio::geterror()));
-  const oiio::ImageSpec& spec = input->spec();
-  if (width == 0 && height == 0) {
-    width = static_cast<std::uint32_t>(spec.width);
-    height = static_cast<std::uint32_t>(spec.height);
+namespace {
+
+// An EXR's first part as OpenImageIO read it: R, G, B and A first (those it has), then its other
+// channels in the file's order (OpenEXR sorts them by name), the first four of them kept; every
+// channel type converted to float; the data window's pixels.
+Result<ImageRGBA> read_exr_picture(const fs::path& path) {
+  try {
+    use_every_core_for_exr();
+    Imf::InputFile file(path.c_str());
+    const Imf::Header& header = file.header();
+    const Imath::Box2i window = header.dataWindow();
+    const long long w = static_cast<long long>(window.max.x) - window.min.x + 1;
+    const long long h = static_cast<long long>(window.max.y) - window.min.y + 1;
+    if (w <= 0 || h <= 0 || w > VKVOL_MAX_IMAGE_SIZE || h > VKVOL_MAX_IMAGE_SIZE) {
+      return input_error(path.string() + ": its data window is " + std::to_string(w) + "x" +
+                         std::to_string(h) + " pixels; at most " +
+                         std::to_string(VKVOL_MAX_IMAGE_SIZE) + " on a side");
+    }
+    std::vector<std::string> names;
+    for (const char* name : {"R", "G", "B", "A"}) {
+      if (header.channels().findChannel(name) != nullptr) names.emplace_back(name);
+    }
+    for (auto it = header.channels().begin(); it != header.channels().end(); ++it) {
+      const std::string name = it.name();
+      if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+    }
+    if (names.empty()) return input_error(path.string() + ": has no channels");
+    const std::size_t kept = std::min<std::size_t>(names.size(), 4);
+    const auto width = static_cast<std::uint32_t>(w);
+    const auto height = static_cast<std::uint32_t>(h);
+    ImageRGBA picture{width, height, std::vector<float>(std::size_t(width) * height * 4, 0.0f)};
+    // The slices address the data window's pixels from its corner, not from (0, 0).
+    Imf::FrameBuffer frame;
+    for (std::size_t c = 0; c < kept; ++c) {
+      frame.insert(names[c],
+                   Imf::Slice::Make(Imf::FLOAT, picture.pixels.data() + c, window,
+                                    4 * sizeof(float), std::size_t(width) * 4 * sizeof(float)));
+    }
+    file.setFrameBuffer(frame);
+    file.readPixels(window.min.y, window.max.y);
+    if (kept < 4) {
+      for (std::size_t i = 0; i < std::size_t(width) * height; ++i) picture.pixels[4 * i + 3] = 1;
+    }
+    return picture;
+  } catch (const std::exception& e) {
+    return input_error(path.string() + ": cannot read EXR: " + library_message(e.what()));
   }
-  if (spec.width != int(width) || spec.height != int(height) || spec.depth > 1) {
-    return input_error(path.string() + ": is " + std::to_string(spec.width) + "x" +
-                       std::to_string(spec.height) + ", the image is " + std::to_string(width) +
+}
+
+}  // namespace
+
+Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::uint32_t height) {
+  static constexpr unsigned char kExrMagic[] = {0x76, 0x2f, 0x31, 0x01};
+  std::error_code error;
+  if (!fs::is_regular_file(path, error)) {
+    return input_error(path.string() +
+                       ": cannot open: " + (error ? error.message() : std::string("no such file")));
+  }
+  Result<ImageRGBA> read = [&]() -> Result<ImageRGBA> {
+    if (starts_with_bytes(path, kExrMagic)) return read_exr_picture(path);
+    auto module = oiio_module(path);
+    if (!module) return module.error();
+    return module.value()->read_picture(path);
+  }();
+  if (!read) return read;
+  const ImageRGBA& picture = read.value();
+  if (width == 0 && height == 0) return read;
+  if (picture.width != width || picture.height != height) {
+    return input_error(path.string() + ": is " + std::to_string(picture.width) + "x" +
+                       std::to_string(picture.height) + ", the image is " + std::to_string(width) +
                        "x" + std::to_string(height));
   }
-  const int channels = std::min(spec.nchannels, 4);
-  std::vector<float> data(std::size_t(width) * height * spec.nchannels);
-  if (!input->read_image(0, 0, 0, spec.nchannels, oiio::TypeDesc::FLOAT, data.data())) {
-    return input_error(path.string() + ": cannot read: " + library_message(input->geterror()));
+  return read;
+}
+
+namespace {
+
+// The sRGB transfer function (IEC 61966-2-1), linear to encoded.
+float linear_to_srgb(float x) {
+  return x <= 0.0031308f ? 12.92f * x : 1.055f * std::pow(x, 1.0f / 2.4f) - 0.055f;
+}
+
+// [0, 1] to 8 bits, rounded to nearest; below 0, NaN and above 1 clamped to 0 and 255.
+std::uint8_t to_byte(float x) {
+  const float scaled = x * 255.0f + 0.5f;
+  if (!(scaled > 0.0f)) return 0;
+  return scaled >= 255.0f ? 255 : static_cast<std::uint8_t>(scaled);
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> png_preview_pixels(const ImageRGBA& image, AlphaMeaning alpha) {
+  std::vector<std::uint8_t> out(std::size_t(image.width) * image.height * 4);
+  for (std::size_t i = 0; i < std::size_t(image.width) * image.height; ++i) {
+    const float* p = &image.pixels[4 * i];
+    float a = p[3];
+    float scale = 1.0f;
+    if (alpha == AlphaMeaning::kPremultiplied) {
+      // PNG stores straight alpha: the premultiplied colour is divided by alpha (alpha 0 and 1
+      // leave it as it is).
+      if (a != 0.0f && a != 1.0f) scale = 1.0f / a;
+    } else {
+      a = 1.0f;  // already composited over the background: an opaque preview
+    }
+    for (int c = 0; c < 3; ++c) out[4 * i + c] = to_byte(linear_to_srgb(p[c] * scale));
+    out[4 * i + 3] = to_byte(a);
   }
-  ImageRGBA picture{width, height, std::vector<float>(std::size_t(width) * height * 4, 0.0f)};
-  for (std::size_t i = 0; i < std::size_t(width) * height; ++i) {
-    for (int c = 0; c < channels; ++c) picture.pixels[4 * i + c] = data[i * spec.nchannels + c];
-    if (channels < 4) picture.pixels[4 * i + 3] = 1.0f;
-  }
-  return picture;
+  return out;
 }
 
 Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMeaning alpha) {
-  namespace oiio = OIIO;
-  oiio::ImageSpec spec(static_cast<int>(image.width), static_cast<int>(image.height), 4,
-                       oiio::TypeDesc::FLOAT);
-  spec.alpha_channel = 3;
-  oiio::ImageBuf linear(spec, const_cast<float*>(image.pixels.data()));
-  oiio::ImageBuf straight;
-  if (alpha == AlphaMeaning::kPremultiplied) {
-    // PNG stores straight alpha, so divide the premultiplied colour by alpha before encoding.
-    straight = oiio::ImageBufAlgo::unpremult(linear);
-  } else {
-    // Already composited over the background: keep the colour, make the preview opaque.
-    const float opaque[] = {0.0f, 0.0f, 0.0f, 1.0f};
-    const int channels[] = {0, 1, 2, -1};
-    straight = oiio::ImageBufAlgo::channels(linear, 4, channels, opaque);
+  const std::vector<std::uint8_t> rgba = png_preview_pixels(image, alpha);
+  // Encoded into memory with libpng, then written with every call checked (a full disk is named,
+  // and leaves nothing behind). zlib level 3 and only the "sub" row filter instead of trying all
+  // five per row: a 256x256 fireball preview took 18.4 ms with libpng's defaults, 8.2 ms at level
+  // 3 and 4.8 ms like this, for 8% more bytes than the defaults.
+  struct Encoder {
+    png_structp png = nullptr;
+    png_infop info = nullptr;
+    std::vector<unsigned char> bytes;
+    std::string problem;
+    ~Encoder() { png_destroy_write_struct(&png, &info); }
+  } encoder;
+  const auto on_error = [](png_structp png, png_const_charp message) {
+    static_cast<Encoder*>(png_get_error_ptr(png))->problem = message;
+    png_longjmp(png, 1);
+  };
+  encoder.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &encoder, on_error, nullptr);
+  if (encoder.png != nullptr) encoder.info = png_create_info_struct(encoder.png);
+  if (encoder.info == nullptr) return input_error(path.string() + ": cannot encode PNG: no memory");
+  std::vector<png_bytep> rows(image.height);
+  for (std::uint32_t y = 0; y < image.height; ++y) {
+    rows[y] = const_cast<png_bytep>(rgba.data() + std::size_t(y) * image.width * 4);
   }
-  oiio::ImageBuf srgb = oiio::ImageBufAlgo::colorconvert(straight, "linear", "sRGB", false);
-  // zlib level 3 instead of 6, and only libpng's "sub" row filter instead of trying all five per
-  // row: a 256x256 fireball preview took 18.4 ms with libpng's defaults, 8.2 ms at level 3 and
-  // 4.8 ms like this, for 8% more bytes than the defaults.
-  oiio::ImageSpec png = srgb.spec();
-  png.set_format(oiio::TypeDesc::UINT8);
-  png.attribute("png:compressionLevel", 3);
-  png.attribute("png:filter", 0x10);  // PNG_FILTER_SUB
-  // Encoded into memory, then written with every call checked: OIIO's PNG writer does not report
-  // a short write (a full disk left a truncated preview in place).
-  std::vector<unsigned char> encoded;
-  oiio::Filesystem::IOVecOutput sink(encoded);
-  auto out = oiio::ImageOutput::create("png");
-  if (!out || !out->set_ioproxy(&sink) || !out->open(path.string(), png) || srgb.has_error() ||
-      !srgb.write(out.get()) || !out->close()) {
-    const std::string reason = out ? out->geterror() : oiio::geterror();
-    return input_error(path.string() +
-                       ": cannot encode PNG: " + library_message(reason + srgb.geterror()));
+  if (setjmp(png_jmpbuf(encoder.png)) != 0) {
+    return input_error(path.string() + ": cannot encode PNG: " + library_message(encoder.problem));
   }
-  return write_bytes_atomically(path, std::as_bytes(std::span(encoded)));
+  png_set_write_fn(
+      encoder.png, &encoder,
+      [](png_structp png, png_bytep data, png_size_t size) {
+        auto* self = static_cast<Encoder*>(png_get_io_ptr(png));
+        self->bytes.insert(self->bytes.end(), data, data + size);
+      },
+      [](png_structp) {});
+  png_set_IHDR(encoder.png, encoder.info, image.width, image.height, 8, PNG_COLOR_TYPE_RGB_ALPHA,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_sRGB_gAMA_and_cHRM(encoder.png, encoder.info, PNG_sRGB_INTENT_PERCEPTUAL);
+  png_set_compression_level(encoder.png, 3);
+  png_set_filter(encoder.png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
+  png_set_rows(encoder.png, encoder.info, rows.data());
+  png_write_png(encoder.png, encoder.info, PNG_TRANSFORM_IDENTITY, nullptr);
+  return write_bytes_atomically(path, std::as_bytes(std::span(encoder.bytes)));
 }
 
 }  // namespace vkvol

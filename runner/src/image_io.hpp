@@ -1,5 +1,5 @@
 // Writing the rendered images: EXR (OpenEXR, 32-bit float RGBA, linear, premultiplied, with the
-// parameters in the header) and a PNG preview (OpenImageIO, 8-bit sRGB, straight alpha). Every
+// parameters in the header) and a PNG preview (libpng, 8-bit sRGB, straight alpha). Every
 // file is written under a temporary name and renamed, so no reader sees half a file.
 #pragma once
 
@@ -36,8 +36,14 @@ enum class AlphaMeaning {
 Status write_png_preview(const std::filesystem::path& path, const ImageRGBA& image,
                          AlphaMeaning alpha);
 
-// Reads an image (EXR, PNG, TIFF, ...) as linear float RGBA, top row first: one channel fills
-// red (a depth image), three get alpha 1. Unless width and height are 0, it must be that size.
+// The preview's 8-bit RGBA (sRGB-encoded, straight alpha, rounded to nearest), as it is encoded.
+std::vector<std::uint8_t> png_preview_pixels(const ImageRGBA& image, AlphaMeaning alpha);
+
+// Reads an image as float RGBA, top row first: its first four channels (an EXR's R, G, B, A
+// first), one channel filling red (a depth image), alpha 1 where there is none. Unless width and
+// height are 0, it must be that size. EXR is read here (OpenEXR); PNG, TIFF and the other formats
+// OpenImageIO reads go through the optional module (oiio_module.hpp), as OpenImageIO reads them:
+// integer formats as their code values scaled to [0, 1], a PNG's alpha associated.
 Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t width,
                                std::uint32_t height);
 

@@ -1,11 +1,16 @@
 #include "image_io.hpp"
 
+#include <cmath>
+
 #include <OpenEXR/ImfArray.h>
+#include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDoubleAttribute.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfRgbaFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
-#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
+#include <png.h>
 
 namespace vkvol {
 namespace {
@@ -17,6 +22,18 @@ fs::path fresh_dir(const std::string& name) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
+}
+
+// A PNG's stored 8-bit RGBA (libpng's simplified reader: no conversion of an sRGB file to sRGB
+// bytes, straight alpha as stored).
+std::vector<std::uint8_t> stored_rgba(const fs::path& path) {
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_file(&image, path.c_str())) return {};
+  image.format = PNG_FORMAT_RGBA;
+  std::vector<std::uint8_t> pixels(PNG_IMAGE_SIZE(image));
+  if (!png_image_finish_read(&image, nullptr, pixels.data(), 0, nullptr)) return {};
+  return pixels;
 }
 
 ImageRGBA gradient_image() {
@@ -60,12 +77,8 @@ TEST(ImageIO, PngPreviewIsStraightAlphaSrgb) {
   fs::path dir = fresh_dir("vkvol_png_test");
   ImageRGBA image{1, 1, {0.25f, 0.0f, 0.5f, 0.5f}};  // premultiplied: colour 0.5, 0, 1
   ASSERT_TRUE(write_png_preview(dir / "a.png", image, AlphaMeaning::kPremultiplied).ok());
-  OIIO::ImageSpec config;
-  config.attribute("oiio:UnassociatedAlpha", 1);  // read the stored values, not premultiplied
-  auto input = OIIO::ImageInput::open((dir / "a.png").string(), &config);
-  ASSERT_TRUE(input);
-  std::uint8_t rgba[4];
-  ASSERT_TRUE(input->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, rgba));
+  const std::vector<std::uint8_t> rgba = stored_rgba(dir / "a.png");
+  ASSERT_EQ(rgba.size(), 4u);
   EXPECT_EQ(rgba[0], 188);  // sRGB(0.5) = 0.7354 -> 188
   EXPECT_EQ(rgba[1], 0);
   EXPECT_EQ(rgba[2], 255);
@@ -76,14 +89,59 @@ TEST(ImageIO, CompositedPngPreviewIsOpaqueAndKeepsTheColour) {
   fs::path dir = fresh_dir("vkvol_png_composited_test");
   ImageRGBA image{1, 1, {0.5f, 0.5f, 0.5f, 0.5f}};  // T = 0.5 over a white background
   ASSERT_TRUE(write_png_preview(dir / "a.png", image, AlphaMeaning::kComposited).ok());
-  OIIO::ImageSpec config;
-  config.attribute("oiio:UnassociatedAlpha", 1);
-  auto input = OIIO::ImageInput::open((dir / "a.png").string(), &config);
-  ASSERT_TRUE(input);
-  std::uint8_t rgba[4];
-  ASSERT_TRUE(input->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, rgba));
+  const std::vector<std::uint8_t> rgba = stored_rgba(dir / "a.png");
+  ASSERT_EQ(rgba.size(), 4u);
   EXPECT_EQ(rgba[0], 188);
   EXPECT_EQ(rgba[3], 255);
+}
+
+TEST(ImageIO, PngPreviewRoundsClampsAndKeepsTheRows) {
+  fs::path dir = fresh_dir("vkvol_png_rows_test");
+  // Premultiplied: alpha 0 keeps its colour; NaN, negative and above-1 colours clamp.
+  ImageRGBA image{2,
+                  2,
+                  {0.0f, 1.0f, 2.0f, 1.0f, -1.0f, std::nanf(""), 0.25f, 0.0f,  //
+                   0.001f, 0.5f, 0.002f, 0.25f, 0.0f, 0.0f, 0.0f, 0.0f}};
+  ASSERT_TRUE(write_png_preview(dir / "a.png", image, AlphaMeaning::kPremultiplied).ok());
+  const std::vector<std::uint8_t> rgba = stored_rgba(dir / "a.png");
+  EXPECT_EQ(rgba, png_preview_pixels(image, AlphaMeaning::kPremultiplied));
+  const std::vector<std::uint8_t> expected{0,  255, 255, 255, 0, 0, 137, 0,  //
+                                           13, 255, 22,  64,  0, 0, 0,   0};
+  EXPECT_EQ(rgba, expected);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
+}
+
+TEST(ImageIO, ExrPicturesReadTheirChannelsAndDataWindow) {
+  fs::path dir = fresh_dir("vkvol_exr_picture_test");
+  // One channel, named Z, with a data window that does not start at the origin.
+  Imf::Header header(Imath::Box2i({0, 0}, {9, 9}), Imath::Box2i({3, 4}, {5, 4}));
+  header.channels().insert("Z", Imf::Channel(Imf::FLOAT));
+  const float depth[] = {1.5f, 2.5f, 3.5f};
+  {
+    Imf::OutputFile file((dir / "z.exr").c_str(), header);
+    Imf::FrameBuffer frame;
+    frame.insert("Z", Imf::Slice::Make(Imf::FLOAT, depth, header.dataWindow()));
+    file.setFrameBuffer(frame);
+    file.writePixels(1);
+  }
+  auto read = read_picture(dir / "z.exr", 0, 0);
+  ASSERT_TRUE(read.ok()) << read.error().message;
+  const ImageRGBA& z = read.value();
+  ASSERT_EQ(z.width, 3u);
+  ASSERT_EQ(z.height, 1u);
+  EXPECT_EQ(z.pixels, (std::vector<float>{1.5f, 0, 0, 1, 2.5f, 0, 0, 1, 3.5f, 0, 0, 1}));
+  // A picture of the wrong size, and a file that is not an image, are named.
+  auto wrong = read_picture(dir / "z.exr", 4, 1);
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.error().message.find("z.exr: is 3x1, the image is 4x1"), std::string::npos);
+  auto missing = read_picture(dir / "none.exr", 0, 0);
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.error().message.find("none.exr: cannot open"), std::string::npos);
+  // The image the runner writes reads back as it was.
+  ASSERT_TRUE(write_exr(dir / "a.exr", gradient_image(), "h", nlohmann::json::object()).ok());
+  auto back = read_picture(dir / "a.exr", 3, 2);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(back.value().pixels, gradient_image().pixels);
 }
 
 TEST(ImageIO, FailedWritesLeaveNothingBehind) {

@@ -1,0 +1,155 @@
+"""The formats read through OpenImageIO (OpenVDB, 3D TIFF, pictures other than EXR) live in the
+runner's module vkvol-oiio.so, loaded only when a job names such a file. A runner installed
+without it still renders raw volumes over EXR pictures, and names the file and the missing module
+for the others; a runner with it maps OpenImageIO's libraries for those jobs alone, and reads a
+PNG picture and a .vdb grid as OpenImageIO reads them."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+from support.images import write_exr
+from support.jobs import image_spec, job_of, kind_id
+from support.runner import assert_runner_error, render_job, render_job_failing, run_runner
+
+W, H = 40, 30
+OIIO_LIBRARY = "libOpenImageIO"
+
+
+@pytest.fixture
+def bare_runner(runner: Path, tmp_path: Path) -> Path:
+    """A copy of the runner alone in a folder: installed without the module."""
+    folder = tmp_path / "bare"
+    folder.mkdir()
+    copy = folder / "vkvol-runner"
+    shutil.copy2(runner, copy)
+    return copy
+
+
+def loaded_libraries(stderr: str) -> list[str]:
+    """The shared libraries the dynamic loader mapped, from its LD_DEBUG=files report."""
+    return [
+        line.split("file=", 1)[1].split()[0]
+        for line in stderr.splitlines()
+        if "file=" in line and "generating link map" in line
+    ]
+
+
+def over_background(name: str, background: Path) -> dict:
+    spec = image_spec(
+        name,
+        width=W,
+        height=H,
+        render={"steps": 32, "mode": "emission-absorption"},
+        background_image=str(background),
+    )
+    spec["volume"]["color"] = [0.9, 0.5, 0.2]
+    spec["shader"]["defines"]["VKVOL_FEATURE_BACKGROUND_IMAGE"] = "1"
+    return spec
+
+
+def test_without_the_module_its_formats_are_refused_naming_the_file(
+    bare_runner: Path, volume_files: Path
+) -> None:
+    for name in ("v.vdb", "v.tif"):
+        info = run_runner("volume-info", volume_files / name, runner=bare_runner)
+        assert_runner_error(
+            info,
+            2,
+            f"{volume_files / name}: this format is read through OpenImageIO",
+            f"vkvol-oiio.so is not installed (looked for {bare_runner.parent / 'vkvol-oiio.so'}",
+            "give the volume as a .raw file",
+        )
+    raw = run_runner(
+        "volume-info", volume_files / "v.raw", "--dims", 4, 3, 2, "--type", "u8",
+        runner=bare_runner,
+    )  # fmt: skip
+    assert raw.returncode == 0, raw.describe()
+    assert json.loads(raw.stdout)["dims"] == [4, 3, 2]
+
+
+def test_a_png_picture_is_read_through_the_module_and_an_exr_without_it(
+    runner: Path, bare_runner: Path, tmp_path: Path
+) -> None:
+    codes = np.random.default_rng(3).integers(0, 256, size=(H, W, 3), dtype=np.uint8)
+    png = tmp_path / "background.png"
+    Image.fromarray(codes, "RGB").save(png)
+    # The same picture as OpenImageIO reads the PNG: its codes over 255, alpha 1.
+    exr = tmp_path / "background.exr"
+    write_exr(exr, np.dstack([codes / 255.0, np.ones((H, W))]).astype(np.float32))
+
+    from_exr = render_job(job_of(over_background("exr", exr)), tmp_path / "e", runner=bare_runner)
+    refused = render_job_failing(job_of(over_background("png", png)), tmp_path / "b",
+                                 runner=bare_runner)  # fmt: skip
+    assert_runner_error(refused, 2, f"{png}: this format is read through OpenImageIO",
+                        "vkvol-oiio.so is not installed")  # fmt: skip
+    from_png = render_job(job_of(over_background("png", png)), tmp_path / "p", runner=runner)
+    np.testing.assert_allclose(
+        from_png.all_pixels()["png"], from_exr.all_pixels()["exr"], rtol=0, atol=1e-6
+    )
+
+
+def test_openimageio_is_mapped_only_for_a_job_that_needs_it(
+    runner: Path, volume_files: Path, tmp_path: Path
+) -> None:
+    debug = {"LD_DEBUG": "files"}
+    version = run_runner("--version", runner=runner, env=debug)
+    assert version.returncode == 0, version.describe()
+    opened = loaded_libraries(version.stderr)
+    assert opened, "LD_DEBUG reported nothing: the check below would pass vacuously"
+    assert not [name for name in opened if OIIO_LIBRARY in name], opened
+    assert len(opened) < 30, f"{len(opened)} libraries at start-up: {opened}"
+
+    raw = run_runner(
+        "volume-info", volume_files / "v.raw", "--dims", 4, 3, 2, "--type", "u8",
+        runner=runner, env=debug,
+    )  # fmt: skip
+    assert raw.returncode == 0, raw.describe()
+    assert not [name for name in loaded_libraries(raw.stderr) if OIIO_LIBRARY in name]
+
+    vdb = run_runner("volume-info", volume_files / "v.vdb", runner=runner, env=debug)
+    assert vdb.returncode == 0, vdb.describe()
+    lazily = loaded_libraries(vdb.stderr)
+    assert [name for name in lazily if name.endswith("vkvol-oiio.so")], lazily
+    assert [name for name in lazily if OIIO_LIBRARY in name], lazily
+
+
+def test_a_vdb_renders_as_its_voxels_given_raw(
+    runner: Path, volume_files: Path, tmp_path: Path
+) -> None:
+    voxels = tmp_path / "v.f32"
+    info = run_runner("volume-info", volume_files / "v.vdb", "--f32", voxels, runner=runner)
+    assert info.returncode == 0, info.describe()
+    described = json.loads(info.stdout)
+    bounds = described["world_bounds"]
+
+    def image(name: str, texture: str) -> dict:
+        spec = image_spec(
+            name,
+            kind=kind_id("texture"),
+            width=W,
+            height=H,
+            camera={"eye": [0.7, 0.9, 3.0], "target": [0, 0, 0], "fov_y_deg": 45.0},
+            volume={"bounds_min": bounds[0], "bounds_max": bounds[1], "density": 2.0,
+                    "texture": texture},
+            render={"steps": 96, "mode": "absorption"},
+        )  # fmt: skip
+        return spec
+
+    job = job_of(
+        image("vdb", "grid"),
+        image("raw", "voxels"),
+        textures={
+            "grid": {"path": str(volume_files / "v.vdb")},
+            "voxels": {"path": str(voxels.rename(voxels.with_suffix(".raw"))),
+                       "dims": described["dims"], "type": "f32"},
+        },
+    )  # fmt: skip
+    pixels = render_job(job, tmp_path / "r", runner=runner).all_pixels()
+    assert np.array_equal(pixels["vdb"], pixels["raw"])
+    assert pixels["vdb"][..., 3].max() > 0.1, "the grid is in view"
