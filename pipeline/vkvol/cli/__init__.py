@@ -20,55 +20,60 @@ Ctrl-C ends any of them with one line and exit code 130.
 from __future__ import annotations
 
 import argparse
+import importlib
+import sys
 from collections.abc import Sequence
 
 from .. import __version__
-from . import (
-    bake,
-    client,
-    gallery,
-    reference,
-    render,
-    serve,
-    stability,
-    sweep,
-    validate,
-    worker,
-)
-from .common import EXIT_ENVIRONMENT, EXIT_INTERRUPTED, EXIT_SCENE, error, exit_on_sigterm
 
-__all__ = ["EXIT_ENVIRONMENT", "EXIT_SCENE", "build_parser", "main"]
+__all__ = ["COMMAND_MODULES", "build_parser", "main"]
+
+# The module of this package that defines each command, in the order `vkvol --help` lists
+# them. A call imports only its command's module (`vkvol render` loads neither the service nor
+# the validator nor the plots); --help, --version and a command that is not one import all.
+COMMAND_MODULES = {
+    "render": "render",
+    "bake": "bake",
+    "gallery": "gallery",
+    "reference": "reference",
+    "sweep": "sweep",
+    "stability": "stability",
+    "validate": "validate",
+    "serve": "serve",
+    "worker": "worker",
+    "submit": "client",
+    "jobs": "client",
+    "cancel": "client",
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of the `vkvol` command line `argv`: with its command's subparser alone when
+    argv names one, else with every command's."""
     parser = argparse.ArgumentParser(
         prog="vkvol", description="Render and test Vulkan GLSL volume shaders."
     )
     parser.add_argument("--version", action="version", version=f"vkvol {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (
-        render,
-        bake,
-        gallery,
-        reference,
-        sweep,
-        stability,
-        validate,
-        serve,
-        worker,
-        client,
-    ):
-        command.add_parser(commands)
+    if argv and argv[0] in COMMAND_MODULES:
+        modules = [COMMAND_MODULES[argv[0]]]
+    else:
+        modules = list(dict.fromkeys(COMMAND_MODULES.values()))
+    for name in modules:
+        importlib.import_module(f"{__name__}.{name}").add_parser(commands)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exit_request:  # --help, --version, usage errors
         code = exit_request.code
         return code if isinstance(code, int) else (0 if code is None else 2)
+    from .common import EXIT_INTERRUPTED, error, exit_on_sigterm
+
     with exit_on_sigterm():
         try:
             return int(args.run(args))

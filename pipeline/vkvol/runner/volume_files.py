@@ -8,6 +8,7 @@ voxels.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import subprocess
 import tempfile
@@ -18,10 +19,19 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..files import write_json
+from ..paths import default_cache_dir
 from ..scene import SceneError, TextureVolume
 from .locate import RunnerNotFoundError, find_runner
 
-__all__ = ["VolumeFileError", "read_voxels", "texture_bounds", "volume_info", "world_bounds"]
+__all__ = [
+    "VolumeFileError",
+    "described",
+    "read_voxels",
+    "texture_bounds",
+    "volume_info",
+    "world_bounds",
+]
 
 # Reading a large VDB is slow on a small machine, but never this slow.
 VOLUME_INFO_TIMEOUT_S = 300
@@ -84,6 +94,38 @@ def volume_info(
     return info
 
 
+def described(path: Path, runner: Path | None = None) -> dict[str, Any]:
+    """`volume_info(path)`, kept in the cache folder (`volume-info/`) for as long as neither
+    the file nor the runner changes (path, size, modification time and inode of both), so that
+    rendering the same file again starts no second runner process to learn its bounds."""
+    runner = find_runner() if runner is None else runner
+    cache = default_cache_dir()
+    try:
+        identity = []
+        for file in (path, runner):
+            state = file.stat()
+            identity.append([str(file.resolve()), state.st_size, state.st_mtime_ns, state.st_ino])
+    except OSError:
+        return volume_info(path, runner=runner)  # the runner names what is wrong
+    key = hashlib.sha256(json.dumps(identity).encode()).hexdigest()[:32]
+    kept = cache / "volume-info" / f"{key}.json" if cache is not None else None
+    if kept is not None:
+        try:
+            info = json.loads(kept.read_text(encoding="utf-8"))
+            if isinstance(info, dict) and _is_dims(info.get("dims")):
+                return info
+        except (OSError, ValueError):
+            pass  # not kept yet, or damaged: ask the runner
+    info = volume_info(path, runner=runner)
+    if kept is not None:
+        try:
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            write_json(kept, info)
+        except OSError:
+            pass  # a cache that cannot be written costs a process next time, nothing more
+    return info
+
+
 def world_bounds(info: dict[str, Any]) -> list[list[float]] | None:
     """The `world_bounds` of a volume-info answer as [[min], [max]], or None when it has none."""
     bounds = info.get("world_bounds")
@@ -116,14 +158,14 @@ def texture_bounds(
     volume: TextureVolume, origin: str | None = None, runner: Path | None = None
 ) -> list[list[float]]:
     """A texture volume's bounds: its own, else (an OpenVDB file) the file's world bounds, which
-    `vkvol-runner volume-info` reads. A file the runner cannot read is a SceneError naming
-    volume.file (and `origin`, the scene file, when given)."""
+    `vkvol-runner volume-info` reads (once per file and runner: `described`). A file the runner
+    cannot read is a SceneError naming volume.file (and `origin`, the scene file, when given)."""
     if volume.bounds is not None:
         return [list(corner) for corner in volume.bounds]
     prefix = f"{origin}: " if origin else ""
     where = f"volume.file = {json.dumps(str(volume.file))}"
     try:
-        bounds = world_bounds(volume_info(volume.file, runner=runner))
+        bounds = world_bounds(described(volume.file, runner=runner))
     except VolumeFileError as error:
         raise SceneError([f"{prefix}{where}: cannot read its world bounds: {error}"]) from None
     except RunnerNotFoundError as error:

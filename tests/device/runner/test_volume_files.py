@@ -1,10 +1,13 @@
 """`vkvol-runner volume-info`, through which the pipeline reads volume files: an OpenVDB grid's
 dims and world bounds (which a job without `bounds` takes), a TIFF stack's dims, and every bad
-file named (a short .raw, one without dims, a 2D image, another suffix, a broken VDB)."""
+file named (a short .raw, one without dims, a 2D image, another suffix, a broken VDB); a file's
+bounds asked of the runner once, until the file changes."""
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +19,7 @@ from support.runner import run_runner
 from support.scenes import ORIGIN, texture_raw
 from vkvol.job.build import build_job
 from vkvol.job.stage import Stager
-from vkvol.runner.volume_files import volume_info
+from vkvol.runner.volume_files import texture_bounds, volume_info
 from vkvol.scene import SceneError, parse_scene
 
 
@@ -82,3 +85,28 @@ def test_an_unreadable_vdb_names_volume_file(
     path = (volume_files / "magic-only.vdb").resolve()
     assert line.startswith(f'{ORIGIN}: volume.file = "{path}": cannot read its world bounds: ')
     assert "magic-only.vdb" in line.split("world bounds: ")[1], line
+
+
+def test_a_files_bounds_are_asked_of_the_runner_once_until_it_changes(
+    runner: Path, volume_files: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("VKVOL_CACHE_DIR", str(tmp_path / "cache"))
+    grid = tmp_path / "v.vdb"
+    shutil.copy2(volume_files / "v.vdb", grid)
+    scene = parse_scene(texture_raw("v.vdb"), ORIGIN, base_dir=tmp_path)
+    truth = texture_bounds(scene.volume, runner=runner)
+    (kept,) = (tmp_path / "cache" / "volume-info").iterdir()
+    assert json.loads(kept.read_text())["world_bounds"] == truth
+    # What is kept is what a second call answers, without the runner...
+    planted = json.loads(kept.read_text())
+    planted["world_bounds"] = [[-5.0, -5.0, -5.0], [5.0, 5.0, 5.0]]
+    kept.write_text(json.dumps(planted))
+    assert texture_bounds(scene.volume, runner=runner) == planted["world_bounds"]
+    # ...until the file changes: then the runner is asked again.
+    stamp = grid.stat().st_mtime_ns + 1_000_000_000
+    os.utime(grid, ns=(stamp, stamp))
+    assert texture_bounds(scene.volume, runner=runner) == truth
+    # A damaged entry is asked again too.
+    for entry in (tmp_path / "cache" / "volume-info").iterdir():
+        entry.write_text("{not json")
+    assert texture_bounds(scene.volume, runner=runner) == truth
