@@ -17,6 +17,14 @@ find_package(OpenEXR CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
+# OpenVDB for the optional module that reads .vdb files (Debian's CMake module for it searches
+# for every optional dependency of OpenVDB's own build; the library and TBB are all it needs).
+find_library(OPENVDB_LIBRARY openvdb)
+find_package(TBB CONFIG)
+if(NOT OPENVDB_LIBRARY OR NOT TBB_FOUND)
+  set(OPENVDB_LIBRARY "")
+  message(STATUS "OpenVDB not found: building the runner without vkvol-openvdb.so (no .vdb)")
+endif()
 find_package(PkgConfig REQUIRED)
 # Only the optional module that reads OpenVDB, TIFF and other pictures links OpenImageIO. Its
 # CMake config needs OpenCV's headers on Debian 12; its pkg-config file does not.

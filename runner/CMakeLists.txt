@@ -11,8 +11,8 @@ add_library(vkvol_core STATIC
   src/job_json.cpp
   src/job_inputs.cpp
   src/loop_budget.cpp
+  src/format_modules.cpp
   src/manifest.cpp
-  src/oiio_loader.cpp
   src/permutations.cpp
   src/reflection.cpp
   src/render_loop.cpp
@@ -29,8 +29,17 @@ target_link_libraries(vkvol_core
   PRIVATE vkvol_warnings glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits
           SPIRV-Tools-static spirv-cross-core OpenEXR::OpenEXR PNG::PNG ${CMAKE_DL_LIBS})
 
-# Built beside vkvol-runner, where the runner looks for it; where OpenImageIO is absent the
-# runner still builds, and reading .vdb, .tif and non-EXR pictures fails naming the module.
+# The format modules are built beside vkvol-runner, where the runner looks for them; where a
+# library is absent the runner still builds, and a job naming its format fails naming the module.
+if(OPENVDB_LIBRARY)
+  add_library(vkvol_openvdb MODULE src/openvdb_module.cpp)
+  # Default visibility: OpenVDB's explicitly instantiated templates (their static members) must
+  # bind to libopenvdb's definitions, which hidden visibility breaks (a crash in Grid::type()).
+  set_target_properties(vkvol_openvdb PROPERTIES PREFIX "" OUTPUT_NAME vkvol-openvdb)
+  target_include_directories(vkvol_openvdb PRIVATE src ${PROJECT_SOURCE_DIR}/shaders/include)
+  target_link_libraries(vkvol_openvdb PRIVATE vkvol_warnings nlohmann_json::nlohmann_json
+                                              ${OPENVDB_LIBRARY} TBB::tbb Imath::Imath)
+endif()
 if(OIIO_FOUND)
   add_library(vkvol_oiio MODULE src/oiio_module.cpp)
   set_target_properties(vkvol_oiio PROPERTIES PREFIX "" OUTPUT_NAME vkvol-oiio
@@ -66,9 +75,11 @@ add_executable(vkvol-runner
   src/cli_volume_info.cpp)
 target_link_libraries(vkvol-runner PRIVATE vkvol_vulkan CLI11::CLI11 vkvol_warnings)
 add_dependencies(vkvol-runner vkvol_shaders)
-if(TARGET vkvol_oiio)
-  add_dependencies(vkvol-runner vkvol_oiio)
-endif()
+foreach(module vkvol_openvdb vkvol_oiio)
+  if(TARGET ${module})
+    add_dependencies(vkvol-runner ${module})
+  endif()
+endforeach()
 
 if(VKVOL_BUILD_TESTS)
   # C++ unit tests sit beside their code (pbrt, Amber) and build into one binary.
@@ -85,12 +96,13 @@ if(VKVOL_BUILD_TESTS)
   target_compile_definitions(vkvol_unit_tests PRIVATE VKVOL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(vkvol_unit_tests PRIVATE vkvol_vulkan GTest::gtest_main OpenEXR::OpenEXR
                                                  PNG::PNG vkvol_warnings)
-  if(TARGET vkvol_oiio)
-    # The core's EXR and PNG code against OpenImageIO's, and the module loaded from beside the
-    # test binary (both are built into this folder).
-    target_sources(vkvol_unit_tests PRIVATE src/oiio_module_test.cpp)
-    target_link_libraries(vkvol_unit_tests PRIVATE PkgConfig::OIIO)
-    add_dependencies(vkvol_unit_tests vkvol_oiio)
+  if(TARGET vkvol_oiio AND TARGET vkvol_openvdb)
+    # The core's EXR and PNG code and the OpenVDB module against OpenImageIO's readers, and the
+    # modules loaded from beside the test binary (all are built into this folder).
+    target_sources(vkvol_unit_tests PRIVATE src/format_modules_test.cpp)
+    target_link_libraries(vkvol_unit_tests PRIVATE PkgConfig::OIIO ${OPENVDB_LIBRARY} TBB::tbb
+                                                   Imath::Imath)
+    add_dependencies(vkvol_unit_tests vkvol_oiio vkvol_openvdb)
   endif()
   include(GoogleTest)
   gtest_discover_tests(vkvol_unit_tests DISCOVERY_TIMEOUT 60)

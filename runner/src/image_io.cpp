@@ -24,7 +24,7 @@
 #include <OpenEXR/ImfThreading.h>
 #include <png.h>
 
-#include "oiio_module.hpp"
+#include "format_modules.hpp"
 #include "vkvol_interface.h"
 
 namespace vkvol {
@@ -267,7 +267,7 @@ Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::u
   }
   Result<ImageRGBA> read = [&]() -> Result<ImageRGBA> {
     if (starts_with_bytes(path, kExrMagic)) return read_exr_picture(path);
-    auto module = oiio_module(path);
+    auto module = format_module(ModuleKind::kOpenImageIO, path);
     if (!module) return module.error();
     return module.value()->read_picture(path);
   }();

@@ -42,7 +42,7 @@ std::vector<std::uint8_t> png_preview_pixels(const ImageRGBA& image, AlphaMeanin
 // Reads an image as float RGBA, top row first: its first four channels (an EXR's R, G, B, A
 // first), one channel filling red (a depth image), alpha 1 where there is none. Unless width and
 // height are 0, it must be that size. EXR is read here (OpenEXR); PNG, TIFF and the other formats
-// OpenImageIO reads go through the optional module (oiio_module.hpp), as OpenImageIO reads them:
+// OpenImageIO reads go through its optional module (format_modules.hpp), as OpenImageIO reads them:
 // integer formats as their code values scaled to [0, 1], a PNG's alpha associated.
 Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t width,
                                std::uint32_t height);

@@ -1,8 +1,9 @@
-"""The formats read through OpenImageIO (OpenVDB, 3D TIFF, pictures other than EXR) live in the
-runner's module vkvol-oiio.so, loaded only when a job names such a file. A runner installed
-without it still renders raw volumes over EXR pictures, and names the file and the missing module
-for the others; a runner with it maps OpenImageIO's libraries for those jobs alone, and reads a
-PNG picture and a .vdb grid as OpenImageIO reads them."""
+"""The formats with heavy libraries live in the runner's modules, loaded only when a job names
+such a file: vkvol-openvdb.so (OpenVDB grids) and vkvol-oiio.so (3D TIFF, pictures other than
+EXR). A runner installed without them still renders raw volumes over EXR pictures, and names the
+file and the missing module for the others; a runner with them maps a module's libraries for
+those jobs alone (OpenVDB's for a grid, never OpenImageIO's), reads a PNG picture as OpenImageIO
+reads it, and renders a grid as its voxels given raw."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from support.runner import assert_runner_error, render_job, render_job_failing, 
 
 W, H = 40, 30
 OIIO_LIBRARY = "libOpenImageIO"
+OPENVDB_LIBRARY = "libopenvdb"
 
 
 @pytest.fixture
@@ -56,13 +58,16 @@ def over_background(name: str, background: Path) -> dict:
 def test_without_the_module_its_formats_are_refused_naming_the_file(
     bare_runner: Path, volume_files: Path
 ) -> None:
-    for name in ("v.vdb", "v.tif"):
+    for name, library, module in (
+        ("v.vdb", "OpenVDB", "vkvol-openvdb.so"),
+        ("v.tif", "OpenImageIO", "vkvol-oiio.so"),
+    ):
         info = run_runner("volume-info", volume_files / name, runner=bare_runner)
         assert_runner_error(
             info,
             2,
-            f"{volume_files / name}: this format is read through OpenImageIO",
-            f"vkvol-oiio.so is not installed (looked for {bare_runner.parent / 'vkvol-oiio.so'}",
+            f"{volume_files / name}: this format is read through {library}",
+            f"{module} is not installed (looked for {bare_runner.parent / module}",
             "give the volume as a .raw file",
         )
     raw = run_runner(
@@ -94,7 +99,7 @@ def test_a_png_picture_is_read_through_the_module_and_an_exr_without_it(
     )
 
 
-def test_openimageio_is_mapped_only_for_a_job_that_needs_it(
+def test_a_modules_libraries_are_mapped_only_for_a_job_that_needs_them(
     runner: Path, volume_files: Path, tmp_path: Path
 ) -> None:
     debug = {"LD_DEBUG": "files"}
@@ -102,7 +107,7 @@ def test_openimageio_is_mapped_only_for_a_job_that_needs_it(
     assert version.returncode == 0, version.describe()
     opened = loaded_libraries(version.stderr)
     assert opened, "LD_DEBUG reported nothing: the check below would pass vacuously"
-    assert not [name for name in opened if OIIO_LIBRARY in name], opened
+    assert not [name for name in opened if OIIO_LIBRARY in name or OPENVDB_LIBRARY in name]
     assert len(opened) < 30, f"{len(opened)} libraries at start-up: {opened}"
 
     raw = run_runner(
@@ -110,13 +115,19 @@ def test_openimageio_is_mapped_only_for_a_job_that_needs_it(
         runner=runner, env=debug,
     )  # fmt: skip
     assert raw.returncode == 0, raw.describe()
-    assert not [name for name in loaded_libraries(raw.stderr) if OIIO_LIBRARY in name]
+    assert not [name for name in loaded_libraries(raw.stderr) if "vkvol-" in name]
 
     vdb = run_runner("volume-info", volume_files / "v.vdb", runner=runner, env=debug)
     assert vdb.returncode == 0, vdb.describe()
     lazily = loaded_libraries(vdb.stderr)
-    assert [name for name in lazily if name.endswith("vkvol-oiio.so")], lazily
-    assert [name for name in lazily if OIIO_LIBRARY in name], lazily
+    assert [name for name in lazily if name.endswith("vkvol-openvdb.so")], lazily
+    assert [name for name in lazily if OPENVDB_LIBRARY in name], lazily
+    assert not [name for name in lazily if OIIO_LIBRARY in name], lazily
+    assert len(lazily) < 50, f"{len(lazily)} libraries for an OpenVDB grid: {lazily}"
+
+    tiff = run_runner("volume-info", volume_files / "v.tif", runner=runner, env=debug)
+    assert tiff.returncode == 0, tiff.describe()
+    assert [name for name in loaded_libraries(tiff.stderr) if OIIO_LIBRARY in name]
 
 
 def test_a_vdb_renders_as_its_voxels_given_raw(
