@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import OpenEXR
-import tifffile
 
 __all__ = ["LUT_SIZE", "RampImageError", "bake_gradient", "stops_from_image"]
 
@@ -64,6 +63,8 @@ def stops_from_image(path: Path) -> list[list[float]]:
             else:
                 raise RampImageError(f"{path}: has no RGB or RGBA channels")
     elif suffix in (".tif", ".tiff"):
+        import tifffile  # only for TIFF ramps: it is a tenth of `vkvol render`'s imports
+
         raw = tifffile.imread(path)
         if raw.ndim != 3 or raw.shape[2] not in (3, 4):
             raise RampImageError(f"{path}: expected an RGB or RGBA image, got shape {raw.shape}")

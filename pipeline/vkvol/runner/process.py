@@ -11,25 +11,20 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 from pydantic import ValidationError
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TaskID,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 
 from ..interface import interface
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.progress import Progress, TaskID
 from ..job.manifest import (
     DoneEvent,
     Event,
@@ -129,7 +124,40 @@ def exit_code(returncode: int) -> int:
     return 128 - returncode if returncode < 0 else returncode
 
 
-def _progress(console: Console) -> Progress:
+class _NoProgress:
+    """The progress bar where there is no terminal to draw it on (rich's would be disabled):
+    it costs the render no import of rich."""
+
+    def __enter__(self) -> _NoProgress:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        return None
+
+    def add_task(self, description: str, total: float | None = None) -> int:
+        return 0
+
+    def update(self, task: int, **changes: object) -> None:
+        return None
+
+
+def _progress(console: Console | None) -> Progress | _NoProgress:
+    """Off when stderr is a file or a pipe: a log wants no redraws and no stray blank line."""
+    if console is None:
+        if not sys.stderr.isatty():
+            return _NoProgress()
+        from rich.console import Console
+
+        console = Console(stderr=True)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
     return Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -138,7 +166,6 @@ def _progress(console: Console) -> Progress:
         TimeRemainingColumn(),
         console=console,
         transient=True,
-        # Off when stderr is a file or a pipe: a log wants no redraws and no stray blank line.
         disable=not console.is_terminal,
     )
 
@@ -296,7 +323,6 @@ def run_render(
     it fails, or when its output breaks the protocol.
     """
     runner = find_runner() if runner is None else runner
-    console = Console(stderr=True) if console is None else console
     command = render_command(
         runner, job_path, out_dir, validation=validation, device=device, repeat=repeat,
         warm_up=warm_up, timeout=timeout,
@@ -484,7 +510,7 @@ def _result(
     return RenderResult(out_dir, path, manifest, events, stderr)
 
 
-def _show(progress: Progress, task: TaskID, event: Event) -> None:
+def _show(progress: Progress | _NoProgress, task: TaskID, event: Event) -> None:
     if isinstance(event, StartEvent):
         progress.update(task, description="rendering", total=event.images)
     elif isinstance(event, ImageEvent):
