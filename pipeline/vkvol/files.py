@@ -13,11 +13,11 @@ import secrets
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import numpy.typing as npt
-import OpenEXR
+if TYPE_CHECKING:  # numpy and OpenEXR load with the first array or image written or read
+    import numpy as np
+    import numpy.typing as npt
 
 __all__ = [
     "LockHeld",
@@ -93,6 +93,8 @@ def write_json(path: Path, value: Any) -> Path:
 def write_array(path: Path, values: npt.ArrayLike, dtype: str = "<f4") -> Path:
     """An array's C-order bytes as `dtype` (little-endian f32 by default): a raw volume file."""
     with atomic_path(path) as temporary:
+        import numpy as np
+
         np.ascontiguousarray(values, dtype=dtype).tofile(temporary)
     return path
 
@@ -105,6 +107,9 @@ def copy_file(source: Path, path: Path) -> Path:
 
 def write_rgba(path: Path, rgba: npt.NDArray[Any]) -> Path:
     """A (H, W, 4) image as a 32-bit float RGBA EXR, ZIP-compressed, top row first."""
+    import numpy as np
+    import OpenEXR
+
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     pixels = np.ascontiguousarray(rgba, dtype=np.float32)
     with atomic_path(path) as temporary, OpenEXR.File(header, {"RGBA": pixels}) as exr:
@@ -114,6 +119,9 @@ def write_rgba(path: Path, rgba: npt.NDArray[Any]) -> Path:
 
 def read_rgba(path: Path) -> npt.NDArray[np.float32]:
     """An EXR's RGBA as (H, W, 4) float32 (alpha 1 where it has only RGB)."""
+    import numpy as np
+    import OpenEXR
+
     with OpenEXR.File(str(path)) as exr:
         channels = exr.channels()
         if "RGBA" in channels:

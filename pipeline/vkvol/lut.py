@@ -5,10 +5,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-import numpy.typing as npt
-import OpenEXR
+if TYPE_CHECKING:  # numpy loads with the first ramp baked: a scene without one needs none
+    import numpy as np
+    import numpy.typing as npt
 
 __all__ = ["LUT_SIZE", "RampImageError", "bake_gradient", "stops_from_image"]
 
@@ -24,6 +25,8 @@ def bake_gradient(
     centre the runner's linear filter reproduces (docs/job-format.md), clamped to the first and
     last stop outside their range.
     """
+    import numpy as np
+
     table = np.asarray(stops, dtype=np.float64)
     if table.ndim != 2 or table.shape[1] != 5 or table.shape[0] < 1:
         raise ValueError(f"gradient stops must be [pos, r, g, b, a] rows, got shape {table.shape}")
@@ -42,6 +45,8 @@ class RampImageError(ValueError):
 
 
 def _srgb_to_linear(encoded: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    import numpy as np
+
     return np.where(encoded <= 0.04045, encoded / 12.92, ((encoded + 0.055) / 1.055) ** 2.4)
 
 
@@ -52,6 +57,9 @@ def stops_from_image(path: Path) -> list[list[float]]:
     16-bit integers are sRGB-encoded and linearised; alpha is linear) are read; an image without
     alpha is opaque. Between and beyond the pixel centres the LUT interpolates and clamps like a
     linearly filtered texture of the row."""
+    import numpy as np
+    import OpenEXR
+
     suffix = path.suffix.lower()
     if suffix == ".exr":
         with OpenEXR.File(str(path)) as exr:

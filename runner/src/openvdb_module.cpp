@@ -111,6 +111,10 @@ std::vector<float> place_vdb_voxels(const std::vector<float>& voxels,
   return placed;
 }
 
+// The most voxels a grid's data window may hold (1024^3, 4 GiB as f32): a small file can describe
+// a huge dense region (one tile value), and it is refused before anything that size is made.
+constexpr std::int64_t kMaxVdbVoxels = std::int64_t(1) << 30;
+
 // The grid's bounding box as its file states it (OpenVDB writes it as metadata), else its active
 // voxels'; rounded out to the leaf nodes' 8 voxels on the minimum side and past the next
 // multiple of 8 on the maximum side, as OpenImageIO's reader laid out its tiles.
@@ -141,6 +145,13 @@ Result<DataWindow> data_window(const openvdb::GridBase& grid, const fs::path& pa
                          std::string(1, "xyz"[axis]) + "; at most " +
                          std::to_string(VKVOL_MAX_RAW_DIM));
     }
+  }
+  const std::int64_t voxels = window.size[0] * window.size[1] * window.size[2];
+  if (voxels > kMaxVdbVoxels) {
+    return input_error(path.string() + ": grid " + grid.getName() + " spans " +
+                       std::to_string(window.size[0]) + "x" + std::to_string(window.size[1]) + "x" +
+                       std::to_string(window.size[2]) + " voxels; at most " +
+                       std::to_string(kMaxVdbVoxels) + " in all");
   }
   return window;
 }

@@ -15,20 +15,40 @@ Array conventions: a volume of dims [x, y, z] is a numpy array of shape (z, y, x
 C-order bytes are x fastest.
 """
 
-from .grids import MAX_GRID_APRON, MAX_GRID_BLOCK, gradients, max_grid, max_grid_dims
-from .noise import NOISE_CELLS, NOISE_SIZE, check_noise_parameters, noise_coordinates, noise_texture
-from .profile import PROFILE_HEIGHT, PROFILE_WIDTH, flame_profile
-from .scene import FlameAssets, bake_scene, flame_assets
-from .store import (
-    BAKE_VERSION,
-    MANIFEST_NAME,
-    Asset,
-    BakeError,
-    BakeResult,
-    asset_digest,
-    asset_file_name,
-)
+from __future__ import annotations
 
+import importlib
+from typing import Any
+
+# Each name and the submodule that defines it, imported on first use: the command line names
+# BakeError without loading numpy and the bakers, which only scenes with assets need.
+_EXPORTS = {
+    "MAX_GRID_APRON": "grids",
+    "MAX_GRID_BLOCK": "grids",
+    "gradients": "grids",
+    "max_grid": "grids",
+    "max_grid_dims": "grids",
+    "NOISE_CELLS": "noise",
+    "NOISE_SIZE": "noise",
+    "check_noise_parameters": "noise",
+    "noise_coordinates": "noise",
+    "noise_texture": "noise",
+    "PROFILE_HEIGHT": "profile",
+    "PROFILE_WIDTH": "profile",
+    "flame_profile": "profile",
+    "FlameAssets": "scene",
+    "bake_scene": "scene",
+    "flame_assets": "scene",
+    "BAKE_VERSION": "store",
+    "MANIFEST_NAME": "store",
+    "Asset": "store",
+    "BakeError": "store",
+    "BakeResult": "store",
+    "asset_digest": "store",
+    "asset_file_name": "store",
+}
+
+# The names above (tests/unit/bake/test_package.py checks that the two agree).
 __all__ = [
     "BAKE_VERSION",
     "MANIFEST_NAME",
@@ -54,3 +74,12 @@ __all__ = [
     "noise_coordinates",
     "noise_texture",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value  # the next look-up is a plain attribute
+    return value

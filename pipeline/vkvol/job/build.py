@@ -8,7 +8,6 @@ import re
 from pathlib import Path
 from typing import Any
 
-from ..bake import NOISE_SIZE, bake_scene, flame_assets
 from ..files import write_json
 from ..lut import bake_gradient
 from ..paths import repo_root
@@ -174,6 +173,8 @@ def _tables(
     elif isinstance(volume, Flame):
         if assets_dir is None:
             raise ValueError("a flame's job needs assets_dir, the folder its assets are baked into")
+        from ..bake import NOISE_SIZE, flame_assets  # the bakers load with a scene that needs them
+
         assets = flame_assets(scene, assets_dir, root=root)
         tables["pictures"][PROFILE_PICTURE] = stager.data_file(assets.profile)
         tables["textures"][NOISE_TEXTURE_NAME] = model.Texture(
@@ -186,6 +187,8 @@ def _tables(
         if volume.empty_space_skipping or volume.gradients:
             if assets_dir is None:
                 raise ValueError("a texture's baked grid and gradients need assets_dir")
+            from ..bake import bake_scene
+
             baked = bake_scene(scene, assets_dir, root=root, runner=runner)
             files = {a.kind: (assets_dir.absolute() / a.file, a.entry) for a in baked.assets}
             if volume.empty_space_skipping:

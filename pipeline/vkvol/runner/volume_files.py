@@ -14,15 +14,16 @@ import subprocess
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
-
-import numpy as np
-import numpy.typing as npt
+from typing import TYPE_CHECKING, Any
 
 from ..files import write_json
 from ..paths import default_cache_dir
 from ..scene import SceneError, TextureVolume
 from .locate import RunnerNotFoundError, find_runner
+
+if TYPE_CHECKING:  # numpy loads with the first voxels read
+    import numpy as np
+    import numpy.typing as npt
 
 __all__ = [
     "VolumeFileError",
@@ -185,6 +186,8 @@ def read_voxels(volume: TextureVolume, runner: Path | None = None) -> npt.NDArra
     read here (x fastest, little-endian, u8 and u16 scaled to [0, 1]); a TIFF or OpenVDB file
     converted to raw f32 by `vkvol-runner volume-info --f32`. Raises VolumeFileError saying why
     a file cannot be read."""
+    import numpy as np
+
     if volume.file.suffix.lower() == ".raw":
         assert volume.dims is not None and volume.type is not None  # the schema asks for them
         dtype, scale = _RAW_TYPES[volume.type]

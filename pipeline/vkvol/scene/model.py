@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import OpenEXR
 from pydantic import Field, model_validator
 
 from ..lut import LUT_SIZE, bake_gradient
@@ -26,6 +25,8 @@ def _image_size(path: Path) -> tuple[int, int] | None:
     kind = suffix(path)
     try:
         if kind == ".exr":
+            import OpenEXR  # loaded for a scene with an EXR image only
+
             with OpenEXR.File(str(path), header_only=True) as exr:
                 (x0, y0), (x1, y1) = exr.header()["dataWindow"]
             return int(x1) - int(x0) + 1, int(y1) - int(y0) + 1

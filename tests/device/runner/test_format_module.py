@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -164,3 +165,23 @@ def test_a_vdb_renders_as_its_voxels_given_raw(
     pixels = render_job(job, tmp_path / "r", runner=runner).all_pixels()
     assert np.array_equal(pixels["vdb"], pixels["raw"])
     assert pixels["vdb"][..., 3].max() > 0.1, "the grid is in view"
+
+
+def test_a_grid_too_large_to_hold_is_refused_before_it_is_made(
+    runner: Path, tmp_path: Path
+) -> None:
+    # One active tile value over 2048^3 voxels: a file of a few kB that would be 32 GiB dense.
+    huge = tmp_path / "huge.vdb"
+    script = (
+        "import sys, pyopenvdb as vdb\n"
+        "grid = vdb.FloatGrid()\n"
+        "grid.name = 'density'\n"
+        "grid.fill((0, 0, 0), (2047, 2047, 2047), 1.0, True)\n"
+        "vdb.write(sys.argv[1], grids=[grid])\n"
+    )
+    subprocess.run(["/usr/bin/python3", "-c", script, str(huge)], check=True)
+    assert huge.stat().st_size < 1 << 20
+    info = run_runner("volume-info", huge, runner=runner)
+    assert_runner_error(
+        info, 2, f"{huge}: grid density spans 2049x2049x2049 voxels; at most 1073741824 in all"
+    )

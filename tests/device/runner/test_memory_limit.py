@@ -65,11 +65,12 @@ def test_a_render_larger_than_its_limit_names_the_limit(runner: Path, tmp_path: 
     assert outputs_in(tmp_path / "out") == []
 
 
-@pytest.mark.parametrize("limit_mib", [48, 80, 128])
+@pytest.mark.parametrize("limit_mib", [48, 64, 80])
 def test_a_limit_too_small_to_start_is_named(runner: Path, tmp_path: Path, limit_mib: int) -> None:
     """Seen with two threads: at 48 MiB a thread cannot be made (SIGABRT), at 80 a SIGSEGV with
-    nothing said, at 128 lavapipe's ErrorInitializationFailed. Some limits near the runner's
-    own hang a render until --timeout: 5 s here."""
+    nothing said. The runner maps no OpenImageIO since its formats moved into modules, and this
+    render starts within 104 MiB (it used to need more than 128), so the limits stay well below
+    that. Some limits near the runner's own hang a render until --timeout: 5 s here."""
     job = box_job(tmp_path / "job", 64)
     with pytest.raises(RunnerOutOfMemory, match=f"memory limit of {limit_mib} MiB"):
         render(job, tmp_path / "out", runner, memory_limit=limit_mib * MIB, env=TWO_THREADS,

@@ -1,6 +1,6 @@
 """The `vkvol` command line imports only the module of the command it runs: the table of
 commands is the full parser's, and `vkvol render` loads neither the other commands nor the
-service, the validator, the reports or the fp64 references."""
+service, the validator, the reports, the fp64 ports, the bakers or numpy."""
 
 from __future__ import annotations
 
@@ -42,6 +42,7 @@ def test_a_command_imports_its_module_alone() -> None:
     loaded = set(json.loads(done.stdout))
     commands = {name for name in loaded if name.startswith("vkvol.cli.")}
     assert commands == {"vkvol.cli.render", "vkvol.cli.common"}, commands
-    for heavy in ("vkvol.validate", "vkvol.report", "vkvol.cpu.reference", "vkvol.sweep", "service",
-                  "fastapi", "matplotlib", "dramatiq"):  # fmt: skip
+    # numpy and the bakers load with a scene that needs them (a ramp, baked assets), not here.
+    for heavy in ("vkvol.validate", "vkvol.report", "vkvol.cpu", "vkvol.sweep", "service",
+                  "fastapi", "matplotlib", "dramatiq", "numpy", "vkvol.bake.grids"):  # fmt: skip
         assert heavy not in loaded, f"vkvol render imported {heavy}"
