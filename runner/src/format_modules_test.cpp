@@ -18,18 +18,14 @@
 
 #include "format_modules.hpp"
 #include "image_io.hpp"
+#include "test_support.hpp"
 
 namespace vkvol {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  fs::path dir = fs::temp_directory_path() / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+using testing_support::fresh_dir;
 
 // The preview as the runner made it with OpenImageIO: unpremultiply (or drop alpha), convert
 // linear to sRGB, quantise to 8 bits.

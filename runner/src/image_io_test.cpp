@@ -12,17 +12,14 @@
 #include <gtest/gtest.h>
 #include <png.h>
 
+#include "test_support.hpp"
+
 namespace vkvol {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
-  fs::path dir = fs::temp_directory_path() / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+using testing_support::fresh_dir;
 
 // A PNG's stored 8-bit RGBA (libpng's simplified reader: no conversion of an sRGB file to sRGB
 // bytes, straight alpha as stored).
