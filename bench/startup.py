@@ -8,8 +8,8 @@
    with OpenVDB's Python bindings, Debian's python3-openvdb) at 256x256, absorption only,
    24 steps, and the same voxels as a raw file; as built, and with the pipeline and runner of
    another checkout when one is given (`--baseline-tree DIR`: its `pipeline/` on PYTHONPATH,
-   its `build/runner/vkvol-runner`), with the parts of a call timed apart (the CLI's imports,
-   the runner's render alone).
+   its `build/runner/vkvol-runner`), with the parts of a call timed apart (`vkvol render --help`:
+   the CLI's imports and parser; the runner's render alone).
 
     .venv/bin/python bench/startup.py [--runs 21] [--baseline-runner PATH]
         [--baseline-tree DIR] [--out DIR]
@@ -180,14 +180,9 @@ def whole_call(runs: int, work: Path, baseline: Path | None) -> list[str]:
                 [python, "-m", "vkvol", "render", scene, "--out", out, "--overwrite"],
                 env,
             )
-        variants[f"{tree}: the CLI's imports for `render`"] = (
-            [
-                python,
-                "-c",
-                "import sys; from vkvol.cli import build_parser; build_parser(['render'])"
-                if tree == "as built"
-                else "import vkvol.cli",
-            ],
+        # What the CLI loads for `render` before it does anything: its imports and its parser.
+        variants[f"{tree}: `vkvol render --help`"] = (
+            [python, "-m", "vkvol", "render", "--help"],
             env,
         )
         variants[f"{tree}: the runner's render alone, OpenVDB"] = (

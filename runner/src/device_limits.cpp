@@ -100,7 +100,7 @@ Status check_job_fits(const DeviceInfo& device, const Job& job) {
   // size, so only the largest counts).
   std::uint64_t total = largest_target;
   for (const auto& [name, texture] : job.textures) {
-    if (!texture.raw) continue;
+    if (texture.format != VolumeFormat::kRaw) continue;
     const std::uint64_t bytes = std::uint64_t(texture.dims[0]) * texture.dims[1] * texture.dims[2] *
                                 voxel_bytes_on_device(texture.type, texture.channels);
     if (Status ok = check_voxels(device, name, texture.dims, bytes); !ok) return ok;

@@ -25,7 +25,6 @@ Job job_of_image(std::uint32_t width, std::uint32_t height) {
 
 TextureSpec raw(std::uint32_t side, VoxelType type, std::uint32_t channels = 1) {
   TextureSpec spec;
-  spec.raw = true;
   spec.dims = {side, side, side};
   spec.type = type;
   spec.channels = channels;

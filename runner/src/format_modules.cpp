@@ -88,9 +88,6 @@ Loaded load(const ModuleInfo& module) {
 
 }  // namespace
 
-const char* module_file_name(ModuleKind kind) { return info(kind).file; }
-const char* module_path_variable(ModuleKind kind) { return info(kind).variable; }
-
 Result<const FormatModule*> format_module(ModuleKind kind, const fs::path& path) {
   static std::array<std::once_flag, 2> once;
   static std::array<Loaded, 2> loaded;

@@ -21,11 +21,10 @@
 namespace vkvol {
 
 // Raise whenever FormatModule or a type it passes changes.
-inline constexpr int kFormatModuleAbi = 1;
+inline constexpr int kFormatModuleAbi = 2;
 
 struct FormatModule {
   int abi;
-  const char* library_version;  // the library's, for messages
   // A volume file of the module's format; null when the module reads none.
   Result<VolumeData> (*load_volume)(const TextureSpec& spec);
   // A 2D picture as read_picture describes, at its own size; null when the module reads none.
@@ -37,13 +36,9 @@ enum class ModuleKind {
   kOpenImageIO,  // vkvol-oiio.so: 3D TIFF volumes, pictures other than EXR
 };
 
-// The module's file name, looked for beside the runner's executable and in ../lib/vkvol from
-// it, and the environment variable that names another path for it.
-const char* module_file_name(ModuleKind kind);
-const char* module_path_variable(ModuleKind kind);
-
-// The loaded module (loaded once per process), or an error that names `path` (the file a job
-// asked for), what reading it needs and where the module was looked for.
+// The loaded module (loaded once per process; looked for beside the runner's executable, then in
+// ../lib/vkvol from it, unless its environment variable names a path), or an error that names
+// `path` (the file a job asked for), what reading it needs and where the module was looked for.
 Result<const FormatModule*> format_module(ModuleKind kind, const std::filesystem::path& path);
 
 }  // namespace vkvol

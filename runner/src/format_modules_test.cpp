@@ -275,6 +275,7 @@ TEST(OiioParity, OpenVdbGridsAreOpenImageIOs) {
     const OiioGrid expected = read_grid_with_oiio(path);
     TextureSpec spec;
     spec.path = path;
+    spec.format = VolumeFormat::kOpenVdb;
     auto loaded = load_volume(spec);
     ASSERT_TRUE(loaded.ok()) << loaded.error().message;
     EXPECT_EQ(loaded.value().description, "openvdb grid density");

@@ -263,7 +263,7 @@ Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::u
   std::error_code error;
   if (!fs::is_regular_file(path, error)) {
     return input_error(path.string() +
-                       ": cannot open: " + (error ? error.message() : std::string("no such file")));
+                       ": cannot open: " + (error ? error.message() : std::string("not a file")));
   }
   Result<ImageRGBA> read = [&]() -> Result<ImageRGBA> {
     if (starts_with_bytes(path, kExrMagic)) return read_exr_picture(path);

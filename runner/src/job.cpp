@@ -391,8 +391,11 @@ TextureSpec parse_texture(const json& j, const std::string& path,
   }
   std::string extension = texture.path.extension().string();
   for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  texture.raw = extension == ".raw";
-  if (!texture.raw && extension != ".vdb" && extension != ".tif" && extension != ".tiff") {
+  if (extension == ".vdb") {
+    texture.format = VolumeFormat::kOpenVdb;
+  } else if (extension == ".tif" || extension == ".tiff") {
+    texture.format = VolumeFormat::kTiff;
+  } else if (extension != ".raw") {
     fail(path + ".path",
          "expected a .raw, .vdb, .tif or .tiff file, got " + texture.path.filename().string());
   }
@@ -402,7 +405,7 @@ TextureSpec parse_texture(const json& j, const std::string& path,
     texture.channels = static_cast<std::uint32_t>(integer_in(*channels, path + ".channels", 1, 3));
     if (texture.channels == 2) fail(path + ".channels", "must be 1 or 3");
   }
-  if (!texture.raw) {
+  if (texture.format != VolumeFormat::kRaw) {
     if (dims != nullptr || type != nullptr) {
       fail(path, "dims and type are only for .raw files; the file gives its own");
     }

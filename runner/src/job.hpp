@@ -38,11 +38,14 @@ struct ShaderSpec {
 
 enum class VoxelType { kU8, kU16, kF32 };
 
+// A static volume file's format, by its suffix.
+enum class VolumeFormat { kRaw, kOpenVdb, kTiff };
+
 // A static volume file. Raw files need their dimensions and voxel type; OpenVDB (.vdb) and TIFF
 // (.tif, .tiff) files say their own.
 struct TextureSpec {
   std::filesystem::path path;
-  bool raw = false;
+  VolumeFormat format = VolumeFormat::kRaw;
   std::array<std::uint32_t, 3> dims{};
   VoxelType type = VoxelType::kF32;
   std::uint32_t channels = 1;  // raw f32 files: 1, or 3 for baked gradients (rgb per voxel)

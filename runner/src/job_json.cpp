@@ -107,7 +107,7 @@ json image_json(const ImageJob& image) {
 
 json texture_json(const TextureSpec& texture) {
   json out = {{"path", texture.path.string()}, {"channels", texture.channels}};
-  if (texture.raw) {
+  if (texture.format == VolumeFormat::kRaw) {
     out["dims"] = texture.dims;
     out["type"] = voxel_type_name(texture.type);
   }

@@ -7,7 +7,6 @@
 #include <vector>
 
 #include <OpenImageIO/imageio.h>
-#include <OpenImageIO/oiioversion.h>
 
 #include "format_modules.hpp"
 
@@ -86,8 +85,7 @@ Result<ImageRGBA> read_picture_with_oiio(const fs::path& path) {
   return picture;
 }
 
-const FormatModule kModule{kFormatModuleAbi, OIIO_VERSION_STRING, &load_with_oiio,
-                           &read_picture_with_oiio};
+const FormatModule kModule{kFormatModuleAbi, &load_with_oiio, &read_picture_with_oiio};
 
 }  // namespace
 

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <limits>
 #include <string>
 #include <vector>
 
@@ -256,8 +255,7 @@ Result<VolumeData> load_vdb(const TextureSpec& spec) {
   }
 }
 
-const FormatModule kModule{kFormatModuleAbi, "OpenVDB " OPENVDB_LIBRARY_VERSION_STRING, &load_vdb,
-                           nullptr};
+const FormatModule kModule{kFormatModuleAbi, &load_vdb, nullptr};
 
 }  // namespace
 

@@ -1,7 +1,6 @@
 #include "volume_io.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -75,12 +74,9 @@ std::size_t voxel_bytes(VoxelType type) {
 std::size_t VolumeData::bytes_per_voxel() const { return voxel_bytes(type); }
 
 Result<VolumeData> load_volume(const TextureSpec& spec) {
-  if (spec.raw) return load_raw(spec);
-  // The schema allows .vdb, .tif and .tiff besides .raw (parse_texture_spec).
-  std::string suffix = spec.path.extension().string();
-  std::transform(suffix.begin(), suffix.end(), suffix.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  const ModuleKind kind = suffix == ".vdb" ? ModuleKind::kOpenVdb : ModuleKind::kOpenImageIO;
+  if (spec.format == VolumeFormat::kRaw) return load_raw(spec);
+  const ModuleKind kind =
+      spec.format == VolumeFormat::kOpenVdb ? ModuleKind::kOpenVdb : ModuleKind::kOpenImageIO;
   auto module = format_module(kind, spec.path);
   if (!module) return module.error();
   return module.value()->load_volume(spec);

@@ -4,6 +4,7 @@ service, the validator, the reports, the fp64 ports, the bakers or numpy."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -12,7 +13,7 @@ from support.paths import REPO_ROOT
 from vkvol.cli import COMMAND_MODULES, build_parser
 
 
-def commands_of(parser) -> set[str]:  # type: ignore[no-untyped-def]
+def commands_of(parser: argparse.ArgumentParser) -> set[str]:
     (subparsers,) = [a for a in parser._actions if a.dest == "command"]  # noqa: SLF001
     return set(subparsers.choices)
 
