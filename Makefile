@@ -5,7 +5,7 @@ VENV  := .venv
 PY    := $(VENV)/bin/python
 RUNNER := $(BUILD)/runner/vkvol-runner
 
-.PHONY: all setup build demo test bench lint format clean
+.PHONY: all setup build demo test bench bundle lint format clean
 
 all: build
 
@@ -37,6 +37,10 @@ bench: build
 	$(PY) bench/techniques.py
 	$(PY) bench/service.py
 
+# The relocatable bundle, dist/vkvol-bundle-VERSION-linux-x86_64.tar.xz (docs/bundle.md).
+bundle: build
+	$(PY) scripts/bundle.py --build $(BUILD) --out dist
+
 lint: setup
 	$(VENV)/bin/ruff check pipeline service tests bench scripts
 	$(VENV)/bin/ruff format --check pipeline service tests bench scripts
@@ -48,4 +52,4 @@ format: setup
 	clang-format -i $$(git ls-files 'runner/*.cpp' 'runner/*.hpp' 'shaders/include/*.h')
 
 clean:
-	rm -rf $(BUILD) out
+	rm -rf $(BUILD) out dist

@@ -74,6 +74,13 @@ add_executable(vkvol-runner
   src/cli_validate.cpp
   src/cli_volume_info.cpp)
 target_link_libraries(vkvol-runner PRIVATE vkvol_vulkan CLI11::CLI11 vkvol_warnings)
+# Relocatable: the bundle (scripts/bundle.py, docs/bundle.md) puts the runner in bin/ and the
+# shared libraries it carries, the Vulkan loader among them, in lib/. DT_RPATH rather than
+# RUNPATH, because only DT_RPATH also serves those libraries' own dependencies and the runner's
+# dlopen of the loader. In the build tree build/lib does not exist and the system's are used.
+set_target_properties(vkvol-runner PROPERTIES
+  BUILD_RPATH "\$ORIGIN/../lib" INSTALL_RPATH "\$ORIGIN/../lib")
+target_link_options(vkvol-runner PRIVATE "LINKER:--disable-new-dtags")
 add_dependencies(vkvol-runner vkvol_shaders)
 foreach(module vkvol_openvdb vkvol_oiio)
   if(TARGET ${module})

@@ -7,7 +7,7 @@ top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 
 debian_packages=(
-  build-essential cmake ninja-build pkg-config clang-format
+  build-essential cmake ninja-build pkg-config clang-format patchelf xz-utils
   glslang-dev glslang-tools spirv-tools libspirv-cross-c-shared-dev
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   libopenexr-dev libpng-dev libopenvdb-dev libboost-dev libopenimageio-dev libglfw3-dev

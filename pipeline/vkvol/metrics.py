@@ -12,7 +12,6 @@ from typing import Any, Literal
 import flip_evaluator
 import numpy as np
 import numpy.typing as npt
-from PIL import Image
 
 Array = npt.NDArray[Any]
 
@@ -131,6 +130,8 @@ def write_preview_png(image: Array, path: Path) -> Path:
 def _save_png(rgb: Array, path: Path) -> Path:
     """An (H, W, 3) image of values in [0, 1] as an 8-bit PNG, written to a temporary name and
     renamed."""
+    from PIL import Image  # imported where a PNG is written: the bundle leaves Pillow out
+
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.tmp.png")
     Image.fromarray((rgb * 255 + 0.5).astype(np.uint8), "RGB").save(temporary)

@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel
-from rich.console import Console
 from sqlalchemy import Engine
 from vkvol.bake import BakeError
 from vkvol.job.build import ASSETS_DIR, build_job, job_json, write_job
@@ -311,7 +310,7 @@ def _render(
     try:
         rendered = run_render(
             job_path, work / "out", runner=runner, device=device,
-            console=Console(stderr=True, quiet=True), names=stager.original_names,
+            progress=False, names=stager.original_names,
             timeout=timeout_s, kill_after=timeout_s + 10, stop=stop, memory_limit=memory_limit,
         )  # fmt: skip
     except RunnerStopped:

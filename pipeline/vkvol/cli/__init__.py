@@ -72,7 +72,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exit_request:  # --help, --version, usage errors
         code = exit_request.code
         return code if isinstance(code, int) else (0 if code is None else 2)
-    from .common import EXIT_INTERRUPTED, error, exit_on_sigterm
+    from .common import EXIT_ENVIRONMENT, EXIT_INTERRUPTED, error, exit_on_sigterm
 
     with exit_on_sigterm():
         try:
@@ -80,3 +80,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         except KeyboardInterrupt as stop:  # Ctrl-C: one line, not a traceback
             error(f"interrupted: {stop}" if str(stop) else f"interrupted: vkvol {args.command}")
             return EXIT_INTERRUPTED
+        except ModuleNotFoundError as absent:
+            # An optional package left out (the bundle carries only what rendering needs); a
+            # module of vkvol itself missing is a broken install and keeps its traceback.
+            if not absent.name or absent.name.split(".", 1)[0] == "vkvol":
+                raise
+            from ..optional import missing_message
+
+            error(missing_message(absent.name, f"vkvol {args.command}"))
+            return EXIT_ENVIRONMENT

@@ -104,7 +104,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"vkvol: {outcome.recommendation}")
     print(f"  report:   {outcome.files['report_html']}")
     print(f"            {outcome.files['report_md']}")
-    print(f"  plot:     {outcome.files['pareto_png']}")
+    plot = outcome.files["pareto_png"]
+    left_out = outcome.files.get("left_out", {})
+    print(f"  plot:     {plot if plot is not None else left_out.get('pareto_png')}")
     print(f"  manifest: {outcome.manifest_path}")
     if outcome.failed:
         error(

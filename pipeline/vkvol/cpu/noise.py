@@ -36,10 +36,28 @@ def _permutation() -> npt.NDArray[np.int64]:
     return table
 
 
-def _kernels() -> Any:
-    """The compiled point-by-point noise (noise_kernels.py), imported on first use."""
+# Where Numba is absent the kernels run in the interpreter (about 30 us a noise evaluation):
+# up to this many evaluations in a process (about 16 s), a flame's 64^3 noise texture among them;
+# more (an fp64 reference of a noise scene) asks for Numba rather than run for hours.
+INTERPRETED_MAX = 2**19
+_interpreted = 0  # evaluations the interpreter has done in this process
+
+
+def _kernels(evaluations: int) -> Any:
+    """The point-by-point noise (noise_kernels.py), imported on first use, for a call of that
+    many noise evaluations; without Numba, ModuleNotFoundError naming numba once the process's
+    evaluations would pass INTERPRETED_MAX."""
+    global _interpreted
     from . import noise_kernels
 
+    if not noise_kernels.COMPILED:
+        if _interpreted + evaluations > INTERPRETED_MAX:
+            raise ModuleNotFoundError(
+                f"{_interpreted + evaluations} noise evaluations need numba (without it, at "
+                f"most {INTERPRETED_MAX} in a process)",
+                name="numba",
+            )
+        _interpreted += evaluations
     return noise_kernels
 
 
@@ -63,7 +81,7 @@ def improved_noise(
     xs, ys, zs = np.broadcast_arrays(*(np.asarray(c, dtype=np.float64) for c in (x, y, z)))
     out = np.empty(xs.shape)
     flat = [np.ascontiguousarray(c).reshape(-1) for c in (xs, ys, zs)]
-    _kernels().noise_points(*flat, period, perm, out.reshape(-1))
+    _kernels(out.size).noise_points(*flat, period, perm, out.reshape(-1))
     return out
 
 
@@ -79,5 +97,6 @@ def turbulence(p: Array, offset: npt.ArrayLike, octaves: int, wrap: bool = True)
     if points.ndim != 2 or points.shape[1] != 3:
         raise ValueError(f"turbulence takes points of shape (N, 3), got {points.shape}")
     total = np.empty(len(points))
-    _kernels().turbulence_points(points, np.ascontiguousarray(shifts), _permutation(), total)
+    kernels = _kernels(len(points) * len(shifts))
+    kernels.turbulence_points(points, np.ascontiguousarray(shifts), _permutation(), total)
     return total

@@ -6,29 +6,49 @@ that only the commands that evaluate noise pay for Numba. Compiled code is cache
 (`cache=True`, next to this file or in Numba's user cache). No fastmath: every operation is the
 IEEE fp64 one the array code performed, in the same order, so the values are the same bits.
 
+Where Numba is not installed (the bundle, docs/bundle.md) the same functions run in the
+interpreter: the same operations in the same order, so the same bits, at about 30 us a point
+(`COMPILED` is False, and `noise.py` bounds how many points it asks of them).
+
 The lattice period and the table length are powers of two (the period divides the table's 256
 entries), so each index reduction `i mod n` is `i & (n - 1)`, also for negative cells.
 """
 
 from __future__ import annotations
 
-import numba
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
-__all__ = ["noise_points", "turbulence_points"]
+try:
+    import numba
+except ModuleNotFoundError:
+    numba = None
+
+__all__ = ["COMPILED", "noise_points", "turbulence_points"]
+
+COMPILED = numba is not None
 
 
-@numba.njit(cache=True, inline="always")
+def _compiled(**options: Any) -> Callable[[Any], Any]:
+    """numba.njit(cache=True, **options), or where Numba is absent the function as it is."""
+    if numba is None:
+        return lambda function: function
+    return numba.njit(cache=True, **options)
+
+
+@_compiled(inline="always")
 def _fade(t: float) -> float:  # vkvol_fade
     return t * t * t * (t * (t * 6.0 - 15.0) + 10.0)
 
 
-@numba.njit(cache=True, inline="always")
+@_compiled(inline="always")
 def _lerp(t: float, a: float, b: float) -> float:
     return a + t * (b - a)
 
 
-@numba.njit(cache=True, inline="always")
+@_compiled(inline="always")
 def _grad(hash_: int, x: float, y: float, z: float) -> float:  # vkvol_grad
     h = hash_ & 15
     u = x if h < 8 else y
@@ -36,7 +56,7 @@ def _grad(hash_: int, x: float, y: float, z: float) -> float:  # vkvol_grad
     return (u if h & 1 == 0 else -u) + (v if h & 2 == 0 else -v)
 
 
-@numba.njit(cache=True)
+@_compiled()
 def _noise(x: float, y: float, z: float, period: int, perm: np.ndarray) -> float:  # vkvol_noise
     cell_x, cell_y, cell_z = np.floor(x), np.floor(y), np.floor(z)
     cells, size = period - 1, perm.shape[0] - 1
@@ -78,7 +98,7 @@ def _noise(x: float, y: float, z: float, period: int, perm: np.ndarray) -> float
     )
 
 
-@numba.njit(cache=True)
+@_compiled()
 def noise_points(
     x: np.ndarray, y: np.ndarray, z: np.ndarray, period: int, perm: np.ndarray, out: np.ndarray
 ) -> None:
@@ -87,7 +107,7 @@ def noise_points(
         out[i] = _noise(x[i], y[i], z[i], period, perm)
 
 
-@numba.njit(cache=True)
+@_compiled()
 def turbulence_points(p: np.ndarray, shifts: np.ndarray, perm: np.ndarray, out: np.ndarray) -> None:
     """out[i] = sum over octaves k of |noise(p[i] * 2^k + shifts[k])| / 2^k, for points (N, 3)
     and one offset (3,) per octave in `shifts` (K, 3)."""

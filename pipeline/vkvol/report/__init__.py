@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from ..optional import PICTURE_MODULES, distribution, missing
 from .contact import write_contact_sheet
 from .flipbook import straight_srgb8, write_flipbook
 from .pages import write_html, write_markdown
@@ -37,14 +38,26 @@ __all__ = [
 def write_report(out_dir: Path, summary: SweepSummary) -> dict[str, Any]:
     """Every report file of the sweep in `out_dir`: results.csv, pareto.png, contact.png, the
     flipbooks (when volume.time is swept), report.md and report.html. Returns their paths:
-    results_csv, report_md, report_html, pareto_png, contact_png and flipbook (a list)."""
+    results_csv, report_md, report_html, pareto_png, contact_png and flipbook (a list), and
+    left_out: the pictures not drawn, each with why (its Python packages are not installed)."""
     out_dir = Path(out_dir)
-    files: dict[str, Any] = {
-        "results_csv": write_results_csv(out_dir, summary),
-        "pareto_png": write_pareto_png(out_dir, summary),
-        "contact_png": write_contact_sheet(out_dir, summary),
-        "flipbook": write_flipbook(out_dir, summary),
+    files: dict[str, Any] = {"results_csv": write_results_csv(out_dir, summary), "left_out": {}}
+    writers = {
+        "pareto_png": write_pareto_png,
+        "contact_png": write_contact_sheet,
+        "flipbook": write_flipbook,
     }
+    for key, writer in writers.items():
+        needed = key != "flipbook" or "volume.time" in summary.params
+        absent = missing(*PICTURE_MODULES[key]) if needed else []
+        if absent:
+            # Where the packages a picture is drawn with are not installed (the bundle), the
+            # report says what is left out and why rather than failing the scored sweep.
+            names = ", ".join(distribution(m) for m in absent)
+            files[key] = [] if key == "flipbook" else None
+            files["left_out"][key] = f"not drawn: {names} not installed here"
+        else:
+            files[key] = writer(out_dir, summary)
     files["report_md"] = write_markdown(out_dir, summary, files)
     files["report_html"] = write_html(out_dir, summary, files)
     return files

@@ -9,7 +9,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-from PIL import Image
 
 from ..files import atomic_path
 from .summary import PointResult, SweepSummary, format_value, metric_label, point_error, short_keys
@@ -121,6 +120,8 @@ def _read_preview(path: Path) -> F32 | None:
     """A preview PNG as (H, W, 4) float RGBA in [0, 1], its (sRGB-encoded) colour premultiplied
     by its alpha for compositing; None when it cannot be read. Read with Pillow rather than
     OpenImageIO's cached reader, so that a rewritten preview is never shown stale."""
+    from PIL import Image  # imported with the sheet: a bundle without Pillow leaves it out
+
     try:
         with Image.open(path) as image:
             rgba = np.asarray(image.convert("RGBA"), dtype=np.float32) / 255

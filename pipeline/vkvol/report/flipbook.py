@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from PIL import Image
 
 from ..files import atomic_path, read_rgba, write_rgba, write_text
 from ..metrics import linear_to_srgb
@@ -159,6 +158,8 @@ def _write_one_flipbook(
             }
         )
     exr_path, png_path, json_path = (out_dir / f"{stem}.{ext}" for ext in ("exr", "png", "json"))
+    from PIL import Image  # imported with the flipbook: a bundle without Pillow leaves it out
+
     write_rgba(exr_path, sheet.pixels)
     with atomic_path(png_path) as temporary:
         Image.fromarray(straight_srgb8(sheet.pixels), "RGBA").save(temporary, format="PNG")

@@ -73,6 +73,15 @@ def _pictures(out_dir: Path, files: Mapping[str, Any]) -> list[tuple[str, str]]:
     return pictures
 
 
+# The file each picture of `files` is written as, for naming one that was not drawn.
+_PICTURE_FILES = {"pareto_png": "pareto.png", "contact_png": "contact.png", "flipbook": "flipbook"}
+
+
+def _left_out(files: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """(file, why) of the pictures not drawn (their Python packages are not installed)."""
+    return [(_PICTURE_FILES.get(k, k), why) for k, why in (files.get("left_out") or {}).items()]
+
+
 def _flipbook_caption(png: Path) -> str:
     """ "Flipbook of volume.time (render.steps = 16)", from the flipbook's JSON beside it."""
     try:
@@ -160,12 +169,14 @@ def write_markdown(out_dir: Path, summary: SweepSummary, files: Mapping[str, Any
     rows = [_point_row(summary, i) for i in range(len(summary.points))]
     parts.append(_md_table(rows, [p.png for p in summary.points]))
     pictures = _pictures(out_dir, files)
-    if pictures:
+    left_out = _left_out(files)
+    if pictures or left_out:
         parts.append("## Pictures\n")
         parts += [
             f"### {_md(caption)}\n\n![{_md_alt(caption)}]({quote(link)})\n"
             for caption, link in pictures
         ]
+        parts += [f"- **{_md(name)}**: {_md(why)}" for name, why in left_out]
     return write_text(out_dir / "report.md", "\n".join(parts).rstrip("\n") + "\n")
 
 
@@ -254,8 +265,10 @@ def write_html(out_dir: Path, summary: SweepSummary, files: Mapping[str, Any]) -
         )
     )
     pictures = _pictures(out_dir, files)
-    if pictures:
+    left_out = _left_out(files)
+    if pictures or left_out:
         body.append("<h2>Pictures</h2>")
+        body += [f"<p><b>{e(name)}</b>: {e(why)}</p>" for name, why in left_out]
         for caption, link in pictures:
             body.append(
                 f'<figure><a href="{e(quote(link))}"><img src="{e(quote(link))}" '

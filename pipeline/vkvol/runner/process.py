@@ -5,6 +5,7 @@ RunnerError with the runner's own words. The runner may run under a memory limit
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import re
@@ -141,8 +142,11 @@ class _NoProgress:
         return None
 
 
-def _progress(console: Console | None) -> Progress | _NoProgress:
-    """Off when stderr is a file or a pipe: a log wants no redraws and no stray blank line."""
+def _progress(console: Console | None, show: bool = True) -> Progress | _NoProgress:
+    """Off when not asked for, when stderr is a file or a pipe (a log wants no redraws and no
+    stray blank line) and where rich is not installed (the bundle leaves it out)."""
+    if not show or importlib.util.find_spec("rich") is None:
+        return _NoProgress()
     if console is None:
         if not sys.stderr.isatty():
             return _NoProgress()
@@ -298,6 +302,7 @@ def run_render(
     device: str | None = None,
     runner: Path | None = None,
     console: Console | None = None,
+    progress: bool = True,
     repeat: int = 1,
     warm_up: bool = False,
     on_event: Callable[[Event], None] | None = None,
@@ -309,7 +314,8 @@ def run_render(
     stop: threading.Event | None = None,
     memory_limit: int | None = None,
 ) -> RenderResult:
-    """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr.
+    """Run `vkvol-runner render JOB --out DIR`, with a progress bar (and its ETA) on stderr
+    unless `progress` is False.
 
     `repeat` and `warm_up` are the runner's `--repeat N` and `--warm-up`; `on_event` sees each
     event as it arrives (a sweep records each image as soon as it is written); `names` rewrites
@@ -360,8 +366,8 @@ def run_render(
     drain = threading.Thread(target=_drain, args=(process.stderr, stderr_lines), daemon=True)
     drain.start()
     try:
-        with _progress(console) as progress:
-            task = progress.add_task("compiling", total=None)
+        with _progress(console, progress) as bar:
+            task = bar.add_task("compiling", total=None)
             for line in process.stdout:
                 if not line.strip():
                     continue
@@ -370,7 +376,7 @@ def run_render(
                     stray.append(event)
                     continue
                 events.append(event)
-                _show(progress, task, event)
+                _show(bar, task, event)
                 if on_event is not None:
                     on_event(event)
         if data is not None:

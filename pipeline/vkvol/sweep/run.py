@@ -339,10 +339,7 @@ class _Sweep:
             "pareto": [results[i].name for i in summary.pareto],
             "recommended": results[best].name if best is not None else None,
             "recommendation": recommendation_text(summary),
-            "report": {
-                k: (str(v) if isinstance(v, Path) else [str(x) for x in v])
-                for k, v in files.items()
-            },
+            "report": _report_entry(files),
         }
 
     def _write_manifest(self, complete: bool, extra: dict[str, Any] | None = None) -> None:
@@ -358,3 +355,18 @@ class _Sweep:
             extra=extra,
         )
         write_json(self.manifest_path, manifest)
+
+
+def _report_entry(files: dict[str, Any]) -> dict[str, Any]:
+    """The report's files for the manifest: paths as text, the pictures not drawn left out
+    but named under left_out with why."""
+    entry: dict[str, Any] = {}
+    for key, value in files.items():
+        if key == "left_out":
+            if value:
+                entry[key] = dict(value)
+        elif isinstance(value, Path):
+            entry[key] = str(value)
+        elif value is not None:
+            entry[key] = [str(x) for x in value]
+    return entry

@@ -24,7 +24,6 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
-from rich.console import Console
 
 from ..bake import BakeError
 from ..files import copy_file, read_rgba, write_json
@@ -33,6 +32,7 @@ from ..job.manifest import Manifest
 from ..job.model import Job
 from ..job.stage import StageError, Stager
 from ..metrics import flip_map, write_error_png, write_preview_png
+from ..optional import missing
 from ..runner import RunnerError, RunnerKilled, RunnerNotFoundError, run_render
 from ..runner.process import EXIT_TIMEOUT, failure_message
 from ..scene import SceneError
@@ -209,7 +209,7 @@ def _render(
         validation=options.validation,
         device=options.device,
         runner=options.runner,
-        console=Console(stderr=True, quiet=True),
+        progress=False,
         names=stager.original_names,
         timeout=options.timeout,
         kill_after=options.timeout + WATCHDOG_GRACE_S,
@@ -380,7 +380,10 @@ def _compare_image(
         max_abs=finite_or_none(max_abs),
         nonfinite=nonfinite,
     )
-    if problems and review is not None:
+    if problems and review is not None and missing("PIL"):
+        # The bundle leaves Pillow out: the verdict stands, without its pictures.
+        verdict.problems.append(f"{name}: review pictures not written: pillow not installed here")
+    elif problems and review is not None:
         bad = ~np.isfinite(render[..., :3]).all(axis=-1)
         files = {
             "render": write_preview_png(render, review / f"{name}.render.png"),

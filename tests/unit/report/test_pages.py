@@ -57,7 +57,9 @@ def test_report_pages(tmp_path: Path) -> None:
     files = write_report(tmp_path, summary)
     assert set(files) == {
         "results_csv", "report_md", "report_html", "pareto_png", "contact_png", "flipbook",
+        "left_out",
     }  # fmt: skip
+    assert files["left_out"] == {}  # every picture's packages are installed here
     for key in ("results_csv", "report_md", "report_html", "pareto_png", "contact_png"):
         assert files[key].is_file() and files[key].parent == tmp_path
     assert len(files["flipbook"]) == 6
