@@ -148,7 +148,8 @@ else
   mkdir -p "$out/golden"
   step golden 120 "${vkvol[@]}" validate scenes/cases --device "$gpu" --no-validation-layers \
     --json "$out/golden/validate.json" --out "$out/golden/review"
-  cp "$out/golden.log" "$out/golden/golden.md" 2>/dev/null
+  "${python[@]}" bench/golden.py --device-a "$gpu" --from-validate "$out/golden/validate.json" \
+    --out "$out/golden" >>"$out/golden.log" 2>&1
 fi
 step processes-gpu 90 "${python[@]}" bench/sweeps.py --device "$gpu" --only processes \
   --out "$out/processes-gpu"

@@ -3,6 +3,10 @@ process each), and each pair of images compared (mean FLIP, RMSE, max abs on lin
 
     .venv/bin/python bench/golden.py --device-a NVIDIA --device-b llvmpipe [--out DIR]
         [--size N] [SCENE.toml ...]
+    .venv/bin/python bench/golden.py --device-a NVIDIA --from-validate REPORT.json [--out DIR]
+
+The second form, for a machine without lavapipe, turns `vkvol validate scenes/cases --json`
+run on the GPU into the same golden.md: each case against its golden, rendered on lavapipe.
 
 With both devices the same (the default: lavapipe twice) it checks that two runs agree, which
 they must bit for bit. Writes DIR/golden.md and DIR/golden.json. Exit status 1 when a scene's
@@ -43,15 +47,50 @@ def _render(job: Path, out: Path, device: str) -> dict[str, Any]:
     return manifest
 
 
+def from_validate(report: Path, out: Path, device: str) -> int:
+    """golden.md from `vkvol validate scenes/cases --json FILE` run on `device`: each case's
+    image against its golden, which lavapipe rendered (where only one driver is here)."""
+    data = json.loads(report.read_text(encoding="utf-8"))
+    lines = [
+        f"Cross-driver golden check: scenes/cases rendered on {device}, each image against its "
+        f"golden (rendered on lavapipe), with the case's own tolerances: "
+        f"{data['cases_passed']} of {len(data['cases'])} cases pass.",
+        "",
+        "| case | status | mean FLIP | max abs | s |",
+        "| --- | --- | ---: | ---: | ---: |",
+    ]
+    for case in data["cases"]:
+        for image in case["images"] or [{"status": case["status"]}]:
+            flip = image.get("mean_flip")
+            max_abs = image.get("max_abs")
+            lines.append(
+                f"| `{case['case']}` | {image['status']} | "
+                f"{'' if flip is None else f'{flip:.4g}'} | "
+                f"{'' if max_abs is None else f'{max_abs:.3g}'} | {case['seconds']:.1f} |"
+            )
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "golden.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print("\n".join(lines))
+    return 0 if data["cases_failed"] == 0 else 1
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("scenes", nargs="*", type=Path)
+    parser.add_argument(
+        "--from-validate",
+        type=Path,
+        metavar="JSON",
+        help="only write golden.md from `vkvol validate --json` run on --device-a",
+    )
     parser.add_argument("--device-a", default="llvmpipe")
     parser.add_argument("--device-b", default="llvmpipe")
     parser.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "golden")
     parser.add_argument("--size", type=int, help="render every scene at N x N instead")
     parser.add_argument("--flip", type=float, default=0.01, help="the largest mean FLIP allowed")
     args = parser.parse_args()
+    if args.from_validate is not None:
+        return from_validate(args.from_validate, args.out, args.device_a)
     scenes = args.scenes or sorted((ROOT / "scenes").glob("*.toml"))
     overrides = [f"image.width={args.size}", f"image.height={args.size}"] if args.size else []
     args.out.mkdir(parents=True, exist_ok=True)
