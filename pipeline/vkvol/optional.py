@@ -13,7 +13,8 @@ import importlib.util
 
 __all__ = ["PICTURE_MODULES", "distribution", "missing", "missing_message"]
 
-# The Python modules each report picture is drawn with (vkvol.report).
+# The Python modules each report picture is drawn with (vkvol.report); a flipbook without
+# Pillow is still written, as its EXR atlas and index without the PNG.
 PICTURE_MODULES: dict[str, tuple[str, ...]] = {
     "pareto_png": ("matplotlib",),
     "contact_png": ("PIL", "OpenImageIO"),

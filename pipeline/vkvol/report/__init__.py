@@ -54,10 +54,10 @@ def write_report(out_dir: Path, summary: SweepSummary) -> dict[str, Any]:
             # Where the packages a picture is drawn with are not installed (the bundle), the
             # report says what is left out and why rather than failing the scored sweep.
             names = ", ".join(distribution(m) for m in absent)
-            files[key] = [] if key == "flipbook" else None
-            files["left_out"][key] = f"not drawn: {names} not installed here"
-        else:
-            files[key] = writer(out_dir, summary)
+            what = "the PNG not drawn, the EXR atlas written" if key == "flipbook" else "not drawn"
+            files["left_out"][key] = f"{what}: {names} not installed here"
+        # A flipbook without Pillow is still its EXR atlas and index.
+        files[key] = None if absent and key != "flipbook" else writer(out_dir, summary)
     files["report_md"] = write_markdown(out_dir, summary, files)
     files["report_html"] = write_html(out_dir, summary, files)
     return files

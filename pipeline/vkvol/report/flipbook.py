@@ -16,6 +16,7 @@ import numpy.typing as npt
 
 from ..files import atomic_path, read_rgba, write_rgba, write_text
 from ..metrics import linear_to_srgb
+from ..optional import missing
 from .summary import PointResult, SweepSummary, format_value
 
 __all__ = ["Atlas", "atlas", "straight_srgb8", "write_flipbook"]
@@ -158,11 +159,17 @@ def _write_one_flipbook(
             }
         )
     exr_path, png_path, json_path = (out_dir / f"{stem}.{ext}" for ext in ("exr", "png", "json"))
-    from PIL import Image  # imported with the flipbook: a bundle without Pillow leaves it out
-
     write_rgba(exr_path, sheet.pixels)
-    with atomic_path(png_path) as temporary:
-        Image.fromarray(straight_srgb8(sheet.pixels), "RGBA").save(temporary, format="PNG")
+    # The PNG preview is drawn with Pillow; where it is not installed (the bundle) the atlas is
+    # the EXR alone, and the index says there is no PNG.
+    drawn = not missing("PIL")
+    if drawn:
+        from PIL import Image
+
+        with atomic_path(png_path) as temporary:
+            Image.fromarray(straight_srgb8(sheet.pixels), "RGBA").save(temporary, format="PNG")
+    else:
+        png_path.unlink(missing_ok=True)  # an earlier report's, no longer this atlas
     index = {
         "version": 1,
         "rows": rows,
@@ -174,10 +181,10 @@ def _write_one_flipbook(
         "time_key": time_key,
         "group": {k: _json_value(frames[0].values.get(k)) for k in others},
         "exr": exr_path.name,
-        "png": png_path.name,
+        "png": png_path.name if drawn else None,
         "origin": "top-left",
         "uv_note": "uv = [u0, v0, u1, v1], normalised, v growing downwards from the top-left",
         "frames": cells,
     }
     write_text(json_path, json.dumps(index, indent=2) + "\n")
-    return [exr_path, png_path, json_path]
+    return [exr_path, png_path, json_path] if drawn else [exr_path, json_path]

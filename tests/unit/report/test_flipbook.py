@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ from support.sweep_summary import H, W, frame, make_summary, srgb8_straight
 from vkvol.report import (
     SweepSummary,
     write_flipbook,
+    write_report,
 )
 
 
@@ -120,3 +122,28 @@ def test_flipbook_frames_of_different_sizes(tmp_path: Path) -> None:
     summary = make_summary(tmp_path, {"volume.time": [0.0, 1.0]}, sizes={1: (8, 6)})
     with pytest.raises(ValueError, match=r"p0000.*16x12.*p0001.*8x6"):
         write_flipbook(tmp_path, summary)
+
+
+def test_without_pillow_the_atlas_is_written_without_its_png(
+    tmp_path: Path, grid: SweepSummary, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    write_flipbook(tmp_path, grid)  # with Pillow: the PNGs of an earlier report
+    # As in the bundle: neither Pillow nor matplotlib (which needs Pillow) importable.
+    for module in ("PIL", "matplotlib"):
+        monkeypatch.setitem(sys.modules, module, None)
+    paths = write_flipbook(tmp_path, grid)
+    names = sorted(p.name for p in paths)
+    assert names == sorted(f"flipbook-g{g}.{ext}" for g in (0, 1) for ext in ("exr", "json"))
+    assert not list(tmp_path.glob("flipbook*.png")), "no stale PNG stays beside a new atlas"
+    index = json.loads((tmp_path / "flipbook-g0.json").read_text())
+    assert index["png"] is None
+    atlas = read_exr(tmp_path / index["exr"])
+    first = index["frames"][0]
+    block = atlas[first["y"] : first["y"] + H, first["x"] : first["x"] + W]
+    point = next(p for p in grid.points if p.name == first["name"])
+    assert np.array_equal(block, read_exr(tmp_path / point.exr))
+    report = write_report(tmp_path, grid)
+    assert "pillow" in report["left_out"]["flipbook"]
+    assert "pillow" in report["left_out"]["contact_png"]
+    assert report["contact_png"] is None and report["pareto_png"] is None
+    assert "flipbook" in (tmp_path / "report.md").read_text()
