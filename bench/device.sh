@@ -66,8 +66,12 @@ step() {
 if [[ -n $bundle ]]; then
   if [[ -f $bundle ]]; then
     rm -rf "$out/bundle" && mkdir -p "$out/bundle"
-    if ! tar -C "$out/bundle" -xf "$bundle"; then
-      log "cannot unpack the bundle $bundle"
+    # tar needs the xz program for .tar.xz; Python's tarfile reads it with its own lzma.
+    if ! tar -C "$out/bundle" -xf "$bundle" 2>"$out/unpack.log" &&
+      ! "${VKVOL_PYTHON:-python3}" -c 'import sys, tarfile
+tarfile.open(sys.argv[1]).extractall(sys.argv[2], filter="data")' "$bundle" "$out/bundle" \
+        2>>"$out/unpack.log"; then
+      log "cannot unpack the bundle $bundle: $(tail -n 1 "$out/unpack.log")"
       exit 2
     fi
     bundle=$(echo "$out"/bundle/vkvol-*-linux-x86_64)
