@@ -249,3 +249,23 @@ def test_the_wrong_python_is_refused_by_name(bundle: Path, clean_env: dict[str, 
     assert done.returncode == 1
     assert "CPython 3.12" in done.stderr and "VKVOL_PYTHON" in done.stderr
     assert os.path.exists(bundle / "bundle.json")
+
+
+def test_a_script_runs_with_the_bundles_packages_and_runner(
+    bundle: Path, clean_env: dict[str, str], tmp_path: Path
+) -> None:
+    # What bench/device.sh does with the bench scripts: `./vkvol --python SCRIPT ARGS`.
+    script = tmp_path / "probe.py"
+    script.write_text(
+        "import json, os, sys\n"
+        "import flip_evaluator, numpy, OpenEXR, pydantic, vkvol\n"
+        "print(json.dumps({'argv': sys.argv, 'vkvol': vkvol.__file__, 'numpy': numpy.__file__,\n"
+        "    'runner': os.environ['VKVOL_RUNNER'], 'root': os.environ['VKVOL_ROOT']}))\n"
+    )
+    done = _run(bundle, clean_env, "--python", str(script), "one", "two")
+    assert done.returncode == 0, done.stderr
+    said = json.loads(done.stdout)
+    assert said["argv"] == [str(script), "one", "two"]
+    for key in ("vkvol", "numpy", "runner", "root"):
+        assert Path(said[key]).resolve().is_relative_to(bundle), (key, said[key])
+    assert Path(said["runner"]) == bundle / "bin" / "vkvol-runner"
