@@ -139,6 +139,9 @@ def copy_libraries(stage: Path, binaries: list[Path]) -> list[str]:
             if path is None:
                 raise BundleError(f"{binary}: needs {name}, which is not found here")
             wanted.setdefault(name, path)
+    # Vulkan-Hpp's loader opens libvulkan.so before libvulkan.so.1: the unversioned name must
+    # find the bundle's too, not a system loader's development link.
+    (lib / LOADER.removesuffix(".1")).symlink_to(LOADER)
     for name, path in sorted(wanted.items()):
         copy = lib / name
         shutil.copy2(Path(path).resolve(), copy)
@@ -152,7 +155,7 @@ def copy_libraries(stage: Path, binaries: list[Path]) -> list[str]:
 def check_contained(stage: Path) -> None:
     """Every ELF file in bin/ and lib/ loads only bundle and base-system libraries."""
     for path in sorted([*(stage / "bin").iterdir(), *(stage / "lib").iterdir()]):
-        if not path.is_file() or not _is_elf(path):
+        if path.is_symlink() or not path.is_file() or not _is_elf(path):
             continue
         for name, resolved in shared_libraries(path).items():
             if name in BASE_LIBRARIES:
@@ -167,7 +170,7 @@ def glibc_needed(stage: Path) -> dict[str, str]:
     """The newest GLIBC_ and GLIBCXX_ symbol versions the bundle's binaries ask for."""
     newest: dict[str, tuple[int, ...]] = {}
     for path in sorted([*(stage / "bin").iterdir(), *(stage / "lib").iterdir()]):
-        if not _is_elf(path):
+        if path.is_symlink() or not _is_elf(path):
             continue
         symbols = _run(["objdump", "-T", str(path)]).stdout
         for family, version in re.findall(r"\b(GLIBC|GLIBCXX)_([0-9.]+)\b", symbols):
@@ -320,7 +323,10 @@ def stage_bundle(stage: Path, build: Path, wheel_cache: Path, work: Path) -> dic
     for name in names:
         digest.update(f"{name} {_sha256(stage / 'wheels' / name)}\n".encode())
     contents = []
-    for path in sorted(p for p in stage.rglob("*") if p.is_file()):
+    links = {
+        p.relative_to(stage).as_posix(): os.readlink(p) for p in stage.rglob("*") if p.is_symlink()
+    }
+    for path in sorted(p for p in stage.rglob("*") if p.is_file() and not p.is_symlink()):
         relative = path.relative_to(stage).as_posix()
         contents.append(
             {"path": relative, "kind": _kind(relative), "bytes": path.stat().st_size}
@@ -337,6 +343,7 @@ def stage_bundle(stage: Path, build: Path, wheel_cache: Path, work: Path) -> dic
         "wheels": names,
         "wheels_digest": digest.hexdigest()[:32],
         "contents": contents,
+        "links": links,
     }
 
 

@@ -269,3 +269,23 @@ def test_a_script_runs_with_the_bundles_packages_and_runner(
     for key in ("vkvol", "numpy", "runner", "root"):
         assert Path(said[key]).resolve().is_relative_to(bundle), (key, said[key])
     assert Path(said["runner"]) == bundle / "bin" / "vkvol-runner"
+
+
+def test_the_runner_loads_the_bundles_vulkan_loader(
+    bundle: Path, clean_env: dict[str, str]
+) -> None:
+    # The loader is opened with dlopen, which ldd does not show: the dynamic linker's own log.
+    done = subprocess.run(
+        ["env", "-i", "PATH=/usr/bin:/bin", "LD_DEBUG=libs", str(bundle / "bin" / "vkvol-runner"),
+         "devices"],
+        capture_output=True, text=True, timeout=RUN_TIMEOUT_S, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    loaders = [
+        line.split("calling init:", 1)[1].strip()
+        for line in done.stderr.splitlines()
+        if "calling init:" in line and "/libvulkan.so" in line
+    ]
+    assert loaders, done.stderr[-2000:]
+    for loader in loaders:
+        assert Path(loader).resolve().is_relative_to(bundle), loader
