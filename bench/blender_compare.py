@@ -95,8 +95,10 @@ def reference(scene: Path, out: Path) -> tuple[np.ndarray, str]:
         capture_output=True, text=True, check=True,
     )  # fmt: skip
     (exr,) = out.glob("*.exr")
+    # `vkvol reference` ends with "vkvol: reference PATH (how it was made)".
     said = (done.stdout + done.stderr).strip().splitlines()
-    return read_rgba(exr), said[-1] if said else "the reference"
+    how = said[-1].rsplit("(", 1)[-1].rstrip(")") if said else "unknown"
+    return read_rgba(exr), how
 
 
 def blender_spec(scene: Path, renders: list[dict[str, Any]]) -> dict[str, Any]:
@@ -194,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
         f"Units and camera, checked on a homogeneous cube of density {BOX_DENSITY} (a 32³ "
         f"block of an OpenVDB grid, the same camera; Cycles ray marching at step rate 0.25 and "
         f"16 samples): Cycles' image against the box's reference "
-        f"({box_how.split('(')[-1].rstrip(')')}) has mean FLIP {box_errors.flip:.4f}, mean "
+        f"({box_how}) has mean FLIP {box_errors.flip:.4f}, mean "
         f"{box_image[..., :3].mean():.5f} against {box_ref[..., :3].mean():.5f}, largest "
         f"difference {box_errors.max_abs:.4f}.",
         "",

@@ -102,8 +102,8 @@ else
     exit 2
   fi
 fi
-export VKVOL_RUNNER=$PWD/$runner
-[[ $runner == /* ]] && export VKVOL_RUNNER=$runner
+[[ $runner == /* ]] || runner=$PWD/$runner
+export VKVOL_RUNNER=$runner
 
 # The Vulkan drivers: the NVIDIA driver's ICD file, else one naming its library, and lavapipe's.
 lavapipe=

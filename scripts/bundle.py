@@ -290,7 +290,7 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def stage_bundle(stage: Path, build: Path, wheel_cache: Path, work: Path) -> dict:
+def stage_bundle(stage: Path, build: Path, wheel_cache: Path, work: Path, version: str) -> dict:
     runner = build / "runner" / "vkvol-runner"
     if not runner.is_file():
         raise BundleError(f"{runner}: no runner built (run `make build`, or give --build)")
@@ -317,7 +317,6 @@ def stage_bundle(stage: Path, build: Path, wheel_cache: Path, work: Path) -> dic
     entry = entry.replace("@PYTHON_TUPLE@", PYTHON.replace(".", ", ")).replace("@PYTHON@", PYTHON)
     (stage / "vkvol").write_text(entry, encoding="utf-8")
     (stage / "vkvol").chmod(0o755)
-    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
     names = [w.name for w in wheels]
     digest = hashlib.sha256()
     for name in names:
@@ -334,7 +333,7 @@ def stage_bundle(stage: Path, build: Path, wheel_cache: Path, work: Path) -> dic
         )
     return {
         "name": "vkvol",
-        "version": project["version"],
+        "version": version,
         "commit": _commit(),
         "platform": "linux-x86_64",
         "python": PYTHON,
@@ -409,7 +408,7 @@ def main(argv: list[str] | None = None) -> int:
             version = project["project"]["version"]
             top = f"vkvol-{version}-linux-x86_64"
             stage = work / top
-            manifest = stage_bundle(stage, args.build.resolve(), args.wheel_cache, work)
+            manifest = stage_bundle(stage, args.build.resolve(), args.wheel_cache, work, version)
             (stage / "bundle.json").write_text(json.dumps(manifest, indent=1) + "\n")
             archive = args.out / f"vkvol-bundle-{version}-linux-x86_64.tar.xz"
             candidate = work / archive.name

@@ -1,7 +1,7 @@
 """Python packages a command can do without: what is missing, and how to say so.
 
 A full install (`make`, `pipeline/requirements.txt`) has every package. The relocatable bundle
-(`scripts/bundle.sh`, docs/bundle.md) carries only what rendering and scoring need, so the
+(`scripts/bundle.py`, docs/bundle.md) carries only what rendering and scoring need, so the
 sweep report's pictures are left out there with the reason, and a command that needs a missing
 package (numba for an fp64 noise reference, tifffile for a TIFF ramp, FastAPI for the service)
 stops with one line naming the package instead of a traceback.
@@ -13,12 +13,11 @@ import importlib.util
 
 __all__ = ["PICTURE_MODULES", "distribution", "missing", "missing_message"]
 
-# The Python modules each report picture is drawn with (vkvol.report); a flipbook without
-# Pillow is still written, as its EXR atlas and index without the PNG.
+# The Python modules each report picture is drawn with (vkvol.report). The flipbook's PNG is
+# drawn with Pillow; without it the flipbook is its EXR atlas and index.
 PICTURE_MODULES: dict[str, tuple[str, ...]] = {
     "pareto_png": ("matplotlib",),
     "contact_png": ("PIL", "OpenImageIO"),
-    "flipbook": ("PIL",),
 }
 
 # Import names that differ from the name pip installs them by.
@@ -37,7 +36,8 @@ def missing(*modules: str) -> list[str]:
 
 
 def missing_message(module: str, needed_for: str) -> str:
-    """'<needed_for> needs the Python package P (import name M), which is not installed here'."""
+    """'<needed_for> needs the Python package P (imported as M), which is not installed here',
+    with how to get it."""
     top = module.split(".", 1)[0]
     package = distribution(top)
     named = package if package == top else f"{package} (imported as {top})"

@@ -54,7 +54,7 @@ def _check_python(bundle: dict) -> None:
         )
 
 
-def _record_hash(content: bytes, expected: str, wheel: str, name: str) -> None:
+def _check_hash(content: bytes, expected: str, wheel: str, name: str) -> None:
     algorithm, _, digest = expected.partition("=")
     if algorithm not in ("sha256", "sha384", "sha512"):
         raise BundleError(f"{wheel}: {name} has a RECORD hash of unknown kind {algorithm!r}")
@@ -92,7 +92,7 @@ def _unpack(wheel: Path, target: Path) -> None:
             if name != record:
                 if not hashes.get(name):
                     raise BundleError(f"{wheel.name}: {name} is not in its RECORD")
-                _record_hash(content, hashes[name], wheel.name, name)
+                _check_hash(content, hashes[name], wheel.name, name)
             destination = target.joinpath(*path.parts)
             destination.parent.mkdir(parents=True, exist_ok=True)
             destination.write_bytes(content)

@@ -105,8 +105,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"  report:   {outcome.files['report_html']}")
     print(f"            {outcome.files['report_md']}")
     plot = outcome.files["pareto_png"]
-    left_out = outcome.files.get("left_out", {})
-    print(f"  plot:     {plot if plot is not None else left_out.get('pareto_png')}")
+    print(f"  plot:     {plot if plot is not None else outcome.files['left_out']['pareto_png']}")
     print(f"  manifest: {outcome.manifest_path}")
     if outcome.failed:
         error(

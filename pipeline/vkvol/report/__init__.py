@@ -42,22 +42,20 @@ def write_report(out_dir: Path, summary: SweepSummary) -> dict[str, Any]:
     left_out: the pictures not drawn, each with why (its Python packages are not installed)."""
     out_dir = Path(out_dir)
     files: dict[str, Any] = {"results_csv": write_results_csv(out_dir, summary), "left_out": {}}
-    writers = {
-        "pareto_png": write_pareto_png,
-        "contact_png": write_contact_sheet,
-        "flipbook": write_flipbook,
-    }
-    for key, writer in writers.items():
-        needed = key != "flipbook" or "volume.time" in summary.params
-        absent = missing(*PICTURE_MODULES[key]) if needed else []
+    for key, writer in (("pareto_png", write_pareto_png), ("contact_png", write_contact_sheet)):
+        absent = missing(*PICTURE_MODULES[key])
         if absent:
             # Where the packages a picture is drawn with are not installed (the bundle), the
             # report says what is left out and why rather than failing the scored sweep.
             names = ", ".join(distribution(m) for m in absent)
-            what = "the PNG not drawn, the EXR atlas written" if key == "flipbook" else "not drawn"
-            files["left_out"][key] = f"{what}: {names} not installed here"
-        # A flipbook without Pillow is still its EXR atlas and index.
-        files[key] = None if absent and key != "flipbook" else writer(out_dir, summary)
+            files["left_out"][key] = f"not drawn: {names} not installed here"
+        files[key] = None if absent else writer(out_dir, summary)
+    # A flipbook without Pillow is still its EXR atlas and index (write_flipbook leaves the PNG).
+    files["flipbook"] = write_flipbook(out_dir, summary)
+    if "volume.time" in summary.params and missing("PIL"):
+        files["left_out"]["flipbook"] = (
+            "the PNG not drawn, the EXR atlas written: pillow not installed here"
+        )
     files["report_md"] = write_markdown(out_dir, summary, files)
     files["report_html"] = write_html(out_dir, summary, files)
     return files

@@ -22,10 +22,6 @@ from typing import IO, TYPE_CHECKING
 from pydantic import ValidationError
 
 from ..interface import interface
-
-if TYPE_CHECKING:
-    from rich.console import Console
-    from rich.progress import Progress, TaskID
 from ..job.manifest import (
     DoneEvent,
     Event,
@@ -36,6 +32,9 @@ from ..job.manifest import (
     parse_event,
 )
 from .locate import RunnerNotFoundError, find_runner
+
+if TYPE_CHECKING:
+    from rich.progress import Progress, TaskID
 
 __all__ = [
     "DEFAULT_TIMEOUT_S",
@@ -142,17 +141,12 @@ class _NoProgress:
         return None
 
 
-def _progress(console: Console | None, show: bool = True) -> Progress | _NoProgress:
+def _progress(show: bool) -> Progress | _NoProgress:
     """Off when not asked for, when stderr is a file or a pipe (a log wants no redraws and no
     stray blank line) and where rich is not installed (the bundle leaves it out)."""
-    if not show or importlib.util.find_spec("rich") is None:
+    if not show or not sys.stderr.isatty() or importlib.util.find_spec("rich") is None:
         return _NoProgress()
-    if console is None:
-        if not sys.stderr.isatty():
-            return _NoProgress()
-        from rich.console import Console
-
-        console = Console(stderr=True)
+    from rich.console import Console
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -162,6 +156,7 @@ def _progress(console: Console | None, show: bool = True) -> Progress | _NoProgr
         TimeRemainingColumn,
     )
 
+    console = Console(stderr=True)
     return Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -170,7 +165,7 @@ def _progress(console: Console | None, show: bool = True) -> Progress | _NoProgr
         TimeRemainingColumn(),
         console=console,
         transient=True,
-        disable=not console.is_terminal,
+        disable=not console.is_terminal,  # rich's own judgement of the terminal as well
     )
 
 
@@ -301,7 +296,6 @@ def run_render(
     validation: bool = False,
     device: str | None = None,
     runner: Path | None = None,
-    console: Console | None = None,
     progress: bool = True,
     repeat: int = 1,
     warm_up: bool = False,
@@ -366,7 +360,7 @@ def run_render(
     drain = threading.Thread(target=_drain, args=(process.stderr, stderr_lines), daemon=True)
     drain.start()
     try:
-        with _progress(console, progress) as bar:
+        with _progress(progress) as bar:
             task = bar.add_task("compiling", total=None)
             for line in process.stdout:
                 if not line.strip():

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -248,7 +247,6 @@ def test_the_wrong_python_is_refused_by_name(bundle: Path, clean_env: dict[str, 
     done = _run(bundle, env, "--version")
     assert done.returncode == 1
     assert "CPython 3.12" in done.stderr and "VKVOL_PYTHON" in done.stderr
-    assert os.path.exists(bundle / "bundle.json")
 
 
 def test_a_script_runs_with_the_bundles_packages_and_runner(

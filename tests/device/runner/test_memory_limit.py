@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from rich.console import Console
 from support.images import outputs_in, read_exr
 from support.jobs import job_dict
 from support.paths import SCENES
@@ -39,8 +38,7 @@ def box_job(folder: Path, size: int) -> Path:
 
 def render(job: Path, out: Path, runner: Path, **options: Any) -> Path:
     """The EXR of the job's one image, rendered by `run_render` with `options`."""
-    quiet = Console(stderr=True, quiet=True)
-    done = run_render(job, out, runner=runner, console=quiet, **options)
+    done = run_render(job, out, runner=runner, progress=False, **options)
     return out / done.manifest.images[0].exr
 
 
