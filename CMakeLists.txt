@@ -47,8 +47,9 @@ if(VKVOL_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
 
-# Messages that name a source file (__FILE__) name it relative to the checkout, so that no
-# binary carries the path of the machine that built it (the bundle is relocatable).
+# Messages that name a source file (__FILE__) name it relative to the checkout, so that a
+# stripped binary (the bundle's) carries no path of the machine that built it; debug info, which
+# the bundle strips, still names the sources where they are.
 add_compile_options("-fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=")
 
 add_subdirectory(shaders)

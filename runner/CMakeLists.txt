@@ -29,6 +29,25 @@ target_link_libraries(vkvol_core
   PRIVATE vkvol_warnings glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits
           SPIRV-Tools-static spirv-cross-core OpenEXR::OpenEXR PNG::PNG ${CMAKE_DL_LIBS})
 
+# The format modules pass the runner's own types (TextureSpec, VolumeData, Result...) across
+# dlopen, so a module is accepted only by a runner built from the same headers: both sides carry
+# the hash of runner/src/*.hpp and the interface header, computed here (a header's change
+# reconfigures), rather than a version number someone must remember to raise.
+file(GLOB vkvol_module_abi_headers CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.hpp)
+list(APPEND vkvol_module_abi_headers ${PROJECT_SOURCE_DIR}/shaders/include/vkvol_interface.h)
+list(SORT vkvol_module_abi_headers)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${vkvol_module_abi_headers})
+set(vkvol_module_abi_text "")
+foreach(header ${vkvol_module_abi_headers})
+  file(READ ${header} content)
+  string(APPEND vkvol_module_abi_text "${content}")
+endforeach()
+string(SHA256 vkvol_module_abi "${vkvol_module_abi_text}")
+string(SUBSTRING ${vkvol_module_abi} 0 16 vkvol_module_abi)
+set(vkvol_module_abi_define "VKVOL_FORMAT_MODULE_ABI=\"${vkvol_module_abi}\"")
+set_source_files_properties(src/format_modules.cpp src/openvdb_module.cpp src/oiio_module.cpp
+  PROPERTIES COMPILE_DEFINITIONS ${vkvol_module_abi_define})
+
 # The format modules are built beside vkvol-runner, where the runner looks for them; where a
 # library is absent the runner still builds, and a job naming its format fails naming the module.
 if(OPENVDB_LIBRARY)

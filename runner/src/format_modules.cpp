@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdlib>
+#include <cstring>
 #include <mutex>
 #include <system_error>
 #include <vector>
@@ -71,12 +72,15 @@ Loaded load(const ModuleInfo& module) {
     auto entry = reinterpret_cast<Entry>(::dlsym(handle, "vkvol_format_module_entry"));
     const FormatModule* loaded = entry != nullptr ? entry() : nullptr;
     if (loaded == nullptr) {
+      ::dlclose(handle);
       return {nullptr, candidate.string() + " is not a vkvol format module (no entry point)"};
     }
-    if (loaded->abi != kFormatModuleAbi) {
-      return {nullptr, candidate.string() + " was built for another runner (module ABI " +
-                           std::to_string(loaded->abi) + ", this runner's " +
-                           std::to_string(kFormatModuleAbi) + "): rebuild both together"};
+    if (loaded->abi == nullptr || std::strcmp(loaded->abi, VKVOL_FORMAT_MODULE_ABI) != 0) {
+      const std::string abi = loaded->abi != nullptr ? loaded->abi : "none";
+      ::dlclose(handle);
+      return {nullptr, candidate.string() + " was built for another runner (module ABI " + abi +
+                           ", this runner's " + VKVOL_FORMAT_MODULE_ABI +
+                           "): rebuild both together"};
     }
     return {loaded, ""};  // the handle stays open for the process's life
   }

@@ -20,11 +20,10 @@
 
 namespace vkvol {
 
-// Raise whenever FormatModule or a type it passes changes.
-inline constexpr int kFormatModuleAbi = 2;
-
 struct FormatModule {
-  int abi;
+  // VKVOL_FORMAT_MODULE_ABI of the module's build: the hash of the headers whose types cross
+  // the module boundary (runner/CMakeLists.txt); the runner loads only a module with its own.
+  const char* abi;
   // A volume file of the module's format; null when the module reads none.
   Result<VolumeData> (*load_volume)(const TextureSpec& spec);
   // A 2D picture as read_picture describes, at its own size; null when the module reads none.

@@ -63,8 +63,8 @@ TEST(OiioParity, PreviewBytesAreOpenImageIOs) {
     }
   }
   // OpenImageIO's sRGB curve uses an approximate pow: where the exact value lies within about
-  // 3e-3 of a code's rounding boundary, it may round the other way. The core rounds the exact
-  // curve, so its bytes are the correctly rounded ones and at most one code from OpenImageIO's.
+  // 3e-3 of a code's rounding boundary, it may round the other way. The core rounds the curve
+  // computed with std::pow, so its bytes may differ from OpenImageIO's there, by one code.
   for (AlphaMeaning alpha : {AlphaMeaning::kPremultiplied, AlphaMeaning::kComposited}) {
     const std::vector<std::uint8_t> ours = png_preview_pixels(image, alpha);
     const std::vector<std::uint8_t> theirs = preview_by_oiio(image, alpha);
@@ -133,7 +133,6 @@ TEST(FormatModules, OpenImageIOsLoadsFromBesideTheRunnerAndReadsOtherPictures) {
   ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT16, grey.data()) && out->close());
   auto module = format_module(ModuleKind::kOpenImageIO, dir / "grey.png");
   ASSERT_TRUE(module.ok()) << module.error().message;
-  EXPECT_EQ(module.value()->abi, kFormatModuleAbi);
   auto read = read_picture(dir / "grey.png", 3, 2);
   ASSERT_TRUE(read.ok()) << read.error().message;
   for (std::size_t i = 0; i < grey.size(); ++i) {
@@ -286,7 +285,6 @@ TEST(OiioParity, OpenVdbGridsAreOpenImageIOs) {
 TEST(FormatModules, TheOpenVdbModuleLoadsFromBesideTheRunner) {
   auto module = format_module(ModuleKind::kOpenVdb, "a.vdb");
   ASSERT_TRUE(module.ok()) << module.error().message;
-  EXPECT_EQ(module.value()->abi, kFormatModuleAbi);
   EXPECT_NE(module.value()->load_volume, nullptr);
   EXPECT_EQ(module.value()->read_picture, nullptr);
 }

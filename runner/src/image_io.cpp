@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iterator>
 #include <mutex>
+#include <new>
 #include <span>
 #include <thread>
 
@@ -21,6 +22,7 @@
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfTestFile.h>
 #include <OpenEXR/ImfThreading.h>
 #include <png.h>
 
@@ -43,14 +45,6 @@ void use_every_core_for_exr() {
   std::call_once(threads, [] {
     Imf::setGlobalThreadCount(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   });
-}
-
-bool starts_with_bytes(const fs::path& path, std::span<const unsigned char> magic) {
-  std::ifstream file(path, std::ios::binary);
-  std::vector<char> head(magic.size());
-  if (!file.read(head.data(), static_cast<std::streamsize>(head.size()))) return false;
-  return std::equal(magic.begin(), magic.end(), head.begin(),
-                    [](unsigned char a, char b) { return a == static_cast<unsigned char>(b); });
 }
 
 Status commit(const fs::path& temporary, const fs::path& path);
@@ -259,14 +253,13 @@ Result<ImageRGBA> read_exr_picture(const fs::path& path) {
 }  // namespace
 
 Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::uint32_t height) {
-  static constexpr unsigned char kExrMagic[] = {0x76, 0x2f, 0x31, 0x01};
   std::error_code error;
   if (!fs::is_regular_file(path, error)) {
     return input_error(path.string() +
                        ": cannot open: " + (error ? error.message() : std::string("not a file")));
   }
   Result<ImageRGBA> read = [&]() -> Result<ImageRGBA> {
-    if (starts_with_bytes(path, kExrMagic)) return read_exr_picture(path);
+    if (Imf::isOpenExrFile(path.c_str())) return read_exr_picture(path);
     auto module = format_module(ModuleKind::kOpenImageIO, path);
     if (!module) return module.error();
     return module.value()->read_picture(path);
@@ -305,9 +298,9 @@ std::vector<std::uint8_t> png_preview_pixels(const ImageRGBA& image, AlphaMeanin
     float a = p[3];
     float scale = 1.0f;
     if (alpha == AlphaMeaning::kPremultiplied) {
-      // PNG stores straight alpha: the premultiplied colour is divided by alpha (alpha 0 and 1
-      // leave it as it is).
-      if (a != 0.0f && a != 1.0f) scale = 1.0f / a;
+      // PNG stores straight alpha: the premultiplied colour is divided by alpha (alpha 0 leaves
+      // it as it is).
+      if (a != 0.0f) scale = 1.0f / a;
     } else {
       a = 1.0f;  // already composited over the background: an opaque preview
     }
@@ -321,8 +314,9 @@ Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMean
   const std::vector<std::uint8_t> rgba = png_preview_pixels(image, alpha);
   // Encoded into memory with libpng, then written with every call checked (a full disk is named,
   // and leaves nothing behind). zlib level 3 and only the "sub" row filter instead of trying all
-  // five per row: a 256x256 fireball preview took 18.4 ms with libpng's defaults, 8.2 ms at level
-  // 3 and 4.8 ms like this, for 8% more bytes than the defaults.
+  // five per row: measured when OpenImageIO still wrote the previews (through libpng, with these
+  // settings), a 256x256 fireball preview took 18.4 ms with libpng's defaults, 8.2 ms at level 3
+  // and 4.8 ms like this, for 8% more bytes than the defaults.
   struct Encoder {
     png_structp png = nullptr;
     png_infop info = nullptr;
@@ -348,7 +342,13 @@ Status write_png_preview(const fs::path& path, const ImageRGBA& image, AlphaMean
       encoder.png, &encoder,
       [](png_structp png, png_bytep data, png_size_t size) {
         auto* self = static_cast<Encoder*>(png_get_io_ptr(png));
-        self->bytes.insert(self->bytes.end(), data, data + size);
+        bool stored = true;
+        try {
+          self->bytes.insert(self->bytes.end(), data, data + size);
+        } catch (const std::bad_alloc&) {
+          stored = false;  // no exception may cross libpng's C frames: its own error instead
+        }
+        if (!stored) png_error(png, "out of memory for the encoded PNG");
       },
       [](png_structp) {});
   png_set_IHDR(encoder.png, encoder.info, image.width, image.height, 8, PNG_COLOR_TYPE_RGB_ALPHA,

@@ -9,6 +9,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "format_modules.hpp"
+#include "vkvol_interface.h"
 
 namespace vkvol {
 
@@ -50,11 +51,8 @@ Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
       return input_error(name + ": cannot read: " + library_message(input->geterror()));
     }
   }
-  for (std::size_t i = 0; i < voxels.size(); ++i) {
-    if (!std::isfinite(voxels[i])) {
-      return input_error(name + ": voxel " + std::to_string(i) + " is not a finite number");
-    }
-  }
+  const auto* bytes = reinterpret_cast<const std::byte*>(voxels.data());
+  if (Status ok = check_finite_f32(bytes, voxels.size(), name); !ok) return ok.error();
   volume.description = pages > 1 ? "tiff stack" : "tiff volume";
   volume.voxels.resize(voxels.size() * sizeof(float));
   std::memcpy(volume.voxels.data(), voxels.data(), volume.voxels.size());
@@ -70,6 +68,13 @@ Result<ImageRGBA> read_picture_with_oiio(const fs::path& path) {
   }
   const OIIO::ImageSpec& spec = input->spec();
   if (spec.depth > 1) return input_error(path.string() + ": is a volume, not a 2D image");
+  if (spec.width <= 0 || spec.height <= 0 || spec.width > VKVOL_MAX_IMAGE_SIZE ||
+      spec.height > VKVOL_MAX_IMAGE_SIZE) {
+    // Refused from the header, before a picture that size is decoded.
+    return input_error(path.string() + ": is " + std::to_string(spec.width) + "x" +
+                       std::to_string(spec.height) + " pixels; at most " +
+                       std::to_string(VKVOL_MAX_IMAGE_SIZE) + " on a side");
+  }
   const auto width = static_cast<std::uint32_t>(spec.width);
   const auto height = static_cast<std::uint32_t>(spec.height);
   const int channels = std::min(spec.nchannels, 4);
@@ -85,7 +90,7 @@ Result<ImageRGBA> read_picture_with_oiio(const fs::path& path) {
   return picture;
 }
 
-const FormatModule kModule{kFormatModuleAbi, &load_with_oiio, &read_picture_with_oiio};
+const FormatModule kModule{VKVOL_FORMAT_MODULE_ABI, &load_with_oiio, &read_picture_with_oiio};
 
 }  // namespace
 

@@ -41,18 +41,18 @@ struct VdbPlacement {
 // so the box it renders is [x - 1.5, x + w + 0.5]. OpenVDB's matrix maps row vectors [i j k 1]
 // to world space. Any axis-aligned scale (negative ones included) and translation is honoured;
 // a rotation, a shear, a projective part or a zero scale is refused, naming the file.
-Result<VdbPlacement> vdb_placement(const double (&m)[16], const DataWindow& window,
+Result<VdbPlacement> vdb_placement(const openvdb::math::Mat4d& m, const DataWindow& window,
                                    const fs::path& path) {
   for (int row = 0; row < 3; ++row) {
     for (int col = 0; col < 3; ++col) {
-      if (row != col && m[row * 4 + col] != 0.0) {
+      if (row != col && m(row, col) != 0.0) {
         return input_error(path.string() +
                            ": the grid's transform rotates or shears; only axis-aligned scale "
                            "(negative too) and translation are supported");
       }
     }
   }
-  if (m[3] != 0.0 || m[7] != 0.0 || m[11] != 0.0 || m[15] != 1.0) {
+  if (m(0, 3) != 0.0 || m(1, 3) != 0.0 || m(2, 3) != 0.0 || m(3, 3) != 1.0) {
     return input_error(path.string() +
                        ": the grid's transform is projective (a frustum); only axis-aligned "
                        "scale and translation are supported");
@@ -62,13 +62,13 @@ Result<VdbPlacement> vdb_placement(const double (&m)[16], const DataWindow& wind
   const char* const names = "xyz";
   VdbPlacement placement;
   for (int axis = 0; axis < 3; ++axis) {
-    const double scale = m[axis * 4 + axis];
-    if (!(std::isfinite(scale) && scale != 0.0) || !std::isfinite(m[12 + axis])) {
+    const double scale = m(axis, axis);
+    if (!(std::isfinite(scale) && scale != 0.0) || !std::isfinite(m(3, axis))) {
       return input_error(path.string() + ": the grid's transform has scale " +
                          std::to_string(scale) + " on " + names[axis] +
                          "; it must be a finite number other than 0");
     }
-    const double translate = m[12 + axis];
+    const double translate = m(3, axis);
     const double a = (origin[axis] - 1.5) * scale + translate;
     const double b = (origin[axis] + size[axis] + 0.5) * scale + translate;
     placement.bounds[0][axis] = std::min(a, b);
@@ -86,23 +86,24 @@ Result<VdbPlacement> vdb_placement(const double (&m)[16], const DataWindow& wind
 // voxel beyond the active ones (it has none on the side where the data starts on a leaf
 // boundary), and the texture clamps to its edge voxels, so with the padding the renderer's
 // trilinear filter fades to the background as OpenVDB's does, on every face, and is 0 beyond.
-std::vector<float> place_vdb_voxels(const std::vector<float>& voxels,
-                                    std::array<std::uint32_t, 3>& dims,
-                                    const std::array<bool, 3>& mirrored) {
+std::vector<std::byte> place_vdb_voxels(const std::vector<float>& voxels,
+                                        std::array<std::uint32_t, 3>& dims,
+                                        const std::array<bool, 3>& mirrored) {
   const std::size_t nx = dims[0], ny = dims[1], nz = dims[2];
   const std::size_t px = nx + 2, py = ny + 2, pz = nz + 2;
-  std::vector<float> placed(px * py * pz, 0.0f);
+  std::vector<std::byte> placed(px * py * pz * sizeof(float));  // zero bytes: 0.0f
+  std::vector<float> reversed(mirrored[0] ? nx : 0);
   for (std::size_t z = 0; z < nz; ++z) {
     const std::size_t tz = (mirrored[2] ? nz - 1 - z : z) + 1;
     for (std::size_t y = 0; y < ny; ++y) {
       const std::size_t ty = (mirrored[1] ? ny - 1 - y : y) + 1;
       const float* from = voxels.data() + (z * ny + y) * nx;
-      float* to = placed.data() + (tz * py + ty) * px + 1;
       if (mirrored[0]) {
-        std::reverse_copy(from, from + nx, to);
-      } else {
-        std::copy(from, from + nx, to);
+        std::reverse_copy(from, from + nx, reversed.begin());
+        from = reversed.data();
       }
+      std::memcpy(placed.data() + ((tz * py + ty) * px + 1) * sizeof(float), from,
+                  nx * sizeof(float));
     }
   }
   dims = {static_cast<std::uint32_t>(px), static_cast<std::uint32_t>(py),
@@ -110,8 +111,9 @@ std::vector<float> place_vdb_voxels(const std::vector<float>& voxels,
   return placed;
 }
 
-// The most voxels a grid's data window may hold (1024^3, 4 GiB as f32): a small file can describe
-// a huge dense region (one tile value), and it is refused before anything that size is made.
+// The most voxels a grid's data window may hold (1024^3, 4 GiB as f32; reading one takes twice
+// that, and a vec3 grid 16 bytes a voxel more): a small file can describe a huge dense region
+// (one tile value), and it is refused before anything that size is made.
 constexpr std::int64_t kMaxVdbVoxels = std::int64_t(1) << 30;
 
 // The grid's bounding box as its file states it (OpenVDB writes it as metadata), else its active
@@ -164,16 +166,17 @@ std::vector<float> dense_values(const GridT& grid, const DataWindow& window) {
   const openvdb::Coord high(int(window.min[0] + window.size[0] - 1),
                             int(window.min[1] + window.size[1] - 1),
                             int(window.min[2] + window.size[2] - 1));
-  openvdb::tools::Dense<Value, openvdb::tools::LayoutXYZ> dense(openvdb::CoordBBox(low, high));
-  openvdb::tools::copyToDense(grid, dense);
-  std::vector<float> out(dense.valueCount());
-  const Value* data = dense.data();
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    if constexpr (std::is_same_v<Value, float>) {
-      out[i] = data[i];
-    } else {
-      out[i] = data[i].x();
-    }
+  const openvdb::CoordBBox box(low, high);
+  std::vector<float> out(box.volume());
+  if constexpr (std::is_same_v<Value, float>) {
+    // Copied straight into the result.
+    openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.data());
+    openvdb::tools::copyToDense(grid, dense);
+  } else {
+    openvdb::tools::Dense<Value, openvdb::tools::LayoutXYZ> dense(box);
+    openvdb::tools::copyToDense(grid, dense);
+    const Value* data = dense.data();
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = data[i].x();
   }
   return out;
 }
@@ -189,73 +192,70 @@ Result<VolumeData> load_vdb(const TextureSpec& spec) {
     openvdb::io::File file(name);
     file.open(false);  // read whole grids now: nothing is left to fetch from the file later
     // The readable grids in the file's order, as OpenImageIO listed them: float and vec3 grids
-    // with a bounding box; "density" is taken if there is one, else the first.
+    // with a bounding box; "density" is taken if there is one, else the first. Each is judged by
+    // its metadata (the file's bounding box is in it, as OpenVDB writes files); only a grid
+    // without that metadata, and the chosen one, are read whole.
     struct Candidate {
-      openvdb::GridBase::Ptr grid;
+      std::string name;
       std::string label;
       DataWindow window;
+      openvdb::GridBase::Ptr grid;  // read whole, when it has been
     };
     std::vector<Candidate> grids;
     for (auto it = file.beginName(); it != file.endName(); ++it) {
       const std::string grid_name = it.gridName();
-      openvdb::GridBase::Ptr grid = file.readGrid(grid_name);
+      openvdb::GridBase::Ptr grid = file.readGridMetadata(grid_name);
       if (!grid) return input_error(name + ": cannot read grid " + grid_name);
-      if (!openvdb::gridPtrCast<openvdb::FloatGrid>(grid) &&
-          !openvdb::gridPtrCast<openvdb::Vec3fGrid>(grid)) {
-        continue;
+      if (!grid->isType<openvdb::FloatGrid>() && !grid->isType<openvdb::Vec3fGrid>()) continue;
+      openvdb::GridBase::Ptr whole;
+      if (!grid->getMetadata<openvdb::TypedMetadata<openvdb::Vec3i>>(
+              openvdb::GridBase::META_FILE_BBOX_MIN)) {
+        whole = file.readGrid(grid_name);  // its active voxels give the box
+        if (!whole) return input_error(name + ": cannot read grid " + grid_name);
       }
-      auto window = data_window(*grid, spec.path);
+      auto window = data_window(whole ? *whole : *grid, spec.path);
       if (!window) return window.error();
       if (window.value().size[0] == 0) continue;  // no voxels
       const std::string label =
           grid_name == grid->getName() ? grid_name : grid_name + "." + grid->getName();
-      grids.push_back({grid, label, window.value()});
+      grids.push_back({grid_name, label, window.value(), whole});
     }
-    file.close();
     if (grids.empty()) return input_error(name + ": holds no float or vec3 grid with voxels");
     auto chosen = std::find_if(grids.begin(), grids.end(),
                                [](const Candidate& c) { return c.label == "density"; });
     if (chosen == grids.end()) chosen = grids.begin();
+    const openvdb::GridBase::Ptr grid = chosen->grid ? chosen->grid : file.readGrid(chosen->name);
+    file.close();
+    if (!grid) return input_error(name + ": cannot read grid " + chosen->name);
 
-    // The transform is checked before any voxel is read.
-    const openvdb::math::Mat4d matrix =
-        chosen->grid->transform().baseMap()->getAffineMap()->getConstMat4();
-    double m[16];
-    for (int row = 0; row < 4; ++row) {
-      for (int col = 0; col < 4; ++col) m[row * 4 + col] = matrix(row, col);
-    }
-    auto placement = vdb_placement(m, chosen->window, spec.path);
+    // The transform is checked before the dense copy is made.
+    auto placement = vdb_placement(grid->transform().baseMap()->getAffineMap()->getConstMat4(),
+                                   chosen->window, spec.path);
     if (!placement) return placement.error();
 
     std::vector<float> voxels;
-    if (auto floats = openvdb::gridPtrCast<openvdb::FloatGrid>(chosen->grid)) {
+    if (auto floats = openvdb::gridPtrCast<openvdb::FloatGrid>(grid)) {
       voxels = dense_values(*floats, chosen->window);
     } else {
-      voxels =
-          dense_values(*openvdb::gridPtrCast<openvdb::Vec3fGrid>(chosen->grid), chosen->window);
+      voxels = dense_values(*openvdb::gridPtrCast<openvdb::Vec3fGrid>(grid), chosen->window);
     }
-    for (std::size_t i = 0; i < voxels.size(); ++i) {
-      if (!std::isfinite(voxels[i])) {
-        return input_error(name + ": voxel " + std::to_string(i) + " is not a finite number");
-      }
-    }
+    const auto* bytes = reinterpret_cast<const std::byte*>(voxels.data());
+    if (Status ok = check_finite_f32(bytes, voxels.size(), name); !ok) return ok.error();
     VolumeData volume;
     volume.type = VoxelType::kF32;
     volume.dims = {static_cast<std::uint32_t>(chosen->window.size[0]),
                    static_cast<std::uint32_t>(chosen->window.size[1]),
                    static_cast<std::uint32_t>(chosen->window.size[2])};
-    voxels = place_vdb_voxels(voxels, volume.dims, placement.value().mirrored);
+    volume.voxels = place_vdb_voxels(voxels, volume.dims, placement.value().mirrored);
     volume.world_bounds = placement.value().bounds;
     volume.description = "openvdb grid " + chosen->label;
-    volume.voxels.resize(voxels.size() * sizeof(float));
-    std::memcpy(volume.voxels.data(), voxels.data(), volume.voxels.size());
     return volume;
   } catch (const std::exception& e) {
     return input_error(name + ": cannot open: " + library_message(e.what()));
   }
 }
 
-const FormatModule kModule{kFormatModuleAbi, &load_vdb, nullptr};
+const FormatModule kModule{VKVOL_FORMAT_MODULE_ABI, &load_vdb, nullptr};
 
 }  // namespace
 

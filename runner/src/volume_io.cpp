@@ -34,13 +34,8 @@ Result<VolumeData> load_raw(const TextureSpec& spec) {
   file.read(reinterpret_cast<char*>(volume.voxels.data()), static_cast<std::streamsize>(expected));
   if (!file) return input_error(spec.path.string() + ": cannot read");
   if (spec.type == VoxelType::kF32) {
-    for (std::size_t i = 0; i < count; ++i) {
-      float value;
-      std::memcpy(&value, volume.voxels.data() + 4 * i, 4);
-      if (!std::isfinite(value)) {
-        return input_error(spec.path.string() + ": voxel " + std::to_string(i) +
-                           " is not a finite number");
-      }
+    if (Status ok = check_finite_f32(volume.voxels.data(), count, spec.path.string()); !ok) {
+      return ok.error();
     }
   }
   volume.description = "raw";

@@ -3,8 +3,10 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -32,5 +34,19 @@ struct VolumeData {
 std::size_t voxel_bytes(VoxelType type);
 
 Result<VolumeData> load_volume(const TextureSpec& spec);
+
+// Every one of `count` f32 voxels at `voxels` finite, else an error naming `file` and the first
+// that is not. Inline: the format modules, built apart from the core, check their voxels too.
+inline Status check_finite_f32(const std::byte* voxels, std::size_t count,
+                               const std::string& file) {
+  for (std::size_t i = 0; i < count; ++i) {
+    float value;
+    std::memcpy(&value, voxels + sizeof(float) * i, sizeof(float));
+    if (!std::isfinite(value)) {
+      return input_error(file + ": voxel " + std::to_string(i) + " is not a finite number");
+    }
+  }
+  return ok_status();
+}
 
 }  // namespace vkvol

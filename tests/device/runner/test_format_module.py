@@ -3,7 +3,8 @@ such a file: vkvol-openvdb.so (OpenVDB grids) and vkvol-oiio.so (3D TIFF, pictur
 EXR). A runner installed without them still renders raw volumes over EXR pictures, and names the
 file and the missing module for the others; a runner with them maps a module's libraries for
 those jobs alone (OpenVDB's for a grid, never OpenImageIO's), reads a PNG picture as OpenImageIO
-reads it, and renders a grid as its voxels given raw."""
+reads it, and renders a grid as its voxels given raw. A module of another build, or a library
+that is not a module, is refused by name."""
 
 from __future__ import annotations
 
@@ -14,10 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tifffile
 from PIL import Image
 from support.images import write_exr
 from support.jobs import image_spec, job_of, kind_id
 from support.runner import assert_runner_error, render_job, render_job_failing, run_runner
+from support.volumes import write_vdb_grid
 
 W, H = 40, 30
 OIIO_LIBRARY = "libOpenImageIO"
@@ -185,3 +188,61 @@ def test_a_grid_too_large_to_hold_is_refused_before_it_is_made(
     assert_runner_error(
         info, 2, f"{huge}: grid density spans 2049x2049x2049 voxels; at most 1073741824 in all"
     )
+
+
+STRANGER_MODULE = """
+struct Entry { const char* abi; const void* load_volume; const void* read_picture; };
+static const Entry module{ABI, nullptr, nullptr};
+extern "C" __attribute__((visibility("default"))) const Entry* vkvol_format_module_entry() {
+  return &module;
+}
+"""
+
+
+def test_a_module_of_another_build_or_none_at_all_is_refused_by_name(
+    runner: Path, volume_files: Path, tmp_path: Path
+) -> None:
+    # Compiled here: a module with another build's ABI (the headers' hash differs), and a shared
+    # library without the entry point.
+    stranger, plain = tmp_path / "stranger.so", tmp_path / "plain.so"
+    (tmp_path / "stranger.cpp").write_text(STRANGER_MODULE, encoding="utf-8")
+    (tmp_path / "plain.cpp").write_text("int vkvol_something_else() { return 1; }\n")
+    compile_ = ["c++", "-shared", "-fPIC", "-o"]
+    abi = '-DABI="0123456789abcdef"'
+    subprocess.run([*compile_, str(stranger), abi, str(tmp_path / "stranger.cpp")], check=True)
+    subprocess.run([*compile_, str(plain), str(tmp_path / "plain.cpp")], check=True)
+    vdb = volume_files / "v.vdb"
+    other = run_runner(
+        "volume-info", vdb, runner=runner, env={"VKVOL_OPENVDB_MODULE": str(stranger)}
+    )
+    assert_runner_error(
+        other,
+        2,
+        f"{vdb}: this format is read through OpenVDB",
+        f"{stranger} was built for another runner (module ABI 0123456789abcdef, this runner's ",
+        "rebuild both together",
+    )
+    none = run_runner("volume-info", vdb, runner=runner, env={"VKVOL_OPENVDB_MODULE": str(plain)})
+    assert_runner_error(none, 2, f"{plain} is not a vkvol format module (no entry point)")
+
+
+def test_a_voxel_that_is_not_finite_is_refused_in_every_format(
+    runner: Path, tmp_path: Path
+) -> None:
+    # The same check in the core (raw f32) and in each module (a TIFF stack, an OpenVDB grid).
+    values = np.full((2, 3, 4), 0.5, np.float32)
+    values[1, 2, 3] = np.nan  # the last voxel, x fastest: index 23
+    values.tofile(tmp_path / "v.raw")
+    raw = run_runner(
+        "volume-info", tmp_path / "v.raw", "--dims", 4, 3, 2, "--type", "f32", runner=runner
+    )
+    assert_runner_error(raw, 2, f"{tmp_path / 'v.raw'}: voxel 23 is not a finite number")
+    tiff_values = np.where(np.isnan(values), np.inf, values).astype(np.float32)
+    tifffile.imwrite(tmp_path / "v.tif", tiff_values, photometric="minisblack")
+    tiff = run_runner("volume-info", tmp_path / "v.tif", runner=runner)
+    assert_runner_error(tiff, 2, f"{tmp_path / 'v.tif'}: voxel 23 is not a finite number")
+    grid = np.full((8, 8, 8), 0.5, np.float32)  # [i, j, k]: one leaf node
+    grid[1, 0, 0] = np.inf  # voxel x = 1 of the first row
+    write_vdb_grid(tmp_path / "v.vdb", grid, (0, 0, 0), np.eye(4).tolist())
+    vdb = run_runner("volume-info", tmp_path / "v.vdb", runner=runner)
+    assert_runner_error(vdb, 2, f"{tmp_path / 'v.vdb'}: voxel 1 is not a finite number")
