@@ -26,8 +26,10 @@ struct FormatModule {
   const char* abi;
   // A volume file of the module's format; null when the module reads none.
   Result<VolumeData> (*load_volume)(const TextureSpec& spec);
-  // A 2D picture as read_picture describes, at its own size; null when the module reads none.
-  Result<ImageRGBA> (*read_picture)(const std::filesystem::path& path);
+  // A 2D picture as read_picture describes, of that size (0 x 0: any); null when the module
+  // reads none.
+  Result<ImageRGBA> (*read_picture)(const std::filesystem::path& path, std::uint32_t width,
+                                    std::uint32_t height);
 };
 
 enum class ModuleKind {

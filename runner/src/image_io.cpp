@@ -206,7 +206,8 @@ namespace {
 // An EXR's first part as OpenImageIO read it: R, G, B and A first (those it has), then its other
 // channels in the file's order (OpenEXR sorts them by name), the first four of them kept; every
 // channel type converted to float; the data window's pixels.
-Result<ImageRGBA> read_exr_picture(const fs::path& path) {
+Result<ImageRGBA> read_exr_picture(const fs::path& path, std::uint32_t want_w,
+                                   std::uint32_t want_h) {
   try {
     use_every_core_for_exr();
     Imf::InputFile file(path.c_str());
@@ -219,6 +220,7 @@ Result<ImageRGBA> read_exr_picture(const fs::path& path) {
                          std::to_string(h) + " pixels; at most " +
                          std::to_string(VKVOL_MAX_IMAGE_SIZE) + " on a side");
     }
+    if (Status fits = picture_size_fits(path, w, h, want_w, want_h); !fits) return fits.error();
     std::vector<std::string> names;
     for (const char* name : {"R", "G", "B", "A"}) {
       if (header.channels().findChannel(name) != nullptr) names.emplace_back(name);
@@ -258,21 +260,10 @@ Result<ImageRGBA> read_picture(const fs::path& path, std::uint32_t width, std::u
     return input_error(path.string() +
                        ": cannot open: " + (error ? error.message() : std::string("not a file")));
   }
-  Result<ImageRGBA> read = [&]() -> Result<ImageRGBA> {
-    if (Imf::isOpenExrFile(path.c_str())) return read_exr_picture(path);
-    auto module = format_module(ModuleKind::kOpenImageIO, path);
-    if (!module) return module.error();
-    return module.value()->read_picture(path);
-  }();
-  if (!read) return read;
-  const ImageRGBA& picture = read.value();
-  if (width == 0 && height == 0) return read;
-  if (picture.width != width || picture.height != height) {
-    return input_error(path.string() + ": is " + std::to_string(picture.width) + "x" +
-                       std::to_string(picture.height) + ", the image is " + std::to_string(width) +
-                       "x" + std::to_string(height));
-  }
-  return read;
+  if (Imf::isOpenExrFile(path.c_str())) return read_exr_picture(path, width, height);
+  auto module = format_module(ModuleKind::kOpenImageIO, path);
+  if (!module) return module.error();
+  return module.value()->read_picture(path, width, height);
 }
 
 namespace {

@@ -47,6 +47,17 @@ std::vector<std::uint8_t> png_preview_pixels(const ImageRGBA& image, AlphaMeanin
 Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t width,
                                std::uint32_t height);
 
+// A picture whose header says it is have_w x have_h, read for an image of width x height (0 x 0:
+// any size): the error read_picture gives, checked by each reader before it decodes anything.
+inline Status picture_size_fits(const std::filesystem::path& path, long long have_w,
+                                long long have_h, std::uint32_t width, std::uint32_t height) {
+  if (width == 0 && height == 0) return ok_status();
+  if (have_w == width && have_h == height) return ok_status();
+  return input_error(path.string() + ": is " + std::to_string(have_w) + "x" +
+                     std::to_string(have_h) + ", the image is " + std::to_string(width) + "x" +
+                     std::to_string(height));
+}
+
 // Writes text to path through a temporary file and a rename.
 Status write_text_atomically(const std::filesystem::path& path, const std::string& text);
 

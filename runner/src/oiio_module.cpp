@@ -61,7 +61,8 @@ Result<VolumeData> load_with_oiio(const TextureSpec& spec) {
 
 // A picture as read_picture describes: the first four channels as floats (OpenImageIO converts
 // integer formats to [0, 1]; a PNG's alpha is associated), alpha 1 where there are fewer.
-Result<ImageRGBA> read_picture_with_oiio(const fs::path& path) {
+Result<ImageRGBA> read_picture_with_oiio(const fs::path& path, std::uint32_t want_w,
+                                         std::uint32_t want_h) {
   auto input = OIIO::ImageInput::open(path.string());
   if (!input) {
     return input_error(path.string() + ": cannot open: " + library_message(OIIO::geterror()));
@@ -74,6 +75,9 @@ Result<ImageRGBA> read_picture_with_oiio(const fs::path& path) {
     return input_error(path.string() + ": is " + std::to_string(spec.width) + "x" +
                        std::to_string(spec.height) + " pixels; at most " +
                        std::to_string(VKVOL_MAX_IMAGE_SIZE) + " on a side");
+  }
+  if (Status fits = picture_size_fits(path, spec.width, spec.height, want_w, want_h); !fits) {
+    return fits.error();
   }
   const auto width = static_cast<std::uint32_t>(spec.width);
   const auto height = static_cast<std::uint32_t>(spec.height);
