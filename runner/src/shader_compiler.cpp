@@ -91,6 +91,26 @@ const TargetEntry& entry_of(TargetEnv env) {
   return kTargetTable[2];
 }
 
+// A 128-bit FNV-1a content hash (two 64-bit hashes with different offsets), hex.
+std::string content_hash(std::string_view text) {
+  auto bytes = std::as_bytes(std::span(text.data(), text.size()));
+  return hex64(fnv1a64(bytes)) + hex64(fnv1a64(bytes, 0x84222325cbf29ce4ull));
+}
+
+// One file the includer looked for: where, whether it was there (a regular file that could be
+// read), and the hash of what it held.
+struct IncludeProbe {
+  fs::path path;
+  bool found = false;
+  std::string hash;
+};
+
+// Whether `path` is a regular file that reads, with its text.
+bool probe_file(const fs::path& path, std::string& text) {
+  std::error_code error;
+  return fs::is_regular_file(path, error) && read_whole_file(path, text);
+}
+
 // Resolves #include "x" against the including file's folder, then the include folders; records
 // every file it opened, and which of them are the user's: those of the include map and those
 // they include from their own folders.
@@ -129,20 +149,24 @@ class Includer : public glslang::TShader::Includer {
 
   std::vector<fs::path> files;
   std::vector<std::string> user_files;  // as glslang's locations name them
+  // Every file it looked for, found or not, in order: what the cache's direct lookup replays.
+  std::vector<IncludeProbe> probes;
 
  private:
   IncludeResult* try_open(const fs::path& candidate, bool user = false) {
-    std::error_code error;
-    if (!fs::is_regular_file(candidate, error)) return nullptr;
-    auto* text = new std::string;
-    if (!read_whole_file(candidate, *text)) {
-      delete text;
+    // The file is looked for and read under the name it is reported by, so that an error's file
+    // is the one that was read even where a folder on the way is a symbolic link.
+    fs::path normal = candidate.lexically_normal();
+    auto text = std::make_unique<std::string>();
+    if (!probe_file(normal, *text)) {
+      probes.push_back({normal, false, {}});
       return nullptr;
     }
-    fs::path normal = candidate.lexically_normal();
+    probes.push_back({normal, true, content_hash(*text)});
     files.push_back(normal);
     if (user) user_files.push_back(normal.string());
-    return new IncludeResult(normal.string(), text->data(), text->size(), text);
+    std::string* kept = text.release();
+    return new IncludeResult(normal.string(), kept->data(), kept->size(), kept);
   }
 
   std::vector<fs::path> include_dirs_;
@@ -291,11 +315,21 @@ const std::string& runner_build() {
   return build;
 }
 
+// What every cache key starts with: the runner and glslang builds, the stage, the target and the
+// defines.
+std::string key_prefix(const StageSource& source) {
+  return std::string("vkvol-runner " VKVOL_VERSION " ") + runner_build() + "\nglslang " +
+         std::to_string(GLSLANG_VERSION_MAJOR) + "." + std::to_string(GLSLANG_VERSION_MINOR) + "." +
+         std::to_string(GLSLANG_VERSION_PATCH) + "\nstage " + to_string(source.stage) + "\n" +
+         to_string(source.options.target_env) + " " + std::to_string(source.options.default_version) +
+         "\n" + source.preamble + "\n";
+}
+
 // The cache file of a stage: a hash of the preprocessed source (every include resolved, file
-// names dropped), the defines, the stage, the glslang version and the runner build; empty when the
-// source does not preprocess (the compile then reports why). `files` gets what it included.
+// names dropped) after key_prefix; empty when the source does not preprocess (the compile then
+// reports why). `files` gets what it included and `probes` every file it looked for.
 fs::path cache_file(StageSource& source, const ShaderSpec& spec, const fs::path& cache_dir,
-                    std::vector<fs::path>& files) {
+                    std::vector<fs::path>& files, std::vector<IncludeProbe>& probes) {
   glslang::TShader preprocessor(language_of(source.stage));
   source.configure(preprocessor);
   Includer includer(spec.include_dirs, spec.include_map);
@@ -305,15 +339,9 @@ fs::path cache_file(StageSource& source, const ShaderSpec& spec, const fs::path&
     return {};
   }
   files = includer.files;
-  const std::string key =
-      std::string("vkvol-runner " VKVOL_VERSION " ") + runner_build() + "\nglslang " +
-      std::to_string(GLSLANG_VERSION_MAJOR) + "." + std::to_string(GLSLANG_VERSION_MINOR) + "." +
-      std::to_string(GLSLANG_VERSION_PATCH) + "\nstage " + to_string(source.stage) + "\n" +
-      to_string(source.options.target_env) + " " + std::to_string(source.options.default_version) +
-      "\n" + source.preamble + "\n" + without_file_names(preprocessed);
-  auto bytes = std::as_bytes(std::span(key));
+  probes = includer.probes;
   return cache_dir / "spirv" /
-         (hex64(fnv1a64(bytes)) + hex64(fnv1a64(bytes, 0x84222325cbf29ce4ull)) + ".spv");
+         (content_hash(key_prefix(source) + without_file_names(preprocessed)) + ".spv");
 }
 
 // The cached SPIR-V, when the file holds a module.
@@ -324,6 +352,96 @@ std::optional<std::vector<std::uint32_t>> read_cached(const fs::path& cached) {
   std::memcpy(spirv.data(), data.data(), data.size());
   if (spirv[0] != 0x07230203u) return std::nullopt;  // the SPIR-V magic number
   return spirv;
+}
+
+// The cache's direct lookup, which spares a process glslang's preprocessor: its first use in a
+// process builds glslang's built-in symbol tables, about 0.1 s a stage on a 2-core machine, even
+// when the module is then found in the cache (ccache's "direct mode" is the same idea; here the
+// files looked for and not found are recorded as well).
+//
+// The record's key hashes key_prefix, the source's text and the include folders and map with
+// every path relative to the source's folder. The record names the module's cache file and
+// every file the includer looked for, in order, relative to the same folder: found, with its
+// content hash, or absent. The includer's answers depend only on those files, the preprocessor's
+// output only on the source, the defines and those answers, so when every file is still as
+// recorded the preprocessed text, and the module, are the recorded ones. A job folder moved
+// elsewhere whole still hits.
+struct DirectRecord {
+  fs::path base;  // the source's folder, absolute
+  fs::path path;  // cache_dir/spirv/direct/KEY.txt; empty: the source cannot be keyed
+};
+
+constexpr const char* kDirectHeader = "vkvol direct 1";
+
+// `path` relative to `base`, both absolute; empty when it cannot be put so or would not survive
+// a line of the record.
+std::string relative_to(const fs::path& path, const fs::path& base) {
+  const std::string relative = fs::absolute(path).lexically_normal().lexically_relative(base).string();
+  return relative.find('\n') == std::string::npos ? relative : std::string();
+}
+
+DirectRecord direct_record(const StageSource& source, const ShaderSpec& spec,
+                           const fs::path& cache_dir, const fs::path& source_path) {
+  DirectRecord record{fs::absolute(source_path).lexically_normal().parent_path(), {}};
+  std::string key = key_prefix(source) + "direct\nsource " + source_path.filename().string() + "\n";
+  for (const fs::path& dir : spec.include_dirs) {
+    const std::string relative = relative_to(dir, record.base);
+    if (relative.empty()) return record;
+    key += "-I " + relative + "\n";
+  }
+  for (const auto& [name, file] : spec.include_map) {
+    const std::string relative = relative_to(file, record.base);
+    if (relative.empty() || name.find('\n') != std::string::npos) return record;
+    key += "-M " + name + "\n" + relative + "\n";
+  }
+  key += "text\n" + source.text;
+  record.path = cache_dir / "spirv" / "direct" / (content_hash(key) + ".txt");
+  return record;
+}
+
+// The module the record names, when every file it lists is as it was; `files` gets the files
+// the includer would read.
+std::optional<std::vector<std::uint32_t>> read_direct(const DirectRecord& record,
+                                                      std::vector<fs::path>& files) {
+  std::string data;
+  if (record.path.empty() || !read_whole_file(record.path, data)) return std::nullopt;
+  std::istringstream lines(data);
+  std::string line;
+  if (!std::getline(lines, line) || line != kDirectHeader) return std::nullopt;
+  if (!std::getline(lines, line) || line.rfind("module ", 0) != 0) return std::nullopt;
+  const fs::path module = record.path.parent_path().parent_path() / line.substr(7);
+  std::vector<fs::path> found;
+  while (std::getline(lines, line)) {
+    std::string text;
+    if (line.rfind("- ", 0) == 0) {
+      if (probe_file(record.base / line.substr(2), text)) return std::nullopt;
+    } else if (line.rfind("+ ", 0) == 0 && line.size() > 35 && line[34] == ' ') {
+      const fs::path file = (record.base / line.substr(35)).lexically_normal();
+      if (!probe_file(file, text) || content_hash(text) != line.substr(2, 32)) return std::nullopt;
+      found.push_back(file);
+    } else {
+      return std::nullopt;
+    }
+  }
+  auto spirv = read_cached(module);
+  if (spirv) files = std::move(found);
+  return spirv;
+}
+
+// Records what the includer looked for and the module's cache file (a cache that cannot be
+// written only costs time).
+void write_direct(const DirectRecord& record, const std::vector<IncludeProbe>& probes,
+                  const fs::path& module) {
+  if (record.path.empty()) return;
+  std::string text = std::string(kDirectHeader) + "\nmodule " + module.filename().string() + "\n";
+  for (const IncludeProbe& probe : probes) {
+    const std::string relative = relative_to(probe.path, record.base);
+    if (relative.empty()) return;
+    text += probe.found ? "+ " + probe.hash + " " + relative + "\n" : "- " + relative + "\n";
+  }
+  std::error_code error;
+  fs::create_directories(record.path.parent_path(), error);
+  (void)write_text_atomically(record.path, text);
 }
 
 // glslang's parse, link and SPIR-V generation, then spirv-val.
@@ -407,9 +525,18 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& so
   compiled.stage = stage.value();
   compiled.source = source.lexically_normal();
   std::vector<fs::path> included;
-  const fs::path cached =
-      cache_dir.empty() ? fs::path() : cache_file(stage_source, spec, cache_dir, included);
-  if (auto hit = cached.empty() ? std::nullopt : read_cached(cached)) {
+  const DirectRecord direct = cache_dir.empty() ? DirectRecord{}
+                                                : direct_record(stage_source, spec, cache_dir, source);
+  std::vector<IncludeProbe> probes;
+  fs::path cached;
+  std::optional<std::vector<std::uint32_t>> hit = read_direct(direct, included);
+  compiled.preprocessed = !hit;
+  if (!hit && !cache_dir.empty()) {
+    cached = cache_file(stage_source, spec, cache_dir, included, probes);
+    if (!cached.empty()) hit = read_cached(cached);
+    if (hit) write_direct(direct, probes, cached);
+  }
+  if (hit) {
     compiled.spirv = std::move(*hit);
     compiled.from_cache = true;
   } else {
@@ -421,8 +548,10 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& so
       fs::create_directories(cached.parent_path(), error);
       // A cache that cannot be written only costs time: the compile itself succeeded.
       const auto& words = compiled.spirv;
-      (void)write_text_atomically(
-          cached, std::string(reinterpret_cast<const char*>(words.data()), words.size() * 4));
+      if (write_text_atomically(
+              cached, std::string(reinterpret_cast<const char*>(words.data()), words.size() * 4))) {
+        write_direct(direct, probes, cached);
+      }
     }
   }
   compiled.hash = hex64(fnv1a64(std::as_bytes(std::span(compiled.spirv))));

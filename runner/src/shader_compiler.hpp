@@ -62,6 +62,9 @@ struct CompiledShader {
   std::string hash;                          // FNV-1a-64 of the SPIR-V words, hex
   std::vector<std::filesystem::path> files;  // the source and every file it included
   bool from_cache = false;
+  // Whether glslang's preprocessor ran: not when the cache's record of the files the source
+  // includes showed them unchanged (a direct hit).
+  bool preprocessed = true;
 };
 
 // Compiles one stage file with the spec's include folders, defines and include map, and
@@ -69,7 +72,9 @@ struct CompiledShader {
 //
 // With a cache folder, the module is looked up under a key that hashes the preprocessed source
 // (every include resolved), the defines, the stage and the glslang and runner versions, and is
-// stored there after a successful compile (cache_dir/spirv/KEY.spv).
+// stored there after a successful compile (cache_dir/spirv/KEY.spv). A record of the files the
+// source included (cache_dir/spirv/direct/KEY.txt) lets a later compile of the same source find
+// the module without preprocessing it, when each of those files is as it was.
 Result<CompiledShader> compile_shader(const ShaderSpec& spec, const std::filesystem::path& source,
                                       const std::filesystem::path& cache_dir = {},
                                       const CompileOptions& options = {});

@@ -1,10 +1,12 @@
 #include "shader_compiler.hpp"
 
+#include <algorithm>
 #include <fstream>
 
 #include <gtest/gtest.h>
 #include <spirv-tools/libspirv.hpp>
 
+#include "image_io.hpp"
 #include "interface.hpp"
 #include "reflection.hpp"
 #include "shader_diagnostics.hpp"
@@ -129,6 +131,75 @@ TEST(ShaderCompiler, TheCacheFollowsTheSourceNotWhereItIs) {
     hits.push_back(compiled.value().from_cache);
   }
   EXPECT_EQ(hits, (std::vector<bool>{false, true}));
+  fs::remove_all(root);
+}
+
+TEST(ShaderCompiler, TheCacheSkipsThePreprocessorOnlyWhileEveryFileLookedForIsAsItWas) {
+  const fs::path root = fs::temp_directory_path() / "vkvol_direct_cache_test";
+  fs::remove_all(root);
+  fs::create_directories(root / "a");
+  fs::copy(kShaders, root / "a" / "shaders", fs::copy_options::recursive);
+  const fs::path cache = root / "cache";
+  auto compile = [&](const char* copy) {
+    const fs::path shaders = root / copy / "shaders";
+    const fs::path source = shaders / "techniques/march.comp.glsl";
+    ShaderSpec spec{{source}, {shaders / "include", shaders}, {{"VKVOL_VOLUME_KIND", "1"}}, {}};
+    auto compiled = compile_shader(spec, source, cache);
+    EXPECT_TRUE(compiled.ok()) << compiled.error().message;
+    return compiled.ok() ? std::move(compiled).value() : CompiledShader{};
+  };
+  auto append = [](const fs::path& file, const std::string& text) {
+    std::ofstream(file, std::ios::app) << text;
+  };
+  const CompiledShader first = compile("a");
+  EXPECT_FALSE(first.from_cache);
+  EXPECT_TRUE(first.preprocessed);
+
+  const CompiledShader again = compile("a");
+  EXPECT_TRUE(again.from_cache);
+  EXPECT_FALSE(again.preprocessed);
+  EXPECT_EQ(again.spirv, first.spirv);
+  EXPECT_EQ(again.files, first.files);
+
+  // The whole folder moved elsewhere still hits without the preprocessor.
+  fs::copy(root / "a", root / "b", fs::copy_options::recursive);
+  const CompiledShader moved = compile("b");
+  EXPECT_FALSE(moved.preprocessed);
+  EXPECT_EQ(moved.spirv, first.spirv);
+
+  // Another comment on the first line changes the file but not the preprocessed text: the
+  // preprocessor runs, finds the module, and records the file as it is now.
+  const fs::path camera = root / "a" / "shaders" / "include" / "camera.glsl";
+  std::string text;
+  ASSERT_TRUE(read_whole_file(camera, text));
+  ASSERT_EQ(text.rfind("//", 0), 0u);
+  std::ofstream(camera, std::ios::trunc) << "// another comment" << text.substr(text.find('\n'));
+  const CompiledShader commented = compile("a");
+  EXPECT_TRUE(commented.preprocessed);
+  EXPECT_TRUE(commented.from_cache);
+  EXPECT_FALSE(compile("a").preprocessed);
+
+  // Code in an included file is compiled.
+  append(camera, "\nfloat vkvol_test_unused_function() { return 2.0; }\n");
+  const CompiledShader edited = compile("a");
+  EXPECT_TRUE(edited.preprocessed);
+  EXPECT_FALSE(edited.from_cache);
+
+  // A file that appears where the includer looked first and found nothing takes the place of
+  // the one it found: the record notices, and the new file is read.
+  const fs::path shadow = root / "a" / "shaders" / "techniques" / "march.glsl";
+  fs::copy_file(root / "a" / "shaders" / "include" / "march.glsl", shadow);
+  append(shadow, "\nfloat vkvol_test_shadow_function() { return 3.0; }\n");
+  const CompiledShader shadowed = compile("a");
+  EXPECT_TRUE(shadowed.preprocessed);
+  EXPECT_FALSE(shadowed.from_cache);
+  EXPECT_NE(std::find(shadowed.files.begin(), shadowed.files.end(), shadow.lexically_normal()),
+            shadowed.files.end());
+  fs::remove(shadow);
+  const CompiledShader unshadowed = compile("a");
+  EXPECT_TRUE(unshadowed.preprocessed);
+  EXPECT_EQ(std::find(unshadowed.files.begin(), unshadowed.files.end(), shadow.lexically_normal()),
+            unshadowed.files.end());
   fs::remove_all(root);
 }
 
