@@ -133,3 +133,15 @@ if(VKVOL_BUILD_TESTS)
   include(GoogleTest)
   gtest_discover_tests(vkvol_unit_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# The interactive preview: the runner's core in a GLFW window. Only this target links GLFW; where
+# GLFW is absent the project builds without it.
+find_package(glfw3 3.3 QUIET)
+if(glfw3_FOUND)
+  add_executable(vkvol-preview preview/main.cpp preview/presenter.cpp)
+  target_include_directories(vkvol-preview PRIVATE preview)
+  target_link_libraries(vkvol-preview PRIVATE vkvol_vulkan CLI11::CLI11 glfw vkvol_warnings)
+  add_dependencies(vkvol-preview vkvol_shaders)
+else()
+  message(STATUS "GLFW 3.3 not found (Debian: libglfw3-dev): vkvol-preview is not built")
+endif()

@@ -321,8 +321,8 @@ std::string key_prefix(const StageSource& source) {
   return std::string("vkvol-runner " VKVOL_VERSION " ") + runner_build() + "\nglslang " +
          std::to_string(GLSLANG_VERSION_MAJOR) + "." + std::to_string(GLSLANG_VERSION_MINOR) + "." +
          std::to_string(GLSLANG_VERSION_PATCH) + "\nstage " + to_string(source.stage) + "\n" +
-         to_string(source.options.target_env) + " " + std::to_string(source.options.default_version) +
-         "\n" + source.preamble + "\n";
+         to_string(source.options.target_env) + " " +
+         std::to_string(source.options.default_version) + "\n" + source.preamble + "\n";
 }
 
 // The cache file of a stage: a hash of the preprocessed source (every include resolved, file
@@ -376,7 +376,8 @@ constexpr const char* kDirectHeader = "vkvol direct 1";
 // `path` relative to `base`, both absolute; empty when it cannot be put so or would not survive
 // a line of the record.
 std::string relative_to(const fs::path& path, const fs::path& base) {
-  const std::string relative = fs::absolute(path).lexically_normal().lexically_relative(base).string();
+  const std::string relative =
+      fs::absolute(path).lexically_normal().lexically_relative(base).string();
   return relative.find('\n') == std::string::npos ? relative : std::string();
 }
 
@@ -525,8 +526,8 @@ Result<CompiledShader> compile_shader(const ShaderSpec& spec, const fs::path& so
   compiled.stage = stage.value();
   compiled.source = source.lexically_normal();
   std::vector<fs::path> included;
-  const DirectRecord direct = cache_dir.empty() ? DirectRecord{}
-                                                : direct_record(stage_source, spec, cache_dir, source);
+  const DirectRecord direct =
+      cache_dir.empty() ? DirectRecord{} : direct_record(stage_source, spec, cache_dir, source);
   std::vector<IncludeProbe> probes;
   fs::path cached;
   std::optional<std::vector<std::uint32_t>> hit = read_direct(direct, included);

@@ -1,6 +1,7 @@
 """The `vkvol` command line.
 
 vkvol render SCENE.toml --out DIR [--set KEY=VALUE ...] [--validation] [--device SEL]
+vkvol preview SCENE.toml [--out DIR] [--set KEY=VALUE ...] [--validation] [--device SEL]
 vkvol bake SCENE.toml --out DIR [--set KEY=VALUE ...] [--noise [--noise-cells N]]
 vkvol gallery --out DIR [SCENE.toml ...] [--validation] [--device SEL]
 vkvol sweep SCENE.toml --out DIR [--param KEY=V1,V2,... | KEY=START:STOP:COUNT ...] [--zip]
@@ -33,6 +34,7 @@ __all__ = ["COMMAND_MODULES", "build_parser", "main"]
 # the validator nor the plots); --help, --version and a command that is not one import all.
 COMMAND_MODULES = {
     "render": "render",
+    "preview": "preview",
     "bake": "bake",
     "gallery": "gallery",
     "reference": "reference",

@@ -58,6 +58,16 @@ class Stager:
         self._names: dict[Path, Path] = {}  # staged file or folder -> what it is a copy of
         self._trees: dict[Path, Path] = {}  # shader tree -> its staged copy
 
+    def originals(self) -> list[Path]:
+        """Every file the staged copies were made from, a staged folder's files one by one."""
+        files: set[Path] = set()
+        for original in self._names.values():
+            if original.is_dir():
+                files.update(p for p in original.rglob("*") if p.suffix in SHADER_SUFFIXES)
+            else:
+                files.add(original)
+        return sorted(files)
+
     # -- what jobs name ---------------------------------------------------------------------
 
     def relative(self, path: Path) -> str:

@@ -11,8 +11,6 @@ namespace vkvol::vulkan {
 
 namespace {
 
-constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
-
 VKAPI_ATTR VkBool32 VKAPI_CALL
 on_validation_message(VkDebugUtilsMessageSeverityFlagBitsEXT, VkDebugUtilsMessageTypeFlagsEXT,
                       const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
@@ -21,6 +19,8 @@ on_validation_message(VkDebugUtilsMessageSeverityFlagBitsEXT, VkDebugUtilsMessag
   std::fprintf(stderr, "vkvol-runner: validation: %s\n", data->pMessage);
   return VK_FALSE;
 }
+
+}  // namespace
 
 vk::DebugUtilsMessengerCreateInfoEXT messenger_info(std::atomic<std::uint32_t>* count) {
   using Severity = vk::DebugUtilsMessageSeverityFlagBitsEXT;
@@ -31,6 +31,20 @@ vk::DebugUtilsMessengerCreateInfoEXT messenger_info(std::atomic<std::uint32_t>* 
       .setPfnUserCallback(&on_validation_message)
       .setPUserData(count);
 }
+
+Status check_validation_layer(const vk::raii::Context& loader) {
+  auto available = loader.enumerateInstanceLayerProperties();
+  const bool found = std::any_of(available.begin(), available.end(), [](const auto& layer) {
+    return std::string(layer.layerName.data()) == kValidationLayer;
+  });
+  if (!found) {
+    return vulkan_error(std::string("--validation: the layer ") + kValidationLayer +
+                        " is not installed (Debian: apt-get install vulkan-validationlayers)");
+  }
+  return ok_status();
+}
+
+namespace {
 
 std::string lower(std::string text) {
   std::transform(text.begin(), text.end(), text.begin(),
@@ -64,14 +78,7 @@ Result<vk::raii::Instance> make_instance(Context& context, bool validation) {
   std::vector<const char*> layers;
   std::vector<const char*> extensions;
   if (validation) {
-    auto available = context.loader.enumerateInstanceLayerProperties();
-    bool found = std::any_of(available.begin(), available.end(), [](const auto& layer) {
-      return std::string(layer.layerName.data()) == kValidationLayer;
-    });
-    if (!found) {
-      return vulkan_error(std::string("--validation: the layer ") + kValidationLayer +
-                          " is not installed (Debian: apt-get install vulkan-validationlayers)");
-    }
+    if (Status ok = check_validation_layer(context.loader); !ok) return ok.error();
     layers.push_back(kValidationLayer);
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
   }

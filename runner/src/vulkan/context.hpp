@@ -40,6 +40,14 @@ struct Context {
   }
 };
 
+inline constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+
+// The debug messenger that counts validation warnings and errors into `count` and prints them.
+vk::DebugUtilsMessengerCreateInfoEXT messenger_info(std::atomic<std::uint32_t>* count);
+
+// Whether the Khronos validation layer is installed, with how to install it when not.
+Status check_validation_layer(const vk::raii::Context& loader);
+
 // Creates the instance (with validation when asked), picks the device and creates it.
 Result<std::unique_ptr<Context>> create_context(const EngineOptions& options);
 

@@ -1,0 +1,474 @@
+// vkvol-preview: a window that renders the first image of a job file with the runner's own core
+// (the job, the compiler, the engine and the render request of vkvol-runner), live. The mouse
+// orbits (left), pans (right or shift-left) and zooms (wheel); keys change the step count
+// (+/-), the density ([/]), play or pause time (space) and quit (Esc or q). While the camera
+// moves, a frame slower than kInteractiveMs is rendered at a lower resolution, and the full one
+// follows when it stops.
+//
+// The pipeline's `vkvol preview` drives it over stdin, one JSON object a line: {"cmd": "reload",
+// "job": PATH} (a scene or shader saved), {"cmd": "error", "message": M} (a scene that does not
+// load: shown, the last good frame stays), {"cmd": "frames", "count": N} (render N frames now),
+// {"cmd": "resize", "width": W, "height": H}, {"cmd": "quit"}. It reports on stdout as JSON
+// lines (events.hpp): window, swapchain, frame, reloaded, error, quit.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <GLFW/glfw3.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "engine.hpp"
+#include "events.hpp"
+#include "job_inputs.hpp"
+#include "permutations.hpp"
+#include "presenter.hpp"
+#include "render_request.hpp"
+
+namespace vkvol::preview {
+
+namespace {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+// A frame slower than this while the camera moves is rendered at half the resolution (and a
+// quarter, if that is still slower).
+constexpr double kInteractiveMs = 40.0;
+
+int fail(const std::string& message, int code) {
+  std::fprintf(stderr, "vkvol-preview: error: %s\n", message.c_str());
+  emit({{"event", "error"}, {"message", message}, {"fatal", true}});
+  return code;
+}
+
+// What is on screen: the job's first image, its compiled pipeline on an engine of its own.
+struct Scene {
+  Job job;
+  std::unique_ptr<Engine> engine;
+  PipelineHandle pipeline = 0;
+};
+
+Result<Scene> load_scene(const std::filesystem::path& job_path, const EngineOptions& options) {
+  auto job = load_job(job_path);
+  if (!job) return job.error();
+  if (job.value().images.empty()) return input_error(job_path.string() + ": the job has no image");
+  job.value().images.resize(1);
+  auto permutations = compile_permutations(job.value(), options.cache_dir);
+  if (!permutations) return permutations.error();
+  auto inputs = load_job_inputs(job.value());
+  if (!inputs) return inputs.error();
+  auto engine = create_vulkan_engine(options);
+  if (!engine) return engine.error();
+  if (Status ok = create_pipelines(*engine.value(), permutations.value()); !ok) return ok.error();
+  if (Status ok = upload_job_inputs(*engine.value(), job.value(), inputs.value()); !ok) {
+    return ok.error();
+  }
+  Scene scene{std::move(job).value(), std::move(engine).value(), 0};
+  scene.pipeline = permutations.value().at(permutation_key(scene.job.images[0])).pipeline;
+  return scene;
+}
+
+// The lines read from stdin, handed to the window's loop.
+class Commands {
+ public:
+  Commands() {
+    std::thread([this] {
+      std::string line;
+      while (std::getline(std::cin, line)) push(line);
+      push(R"({"cmd": "quit", "why": "stdin closed"})");
+    }).detach();
+  }
+  std::optional<std::string> pop() {
+    std::lock_guard lock(mutex_);
+    if (lines_.empty()) return std::nullopt;
+    std::string line = std::move(lines_.front());
+    lines_.pop_front();
+    return line;
+  }
+
+ private:
+  void push(std::string line) {
+    {
+      std::lock_guard lock(mutex_);
+      lines_.push_back(std::move(line));
+    }
+    glfwPostEmptyEvent();
+  }
+  std::mutex mutex_;
+  std::deque<std::string> lines_;
+};
+
+Vec3 add(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
+Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+Vec3 scale(const Vec3& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
+double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+Vec3 cross(const Vec3& a, const Vec3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+Vec3 normalize(const Vec3& a) { return scale(a, 1.0 / std::sqrt(dot(a, a))); }
+
+// Rotates `v` about the unit axis `k` by `angle` (Rodrigues' formula).
+Vec3 rotate(const Vec3& v, const Vec3& k, double angle) {
+  const double c = std::cos(angle);
+  const double s = std::sin(angle);
+  return add(add(scale(v, c), scale(cross(k, v), s)), scale(k, dot(k, v) * (1 - c)));
+}
+
+// The mouse's camera moves, in the scene's units and the camera's own axes.
+struct CameraControl {
+  static void orbit(CameraSpec& camera, double dx, double dy) {
+    const Vec3 up = normalize(camera.up);
+    Vec3 offset = sub(camera.eye, camera.target);
+    offset = rotate(offset, up, -dx * 0.01);
+    const Vec3 right = normalize(cross(up, offset));
+    const Vec3 pitched = rotate(offset, right, -dy * 0.01);
+    // Not over the pole: the view would flip about the up vector.
+    if (std::abs(dot(normalize(pitched), up)) < 0.995) offset = pitched;
+    camera.eye = add(camera.target, offset);
+  }
+  static void pan(CameraSpec& camera, double dx, double dy, double pixels) {
+    const Vec3 offset = sub(camera.eye, camera.target);
+    const double distance = std::sqrt(dot(offset, offset));
+    const Vec3 forward = normalize(scale(offset, -1));
+    const Vec3 right = normalize(cross(forward, camera.up));
+    const Vec3 up = cross(right, forward);
+    const double per_pixel =
+        2 * distance * std::tan(camera.fov_y_deg * 3.14159265358979323846 / 360) / pixels;
+    const Vec3 move = add(scale(right, -dx * per_pixel), scale(up, dy * per_pixel));
+    camera.eye = add(camera.eye, move);
+    camera.target = add(camera.target, move);
+  }
+  static void zoom(CameraSpec& camera, double steps) {
+    const Vec3 offset = sub(camera.eye, camera.target);
+    camera.eye = add(camera.target, scale(offset, std::pow(0.9, steps)));
+  }
+};
+
+class Viewer {
+ public:
+  Viewer(GLFWwindow* window, Presenter& presenter, Scene scene, EngineOptions options)
+      : window_(window), presenter_(presenter), scene_(std::move(scene)), options_(options) {
+    glfwSetWindowUserPointer(window_, this);
+    glfwSetScrollCallback(window_, [](GLFWwindow* w, double, double y) { self(w)->zoom(y); });
+    glfwSetKeyCallback(window_, [](GLFWwindow* w, int key, int, int action, int) {
+      if (action != GLFW_RELEASE) self(w)->key(key);
+    });
+  }
+
+  int run(std::uint64_t frame_limit) {
+    auto last_title = Clock::now() - std::chrono::seconds(1);
+    while (!glfwWindowShouldClose(window_) && !quit_) {
+      if (dirty_ || playing_ || forced_ > 0) {
+        glfwPollEvents();
+      } else {
+        glfwWaitEventsTimeout(0.25);
+      }
+      read_commands();
+      follow_mouse();
+      if (quit_) break;
+      const bool moving = Clock::now() - last_move_ < std::chrono::milliseconds(150);
+      if (playing_) {
+        const double now = glfwGetTime();
+        scene_.job.images[0].volume.time += now - played_at_;
+        played_at_ = now;
+        dirty_ = true;
+      }
+      if (dirty_ || forced_ > 0 || (!moving && reduced_)) {
+        if (Status ok = render_and_show(moving); !ok) return fail(ok.error().message, 3);
+        if (forced_ > 0 && --forced_ == 0) emit({{"event", "frames_done"}, {"frames", frames_}});
+        if (frame_limit > 0 && frames_ >= frame_limit) break;
+      }
+      if (Clock::now() - last_title > std::chrono::milliseconds(250)) {
+        update_title();
+        last_title = Clock::now();
+      }
+    }
+    emit({{"event", "quit"},
+          {"frames", frames_},
+          {"swapchains", presenter_.swapchains()},
+          {"validation_messages", validation_messages()}});
+    return validation_messages() > 0 ? 4 : 0;
+  }
+
+  std::uint32_t validation_messages() const {
+    return presenter_.validation_messages() + scene_.engine->validation_messages() +
+           retired_messages_;
+  }
+
+ private:
+  static Viewer* self(GLFWwindow* w) { return static_cast<Viewer*>(glfwGetWindowUserPointer(w)); }
+
+  ImageJob& image() { return scene_.job.images[0]; }
+
+  void zoom(double steps) {
+    CameraControl::zoom(image().camera, steps);
+    moved();
+  }
+
+  void moved() {
+    dirty_ = true;
+    last_move_ = Clock::now();
+  }
+
+  void key(int key) {
+    RenderSpec& render = image().render;
+    switch (key) {
+      case GLFW_KEY_ESCAPE:
+      case GLFW_KEY_Q:
+        quit_ = true;
+        return;
+      case GLFW_KEY_EQUAL:
+      case GLFW_KEY_KP_ADD:
+        render.steps = std::min<std::uint32_t>(render.steps * 2, VKVOL_MAX_STEPS);
+        break;
+      case GLFW_KEY_MINUS:
+      case GLFW_KEY_KP_SUBTRACT:
+        render.steps = std::max<std::uint32_t>(render.steps / 2, 1);
+        break;
+      case GLFW_KEY_RIGHT_BRACKET:
+        image().volume.density *= 1.25;
+        break;
+      case GLFW_KEY_LEFT_BRACKET:
+        image().volume.density /= 1.25;
+        break;
+      case GLFW_KEY_SPACE:
+        playing_ = !playing_;
+        played_at_ = glfwGetTime();
+        break;
+      default:
+        return;
+    }
+    dirty_ = true;
+  }
+
+  void follow_mouse() {
+    double x = 0;
+    double y = 0;
+    glfwGetCursorPos(window_, &x, &y);
+    const bool left = glfwGetMouseButton(window_, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+    const bool right = glfwGetMouseButton(window_, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
+    const bool shift = glfwGetKey(window_, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS;
+    if ((left || right) && dragging_) {
+      const double dx = x - mouse_x_;
+      const double dy = y - mouse_y_;
+      if (dx != 0 || dy != 0) {
+        if (right || shift) {
+          CameraControl::pan(image().camera, dx, dy,
+                             std::max<std::uint32_t>(1, presenter_.height()));
+        } else {
+          CameraControl::orbit(image().camera, dx, dy);
+        }
+        moved();
+      }
+    }
+    dragging_ = left || right;
+    mouse_x_ = x;
+    mouse_y_ = y;
+  }
+
+  void read_commands() {
+    while (auto line = commands_.pop()) {
+      json command = json::parse(*line, nullptr, false);
+      const std::string cmd = command.is_object() ? command.value("cmd", "") : "";
+      if (cmd == "quit") {
+        quit_ = true;
+      } else if (cmd == "frames") {
+        forced_ = std::max<std::int64_t>(1, command.value("count", 1));
+      } else if (cmd == "resize") {
+        glfwSetWindowSize(window_, command.value("width", 512), command.value("height", 512));
+      } else if (cmd == "reload") {
+        reload(command.value("job", ""));
+      } else if (cmd == "error") {
+        show_error(command.value("message", "the scene does not load"));
+      } else {
+        emit({{"event", "error"}, {"message", "stdin: not a command: " + *line}});
+      }
+    }
+  }
+
+  void reload(const std::filesystem::path& job) {
+    auto scene = load_scene(job, options_);
+    if (!scene) {
+      show_error(scene.error().message);
+      return;
+    }
+    // The camera stays where the user moved it; everything else is the file's.
+    const CameraSpec camera = image().camera;
+    retired_messages_ += scene_.engine->validation_messages();
+    scene_ = std::move(scene).value();
+    image().camera = camera;
+    error_.clear();
+    dirty_ = true;
+    emit({{"event", "reloaded"}, {"job", job.string()}});
+  }
+
+  void show_error(const std::string& message) {
+    error_ = message;
+    std::fprintf(stderr, "vkvol-preview: %s\n", message.c_str());
+    emit({{"event", "error"}, {"message", message}});
+    update_title();
+  }
+
+  Status render_and_show(bool moving) {
+    ImageJob shown = image();
+    reduced_ = false;
+    if (moving && last_full_ms_ > kInteractiveMs) {
+      const std::uint32_t divisor = last_full_ms_ > 4 * kInteractiveMs ? 4 : 2;
+      shown.width = std::max<std::uint32_t>(1, shown.width / divisor);
+      shown.height = std::max<std::uint32_t>(1, shown.height / divisor);
+      reduced_ = true;
+    }
+    auto request = make_render_request(shown);
+    if (!request) return request.error();
+    auto rendered = scene_.engine->render(scene_.pipeline, request.value());
+    if (!rendered) return rendered.error();
+    const RenderResult& result = rendered.value();
+    if (!reduced_) last_full_ms_ = result.gpu_ms;
+    gpu_ms_ = result.gpu_ms;
+    samples_per_s_ =
+        result.gpu_ms > 0 ? static_cast<double>(result.samples) / (result.gpu_ms * 1e-3) : 0;
+    cut_ = result.cut_invocations;
+    auto shown_ok = presenter_.present(result.image);
+    if (!shown_ok) return shown_ok.error();
+    if (presenter_.swapchains() != swapchains_) {
+      swapchains_ = presenter_.swapchains();
+      emit({{"event", "swapchain"},
+            {"count", swapchains_},
+            {"width", presenter_.width()},
+            {"height", presenter_.height()}});
+    }
+    ++frames_;
+    dirty_ = false;
+    emit({{"event", "frame"},
+          {"frame", frames_},
+          {"width", result.image.width},
+          {"height", result.image.height},
+          {"reduced", reduced_},
+          {"presented", shown_ok.value()},
+          {"gpu_ms", result.gpu_ms},
+          {"samples", result.samples},
+          {"cut_invocations", result.cut_invocations},
+          {"invalid_samples", result.invalid_samples}});
+    return ok_status();
+  }
+
+  void update_title() {
+    const ImageJob& shown = image();
+    char stats[256];
+    std::snprintf(
+        stats, sizeof stats, "steps %u  density %.3g  t %.2f%s | %.1f ms GPU  %.1f M samples/s%s%s",
+        shown.render.steps, shown.volume.density, shown.volume.time, playing_ ? " (playing)" : "",
+        gpu_ms_, samples_per_s_ * 1e-6, reduced_ ? "  (reduced while moving)" : "",
+        cut_ > 0 ? "  LOOPS CUT: not what the shader computes" : "");
+    std::string title = "vkvol preview: " + shown.name + " | " + stats;
+    if (!error_.empty()) title = "vkvol preview: ERROR " + error_ + " | last good frame shown";
+    glfwSetWindowTitle(window_, title.c_str());
+  }
+
+  GLFWwindow* window_;
+  Presenter& presenter_;
+  Scene scene_;
+  EngineOptions options_;
+  Commands commands_;
+  std::string error_;
+  bool dirty_ = true;
+  bool quit_ = false;
+  bool playing_ = false;
+  bool reduced_ = false;
+  bool dragging_ = false;
+  double played_at_ = 0;
+  double mouse_x_ = 0;
+  double mouse_y_ = 0;
+  double last_full_ms_ = 0;
+  double gpu_ms_ = 0;
+  double samples_per_s_ = 0;
+  std::uint32_t cut_ = 0;
+  std::int64_t forced_ = 0;
+  std::uint64_t frames_ = 0;
+  std::uint32_t swapchains_ = 0;
+  std::uint32_t retired_messages_ = 0;
+  Clock::time_point last_move_{};
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app("vkvol-preview: a live window on a job's first image");
+  std::filesystem::path job_path;
+  EngineOptions options;
+  std::string cache_dir;
+  std::uint64_t frame_limit = 0;
+  int width = 0;
+  int height = 0;
+  app.add_option("job", job_path, "job.json written by the pipeline")->required();
+  app.add_option("--device", options.device_selector,
+                 "Device index, or a substring of the device or driver name; lavapipe by default");
+  app.add_flag("--validation", options.validation,
+               "Enable the Khronos validation layer; exit 4 when it reported anything");
+  app.add_option("--cache-dir", cache_dir, "SPIR-V and pipeline caches");
+  app.add_option("--frames", frame_limit, "Quit after N frames (0: run until closed)");
+  app.add_option("--window", width, "Window width (default: the image's)");
+  app.add_option("--window-height", height, "Window height (default: the image's)");
+  CLI11_PARSE(app, argc, argv);
+  options.cache_dir = cache_dir;
+
+  glfwSetErrorCallback(
+      [](int, const char* text) { std::fprintf(stderr, "vkvol-preview: GLFW: %s\n", text); });
+  if (!glfwInit()) {
+    return fail(
+        "cannot open a window: no display (is DISPLAY set, or a Wayland session "
+        "running? Under CI run it in xvfb-run)",
+        3);
+  }
+  if (!glfwVulkanSupported()) {
+    glfwTerminate();
+    return fail("GLFW finds no Vulkan loader with surface support for this display", 3);
+  }
+  auto scene = load_scene(job_path, options);
+  if (!scene) {
+    glfwTerminate();
+    return fail(scene.error().message, static_cast<int>(scene.error().kind));
+  }
+  const ImageJob& image = scene.value().job.images[0];
+  glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
+  GLFWwindow* window =
+      glfwCreateWindow(width > 0 ? width : int(image.width),
+                       height > 0 ? height : int(image.height), "vkvol preview", nullptr, nullptr);
+  if (window == nullptr) {
+    glfwTerminate();
+    return fail("cannot create a window on this display", 3);
+  }
+  int code = 0;
+  {
+    auto presenter =
+        create_presenter(window, options.validation, scene.value().engine->device().name);
+    if (!presenter) {
+      code = fail(presenter.error().message, 3);
+    } else {
+      emit({{"event", "window"},
+            {"device", presenter.value()->device_name()},
+            {"engine_device", scene.value().engine->device().name}});
+      Viewer viewer(window, *presenter.value(), std::move(scene).value(), options);
+      code = viewer.run(frame_limit);
+    }
+  }
+  glfwDestroyWindow(window);
+  glfwTerminate();
+  std::fflush(nullptr);
+  // The stdin reader may still be blocked in a read: end without joining it.
+  std::_Exit(code);
+}
+
+}  // namespace vkvol::preview
+
+int main(int argc, char** argv) { return vkvol::preview::main(argc, argv); }

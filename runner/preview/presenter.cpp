@@ -1,0 +1,349 @@
+#include "presenter.hpp"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <optional>
+#include <vector>
+
+#include <vulkan/vulkan_raii.hpp>
+// After Vulkan's header, so that GLFW declares its Vulkan functions (glfwCreateWindowSurface).
+#define GLFW_INCLUDE_NONE
+#include <GLFW/glfw3.h>
+
+#include "vulkan/context.hpp"
+#include "vulkan/errors.hpp"
+
+namespace vkvol::preview {
+
+namespace {
+
+// The 8-bit code of a linear value in the sRGB transfer function (IEC 61966-2-1).
+std::uint8_t srgb_code(float linear) {
+  if (!(linear > 0.0f)) return 0;  // NaN too
+  if (linear >= 1.0f) return 255;
+  const float encoded =
+      linear <= 0.0031308f ? 12.92f * linear : 1.055f * std::pow(linear, 1.0f / 2.4f) - 0.055f;
+  return static_cast<std::uint8_t>(std::lround(encoded * 255.0f));
+}
+
+// The swapchain formats the presenter writes bytes into: 8 bits a channel, in either order.
+struct ByteOrder {
+  vk::Format format;
+  int red, green, blue;  // byte offsets within a pixel
+};
+
+constexpr ByteOrder kOrders[] = {
+    {vk::Format::eB8G8R8A8Srgb, 2, 1, 0},
+    {vk::Format::eR8G8B8A8Srgb, 0, 1, 2},
+    {vk::Format::eB8G8R8A8Unorm, 2, 1, 0},
+    {vk::Format::eR8G8B8A8Unorm, 0, 1, 2},
+};
+
+class VulkanPresenter final : public Presenter {
+ public:
+  VulkanPresenter(GLFWwindow* window, bool validation) : window_(window) {
+    std::uint32_t count = 0;
+    const char** required = glfwGetRequiredInstanceExtensions(&count);
+    std::vector<const char*> extensions(required, required + count);
+    std::vector<const char*> layers;
+    if (validation) {
+      layers.push_back(vulkan::kValidationLayer);
+      extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+    }
+    vk::ApplicationInfo app("vkvol-preview", 1, "vkvol", 1, VK_API_VERSION_1_2);
+    instance_ = vk::raii::Instance(loader_, vk::InstanceCreateInfo({}, &app, layers, extensions));
+    if (validation) messenger_.emplace(instance_, vulkan::messenger_info(&messages_));
+    VkSurfaceKHR surface = VK_NULL_HANDLE;
+    const VkResult made = glfwCreateWindowSurface(*instance_, window, nullptr, &surface);
+    if (made != VK_SUCCESS) {
+      throw std::runtime_error("cannot create a Vulkan surface for the window (" +
+                               vk::to_string(vk::Result(made)) + ")");
+    }
+    surface_ = vk::raii::SurfaceKHR(instance_, surface);
+  }
+
+  // Picks the device and makes everything but the swapchain.
+  Status choose_device(const std::string& wanted) {
+    vk::raii::PhysicalDevices devices(instance_);
+    std::optional<std::size_t> chosen;
+    for (std::size_t i = 0; i < devices.size(); ++i) {
+      const auto family = present_family(devices[i]);
+      if (!family) continue;
+      const std::string name = devices[i].getProperties().deviceName.data();
+      if (!chosen || name == wanted) {
+        chosen = i;
+        family_ = *family;
+        device_name_ = name;
+      }
+      if (name == wanted) break;
+    }
+    if (!chosen) {
+      return vulkan_error(
+          "no Vulkan device can present to this window (none has a queue with "
+          "graphics, transfer and presentation to the surface)");
+    }
+    physical_ = std::move(devices[*chosen]);
+    float priority = 1.0f;
+    vk::DeviceQueueCreateInfo queue_info({}, family_, 1, &priority);
+    const char* swapchain_extension = VK_KHR_SWAPCHAIN_EXTENSION_NAME;
+    device_ =
+        vk::raii::Device(physical_, vk::DeviceCreateInfo({}, queue_info, {}, swapchain_extension));
+    queue_ = vk::raii::Queue(device_, family_, 0);
+    pool_ = vk::raii::CommandPool(
+        device_,
+        vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, family_));
+    commands_ = std::move(vk::raii::CommandBuffers(
+        device_, vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, 1))[0]);
+    acquired_ = vk::raii::Semaphore(device_, vk::SemaphoreCreateInfo());
+    done_ = vk::raii::Fence(device_, vk::FenceCreateInfo(vk::FenceCreateFlagBits::eSignaled));
+    return ok_status();
+  }
+
+  Result<bool> present(const ImageRGBA& image) override {
+    return vulkan::catch_vulkan_errors("cannot show the frame", [&]() -> Result<bool> {
+      // A window resized since the swapchain was made gets a new one.
+      int fb_width = 0;
+      int fb_height = 0;
+      glfwGetFramebufferSize(window_, &fb_width, &fb_height);
+      if (fb_width != made_for_[0] || fb_height != made_for_[1]) stale_ = true;
+      for (int attempt = 0; attempt < 3; ++attempt) {
+        if (stale_ || !swapchain_) {
+          if (!make_swapchain()) return false;
+        }
+        if (show(image)) return true;
+        stale_ = true;  // out of date: made again and tried once more
+      }
+      return false;
+    });
+  }
+
+  std::uint32_t swapchains() const override { return swapchains_; }
+  std::uint32_t width() const override { return extent_.width; }
+  std::uint32_t height() const override { return extent_.height; }
+  std::uint32_t validation_messages() const override { return messages_.load(); }
+  const std::string& device_name() const override { return device_name_; }
+
+  ~VulkanPresenter() override {
+    if (*device_) device_.waitIdle();
+  }
+
+ private:
+  std::optional<std::uint32_t> present_family(const vk::raii::PhysicalDevice& physical) const {
+    const auto families = physical.getQueueFamilyProperties();
+    for (std::uint32_t i = 0; i < families.size(); ++i) {
+      const bool graphics =
+          static_cast<bool>(families[i].queueFlags & vk::QueueFlagBits::eGraphics);
+      if (graphics && physical.getSurfaceSupportKHR(i, *surface_)) return i;
+    }
+    return std::nullopt;
+  }
+
+  // Makes the swapchain for the window's current size; false while it has no area.
+  bool make_swapchain() {
+    int fb_width = 0;
+    int fb_height = 0;
+    glfwGetFramebufferSize(window_, &fb_width, &fb_height);
+    if (fb_width <= 0 || fb_height <= 0) return false;
+    const auto caps = physical_.getSurfaceCapabilitiesKHR(*surface_);
+    if (caps.maxImageExtent.width == 0 || caps.maxImageExtent.height == 0) return false;
+    vk::Extent2D extent = caps.currentExtent;
+    if (extent.width == 0xFFFFFFFFu) {
+      extent.width = std::clamp(static_cast<std::uint32_t>(fb_width), caps.minImageExtent.width,
+                                caps.maxImageExtent.width);
+      extent.height = std::clamp(static_cast<std::uint32_t>(fb_height), caps.minImageExtent.height,
+                                 caps.maxImageExtent.height);
+    }
+    if (!(caps.supportedUsageFlags & vk::ImageUsageFlagBits::eTransferDst)) {
+      throw std::runtime_error("the surface's images cannot be written by a copy");
+    }
+    const auto formats = physical_.getSurfaceFormatsKHR(*surface_);
+    const ByteOrder* order = nullptr;
+    vk::ColorSpaceKHR space{};
+    for (const ByteOrder& candidate : kOrders) {
+      for (const auto& format : formats) {
+        if (!order && format.format == candidate.format) {
+          order = &candidate;
+          space = format.colorSpace;
+        }
+      }
+    }
+    if (order == nullptr) throw std::runtime_error("the surface has no 8-bit RGBA or BGRA format");
+    order_ = *order;
+    std::uint32_t images = caps.minImageCount + 1;
+    if (caps.maxImageCount > 0) images = std::min(images, caps.maxImageCount);
+
+    device_.waitIdle();
+    vk::SwapchainCreateInfoKHR info(
+        {}, *surface_, images, order_.format, space, extent, 1,
+        vk::ImageUsageFlagBits::eTransferDst, vk::SharingMode::eExclusive, {},
+        caps.currentTransform, vk::CompositeAlphaFlagBitsKHR::eOpaque, vk::PresentModeKHR::eFifo,
+        VK_TRUE, swapchain_ ? **swapchain_ : vk::SwapchainKHR());
+    vk::raii::SwapchainKHR made(device_, info);
+    swapchain_.reset();
+    swapchain_.emplace(std::move(made));
+    images_ = swapchain_->getImages();
+    presented_.clear();
+    for (std::size_t i = 0; i < images_.size(); ++i) {
+      presented_.emplace_back(device_, vk::SemaphoreCreateInfo());
+    }
+    extent_ = extent;
+    made_for_ = {fb_width, fb_height};
+    const vk::DeviceSize bytes = vk::DeviceSize(extent.width) * extent.height * 4;
+    if (!staging_ || staging_bytes_ < bytes) make_staging(bytes);
+    stale_ = false;
+    ++swapchains_;
+    return true;
+  }
+
+  void make_staging(vk::DeviceSize bytes) {
+    mapped_ = nullptr;
+    memory_.reset();
+    staging_.reset();
+    staging_.emplace(device_,
+                     vk::BufferCreateInfo({}, bytes, vk::BufferUsageFlagBits::eTransferSrc));
+    const auto needs = staging_->getMemoryRequirements();
+    const auto memory = physical_.getMemoryProperties();
+    const auto wanted =
+        vk::MemoryPropertyFlagBits::eHostVisible | vk::MemoryPropertyFlagBits::eHostCoherent;
+    std::optional<std::uint32_t> type;
+    for (std::uint32_t i = 0; i < memory.memoryTypeCount && !type; ++i) {
+      if ((needs.memoryTypeBits & (1u << i)) &&
+          (memory.memoryTypes[i].propertyFlags & wanted) == wanted) {
+        type = i;
+      }
+    }
+    if (!type) throw std::runtime_error("no host-visible coherent memory for the frame's copy");
+    memory_.emplace(device_, vk::MemoryAllocateInfo(needs.size, *type));
+    staging_->bindMemory(**memory_, 0);
+    mapped_ = static_cast<std::uint8_t*>(memory_->mapMemory(0, bytes));
+    staging_bytes_ = bytes;
+  }
+
+  // The image scaled to fit the extent with its aspect kept (nearest pixel), over black.
+  void fill(const ImageRGBA& image) {
+    const std::uint32_t w = extent_.width;
+    const std::uint32_t h = extent_.height;
+    std::memset(mapped_, 0, std::size_t(w) * h * 4);
+    for (std::size_t i = 3; i < std::size_t(w) * h * 4; i += 4) mapped_[i] = 255;
+    if (image.width == 0 || image.height == 0) return;
+    const double scale = std::min(double(w) / image.width, double(h) / image.height);
+    const auto shown_w = std::max<std::uint32_t>(1, std::uint32_t(image.width * scale));
+    const auto shown_h = std::max<std::uint32_t>(1, std::uint32_t(image.height * scale));
+    const std::uint32_t x0 = (w - std::min(w, shown_w)) / 2;
+    const std::uint32_t y0 = (h - std::min(h, shown_h)) / 2;
+    for (std::uint32_t y = 0; y < std::min(h, shown_h); ++y) {
+      const std::uint32_t sy = std::min(image.height - 1, std::uint32_t(y / scale));
+      std::uint8_t* row = mapped_ + (std::size_t(y0 + y) * w + x0) * 4;
+      for (std::uint32_t x = 0; x < std::min(w, shown_w); ++x) {
+        const std::uint32_t sx = std::min(image.width - 1, std::uint32_t(x / scale));
+        const float* rgba = &image.pixels[(std::size_t(sy) * image.width + sx) * 4];
+        std::uint8_t* out = row + std::size_t(x) * 4;
+        out[order_.red] = srgb_code(rgba[0]);
+        out[order_.green] = srgb_code(rgba[1]);
+        out[order_.blue] = srgb_code(rgba[2]);
+      }
+    }
+  }
+
+  // One acquire, copy and present; false when the swapchain is out of date.
+  bool show(const ImageRGBA& image) {
+    constexpr std::uint64_t kSecond = 1'000'000'000ull;
+    if (device_.waitForFences(*done_, VK_TRUE, 10 * kSecond) != vk::Result::eSuccess) {
+      throw std::runtime_error("the previous frame's copy did not finish within 10 s");
+    }
+    std::uint32_t index = 0;
+    try {
+      auto [result, acquired] = swapchain_->acquireNextImage(10 * kSecond, *acquired_);
+      if (result == vk::Result::eTimeout || result == vk::Result::eNotReady) {
+        throw std::runtime_error("no swapchain image became free within 10 s");
+      }
+      if (result == vk::Result::eSuboptimalKHR) stale_ = true;
+      index = acquired;
+    } catch (const vk::OutOfDateKHRError&) {
+      return false;
+    }
+    device_.resetFences(*done_);
+    fill(image);
+    const vk::Image target = images_[index];
+    commands_.reset();
+    commands_.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+    const vk::ImageSubresourceRange colour(vk::ImageAspectFlagBits::eColor, 0, 1, 0, 1);
+    commands_.pipelineBarrier(
+        vk::PipelineStageFlagBits::eTransfer, vk::PipelineStageFlagBits::eTransfer, {}, {}, {},
+        vk::ImageMemoryBarrier({}, vk::AccessFlagBits::eTransferWrite, vk::ImageLayout::eUndefined,
+                               vk::ImageLayout::eTransferDstOptimal, VK_QUEUE_FAMILY_IGNORED,
+                               VK_QUEUE_FAMILY_IGNORED, target, colour));
+    commands_.copyBufferToImage(
+        **staging_, target, vk::ImageLayout::eTransferDstOptimal,
+        vk::BufferImageCopy(0, 0, 0,
+                            vk::ImageSubresourceLayers(vk::ImageAspectFlagBits::eColor, 0, 0, 1),
+                            {0, 0, 0}, {extent_.width, extent_.height, 1}));
+    commands_.pipelineBarrier(
+        vk::PipelineStageFlagBits::eTransfer, vk::PipelineStageFlagBits::eBottomOfPipe, {}, {}, {},
+        vk::ImageMemoryBarrier(vk::AccessFlagBits::eTransferWrite, {},
+                               vk::ImageLayout::eTransferDstOptimal,
+                               vk::ImageLayout::ePresentSrcKHR, VK_QUEUE_FAMILY_IGNORED,
+                               VK_QUEUE_FAMILY_IGNORED, target, colour));
+    commands_.end();
+    const vk::PipelineStageFlags wait_stage = vk::PipelineStageFlagBits::eTransfer;
+    const vk::Semaphore presented = *presented_[index];
+    queue_.submit(vk::SubmitInfo(*acquired_, wait_stage, *commands_, presented), *done_);
+    try {
+      const vk::SwapchainKHR chain = **swapchain_;
+      const vk::Result result = queue_.presentKHR(vk::PresentInfoKHR(presented, chain, index));
+      if (result == vk::Result::eSuboptimalKHR) stale_ = true;
+    } catch (const vk::OutOfDateKHRError&) {
+      stale_ = true;  // this frame was copied; the next one goes to a new swapchain
+    }
+    return true;
+  }
+
+  GLFWwindow* window_;
+  std::atomic<std::uint32_t> messages_{0};
+  vk::raii::Context loader_;
+  vk::raii::Instance instance_{nullptr};
+  std::optional<vk::raii::DebugUtilsMessengerEXT> messenger_;
+  vk::raii::SurfaceKHR surface_{nullptr};
+  vk::raii::PhysicalDevice physical_{nullptr};
+  std::string device_name_;
+  std::uint32_t family_ = 0;
+  vk::raii::Device device_{nullptr};
+  vk::raii::Queue queue_{nullptr};
+  vk::raii::CommandPool pool_{nullptr};
+  vk::raii::CommandBuffer commands_{nullptr};
+  vk::raii::Semaphore acquired_{nullptr};
+  vk::raii::Fence done_{nullptr};
+  std::optional<vk::raii::SwapchainKHR> swapchain_;
+  std::vector<vk::Image> images_;
+  std::vector<vk::raii::Semaphore> presented_;  // one per swapchain image
+  vk::Extent2D extent_{};
+  std::array<int, 2> made_for_{};  // the framebuffer size the swapchain was made for
+  ByteOrder order_{};
+  std::optional<vk::raii::Buffer> staging_;
+  std::optional<vk::raii::DeviceMemory> memory_;
+  std::uint8_t* mapped_ = nullptr;
+  vk::DeviceSize staging_bytes_ = 0;
+  std::uint32_t swapchains_ = 0;
+  bool stale_ = false;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Presenter>> create_presenter(GLFWwindow* window, bool validation,
+                                                    const std::string& device_name) {
+  return vulkan::catch_vulkan_errors(
+      "cannot present to the window", [&]() -> Result<std::unique_ptr<Presenter>> {
+        if (validation) {
+          vk::raii::Context loader;
+          if (Status ok = vulkan::check_validation_layer(loader); !ok) return ok.error();
+        }
+        auto presenter = std::make_unique<VulkanPresenter>(window, validation);
+        if (Status ok = presenter->choose_device(device_name); !ok) return ok.error();
+        return std::unique_ptr<Presenter>(std::move(presenter));
+      });
+}
+
+}  // namespace vkvol::preview
