@@ -65,7 +65,7 @@ Result<Scene> load_scene(const std::filesystem::path& job_path, const EngineOpti
   job.value().images.resize(1);
   auto permutations = compile_permutations(job.value(), options.cache_dir);
   if (!permutations) return permutations.error();
-  auto inputs = load_job_inputs(job.value());
+  auto inputs = load_job_inputs(job.value(), options.cache_dir);
   if (!inputs) return inputs.error();
   auto engine = create_vulkan_engine(options);
   if (!engine) return engine.error();

@@ -92,6 +92,23 @@ Loaded load(const ModuleInfo& module) {
 
 }  // namespace
 
+std::string module_build(ModuleKind kind) {
+  for (const fs::path& candidate : candidates(info(kind))) {
+    std::error_code error;
+    const auto size = fs::file_size(candidate, error);
+    if (error) continue;
+    const auto modified = fs::last_write_time(candidate, error);
+    if (error) continue;
+    return candidate.string() + " " + std::to_string(size) + " " +
+           std::to_string(modified.time_since_epoch().count());
+  }
+  return {};
+}
+
+ModuleKind module_kind(const TextureSpec& spec) {
+  return spec.format == VolumeFormat::kOpenVdb ? ModuleKind::kOpenVdb : ModuleKind::kOpenImageIO;
+}
+
 Result<const FormatModule*> format_module(ModuleKind kind, const fs::path& path) {
   static std::array<std::once_flag, 2> once;
   static std::array<Loaded, 2> loaded;

@@ -37,6 +37,14 @@ enum class ModuleKind {
   kOpenImageIO,  // vkvol-oiio.so: 3D TIFF volumes, pictures other than EXR
 };
 
+// The module that reads a volume of the spec's format (one other than raw).
+ModuleKind module_kind(const TextureSpec& spec);
+
+// Which file the module would be loaded from, with its size and modification time (found
+// without loading it; empty when none is installed): a decoded volume cached on disk is keyed
+// by it, since the module is built apart from the runner.
+std::string module_build(ModuleKind kind);
+
 // The loaded module (loaded once per process; looked for beside the runner's executable, then in
 // ../lib/vkvol from it, unless its environment variable names a path), or an error that names
 // `path` (the file a job asked for), what reading it needs and where the module was looked for.

@@ -282,6 +282,85 @@ TEST(OiioParity, OpenVdbGridsAreOpenImageIOs) {
   }
 }
 
+// A small fog volume of `value` in an 8x6x4 block, written to `path`.
+void write_block_vdb(const fs::path& path, float value) {
+  openvdb::initialize();
+  auto density = openvdb::FloatGrid::create(0.0f);
+  density->setName("density");
+  auto accessor = density->getAccessor();
+  for (int z = 0; z < 4; ++z) {
+    for (int y = 0; y < 6; ++y) {
+      for (int x = 0; x < 8; ++x)
+        accessor.setValue(openvdb::Coord(x, y, z), value * static_cast<float>(1 + x));
+    }
+  }
+  density->setTransform(axis_aligned({0.25, 0.25, 0.25}, {1.0, 0.0, -1.0}));
+  openvdb::io::File(path.string()).write({density});
+}
+
+void expect_same(const VolumeData& a, const VolumeData& b) {
+  EXPECT_EQ(a.dims, b.dims);
+  EXPECT_EQ(a.type, b.type);
+  EXPECT_EQ(a.channels, b.channels);
+  EXPECT_EQ(a.voxels, b.voxels);
+  EXPECT_EQ(a.world_bounds, b.world_bounds);
+  EXPECT_EQ(a.description, b.description);
+}
+
+TEST(FormatModules, ADecodedVolumeIsKeptAndReadBackTheSameWhileItsFileIsUnchanged) {
+  const fs::path dir = fresh_dir("vkvol_volume_cache_test");
+  const fs::path cache = dir / "cache";
+  TextureSpec spec;
+  spec.path = dir / "block.vdb";
+  spec.format = VolumeFormat::kOpenVdb;
+  write_block_vdb(spec.path, 0.5f);
+  auto records = [&] {
+    std::vector<fs::path> found;
+    std::error_code error;
+    for (const auto& entry : fs::directory_iterator(cache / "volumes", error)) {
+      found.push_back(entry.path());
+    }
+    return found;
+  };
+
+  auto direct = load_volume(spec);
+  ASSERT_TRUE(direct.ok()) << direct.error().message;
+  EXPECT_TRUE(records().empty());
+  auto first = load_volume(spec, cache);
+  ASSERT_TRUE(first.ok()) << first.error().message;
+  ASSERT_EQ(records().size(), 1u);
+  expect_same(first.value(), direct.value());
+
+  // The record is what a later load returns: a record altered in place is read back as it is,
+  // which shows the module was not asked again.
+  const fs::path record = records().front();
+  std::string bytes;
+  ASSERT_TRUE(read_whole_file(record, bytes));
+  const float one = 1.0f;  // the last voxel, a zero of the margin, made 1
+  bytes.replace(bytes.size() - 4, 4, std::string(reinterpret_cast<const char*>(&one), 4));
+  ASSERT_TRUE(write_text_atomically(record, bytes));
+  auto kept = load_volume(spec, cache);
+  ASSERT_TRUE(kept.ok()) << kept.error().message;
+  EXPECT_EQ(kept.value().dims, direct.value().dims);
+  EXPECT_NE(kept.value().voxels, direct.value().voxels);
+
+  // A record cut short is not used: the file is decoded and kept again.
+  bytes.resize(bytes.size() - 100);
+  ASSERT_TRUE(write_text_atomically(record, bytes));
+  auto recovered = load_volume(spec, cache);
+  ASSERT_TRUE(recovered.ok()) << recovered.error().message;
+  expect_same(recovered.value(), direct.value());
+
+  // Other content is another key: decoded anew.
+  write_block_vdb(spec.path, 0.25f);
+  auto changed = load_volume(spec, cache);
+  ASSERT_TRUE(changed.ok()) << changed.error().message;
+  EXPECT_NE(changed.value().voxels, direct.value().voxels);
+  expect_same(changed.value(), load_volume(spec).value());
+  EXPECT_EQ(records().size(), 2u);
+  fs::remove_all(dir);
+}
+
 TEST(FormatModules, TheOpenVdbModuleLoadsFromBesideTheRunner) {
   auto module = format_module(ModuleKind::kOpenVdb, "a.vdb");
   ASSERT_TRUE(module.ok()) << module.error().message;

@@ -23,4 +23,16 @@ inline std::string hex64(std::uint64_t value) {
   return text;
 }
 
+inline constexpr std::uint64_t kSecondFnvOffset = 0x84222325cbf29ce4ull;
+
+// A 128-bit content hash: FNV-1a-64 from two offsets, hex (names cache files; not
+// cryptographic).
+inline std::string content_hash(std::span<const std::byte> bytes) {
+  return hex64(fnv1a64(bytes)) + hex64(fnv1a64(bytes, kSecondFnvOffset));
+}
+
+// This runner build, for cache keys: its executable's size and modification time (a rebuild
+// changes them; hashing its tens of megabytes would cost every process a tenth of a second).
+const std::string& runner_build();
+
 }  // namespace vkvol

@@ -36,10 +36,11 @@ Result<std::vector<RenderRequest>> make_requests(const Job& job) {
   return requests;
 }
 
-Result<std::map<std::string, VolumeData>> load_volumes(const Job& job) {
+Result<std::map<std::string, VolumeData>> load_volumes(const Job& job,
+                                                       const std::filesystem::path& cache_dir) {
   std::map<std::string, VolumeData> volumes;
   for (const auto& [name, texture] : job.textures) {
-    auto volume = load_volume(texture);
+    auto volume = load_volume(texture, cache_dir);
     if (!volume) return input_error("textures." + name + ": " + volume.error().message);
     volumes.emplace(name, std::move(volume).value());
   }
@@ -100,12 +101,12 @@ Result<std::map<std::string, ImageRGBA>> load_pictures(const Job& job) {
 
 }  // namespace
 
-Result<JobInputs> load_job_inputs(const Job& job) {
+Result<JobInputs> load_job_inputs(const Job& job, const std::filesystem::path& cache_dir) {
   JobInputs inputs;
   auto requests = make_requests(job);
   if (!requests) return requests.error();
   inputs.requests = std::move(requests).value();
-  auto volumes = load_volumes(job);
+  auto volumes = load_volumes(job, cache_dir);
   if (!volumes) return volumes.error();
   inputs.volumes = std::move(volumes).value();
   for (std::size_t i = 0; i < job.images.size(); ++i) {

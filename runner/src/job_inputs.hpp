@@ -3,6 +3,7 @@
 // each empty-space grid fits the texture it covers. A bad input fails here, before any output.
 #pragma once
 
+#include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
@@ -21,7 +22,8 @@ struct JobInputs {
   std::map<std::string, ImageRGBA> pictures;  // job pictures by name; depth, background by path
 };
 
-Result<JobInputs> load_job_inputs(const Job& job);
+// With a cache folder, volumes read through a format module are kept decoded (load_volume).
+Result<JobInputs> load_job_inputs(const Job& job, const std::filesystem::path& cache_dir = {});
 
 // Uploads the job's ramps, pictures and volumes to the engine under their names.
 Status upload_job_inputs(Engine& engine, const Job& job, const JobInputs& inputs);

@@ -58,7 +58,7 @@ void remove_if_empty(const std::vector<std::filesystem::path>& made) {
 Status render_on(Engine& engine, const Job& job, Permutations& permutations,
                  const RenderOptions& options, std::chrono::steady_clock::time_point started) {
   if (Status ok = check_job_fits(engine.device(), job); !ok) return ok;
-  auto loaded = load_job_inputs(job);
+  auto loaded = load_job_inputs(job, options.cache_dir);
   if (!loaded) return loaded.error();
   const JobInputs& inputs = loaded.value();
   for (const auto& [name, volume] : inputs.volumes) {

@@ -91,10 +91,8 @@ const TargetEntry& entry_of(TargetEnv env) {
   return kTargetTable[2];
 }
 
-// A 128-bit FNV-1a content hash (two 64-bit hashes with different offsets), hex.
 std::string content_hash(std::string_view text) {
-  auto bytes = std::as_bytes(std::span(text.data(), text.size()));
-  return hex64(fnv1a64(bytes)) + hex64(fnv1a64(bytes, 0x84222325cbf29ce4ull));
+  return vkvol::content_hash(std::as_bytes(std::span(text.data(), text.size())));
 }
 
 // One file the includer looked for: where, whether it was there (a regular file that could be
@@ -187,6 +185,22 @@ std::string no_entry_point_message(const std::string& source) {
 }
 
 }  // namespace
+
+// A module cached by another build, which may check the source otherwise or emit other SPIR-V,
+// is not reused, without a version number that someone must remember to raise.
+const std::string& runner_build() {
+  static const std::string build = [] {
+    std::error_code error;
+    const fs::path executable = fs::read_symlink("/proc/self/exe", error);
+    if (error) return std::string("unknown build");
+    const auto size = fs::file_size(executable, error);
+    if (error) return std::string("unknown build");
+    const auto modified = fs::last_write_time(executable, error);
+    if (error) return std::string("unknown build");
+    return std::to_string(size) + " " + std::to_string(modified.time_since_epoch().count());
+  }();
+  return build;
+}
 
 Status validate_spirv(const std::vector<std::uint32_t>& spirv, const std::string& module_name,
                       TargetEnv env) {
@@ -296,24 +310,6 @@ struct StageSource {
     shader.setEnvTarget(glslang::EShTargetSpv, target.spirv);
   }
 };
-
-// This runner build: its executable's size and modification time (a rebuild changes them;
-// hashing its tens of megabytes would cost every process a tenth of a second). A module cached
-// by another build, which may check the source otherwise or emit other SPIR-V, is then not
-// reused, without a version number that someone must remember to raise.
-const std::string& runner_build() {
-  static const std::string build = [] {
-    std::error_code error;
-    const fs::path executable = fs::read_symlink("/proc/self/exe", error);
-    if (error) return std::string("unknown build");
-    const auto size = fs::file_size(executable, error);
-    if (error) return std::string("unknown build");
-    const auto modified = fs::last_write_time(executable, error);
-    if (error) return std::string("unknown build");
-    return std::to_string(size) + " " + std::to_string(modified.time_since_epoch().count());
-  }();
-  return build;
-}
 
 // What every cache key starts with: the runner and glslang builds, the stage, the target and the
 // defines.

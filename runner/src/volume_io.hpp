@@ -33,7 +33,11 @@ struct VolumeData {
 // Bytes of one voxel of one channel: 1, 2 or 4.
 std::size_t voxel_bytes(VoxelType type);
 
-Result<VolumeData> load_volume(const TextureSpec& spec);
+// The volume a texture spec names. With a cache folder, a volume read through a format module
+// is kept there decoded (cache_dir/volumes/) and read back from it while the file, the spec,
+// the runner and the module are unchanged.
+Result<VolumeData> load_volume(const TextureSpec& spec,
+                               const std::filesystem::path& cache_dir = {});
 
 // Every one of `count` f32 voxels at `voxels` finite, else an error naming `file` and the first
 // that is not. Inline: the format modules, built apart from the core, check their voxels too.
