@@ -1,15 +1,20 @@
 // vkvol-preview: a window that renders the first image of a job file with the runner's own core
 // (the job, the compiler, the engine and the render request of vkvol-runner), live. The mouse
 // orbits (left), pans (right or shift-left) and zooms (wheel); keys change the step count
-// (+/-), the density ([/]), play or pause time (space) and quit (Esc or q). While the camera
-// moves, a frame slower than kInteractiveMs is rendered at a lower resolution, and the full one
-// follows when it stops.
+// (+/-), the density ([/]), play or pause time (space), take a screenshot (s) and quit (Esc
+// or q). The technique (t) and the features (j, o, h, n) choose the shader: the window reports
+// those keys, and the pipeline's `vkvol preview` builds the scene again with them. While the
+// camera moves, a frame slower than kInteractiveMs is rendered at a lower resolution, and the
+// full one follows when it stops.
 //
-// The pipeline's `vkvol preview` drives it over stdin, one JSON object a line: {"cmd": "reload",
-// "job": PATH} (a scene or shader saved), {"cmd": "error", "message": M} (a scene that does not
-// load: shown, the last good frame stays), {"cmd": "frames", "count": N} (render N frames now),
-// {"cmd": "resize", "width": W, "height": H}, {"cmd": "quit"}. It reports on stdout as JSON
-// lines (events.hpp): window, swapchain, frame, reloaded, error, quit.
+// `vkvol preview` drives it over stdin, one JSON object a line: {"cmd": "reload", "job": PATH}
+// (a scene or shader saved), {"cmd": "error", "message": M} (a scene that does not load: shown,
+// the last good frame stays), {"cmd": "frames", "count": N} (render N frames now), {"cmd":
+// "resize", "width": W, "height": H}, {"cmd": "screenshot"}, {"cmd": "quit"}, and what the mouse
+// and keys do, for scripts: {"cmd": "orbit" | "pan", "dx": PIXELS, "dy": PIXELS}, {"cmd":
+// "zoom", "steps": N}, {"cmd": "key", "key": K} (K one of = - [ ] space s q t j o h n). It
+// reports on stdout as JSON lines (events.hpp): window, swapchain, frame, frames_done, reloaded,
+// screenshot, key, error, quit (docs/preview.md).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -29,6 +34,7 @@
 
 #include "engine.hpp"
 #include "events.hpp"
+#include "image_io.hpp"
 #include "job_inputs.hpp"
 #include "permutations.hpp"
 #include "presenter.hpp"
@@ -56,6 +62,7 @@ struct Scene {
   Job job;
   std::unique_ptr<Engine> engine;
   PipelineHandle pipeline = 0;
+  std::string shader_hash;  // of the image's permutation, as the runner's EXR records it
 };
 
 Result<Scene> load_scene(const std::filesystem::path& job_path, const EngineOptions& options) {
@@ -73,8 +80,10 @@ Result<Scene> load_scene(const std::filesystem::path& job_path, const EngineOpti
   if (Status ok = upload_job_inputs(*engine.value(), job.value(), inputs.value()); !ok) {
     return ok.error();
   }
-  Scene scene{std::move(job).value(), std::move(engine).value(), 0};
-  scene.pipeline = permutations.value().at(permutation_key(scene.job.images[0])).pipeline;
+  Scene scene{std::move(job).value(), std::move(engine).value(), 0, {}};
+  const Permutation& permutation = permutations.value().at(permutation_key(scene.job.images[0]));
+  scene.pipeline = permutation.pipeline;
+  scene.shader_hash = permutation.hash;
   return scene;
 }
 
@@ -156,8 +165,13 @@ struct CameraControl {
 
 class Viewer {
  public:
-  Viewer(GLFWwindow* window, Presenter& presenter, Scene scene, EngineOptions options)
-      : window_(window), presenter_(presenter), scene_(std::move(scene)), options_(options) {
+  Viewer(GLFWwindow* window, Presenter& presenter, Scene scene, EngineOptions options,
+         std::filesystem::path screenshots)
+      : window_(window),
+        presenter_(presenter),
+        scene_(std::move(scene)),
+        options_(options),
+        screenshots_(std::move(screenshots)) {
     glfwSetWindowUserPointer(window_, this);
     glfwSetScrollCallback(window_, [](GLFWwindow* w, double, double y) { self(w)->zoom(y); });
     glfwSetKeyCallback(window_, [](GLFWwindow* w, int key, int, int action, int) {
@@ -245,10 +259,56 @@ class Viewer {
         playing_ = !playing_;
         played_at_ = glfwGetTime();
         break;
+      case GLFW_KEY_S:
+        take_screenshot();
+        return;
+      case GLFW_KEY_T:
+      case GLFW_KEY_J:
+      case GLFW_KEY_O:
+      case GLFW_KEY_H:
+      case GLFW_KEY_N:
+        // The technique and the features choose the shader: the scene is built again with
+        // them by `vkvol preview`, which then reloads the window.
+        emit(
+            {{"event", "key"}, {"key", std::string(1, static_cast<char>(key - GLFW_KEY_A + 'a'))}});
+        return;
       default:
         return;
     }
     dirty_ = true;
+  }
+
+  // A key as a script names it: the character it types ("=", "-", "[", "]", " ", "s", "q").
+  static int key_code(const std::string& name) {
+    if (name.size() != 1) return GLFW_KEY_UNKNOWN;
+    switch (name[0]) {
+      case '=':
+        return GLFW_KEY_EQUAL;
+      case '-':
+        return GLFW_KEY_MINUS;
+      case '[':
+        return GLFW_KEY_LEFT_BRACKET;
+      case ']':
+        return GLFW_KEY_RIGHT_BRACKET;
+      case ' ':
+        return GLFW_KEY_SPACE;
+      case 's':
+        return GLFW_KEY_S;
+      case 't':
+        return GLFW_KEY_T;
+      case 'j':
+        return GLFW_KEY_J;
+      case 'o':
+        return GLFW_KEY_O;
+      case 'h':
+        return GLFW_KEY_H;
+      case 'n':
+        return GLFW_KEY_N;
+      case 'q':
+        return GLFW_KEY_Q;
+      default:
+        return GLFW_KEY_UNKNOWN;
+    }
   }
 
   void follow_mouse() {
@@ -288,6 +348,22 @@ class Viewer {
         glfwSetWindowSize(window_, command.value("width", 512), command.value("height", 512));
       } else if (cmd == "reload") {
         reload(command.value("job", ""));
+      } else if (cmd == "orbit" || cmd == "pan") {
+        const double dx = command.value("dx", 0.0);
+        const double dy = command.value("dy", 0.0);
+        if (cmd == "orbit") {
+          CameraControl::orbit(image().camera, dx, dy);
+        } else {
+          CameraControl::pan(image().camera, dx, dy,
+                             std::max<std::uint32_t>(1, presenter_.height()));
+        }
+        moved();
+      } else if (cmd == "zoom") {
+        zoom(command.value("steps", 1.0));
+      } else if (cmd == "key" && key_code(command.value("key", "")) != GLFW_KEY_UNKNOWN) {
+        key(key_code(command.value("key", "")));
+      } else if (cmd == "screenshot") {
+        take_screenshot();
       } else if (cmd == "error") {
         show_error(command.value("message", "the scene does not load"));
       } else {
@@ -362,14 +438,59 @@ class Viewer {
     return ok_status();
   }
 
+  // The current values at the image's full resolution, written as vkvol-runner writes an image
+  // (EXR with the job's metadata and these values, PNG preview), with an event that gives the
+  // values, from which `vkvol preview` writes the TOML that `vkvol render` reproduces it from.
+  void take_screenshot() {
+    const ImageJob& shown = image();
+    const CameraSpec& camera = shown.camera;
+    json values = {{"camera",
+                    {{"eye", camera.eye},
+                     {"target", camera.target},
+                     {"up", camera.up},
+                     {"fov_y_deg", camera.fov_y_deg}}},
+                   {"render", {{"steps", shown.render.steps}}},
+                   {"volume", {{"density", shown.volume.density}, {"time", shown.volume.time}}}};
+    Status written = [&]() -> Status {
+      auto request = make_render_request(shown);
+      if (!request) return request.error();
+      auto rendered = scene_.engine->render(scene_.pipeline, request.value());
+      if (!rendered) return rendered.error();
+      std::error_code error;
+      std::filesystem::create_directories(screenshots_, error);
+      if (error) {
+        return input_error(screenshots_.string() + ": cannot create: " + error.message());
+      }
+      const std::string stem = shown.name + "-" + std::to_string(++screenshots_taken_);
+      json metadata = shown.metadata;
+      metadata["preview_values"] = values;
+      const std::filesystem::path exr = screenshots_ / (stem + ".exr");
+      const std::filesystem::path png = screenshots_ / (stem + ".png");
+      const ImageRGBA& pixels = rendered.value().image;
+      if (Status ok = write_exr(exr, pixels, scene_.shader_hash, metadata); !ok) return ok;
+      const AlphaMeaning alpha = shown.render.mode == RenderMode::kAbsorption
+                                     ? AlphaMeaning::kComposited
+                                     : AlphaMeaning::kPremultiplied;
+      if (Status ok = write_png_preview(png, pixels, alpha); !ok) return ok;
+      emit({{"event", "screenshot"},
+            {"exr", exr.string()},
+            {"png", png.string()},
+            {"values", values},
+            {"cut_invocations", rendered.value().cut_invocations}});
+      return ok_status();
+    }();
+    if (!written) show_error("screenshot: " + written.error().message);
+  }
+
   void update_title() {
     const ImageJob& shown = image();
     char stats[256];
-    std::snprintf(
-        stats, sizeof stats, "steps %u  density %.3g  t %.2f%s | %.1f ms GPU  %.1f M samples/s%s%s",
-        shown.render.steps, shown.volume.density, shown.volume.time, playing_ ? " (playing)" : "",
-        gpu_ms_, samples_per_s_ * 1e-6, reduced_ ? "  (reduced while moving)" : "",
-        cut_ > 0 ? "  LOOPS CUT: not what the shader computes" : "");
+    std::snprintf(stats, sizeof stats,
+                  "%s  steps %u  density %.3g  t %.2f%s | %.1f ms GPU  %.1f M samples/s%s%s",
+                  technique_name(shown.technique), shown.render.steps, shown.volume.density,
+                  shown.volume.time, playing_ ? " (playing)" : "", gpu_ms_, samples_per_s_ * 1e-6,
+                  reduced_ ? "  (reduced while moving)" : "",
+                  cut_ > 0 ? "  LOOPS CUT: not what the shader computes" : "");
     std::string title = "vkvol preview: " + shown.name + " | " + stats;
     if (!error_.empty()) title = "vkvol preview: ERROR " + error_ + " | last good frame shown";
     glfwSetWindowTitle(window_, title.c_str());
@@ -379,6 +500,8 @@ class Viewer {
   Presenter& presenter_;
   Scene scene_;
   EngineOptions options_;
+  std::filesystem::path screenshots_;
+  std::uint32_t screenshots_taken_ = 0;
   Commands commands_;
   std::string error_;
   bool dirty_ = true;
@@ -419,6 +542,9 @@ int main(int argc, char** argv) {
   app.add_option("--frames", frame_limit, "Quit after N frames (0: run until closed)");
   app.add_option("--window", width, "Window width (default: the image's)");
   app.add_option("--window-height", height, "Window height (default: the image's)");
+  std::filesystem::path screenshots;
+  app.add_option("--screenshots", screenshots,
+                 "Where the S key writes EXR and PNG (default: screenshots/ beside the job)");
   CLI11_PARSE(app, argc, argv);
   options.cache_dir = cache_dir;
 
@@ -458,14 +584,17 @@ int main(int argc, char** argv) {
       emit({{"event", "window"},
             {"device", presenter.value()->device_name()},
             {"engine_device", scene.value().engine->device().name}});
-      Viewer viewer(window, *presenter.value(), std::move(scene).value(), options);
+      if (screenshots.empty()) screenshots = job_path.parent_path() / "screenshots";
+      Viewer viewer(window, *presenter.value(), std::move(scene).value(), options, screenshots);
       code = viewer.run(frame_limit);
     }
   }
   glfwDestroyWindow(window);
   glfwTerminate();
-  std::fflush(nullptr);
-  // The stdin reader may still be blocked in a read: end without joining it.
+  // Not fflush(nullptr): that locks stdin too, which the reader thread holds while it waits
+  // for a line. The reader is not joined either: the process ends around it.
+  std::fflush(stdout);
+  std::fflush(stderr);
   std::_Exit(code);
 }
 

@@ -6,18 +6,34 @@ staying up until the file is fixed."""
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import subprocess
+import sys
 import tempfile
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
+import tomli_w
+from pydantic import BaseModel
+
+from ..files import write_text
 from ..job.build import ASSETS_DIR, build_job, write_job
 from ..job.stage import StageError, Stager
+from ..paths import default_cache_dir
 from ..runner import find_runner
-from ..scene import load_scene
+from ..scene import (
+    TECHNIQUES,
+    Scene,
+    SceneError,
+    apply_overrides,
+    load_scene,
+    parse_scene,
+    read_scene,
+)
 from .common import EXIT_ENVIRONMENT, PIPELINE_ERRORS, add_overrides, error, failure
 
 POLL_S = 0.2  # how often the watched files' modification times are read
@@ -41,6 +57,10 @@ def add_parser(commands: Any) -> None:
         "--validation", action="store_true", help="enable the Vulkan validation layers"
     )
     preview.add_argument("--device", metavar="SEL", help="which Vulkan device renders")
+    preview.epilog = (
+        "Commands read on stdin, one JSON object a line, go to the window as they are (see "
+        "docs/preview.md): a script can orbit, zoom, press keys and take screenshots."
+    )
     preview.set_defaults(run=run)
 
 
@@ -64,6 +84,110 @@ def modified(files: Sequence[Path]) -> dict[Path, float]:
     return times
 
 
+def _absolute(raw: Any, model: Any) -> Any:
+    """`raw` (a scene's TOML tables) with every file the validated `model` resolved given as
+    that absolute path, so that the file can be written anywhere."""
+    if isinstance(raw, dict) and isinstance(model, BaseModel):
+        return {key: _absolute(value, getattr(model, key, None)) for key, value in raw.items()}
+    if isinstance(raw, str) and isinstance(model, Path):
+        return str(model)
+    if isinstance(raw, list) and isinstance(model, list) and len(raw) == len(model):
+        return [_absolute(value, part) for value, part in zip(raw, model, strict=True)]
+    return raw
+
+
+def screenshot_scene(
+    scene_path: Path, overrides: Sequence[str], values: dict[str, Any], toml: Path
+) -> None:
+    """Write `toml`: the scene with its overrides and the preview's values (camera, steps,
+    density, time), its files named by absolute paths. It is read back and must be the scene
+    the values make, or a SceneError says how it is not."""
+    raw = read_scene(scene_path)
+    apply_overrides(raw, overrides)
+    scene = parse_scene(raw, str(scene_path), (), scene_path.absolute().parent)
+    shot = copy.deepcopy(raw)
+    shot.setdefault("camera", {}).update(values["camera"])
+    shot.setdefault("render", {})["steps"] = values["render"]["steps"]
+    volume = shot.setdefault("volume", {})
+    volume["density"] = values["volume"]["density"]
+    if "time" in type(scene.volume).model_fields:
+        volume["time"] = values["volume"]["time"]
+    expected = parse_scene(shot, str(scene_path), (), scene_path.absolute().parent)
+    text = (
+        f"# vkvol preview's screenshot of {scene_path.absolute()}: `vkvol render` of this file\n"
+        "# renders the screenshot's image.\n" + tomli_w.dumps(_absolute(shot, expected))
+    )
+    write_text(toml, text)
+    if load_scene(toml) != expected:
+        raise SceneError([f"{toml}: does not read back as the previewed scene"])
+
+
+# The keys that change the scene's shader, reported by the window: the technique cycles, the
+# features toggle (scene keys of [render]).
+TECHNIQUE_KEY = "t"
+FEATURE_KEYS = {
+    "j": "render.jitter",
+    "o": "render.opacity_correction",
+    "h": "render.fp16",
+    "n": "render.noise_early_out",
+}
+
+
+def key_override(scene: Scene, key: str) -> str | None:
+    """The `--set` a scene key makes of the scene as it is now; None for another key."""
+    if key == TECHNIQUE_KEY:
+        at = TECHNIQUES.index(scene.render.technique)
+        return f'render.technique="{TECHNIQUES[(at + 1) % len(TECHNIQUES)]}"'
+    if key in FEATURE_KEYS:
+        name = FEATURE_KEYS[key]
+        value = getattr(scene.render, name.split(".")[1])
+        return f"{name}={'false' if value else 'true'}"
+    return None
+
+
+def _relay(
+    window: subprocess.Popen[str],
+    scene_path: Path,
+    overrides: list[str],
+    out: IO[str],
+    restage: threading.Event,
+) -> None:
+    """Copies the window's events to `out`; a screenshot gets its TOML beside its EXR, and a
+    scene key adds its override to `overrides` and sets `restage`."""
+    assert window.stdout is not None
+    for line in window.stdout:
+        out.write(line)
+        out.flush()
+        try:
+            event = json.loads(line)
+        except ValueError:
+            continue
+        if not isinstance(event, dict):
+            continue
+        if event.get("event") == "key":
+            try:
+                change = key_override(load_scene(scene_path, overrides), event["key"])
+            except SceneError:
+                continue  # the scene does not load now; the window shows why
+            if change is not None:
+                overrides.append(change)
+                restage.set()
+            continue
+        if event.get("event") != "screenshot":
+            continue
+        toml = Path(event["exr"]).with_suffix(".toml")
+        try:
+            screenshot_scene(scene_path, overrides, event["values"], toml)
+        except (SceneError, OSError) as problem:
+            error(f"screenshot {event['exr']}: cannot write its scene {toml}: {problem}")
+            continue
+        print(
+            f"vkvol: screenshot {event['exr']} and {event['png']}; "
+            f"`vkvol render {toml} --out DIR` renders it again",
+            file=sys.stderr,
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="vkvol-preview-"))
     try:
@@ -80,26 +204,48 @@ def run(args: argparse.Namespace) -> int:
     command = [str(preview), str(job_path)]
     command += ["--validation"] if args.validation else []
     command += ["--device", args.device] if args.device else []
-    window = subprocess.Popen(command, stdin=subprocess.PIPE, text=True)
+    cache = default_cache_dir()  # the SPIR-V, pipeline and volume caches `vkvol render` uses
+    command += ["--cache-dir", str(cache)] if cache is not None else []
+    window = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert window.stdin is not None
+    overrides = list(args.overrides)  # the user's, then the scene keys pressed
+    restage = threading.Event()
+    relay = threading.Thread(
+        target=_relay, args=(window, args.scene, overrides, sys.stdout, restage), daemon=True
+    )
+    relay.start()
     seen = modified(watched)
 
+    sending = threading.Lock()
+
+    def send_line(line: str) -> None:
+        with sending:
+            try:
+                window.stdin.write(line if line.endswith("\n") else line + "\n")
+                window.stdin.flush()
+            except (OSError, ValueError):
+                pass  # the window has closed; its exit status follows
+
     def send(**message: Any) -> None:
-        try:
-            window.stdin.write(json.dumps(message) + "\n")
-            window.stdin.flush()
-        except OSError:
-            pass  # the window has closed; its exit status follows
+        send_line(json.dumps(message))
+
+    def forward_stdin() -> None:
+        # Commands on this command's stdin go to the window as they are (scripts, tests).
+        for line in sys.stdin:
+            send_line(line)
+
+    threading.Thread(target=forward_stdin, daemon=True).start()
 
     try:
         while window.poll() is None:
             time.sleep(POLL_S)
             now = modified(watched)
-            if now == seen:
+            if now == seen and not restage.is_set():
                 continue
+            restage.clear()
             seen = now
             try:
-                job_path, watched = stage(args.scene, args.overrides, out)
+                job_path, watched = stage(args.scene, overrides, out)
                 seen = modified(watched)
                 send(cmd="reload", job=str(job_path))
             except PIPELINE_ERRORS as problem:
@@ -108,4 +254,6 @@ def run(args: argparse.Namespace) -> int:
                 send(cmd="error", message=f"cannot stage {args.scene}: {problem}")
     except KeyboardInterrupt:
         send(cmd="quit")
-    return window.wait()
+    code = window.wait()
+    relay.join()
+    return code

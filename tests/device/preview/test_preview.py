@@ -19,6 +19,9 @@ from typing import Any
 import pytest
 from support.paths import REPO_ROOT, SCENES
 from support.runner import RenderScene, runner_path
+from vkvol.files import read_rgba
+from vkvol.metrics import compare
+from vkvol.scene import load_scene
 
 WAIT_S = 120  # lavapipe with validation layers on 2 cores
 
@@ -39,6 +42,7 @@ class Preview:
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
+            start_new_session=True,
         )
         self.events: queue.Queue[dict[str, Any] | None] = queue.Queue()
         self.seen: list[dict[str, Any]] = []
@@ -71,6 +75,12 @@ class Preview:
     def frames_since(self, start: int) -> list[dict[str, Any]]:
         return [e for e in self.seen[start:] if e["event"] == "frame"]
 
+    def kill(self) -> None:
+        """Ends xvfb-run, its X server and the preview, if still running (a failed test)."""
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.communicate()
+
     def finish(self) -> str:
         try:
             _, stderr = self.process.communicate(timeout=WAIT_S)
@@ -97,6 +107,13 @@ def edited(job: Path, name: str, change: Any) -> Path:
 
 def test_it_renders_resizes_reloads_recovers_and_quits_clean(job: Path) -> None:
     preview = Preview(job)
+    try:
+        drive_a_session(preview, job)
+    finally:
+        preview.kill()
+
+
+def drive_a_session(preview: Preview, job: Path) -> None:
     window = preview.wait_for("window")
     assert "llvmpipe" in window["device"]
     first = preview.wait_for("swapchain")
@@ -148,6 +165,28 @@ def test_it_renders_resizes_reloads_recovers_and_quits_clean(job: Path) -> None:
     assert preview.process.returncode == 0, stderr
 
 
+def test_a_slow_frame_is_shown_smaller_while_the_camera_moves_then_refined(
+    render_scene: RenderScene,
+) -> None:
+    done = render_scene(
+        SCENES / "fireball.toml", "image.width=160", "image.height=120", "render.steps=1024"
+    )
+    preview = Preview(done.out_dir / "job.json")
+    try:
+        full = preview.wait_for("frame")
+        assert not full["reduced"] and full["gpu_ms"] > 40, full  # slow enough to be reduced
+        preview.send(cmd="orbit", dx=30, dy=0)
+        moving = preview.wait_for("frame")
+        assert moving["reduced"], moving
+        assert moving["width"] < 160 and moving["height"] < 120
+        refined = preview.wait_for("frame")  # no more moves: the full image follows
+        assert not refined["reduced"] and (refined["width"], refined["height"]) == (160, 120)
+        preview.send(cmd="quit")
+        assert preview.wait_for("quit")["validation_messages"] == 0
+    finally:
+        preview.kill()
+
+
 def test_without_a_display_it_says_so(job: Path) -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     done = subprocess.run(
@@ -165,22 +204,33 @@ def test_only_the_preview_links_glfw() -> None:
     assert "libglfw" not in linked(runner_path())
 
 
+def vkvol_preview(scene: Path, out: Path) -> Preview:
+    """`vkvol preview SCENE --out OUT` under xvfb-run, small, with validation layers; its stdout
+    (the window's events, relayed) read as JSON, its stdin passed to the window."""
+    vkvol = REPO_ROOT / ".venv" / "bin" / "vkvol"
+    command = ["xvfb-run", "-a", "-s", "-screen 0 800x600x24", str(vkvol), "preview", str(scene)]
+    command += ["--out", str(out), "--validation"]
+    command += ["--set", "image.width=96", "--set", "image.height=64"]
+    preview = Preview.__new__(Preview)
+    preview.process = subprocess.Popen(
+        command,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    preview.events = queue.Queue()
+    preview.seen = []
+    threading.Thread(target=preview._read, daemon=True).start()
+    return preview
+
+
 def test_vkvol_preview_reloads_a_saved_scene_and_shows_a_broken_one(tmp_path: Path) -> None:
     scene = tmp_path / "fireball.toml"
     text = (SCENES / "fireball.toml").read_text(encoding="utf-8")
     scene.write_text(text, encoding="utf-8")
-    vkvol = REPO_ROOT / ".venv" / "bin" / "vkvol"
-    command = ["xvfb-run", "-a", "-s", "-screen 0 800x600x24", str(vkvol), "preview", str(scene)]
-    command += ["--out", str(tmp_path / "out"), "--validation"]
-    command += ["--set", "image.width=96", "--set", "image.height=64"]
-    process = subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
-    )
-    preview = Preview.__new__(Preview)
-    preview.process = process
-    preview.events = queue.Queue()
-    preview.seen = []
-    threading.Thread(target=preview._read, daemon=True).start()
+    preview = vkvol_preview(scene, tmp_path / "out")
     try:
         preview.wait_for("frame")
         time.sleep(1.1)  # a modification time the file system tells apart
@@ -189,6 +239,55 @@ def test_vkvol_preview_reloads_a_saved_scene_and_shows_a_broken_one(tmp_path: Pa
         scene.write_text(text + "\n# saved again\n", encoding="utf-8")
         preview.wait_for("reloaded")
         preview.wait_for("frame")
+        preview.send(cmd="quit")
+        assert preview.wait_for("quit")["validation_messages"] == 0
+        preview.finish()
+        assert preview.process.returncode == 0
     finally:
-        os.killpg(process.pid, signal.SIGTERM)
-        process.communicate(timeout=WAIT_S)
+        preview.kill()
+
+
+def test_a_screenshot_is_what_vkvol_render_makes_of_its_toml(tmp_path: Path) -> None:
+    """The technique changed, the camera orbited and zoomed, the steps and density changed,
+    then a screenshot: the
+    TOML `vkvol preview` writes beside it, rendered headless by `vkvol render`, gives the
+    screenshot's image (mean FLIP <= 0.01)."""
+    preview = vkvol_preview(SCENES / "fireball.toml", tmp_path / "out")
+    try:
+        preview.wait_for("frame")
+        preview.send(cmd="key", key="t")  # the next technique: the scene is built again
+        preview.wait_for("reloaded")
+        preview.send(cmd="orbit", dx=60, dy=-25)
+        preview.send(cmd="zoom", steps=2)
+        preview.send(cmd="key", key="=")
+        preview.send(cmd="key", key="]")
+        preview.send(cmd="key", key="s")
+        shot = preview.wait_for("screenshot")
+        toml = Path(shot["exr"]).with_suffix(".toml")
+        for _ in range(100):  # written by vkvol preview once it has read the event
+            if toml.is_file():
+                break
+            time.sleep(0.1)
+        preview.send(cmd="quit")
+        assert preview.wait_for("quit")["validation_messages"] == 0
+        stderr = preview.finish()
+        assert preview.process.returncode == 0, stderr
+    finally:
+        preview.kill()
+    assert f"vkvol render {toml}" in stderr
+    values = shot["values"]
+    original = load_scene(SCENES / "fireball.toml")
+    assert values["render"]["steps"] == 2 * original.render.steps
+    assert values["camera"]["eye"] != list(original.camera.eye)
+    assert load_scene(toml).render.technique == "fragment"
+
+    vkvol = REPO_ROOT / ".venv" / "bin" / "vkvol"
+    done = subprocess.run(
+        [str(vkvol), "render", str(toml), "--out", str(tmp_path / "again"), "--validation"],
+        capture_output=True,
+        text=True,
+        timeout=WAIT_S,
+    )
+    assert done.returncode == 0, done.stderr
+    again = read_rgba(tmp_path / "again" / f"{toml.stem}.exr")
+    assert compare(read_rgba(Path(shot["exr"])), again).flip <= 0.01
