@@ -3,6 +3,7 @@
 # the formats read through it are a module (vkvol-oiio.so) the runner loads on first use.
 add_library(vkvol_core STATIC
   src/camera.cpp
+  src/crash_report.cpp
   src/device_limits.cpp
   src/image_io.cpp
   src/events.cpp

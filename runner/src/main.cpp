@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cli.hpp"
+#include "crash_report.hpp"
 
 namespace vkvol::cli {
 
@@ -47,6 +48,7 @@ void add_timeout_option(CLI::App& command, EngineOptions& engine) {
 
 int main(int argc, char** argv) {
   namespace cli = vkvol::cli;
+  vkvol::install_crash_report();
   CLI::App app{"vkvol-runner: renders GLSL volume shaders headless with Vulkan"};
   app.set_version_flag("--version", "vkvol-runner " VKVOL_VERSION);
   app.require_subcommand(1);

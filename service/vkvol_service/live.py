@@ -49,9 +49,12 @@ __all__ = ["DURATION_BUCKETS_S", "LIST_SIZE", "POLL_S", "ServiceCollector", "add
 POLL_S = 0.25
 # How many jobs, newest first, the `jobs` event lists.
 LIST_SIZE = 100
-# The buckets of vkvol_task_duration_seconds: a small preview takes a fraction of a second on
-# lavapipe, a flipbook of a procedural fireball minutes; 600 s is a render's default timeout.
-DURATION_BUCKETS_S = (0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0, 120.0, 300.0, 600.0)
+# The buckets of vkvol_task_duration_seconds: a 32x32 preview takes under 0.1 s on lavapipe
+# (a runner process, its device made), a flipbook of a procedural fireball minutes; 600 s is a
+# render's default timeout.
+DURATION_BUCKETS_S = (
+    0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0, 120.0, 300.0, 600.0,
+)  # fmt: skip
 WEB = Path(__file__).parent / "web"
 # The page loads nothing from elsewhere; its images are blob URLs made from fetched artifacts.
 PAGE_POLICY = (

@@ -251,9 +251,17 @@ class _DataWatch:
         return self.peak
 
 
+# What the runner's crash handler writes (runner/src/crash_report.hpp): its VmData at the
+# moment it crashed, which sampling from outside misses when the crash comes within a sample.
+_CRASHED_WITH = re.compile(r"vkvol-runner: crashed by signal \d+ with VmData (\d+) kB")
+
+
 def _over_memory_limit(stderr: str, data_peak: int, limit: int) -> bool:
     """Whether a failed run failed because of its memory limit: an allocation failure in its
-    own words, or its VmData seen within `_NEAR_LIMIT` of the limit."""
+    own words, or its VmData (seen while it ran, or told by its crash handler) within
+    `_NEAR_LIMIT` of the limit."""
+    for crashed in _CRASHED_WITH.finditer(stderr):
+        data_peak = max(data_peak, int(crashed.group(1)) * 1024)
     return _ALLOCATION_FAILED.search(stderr) is not None or data_peak >= limit - _NEAR_LIMIT
 
 

@@ -7,7 +7,10 @@ RunnerError."""
 
 from __future__ import annotations
 
+import os
+import re
 import resource
+import subprocess
 import time
 from pathlib import Path
 from typing import Any
@@ -87,3 +90,23 @@ def test_a_failure_that_is_not_memory_stays_a_runner_error(runner: Path, tmp_pat
 def test_a_limit_must_be_positive(runner: Path, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="positive number of bytes"):
         render(box_job(tmp_path / "job", 8), tmp_path / "out", runner, memory_limit=0)
+
+
+def test_a_crash_tells_its_memory_at_the_moment_it_crashed(runner: Path, tmp_path: Path) -> None:
+    """Under a 48 MiB limit the runner dies by a signal before it renders; its crash handler
+    says by how much it was at the limit (its VmData then, and the limit), and the signal still
+    ends it."""
+    job = box_job(tmp_path / "job", 64)
+    limit = 48 * MIB
+    done = subprocess.run(
+        ["prlimit", f"--data={limit}", "--", str(runner), "render", str(job), "--out",
+         str(tmp_path / "out")],
+        capture_output=True, text=True, timeout=60, env={**os.environ, **TWO_THREADS},
+    )  # fmt: skip
+    assert done.returncode < 0, done.stderr  # ended by the signal, as without the handler
+    crashed = re.search(r"crashed by signal (\d+) with VmData (\d+) kB of a data limit of (\d+) kB",
+                        done.stderr)  # fmt: skip
+    assert crashed, done.stderr
+    assert int(crashed.group(1)) == -done.returncode
+    assert int(crashed.group(3)) == limit // 1024
+    assert limit // 1024 - 32 * 1024 <= int(crashed.group(2)) <= limit // 1024

@@ -83,7 +83,12 @@ def test_the_jobs_stream_lists_a_job_as_it_comes_and_completes(service: Deployme
         (image,) = client.get(f"/v1/jobs/{job['id']}").json()["tasks"][0]["result"]["images"]
         thumbnail = briefs[-1]["thumbnail"]
         png = client.get(f"/v1/artifacts/{thumbnail}")
-    assert briefs[0]["state"] in ("queued", "active") and briefs[0]["thumbnail"] is None
+    # The stream shows each change it sees, in order; a 32x32 box can be done within one of its
+    # polls (POLL_S), so the job may first be seen completed.
+    order = ["queued", "active", "completed"]
+    states = [order.index(brief["state"]) for brief in briefs]
+    assert states == sorted(states), briefs
+    assert all(b["thumbnail"] is None for b in briefs if b["state"] != "completed"), briefs
     assert briefs[-1] == {
         "id": job["id"], "state": "completed", "progress": 1.0, "tasks": 1,
         "name": "homogeneous-box", "thumbnail": f"{image['png']}.png",
@@ -132,8 +137,9 @@ def test_metrics_count_tasks_durations_and_faults(service: Deployment, tmp_path:
     assert value("vkvol_tasks", state="queued") == 0 and value("vkvol_tasks", state="active") == 0
     assert value("vkvol_task_duration_seconds_count") == 2  # the completed tasks only
     assert value("vkvol_task_duration_seconds_bucket", le="+Inf") == 2
-    assert value("vkvol_task_duration_seconds_bucket", le="0.1") == 0  # a render, not a no-op
-    assert 0.1 < value("vkvol_task_duration_seconds_sum") < 120
+    # A render, not a no-op: a runner process makes its Vulkan device (about 40 ms here) first.
+    assert value("vkvol_task_duration_seconds_bucket", le="0.025") == 0
+    assert 0.05 < value("vkvol_task_duration_seconds_sum") < 120
     buckets = [v for (name, _), v in metrics.items() if name.endswith("_bucket")]
     assert buckets == sorted(buckets)  # cumulative
     # The shader error is the runner's refusal, at the first attempt, not retried.
