@@ -15,6 +15,9 @@
 // "zoom", "steps": N}, {"cmd": "key", "key": K} (K one of = - [ ] space s q t j o h n). It
 // reports on stdout as JSON lines (events.hpp): window, swapchain, frame, frames_done, reloaded,
 // screenshot, key, error, quit (docs/preview.md).
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -87,34 +90,48 @@ Result<Scene> load_scene(const std::filesystem::path& job_path, const EngineOpti
   return scene;
 }
 
-// The lines read from stdin, handed to the window's loop.
+// The lines read from stdin, handed to the window's loop. The reader thread shares its state
+// with the loop (it may outlive the Commands, until the process ends) and wakes the loop only
+// while GLFW is open. When stdin is a pipe or socket its end means the driving process went
+// away, and the window quits; the end of a file, /dev/null or a terminal means nothing.
 class Commands {
  public:
-  Commands() {
-    std::thread([this] {
+  Commands() : state_(std::make_shared<State>()) {
+    struct stat info {};
+    const bool driven =
+        ::fstat(STDIN_FILENO, &info) == 0 && (S_ISFIFO(info.st_mode) || S_ISSOCK(info.st_mode));
+    std::thread([state = state_, driven] {
       std::string line;
-      while (std::getline(std::cin, line)) push(line);
-      push(R"({"cmd": "quit", "why": "stdin closed"})");
+      while (std::getline(std::cin, line)) state->push(line);
+      if (driven) state->push(R"({"cmd": "quit", "why": "stdin closed"})");
     }).detach();
   }
+  ~Commands() {
+    std::lock_guard lock(state_->mutex);
+    state_->open = false;
+  }
+
   std::optional<std::string> pop() {
-    std::lock_guard lock(mutex_);
-    if (lines_.empty()) return std::nullopt;
-    std::string line = std::move(lines_.front());
-    lines_.pop_front();
+    std::lock_guard lock(state_->mutex);
+    if (state_->lines.empty()) return std::nullopt;
+    std::string line = std::move(state_->lines.front());
+    state_->lines.pop_front();
     return line;
   }
 
  private:
-  void push(std::string line) {
-    {
-      std::lock_guard lock(mutex_);
-      lines_.push_back(std::move(line));
+  struct State {
+    std::mutex mutex;
+    std::deque<std::string> lines;
+    std::atomic<bool> open{true};
+
+    void push(std::string line) {
+      std::lock_guard lock(mutex);
+      lines.push_back(std::move(line));
+      if (open) glfwPostEmptyEvent();  // under the lock: open cannot turn false meanwhile
     }
-    glfwPostEmptyEvent();
-  }
-  std::mutex mutex_;
-  std::deque<std::string> lines_;
+  };
+  std::shared_ptr<State> state_;
 };
 
 Vec3 add(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }

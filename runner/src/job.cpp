@@ -570,6 +570,18 @@ const char* technique_name(Technique technique) {
   return "?";
 }
 
+const char* voxel_type_name(VoxelType type) {
+  switch (type) {
+    case VoxelType::kU8:
+      return "u8";
+    case VoxelType::kU16:
+      return "u16";
+    case VoxelType::kF32:
+      return "f32";
+  }
+  return "?";
+}
+
 std::string ShaderSpec::key() const {
   std::string key;
   for (const auto& source : sources) key += source.string() + "\n";

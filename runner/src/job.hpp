@@ -38,6 +38,9 @@ struct ShaderSpec {
 
 enum class VoxelType { kU8, kU16, kF32 };
 
+// "u8", "u16" or "f32", as jobs name the type.
+const char* voxel_type_name(VoxelType type);
+
 // A static volume file's format, by its suffix.
 enum class VolumeFormat { kRaw, kOpenVdb, kTiff };
 

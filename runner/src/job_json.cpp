@@ -6,18 +6,6 @@ namespace {
 
 using nlohmann::json;
 
-const char* voxel_type_name(VoxelType type) {
-  switch (type) {
-    case VoxelType::kU8:
-      return "u8";
-    case VoxelType::kU16:
-      return "u16";
-    case VoxelType::kF32:
-      return "f32";
-  }
-  return "?";
-}
-
 // Adds `key` only when the name is set: the job left it out otherwise.
 void add_name(json& object, const char* key, const std::string& name) {
   if (!name.empty()) object[key] = name;

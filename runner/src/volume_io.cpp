@@ -69,18 +69,6 @@ constexpr const char* kVolumeHeader = "vkvol volume 1";
 constexpr std::uintmax_t kMaxCachedFile = 256ull << 20;    // a file hashed and kept: 256 MiB
 constexpr std::uintmax_t kMaxCachedTotal = 2048ull << 20;  // all kept volumes: 2 GiB
 
-std::string type_name(VoxelType type) {
-  switch (type) {
-    case VoxelType::kU8:
-      return "u8";
-    case VoxelType::kU16:
-      return "u16";
-    case VoxelType::kF32:
-      return "f32";
-  }
-  return "f32";
-}
-
 // The record's path for the spec's file, or empty when it is not kept (too large, unreadable,
 // no module installed to key it by).
 fs::path volume_record(const TextureSpec& spec, const fs::path& cache_dir) {
@@ -105,7 +93,7 @@ fs::path volume_record(const TextureSpec& spec, const fs::path& cache_dir) {
       std::string("vkvol-runner " VKVOL_VERSION " ") + runner_build() + "\nmodule " + module +
       "\nformat " + std::to_string(static_cast<int>(spec.format)) + " dims " +
       std::to_string(spec.dims[0]) + " " + std::to_string(spec.dims[1]) + " " +
-      std::to_string(spec.dims[2]) + " type " + type_name(spec.type) + " channels " +
+      std::to_string(spec.dims[2]) + " type " + voxel_type_name(spec.type) + " channels " +
       std::to_string(spec.channels) + "\nfile " + hex64(first) + hex64(second);
   return cache_dir / "volumes" / (content_hash(std::as_bytes(std::span(key))) + ".bin");
 }
@@ -122,7 +110,7 @@ std::optional<VolumeData> read_volume_record(const fs::path& record, const Textu
     VolumeData volume;
     volume.dims = header.at("dims").get<std::array<std::uint32_t, 3>>();
     volume.type = spec.type;
-    if (header.at("type").get<std::string>() != type_name(spec.type)) return std::nullopt;
+    if (header.at("type").get<std::string>() != voxel_type_name(spec.type)) return std::nullopt;
     volume.channels = header.at("channels").get<std::uint32_t>();
     if (!header.at("bounds").is_null()) {
       volume.world_bounds = header.at("bounds").get<std::array<Vec3, 2>>();
@@ -148,7 +136,7 @@ std::optional<VolumeData> read_volume_record(const fs::path& record, const Textu
 void write_volume_record(const fs::path& record, const VolumeData& volume) {
   if (volume.voxels.size() > kMaxCachedFile) return;
   nlohmann::json header = {
-      {"dims", volume.dims}, {"type", type_name(volume.type)},    {"channels", volume.channels},
+      {"dims", volume.dims}, {"type", voxel_type_name(volume.type)},    {"channels", volume.channels},
       {"bounds", nullptr},   {"description", volume.description}, {"bytes", volume.voxels.size()}};
   if (volume.world_bounds) header["bounds"] = *volume.world_bounds;
   std::string text = std::string(kVolumeHeader) + "\n" + header.dump() + "\n";

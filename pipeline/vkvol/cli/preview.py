@@ -64,14 +64,15 @@ def add_parser(commands: Any) -> None:
     preview.set_defaults(run=run)
 
 
-def stage(scene_path: Path, overrides: Sequence[str], out: Path) -> tuple[Path, list[Path]]:
-    """The scene built into `out/job.json`, and the files it was made from (to watch)."""
+def stage(scene_path: Path, overrides: Sequence[str], out: Path) -> tuple[Path, list[Path], Stager]:
+    """The scene built into `out/job.json`, the files it was made from (to watch), and the
+    stager that copied them."""
     scene = load_scene(scene_path, overrides)
     stager = Stager(out)
     job = build_job(
         scene, scene_path.stem, stager, origin=str(scene_path), assets_dir=out / ASSETS_DIR
     )
-    return write_job(job, out), [scene_path.absolute(), *stager.originals()]
+    return write_job(job, out), [scene_path.absolute(), *stager.originals()], stager
 
 
 def modified(files: Sequence[Path]) -> dict[Path, float]:
@@ -145,53 +146,106 @@ def key_override(scene: Scene, key: str) -> str | None:
     return None
 
 
-def _relay(
-    window: subprocess.Popen[str],
-    scene_path: Path,
-    overrides: list[str],
-    out: IO[str],
-    restage: threading.Event,
-) -> None:
-    """Copies the window's events to `out`; a screenshot gets its TOML beside its EXR, and a
-    scene key adds its override to `overrides` and sets `restage`."""
-    assert window.stdout is not None
-    for line in window.stdout:
-        out.write(line)
-        out.flush()
-        try:
-            event = json.loads(line)
-        except ValueError:
-            continue
-        if not isinstance(event, dict):
-            continue
-        if event.get("event") == "key":
+class Session:
+    """One window and what `vkvol preview` keeps for it: the scene's overrides (the user's, then
+    the scene keys pressed), the staged files' original names, and the line to the window."""
+
+    def __init__(self, args: argparse.Namespace, out: Path, stager: Stager) -> None:
+        self.scene = args.scene
+        self.out = out
+        self.overrides = list(args.overrides)
+        self.original_names = stager.original_names
+        self.restage = threading.Event()
+        self._sending = threading.Lock()
+        self.window: subprocess.Popen[str] | None = None
+
+    def send_line(self, line: str) -> None:
+        assert self.window is not None and self.window.stdin is not None
+        with self._sending:
             try:
-                change = key_override(load_scene(scene_path, overrides), event["key"])
-            except SceneError:
-                continue  # the scene does not load now; the window shows why
-            if change is not None:
-                overrides.append(change)
-                restage.set()
-            continue
-        if event.get("event") != "screenshot":
-            continue
+                self.window.stdin.write(line if line.endswith("\n") else line + "\n")
+                self.window.stdin.flush()
+            except (OSError, ValueError):
+                pass  # the window has closed; its exit status follows
+
+    def send(self, **message: Any) -> None:
+        self.send_line(json.dumps(message))
+
+    def forward_stdin(self) -> None:
+        """Commands on this command's stdin go to the window as they are (scripts, tests)."""
+        for line in sys.stdin:
+            self.send_line(line)
+
+    def relay(self, out: IO[str]) -> None:
+        """Copies the window's events to `out`. The window names the staged copies of files in
+        its compile errors: those are shown again with the user's names. A scene key adds its
+        override and asks for a restage; a screenshot gets its TOML beside its EXR."""
+        assert self.window is not None and self.window.stdout is not None
+        for line in self.window.stdout:
+            out.write(line)
+            out.flush()
+            try:
+                event = json.loads(line)
+            except ValueError:
+                continue
+            if not isinstance(event, dict):
+                continue
+            kind = event.get("event")
+            if kind == "error" and not event.get("fatal"):
+                renamed = self.original_names(str(event.get("message", "")))
+                if renamed != event.get("message"):
+                    self.send(cmd="error", message=renamed)
+            elif kind == "key":
+                try:
+                    change = key_override(load_scene(self.scene, self.overrides), event["key"])
+                except SceneError:
+                    continue  # the scene does not load now; the window shows why
+                if change is not None:
+                    self.overrides.append(change)
+                    self.restage.set()
+            elif kind == "screenshot":
+                self.write_screenshot_scene(event)
+
+    def write_screenshot_scene(self, event: dict[str, Any]) -> None:
         toml = Path(event["exr"]).with_suffix(".toml")
         try:
-            screenshot_scene(scene_path, overrides, event["values"], toml)
+            screenshot_scene(self.scene, self.overrides, event["values"], toml)
         except (SceneError, OSError) as problem:
             error(f"screenshot {event['exr']}: cannot write its scene {toml}: {problem}")
-            continue
+            return
         print(
             f"vkvol: screenshot {event['exr']} and {event['png']}; "
             f"`vkvol render {toml} --out DIR` renders it again",
             file=sys.stderr,
         )
 
+    def watch(self, watched: list[Path]) -> None:
+        """Until the window closes: restage the scene when a file it was made from changes or
+        a scene key asks, and reload the window, or show it why the scene does not load."""
+        assert self.window is not None
+        seen = modified(watched)
+        while self.window.poll() is None:
+            time.sleep(POLL_S)
+            now = modified(watched)
+            if now == seen and not self.restage.is_set():
+                continue
+            self.restage.clear()
+            seen = now
+            try:
+                job_path, watched, stager = stage(self.scene, self.overrides, self.out)
+                self.original_names = stager.original_names
+                seen = modified(watched)
+                self.send(cmd="reload", job=str(job_path))
+            except PIPELINE_ERRORS as problem:
+                self.send(cmd="error", message=str(problem))
+            except (StageError, OSError) as problem:
+                self.send(cmd="error", message=f"cannot stage {self.scene}: {problem}")
+
 
 def run(args: argparse.Namespace) -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="vkvol-preview-"))
     try:
-        job_path, watched = stage(args.scene, args.overrides, out)
+        job_path, watched, stager = stage(args.scene, args.overrides, out)
     except PIPELINE_ERRORS as problem:
         return failure(problem, args.scene)
     except (StageError, OSError) as problem:
@@ -206,54 +260,17 @@ def run(args: argparse.Namespace) -> int:
     command += ["--device", args.device] if args.device else []
     cache = default_cache_dir()  # the SPIR-V, pipeline and volume caches `vkvol render` uses
     command += ["--cache-dir", str(cache)] if cache is not None else []
-    window = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-    assert window.stdin is not None
-    overrides = list(args.overrides)  # the user's, then the scene keys pressed
-    restage = threading.Event()
-    relay = threading.Thread(
-        target=_relay, args=(window, args.scene, overrides, sys.stdout, restage), daemon=True
+    session = Session(args, out, stager)
+    session.window = subprocess.Popen(
+        command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
     )
+    relay = threading.Thread(target=session.relay, args=(sys.stdout,), daemon=True)
     relay.start()
-    seen = modified(watched)
-
-    sending = threading.Lock()
-
-    def send_line(line: str) -> None:
-        with sending:
-            try:
-                window.stdin.write(line if line.endswith("\n") else line + "\n")
-                window.stdin.flush()
-            except (OSError, ValueError):
-                pass  # the window has closed; its exit status follows
-
-    def send(**message: Any) -> None:
-        send_line(json.dumps(message))
-
-    def forward_stdin() -> None:
-        # Commands on this command's stdin go to the window as they are (scripts, tests).
-        for line in sys.stdin:
-            send_line(line)
-
-    threading.Thread(target=forward_stdin, daemon=True).start()
-
+    threading.Thread(target=session.forward_stdin, daemon=True).start()
     try:
-        while window.poll() is None:
-            time.sleep(POLL_S)
-            now = modified(watched)
-            if now == seen and not restage.is_set():
-                continue
-            restage.clear()
-            seen = now
-            try:
-                job_path, watched = stage(args.scene, overrides, out)
-                seen = modified(watched)
-                send(cmd="reload", job=str(job_path))
-            except PIPELINE_ERRORS as problem:
-                send(cmd="error", message=str(problem))
-            except (StageError, OSError) as problem:
-                send(cmd="error", message=f"cannot stage {args.scene}: {problem}")
+        session.watch(watched)
     except KeyboardInterrupt:
-        send(cmd="quit")
-    code = window.wait()
+        session.send(cmd="quit")
+    code = session.window.wait()
     relay.join()
     return code

@@ -247,6 +247,39 @@ def test_vkvol_preview_reloads_a_saved_scene_and_shows_a_broken_one(tmp_path: Pa
         preview.kill()
 
 
+def test_a_saved_user_function_reloads_and_its_compile_error_names_its_line(
+    tmp_path: Path,
+) -> None:
+    """The user-volume scene copied with its GLSL: a misspelt call saved into the function shows
+    the compiler's error at that file and line, the last good frame staying; the fixed file
+    reloads."""
+    shutil.copy(SCENES / "user-volume.toml", tmp_path / "user-volume.toml")
+    (tmp_path / "user").mkdir()
+    glsl = tmp_path / "user" / "soft_sphere.glsl"
+    good = (SCENES / "user" / "soft_sphere.glsl").read_text(encoding="utf-8")
+    glsl.write_text(good, encoding="utf-8")
+    line = next(n for n, text in enumerate(good.splitlines(), 1) if "float s = max(" in text)
+    preview = vkvol_preview(tmp_path / "user-volume.toml", tmp_path / "out")
+    try:
+        preview.wait_for("frame")
+        time.sleep(1.1)  # a modification time the file system tells apart
+        glsl.write_text(good.replace("float s = max(", "float s = maxx("), encoding="utf-8")
+        error = preview.wait_for("error")["message"]  # the staged copy's name, at first
+        assert f"soft_sphere.glsl:{line}" in error and "maxx" in error, error
+        renamed = preview.wait_for("error")["message"]  # shown again with the user's name
+        assert f"{glsl}:{line}" in renamed, renamed
+        start = len(preview.seen)
+        preview.send(cmd="frames", count=1)
+        preview.wait_for("frames_done")
+        assert preview.frames_since(start), "the last good scene no longer renders"
+        glsl.write_text(good + "\n// saved again\n", encoding="utf-8")
+        preview.wait_for("reloaded")
+        preview.send(cmd="quit")
+        assert preview.wait_for("quit")["validation_messages"] == 0
+    finally:
+        preview.kill()
+
+
 def test_a_screenshot_is_what_vkvol_render_makes_of_its_toml(tmp_path: Path) -> None:
     """The technique changed, the camera orbited and zoomed, the steps and density changed,
     then a screenshot: the
