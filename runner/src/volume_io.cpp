@@ -135,9 +135,12 @@ std::optional<VolumeData> read_volume_record(const fs::path& record, const Textu
 // kMaxCachedTotal, least recently used first.
 void write_volume_record(const fs::path& record, const VolumeData& volume) {
   if (volume.voxels.size() > kMaxCachedFile) return;
-  nlohmann::json header = {
-      {"dims", volume.dims}, {"type", voxel_type_name(volume.type)},    {"channels", volume.channels},
-      {"bounds", nullptr},   {"description", volume.description}, {"bytes", volume.voxels.size()}};
+  nlohmann::json header = {{"dims", volume.dims},
+                           {"type", voxel_type_name(volume.type)},
+                           {"channels", volume.channels},
+                           {"bounds", nullptr},
+                           {"description", volume.description},
+                           {"bytes", volume.voxels.size()}};
   if (volume.world_bounds) header["bounds"] = *volume.world_bounds;
   std::string text = std::string(kVolumeHeader) + "\n" + header.dump() + "\n";
   text.append(reinterpret_cast<const char*>(volume.voxels.data()), volume.voxels.size());
