@@ -135,14 +135,19 @@ if(VKVOL_BUILD_TESTS)
   gtest_discover_tests(vkvol_unit_tests DISCOVERY_TIMEOUT 60)
 endif()
 
-# The interactive preview: the runner's core in a GLFW window. Only this target links GLFW; where
-# GLFW is absent the project builds without it.
+# The interactive preview: the runner's core in a GLFW window, its error messages drawn with
+# stb_easy_font (header only). Only this target links GLFW; where GLFW or stb is absent the
+# project builds without it, and says so.
 find_package(glfw3 3.3 QUIET)
-if(glfw3_FOUND)
+find_path(VKVOL_STB_INCLUDE_DIR stb/stb_easy_font.h)
+if(glfw3_FOUND AND VKVOL_STB_INCLUDE_DIR)
   add_executable(vkvol-preview preview/main.cpp preview/presenter.cpp)
   target_include_directories(vkvol-preview PRIVATE preview)
+  target_include_directories(vkvol-preview SYSTEM PRIVATE ${VKVOL_STB_INCLUDE_DIR})
   target_link_libraries(vkvol-preview PRIVATE vkvol_vulkan CLI11::CLI11 glfw vkvol_warnings)
   add_dependencies(vkvol-preview vkvol_shaders)
-else()
+elseif(NOT glfw3_FOUND)
   message(STATUS "GLFW 3.3 not found (Debian: libglfw3-dev): vkvol-preview is not built")
+else()
+  message(STATUS "stb_easy_font.h not found (Debian: libstb-dev): vkvol-preview is not built")
 endif()

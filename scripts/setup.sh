@@ -10,7 +10,8 @@ debian_packages=(
   build-essential cmake ninja-build pkg-config clang-format patchelf xz-utils
   glslang-dev glslang-tools spirv-tools libspirv-cross-c-shared-dev
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
-  libopenexr-dev libpng-dev libopenvdb-dev libboost-dev libopenimageio-dev libglfw3-dev xvfb xauth
+  libopenexr-dev libpng-dev libopenvdb-dev libboost-dev libopenimageio-dev libglfw3-dev libstb-dev
+  xvfb xauth openbox
   nlohmann-json3-dev libcli11-dev libgtest-dev
   python3 python3-venv python3-openvdb
   chromium chromium-driver redis-server postgresql

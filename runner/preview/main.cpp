@@ -10,11 +10,14 @@
 // `vkvol preview` drives it over stdin, one JSON object a line: {"cmd": "reload", "job": PATH}
 // (a scene or shader saved), {"cmd": "error", "message": M} (a scene that does not load: shown,
 // the last good frame stays), {"cmd": "frames", "count": N} (render N frames now), {"cmd":
-// "resize", "width": W, "height": H}, {"cmd": "screenshot"}, {"cmd": "quit"}, and what the mouse
+// "resize", "width": W, "height": H}, {"cmd": "iconify"} and {"cmd": "restore"} (minimise the
+// window and bring it back), {"cmd": "screenshot"}, {"cmd": "quit"}, and what the mouse
 // and keys do, for scripts: {"cmd": "orbit" | "pan", "dx": PIXELS, "dy": PIXELS}, {"cmd":
 // "zoom", "steps": N}, {"cmd": "key", "key": K} (K one of = - [ ] space s q t j o h n). It
 // reports on stdout as JSON lines (events.hpp): window, swapchain, frame, frames_done, reloaded,
-// screenshot, key, error, quit (docs/preview.md).
+// screenshot, key, error, iconified, restored, quit (docs/preview.md). An error is drawn over the
+// last good frame until a reload succeeds. A minimised window renders nothing and lets its
+// swapchain go; it is made again on restore.
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -194,12 +197,14 @@ class Viewer {
     glfwSetKeyCallback(window_, [](GLFWwindow* w, int key, int, int action, int) {
       if (action != GLFW_RELEASE) self(w)->key(key);
     });
+    glfwSetWindowIconifyCallback(window_,
+                                 [](GLFWwindow* w, int iconified) { self(w)->iconify(iconified); });
   }
 
   int run(std::uint64_t frame_limit) {
     auto last_title = Clock::now() - std::chrono::seconds(1);
     while (!glfwWindowShouldClose(window_) && !quit_) {
-      if (dirty_ || playing_ || forced_ > 0) {
+      if ((dirty_ || playing_ || forced_ > 0) && !iconified_) {
         glfwPollEvents();
       } else {
         glfwWaitEventsTimeout(0.25);
@@ -207,6 +212,7 @@ class Viewer {
       read_commands();
       follow_mouse();
       if (quit_) break;
+      if (iconified_) continue;  // nothing to show: frames asked for wait for the restore
       const bool moving = Clock::now() - last_move_ < std::chrono::milliseconds(150);
       if (playing_) {
         const double now = glfwGetTime();
@@ -244,6 +250,17 @@ class Viewer {
   void zoom(double steps) {
     CameraControl::zoom(image().camera, steps);
     moved();
+  }
+
+  void iconify(bool iconified) {
+    iconified_ = iconified;
+    if (iconified) {
+      presenter_.release();
+    } else {
+      dirty_ = true;
+      played_at_ = glfwGetTime();  // time does not run on while nothing is shown
+    }
+    emit({{"event", iconified ? "iconified" : "restored"}});
   }
 
   void moved() {
@@ -363,6 +380,10 @@ class Viewer {
         forced_ = std::max<std::int64_t>(1, command.value("count", 1));
       } else if (cmd == "resize") {
         glfwSetWindowSize(window_, command.value("width", 512), command.value("height", 512));
+      } else if (cmd == "iconify") {
+        glfwIconifyWindow(window_);
+      } else if (cmd == "restore") {
+        glfwRestoreWindow(window_);
       } else if (cmd == "reload") {
         reload(command.value("job", ""));
       } else if (cmd == "orbit" || cmd == "pan") {
@@ -405,10 +426,19 @@ class Viewer {
     emit({{"event", "reloaded"}, {"job", job.string()}});
   }
 
+  // The message goes over the last good frame (and the frames after it, which the last good scene
+  // renders) until a reload succeeds; the event follows once it is on screen.
   void show_error(const std::string& message) {
     error_ = message;
     std::fprintf(stderr, "vkvol-preview: %s\n", message.c_str());
-    emit({{"event", "error"}, {"message", message}});
+    bool shown = false;
+    if (!iconified_ && last_image_.width > 0) {
+      auto presented = presenter_.present(last_image_, error_);
+      shown = presented && presented.value();
+      if (!presented)
+        std::fprintf(stderr, "vkvol-preview: %s\n", presented.error().message.c_str());
+    }
+    emit({{"event", "error"}, {"message", message}, {"shown", shown}});
     update_title();
   }
 
@@ -431,8 +461,9 @@ class Viewer {
     samples_per_s_ =
         result.gpu_ms > 0 ? static_cast<double>(result.samples) / (result.gpu_ms * 1e-3) : 0;
     cut_ = result.cut_invocations;
-    auto shown_ok = presenter_.present(result.image);
+    auto shown_ok = presenter_.present(result.image, error_);
     if (!shown_ok) return shown_ok.error();
+    if (shown_ok.value()) last_image_ = result.image;
     if (presenter_.swapchains() != swapchains_) {
       swapchains_ = presenter_.swapchains();
       emit({{"event", "swapchain"},
@@ -448,6 +479,7 @@ class Viewer {
           {"height", result.image.height},
           {"reduced", reduced_},
           {"presented", shown_ok.value()},
+          {"error_shown", !error_.empty()},
           {"gpu_ms", result.gpu_ms},
           {"samples", result.samples},
           {"cut_invocations", result.cut_invocations},
@@ -521,6 +553,8 @@ class Viewer {
   std::uint32_t screenshots_taken_ = 0;
   Commands commands_;
   std::string error_;
+  ImageRGBA last_image_;  // the frame on screen, shown again under an error
+  bool iconified_ = false;
   bool dirty_ = true;
   bool quit_ = false;
   bool playing_ = false;

@@ -8,6 +8,7 @@
 #include <optional>
 #include <vector>
 
+#include <stb/stb_easy_font.h>
 #include <vulkan/vulkan_raii.hpp>
 // After Vulkan's header, so that GLFW declares its Vulkan functions (glfwCreateWindowSurface).
 #define GLFW_INCLUDE_NONE
@@ -41,6 +42,85 @@ constexpr ByteOrder kOrders[] = {
     {vk::Format::eB8G8R8A8Unorm, 2, 1, 0},
     {vk::Format::eR8G8B8A8Unorm, 0, 1, 2},
 };
+
+// Splits `text` into lines no wider than `width` font units (stb_easy_font's), at spaces where it
+// can and anywhere in a word longer than a line; the text's own line breaks are kept.
+std::vector<std::string> wrap(const std::string& text, int width) {
+  const auto measure = [](std::string line) { return stb_easy_font_width(line.data()); };
+  std::vector<std::string> lines;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    std::string rest = text.substr(start, end - start);
+    while (measure(rest) > width) {
+      std::size_t fits = 1;
+      while (fits < rest.size() && measure(rest.substr(0, fits + 1)) <= width) ++fits;
+      const std::size_t space = rest.rfind(' ', fits);
+      const std::size_t cut = space != std::string::npos && space > 0 ? space : fits;
+      lines.push_back(rest.substr(0, cut));
+      rest = rest.substr(cut + (cut == space ? 1 : 0));
+    }
+    lines.push_back(rest);
+    start = end + 1;
+  }
+  return lines;
+}
+
+// Writes `message` over the top of a frame of w x h pixels in `order`: light red text
+// (stb_easy_font's quads, each scaled to whole pixels) on the frame darkened to a quarter, as many
+// lines as fit, the last ending in "..." when more were cut. The scale grows with the width so
+// the text stays readable on a large window.
+void draw_message(std::uint8_t* pixels, std::uint32_t w, std::uint32_t h, const ByteOrder& order,
+                  const std::string& message) {
+  constexpr int kLine = 12;  // stb_easy_font's line advance, in its units
+  constexpr int kMargin = 4;
+  const int scale = std::clamp(int(w) / 640 + 1, 1, 3);
+  const int usable = (int(w) - 2 * kMargin) / scale;
+  if (usable <= 0 || int(h) < (kLine + 2 * kMargin) * scale) return;
+  std::vector<std::string> lines = wrap(message, usable);
+  const std::size_t fit = std::size_t((int(h) / scale - 2 * kMargin) / kLine);
+  if (lines.size() > fit) {
+    lines.resize(fit);
+    std::string& last = lines.back();
+    while (!last.empty() && stb_easy_font_width((last + "...").data()) > usable) last.pop_back();
+    last += "...";
+  }
+  const std::uint32_t box =
+      std::min<std::uint32_t>(h, std::uint32_t((int(lines.size()) * kLine + 2 * kMargin) * scale));
+  for (std::size_t i = 0; i < std::size_t(w) * box * 4; i += 4) {
+    for (int c : {order.red, order.green, order.blue}) pixels[i + c] /= 4;
+  }
+  std::vector<char> quads(64 * 1024);  // stb_easy_font: about 270 bytes a character
+  for (std::size_t n = 0; n < lines.size(); ++n) {
+    std::string line = lines[n];
+    const int count = stb_easy_font_print(float(kMargin), float(kMargin + int(n) * kLine),
+                                          line.data(), nullptr, quads.data(), int(quads.size()));
+    for (int q = 0; q < count; ++q) {
+      // Four vertices of x, y, z (floats) and an RGBA colour (4 bytes): 16 bytes each.
+      float x0 = 1e9f, y0 = 1e9f, x1 = -1e9f, y1 = -1e9f;
+      for (int v = 0; v < 4; ++v) {
+        float xy[2];
+        std::memcpy(xy, quads.data() + (q * 4 + v) * 16, sizeof xy);
+        x0 = std::min(x0, xy[0]);
+        x1 = std::max(x1, xy[0]);
+        y0 = std::min(y0, xy[1]);
+        y1 = std::max(y1, xy[1]);
+      }
+      const auto px = [&](float u, std::uint32_t limit) {
+        return std::min<std::uint32_t>(
+            limit, std::uint32_t(std::lround(std::max(0.0f, u) * float(scale))));
+      };
+      for (std::uint32_t y = px(y0, box); y < px(y1, box); ++y) {
+        for (std::uint32_t x = px(x0, w); x < px(x1, w); ++x) {
+          std::uint8_t* out = pixels + (std::size_t(y) * w + x) * 4;
+          out[order.red] = 255;
+          out[order.green] = 110;
+          out[order.blue] = 110;
+        }
+      }
+    }
+  }
+}
 
 class VulkanPresenter final : public Presenter {
  public:
@@ -102,7 +182,7 @@ class VulkanPresenter final : public Presenter {
     return ok_status();
   }
 
-  Result<bool> present(const ImageRGBA& image) override {
+  Result<bool> present(const ImageRGBA& image, const std::string& overlay) override {
     return vulkan::catch_vulkan_errors("cannot show the frame", [&]() -> Result<bool> {
       // A window resized since the swapchain was made gets a new one.
       int fb_width = 0;
@@ -113,11 +193,20 @@ class VulkanPresenter final : public Presenter {
         if (stale_ || !swapchain_) {
           if (!make_swapchain()) return false;
         }
-        if (show(image)) return true;
+        if (show(image, overlay)) return true;
         stale_ = true;  // out of date: made again and tried once more
       }
       return false;
     });
+  }
+
+  void release() override {
+    if (!swapchain_) return;
+    device_.waitIdle();
+    presented_.clear();
+    images_.clear();
+    swapchain_.reset();
+    made_for_ = {};
   }
 
   std::uint32_t swapchains() const override { return swapchains_; }
@@ -249,7 +338,7 @@ class VulkanPresenter final : public Presenter {
   }
 
   // One acquire, copy and present; false when the swapchain is out of date.
-  bool show(const ImageRGBA& image) {
+  bool show(const ImageRGBA& image, const std::string& overlay) {
     constexpr std::uint64_t kSecond = 1'000'000'000ull;
     if (device_.waitForFences(*done_, VK_TRUE, 10 * kSecond) != vk::Result::eSuccess) {
       throw std::runtime_error("the previous frame's copy did not finish within 10 s");
@@ -267,6 +356,9 @@ class VulkanPresenter final : public Presenter {
     }
     device_.resetFences(*done_);
     fill(image);
+    if (!overlay.empty()) {
+      draw_message(mapped_, extent_.width, extent_.height, order_, overlay);
+    }
     const vk::Image target = images_[index];
     commands_.reset();
     commands_.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));

@@ -1,7 +1,8 @@
 """vkvol-preview in a real X server (Xvfb) on lavapipe, with validation layers on, driven over its
 stdin protocol: the window opens and renders, a resize makes a new swapchain, an edited job
 reloads, a broken one is shown as an error while the last good scene stays, and it quits with
-no validation message. Without a display it says so."""
+no validation message. What the window shows is read back from the X server; a window manager
+(openbox) minimises and restores it. Without a display it says so."""
 
 from __future__ import annotations
 
@@ -16,7 +17,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
+from numpy.typing import NDArray
 from support.paths import REPO_ROOT, SCENES
 from support.runner import RenderScene, runner_path
 from vkvol.files import read_rgba
@@ -30,14 +33,146 @@ def preview_path() -> Path:
     return runner_path().parent / "vkvol-preview"
 
 
-class Preview:
-    """vkvol-preview under xvfb-run, its stdout read as JSON events on a thread."""
+class XServer:
+    """An Xvfb display of its own (the number it chose, read from -displayfd), with openbox as
+    its window manager when asked, and what a window on it shows, read back from the server."""
 
-    def __init__(self, job: Path, *args: str) -> None:
-        assert shutil.which("xvfb-run"), "xvfb-run is missing: run `make` (scripts/setup.sh)"
-        command = ["xvfb-run", "-a", "-s", "-screen 0 800x600x24", str(preview_path()), str(job)]
+    def __init__(self, window_manager: bool = False) -> None:
+        assert shutil.which("Xvfb"), "Xvfb is missing: run `make` (scripts/setup.sh)"
+        read, write = os.pipe()
+        command = ["Xvfb", "-displayfd", str(write), "-screen", "0", "800x600x24"]
+        self.server = subprocess.Popen(
+            [*command, "-nolisten", "tcp"], pass_fds=[write], stderr=subprocess.DEVNULL
+        )
+        os.close(write)
+        number = b""
+        deadline = time.monotonic() + 30
+        while not number.endswith(b"\n") and time.monotonic() < deadline:
+            chunk = os.read(read, 16)
+            if not chunk:
+                break
+            number += chunk
+        os.close(read)
+        assert number.strip().isdigit(), f"Xvfb gave no display number: {number!r}"
+        self.display = ":" + number.decode().strip()
+        self.manager: subprocess.Popen[bytes] | None = None
+        if window_manager:
+            assert shutil.which("openbox"), "openbox is missing: run `make` (scripts/setup.sh)"
+            self.manager = subprocess.Popen(
+                ["openbox", "--sm-disable"],
+                env=self.env(),
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+            self._wait_for_manager()
+
+    def env(self) -> dict[str, str]:
+        env = {k: v for k, v in os.environ.items() if k not in ("WAYLAND_DISPLAY", "XAUTHORITY")}
+        return env | {"DISPLAY": self.display}
+
+    def _wait_for_manager(self) -> None:
+        from Xlib import display
+
+        connection = display.Display(self.display)
+        try:
+            atom = connection.intern_atom("_NET_SUPPORTING_WM_CHECK")
+            for _ in range(300):
+                if connection.screen().root.get_full_property(atom, 0) is not None:
+                    return
+                time.sleep(0.1)
+            raise AssertionError("openbox did not take the display within 30 s")
+        finally:
+            connection.close()
+
+    def pixels(self, title: str = "vkvol preview") -> NDArray[np.uint8]:
+        """The RGB pixels of the window whose name starts with `title`, as the server has them."""
+        from Xlib import X, display
+
+        connection = display.Display(self.display)
+        try:
+            window = _find_window(connection.screen().root, title)
+            assert window is not None, f"no window named {title!r} on {self.display}"
+            size = window.get_geometry()
+            image = window.get_image(0, 0, size.width, size.height, X.ZPixmap, 0xFFFFFFFF)
+            bgrx = np.frombuffer(image.data, np.uint8).reshape(size.height, size.width, 4)
+            return bgrx[..., [2, 1, 0]].copy()
+        finally:
+            connection.close()
+
+    def mouse_and_keys(self, actions: list[tuple[str, Any]], title: str = "vkvol preview") -> None:
+        """Real input through the XTEST extension, as a user's mouse and keyboard make it:
+        ("move", (x, y)) within the window, ("press" | "release", button) and ("key", keysym
+        name), each followed by a short pause so the window sees them as separate events."""
+        from Xlib import XK, X, display
+        from Xlib.ext import xtest
+
+        connection = display.Display(self.display)
+        try:
+            window = _find_window(connection.screen().root, title)
+            assert window is not None, f"no window named {title!r} on {self.display}"
+            origin = window.translate_coords(connection.screen().root, 0, 0)
+            for action, value in actions:
+                if action == "move":
+                    x, y = value
+                    xtest.fake_input(connection, X.MotionNotify, x=x - origin.x, y=y - origin.y)
+                elif action in ("press", "release"):
+                    event = X.ButtonPress if action == "press" else X.ButtonRelease
+                    xtest.fake_input(connection, event, value)
+                else:
+                    code = connection.keysym_to_keycode(XK.string_to_keysym(value))
+                    xtest.fake_input(connection, X.KeyPress, code)
+                    xtest.fake_input(connection, X.KeyRelease, code)
+                connection.sync()
+                time.sleep(0.05)
+        finally:
+            connection.close()
+
+    def close(self) -> None:
+        for process in (self.manager, self.server):
+            if process is not None and process.poll() is None:
+                process.kill()
+                process.wait()
+
+
+def _find_window(window: Any, title: str) -> Any:
+    """The first window under `window` (itself included) whose name starts with `title`."""
+    name = window.get_wm_name()
+    if isinstance(name, str | bytes) and str(name).startswith(title):
+        return window
+    for child in window.query_tree().children:
+        if (found := _find_window(child, title)) is not None:
+            return found
+    return None
+
+
+@pytest.fixture
+def x_server() -> Any:
+    server = XServer()
+    yield server
+    server.close()
+
+
+@pytest.fixture
+def managed_x_server() -> Any:
+    server = XServer(window_manager=True)
+    yield server
+    server.close()
+
+
+class Preview:
+    """vkvol-preview under xvfb-run, or on the display of an XServer, its stdout read as JSON
+    events on a thread."""
+
+    def __init__(self, job: Path, *args: str, x: XServer | None = None) -> None:
+        if x is None:
+            assert shutil.which("xvfb-run"), "xvfb-run is missing: run `make` (scripts/setup.sh)"
+            command = ["xvfb-run", "-a", "-s", "-screen 0 800x600x24"]
+        else:
+            command = []
+        command += [str(preview_path()), str(job)]
         self.process = subprocess.Popen(
             [*command, "--validation", *args],
+            env=None if x is None else x.env(),
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -163,6 +298,147 @@ def drive_a_session(preview: Preview, job: Path) -> None:
     assert done["validation_messages"] == 0, stderr
     assert done["swapchains"] == 2
     assert preview.process.returncode == 0, stderr
+
+
+# The colour stb_easy_font's text is drawn in over an error (presenter.cpp), as sRGB codes.
+ERROR_TEXT = (255, 110, 110)
+
+
+def text_pixels(rgb: NDArray[np.uint8]) -> int:
+    return int(np.all(rgb == np.array(ERROR_TEXT, np.uint8), axis=-1).sum())
+
+
+def shown_within(x: XServer, check: Any, seconds: float = 10.0) -> NDArray[np.uint8]:
+    """The window's pixels once `check` holds of them (the X server shows a present soon after
+    it is queued, not at once, and a window being mapped again cannot be read for a moment)."""
+    from Xlib.error import BadMatch
+
+    deadline = time.monotonic() + seconds
+    while True:
+        try:
+            rgb = x.pixels()
+        except BadMatch:
+            if time.monotonic() > deadline:
+                raise
+        else:
+            if check(rgb) or time.monotonic() > deadline:
+                return rgb
+        time.sleep(0.1)
+
+
+def test_an_error_is_drawn_over_the_last_good_frame_until_a_reload_succeeds(
+    job: Path, x_server: XServer
+) -> None:
+    preview = Preview(job, "--window", "240", "--window-height", "160", x=x_server)
+    try:
+        preview.wait_for("frame")
+        good = shown_within(x_server, lambda rgb: rgb.max() > 0)
+        assert good.shape == (160, 240, 3) and good.max() > 0, "the fireball is not on screen"
+        assert text_pixels(good) == 0
+
+        def broken(data: dict[str, Any]) -> None:
+            data["images"][0]["volume"]["density"] = "thick"
+
+        preview.send(cmd="reload", job=str(edited(job, "broken.json", broken)))
+        error = preview.wait_for("error")
+        assert error["shown"], error
+        shown = shown_within(x_server, lambda rgb: text_pixels(rgb) > 100)
+        assert text_pixels(shown) > 100, "the error's text is not in the window"
+        rows = np.flatnonzero(np.any(shown != good, axis=(1, 2)))
+        assert rows.size and rows.max() < 160 - 24, "the message hides the whole frame"
+        below = rows.max() + 1  # under the message: the last good frame, as it was
+        assert np.array_equal(shown[below:], good[below:])
+
+        start = len(preview.seen)
+        preview.send(cmd="orbit", dx=40, dy=0)  # the last good scene renders on under the message
+        preview.send(cmd="frames", count=1)
+        preview.wait_for("frames_done")
+        assert all(f["error_shown"] for f in preview.frames_since(start))
+        assert text_pixels(shown_within(x_server, lambda rgb: text_pixels(rgb) > 100)) > 100
+
+        preview.send(cmd="orbit", dx=-40, dy=0)
+        preview.send(cmd="reload", job=str(job))
+        preview.wait_for("reloaded")
+        start = len(preview.seen)
+        preview.send(cmd="frames", count=1)
+        preview.wait_for("frames_done")
+        assert not any(f["error_shown"] for f in preview.frames_since(start))
+        fixed = shown_within(x_server, lambda rgb: text_pixels(rgb) == 0)
+        assert text_pixels(fixed) == 0, "the message stays after the scene was fixed"
+        preview.send(cmd="quit")
+        assert preview.wait_for("quit")["validation_messages"] == 0
+    finally:
+        preview.kill()
+
+
+def test_a_minimised_window_renders_nothing_and_is_shown_again_on_restore(
+    job: Path, managed_x_server: XServer
+) -> None:
+    """Under a window manager: minimised, the window lets its swapchain go and renders no frame
+    (a reload meanwhile still loads); restored, it makes a new swapchain and shows the scene."""
+    preview = Preview(job, x=managed_x_server)
+    try:
+        assert preview.wait_for("swapchain")["count"] == 1
+        preview.wait_for("frame")
+        preview.send(cmd="iconify")
+        preview.wait_for("iconified")
+        start = len(preview.seen)
+        preview.send(cmd="frames", count=2)
+
+        def denser(data: dict[str, Any]) -> None:
+            data["images"][0]["volume"]["density"] *= 2
+
+        preview.send(cmd="reload", job=str(edited(job, "denser.json", denser)))
+        preview.wait_for("reloaded")
+        time.sleep(1.0)
+        assert preview.frames_since(start) == [], "a minimised window rendered"
+
+        preview.send(cmd="restore")
+        preview.wait_for("restored")
+        again = preview.wait_for("swapchain")
+        assert (again["count"], again["width"], again["height"]) == (2, 96, 64)
+        preview.wait_for("frames_done")
+        frames = preview.frames_since(start)
+        assert len(frames) >= 2 and all(f["presented"] for f in frames)
+        assert shown_within(managed_x_server, lambda rgb: rgb.max() > 0).max() > 0
+        preview.send(cmd="quit")
+        done = preview.wait_for("quit")
+        assert done["validation_messages"] == 0 and done["swapchains"] == 2
+    finally:
+        preview.kill()
+
+
+def test_the_mouse_and_keys_of_a_real_x_server_move_the_camera_and_change_the_scene(
+    job: Path, x_server: XServer
+) -> None:
+    """Input as the X server delivers it (XTEST), not the stdin commands: a left drag orbits,
+    the wheel zooms, `=` doubles the steps and `]` raises the density, and `s` takes a
+    screenshot whose values show all four."""
+    original = json.loads(job.read_text(encoding="utf-8"))["images"][0]
+    preview = Preview(job, "--window", "240", "--window-height", "160", x=x_server)
+    try:
+        preview.wait_for("frame")
+        start = len(preview.seen)
+        drag = [("move", (60 + 10 * i, 80)) for i in range(1, 8)]
+        x_server.mouse_and_keys(
+            [("move", (60, 80)), ("press", 1), *drag, ("release", 1), ("press", 4)]
+            + [("release", 4), ("key", "equal"), ("key", "bracketright"), ("key", "s")]
+        )
+        shot = preview.wait_for("screenshot")
+        assert preview.frames_since(start), "the input rendered no frame"
+        values = shot["values"]
+        camera = original["camera"]
+        assert values["camera"]["target"] == camera["target"]  # an orbit and a zoom: no pan
+        assert values["camera"]["eye"] != camera["eye"]
+        offset = np.subtract(values["camera"]["eye"], camera["target"])
+        was = np.subtract(camera["eye"], camera["target"])
+        assert np.linalg.norm(offset) == pytest.approx(0.9 * np.linalg.norm(was), rel=1e-6)
+        assert values["render"]["steps"] == 2 * original["render"]["steps"]
+        assert values["volume"]["density"] == pytest.approx(1.25 * original["volume"]["density"])
+        preview.send(cmd="quit")
+        assert preview.wait_for("quit")["validation_messages"] == 0
+    finally:
+        preview.kill()
 
 
 def test_a_slow_frame_is_shown_smaller_while_the_camera_moves_then_refined(
