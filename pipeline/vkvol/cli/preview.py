@@ -253,7 +253,10 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_ENVIRONMENT
     preview = find_runner().parent / "vkvol-preview"
     if not preview.is_file():
-        error(f"{preview} is not built: the build needs GLFW 3.3 (Debian: libglfw3-dev)")
+        error(
+            f"{preview} is not built: the build needs GLFW 3.3 and stb_easy_font.h "
+            "(Debian: libglfw3-dev, libstb-dev)"
+        )
         return EXIT_ENVIRONMENT
     command = [str(preview), str(job_path)]
     command += ["--validation"] if args.validation else []
