@@ -141,8 +141,9 @@ if ! "$runner" devices --select "$gpu" >>"$out/device.log" 2>&1; then
   exit 3
 fi
 
-# The quick parts first, the Pareto gain (fp64 references: about 1.5 min of numpy unless this
-# checkout's bench/out/sweeps/gain/*-references came along) last, with what is left.
+# The quick parts first, the Pareto gain last, with what is left. Its fp64 references need numba
+# (about 1.5 min where the Python has it); the bundle has none, so from a bundle the step runs
+# only where this checkout's bench/out/sweeps/gain/*-references came along (docs/bundle.md).
 if [[ -n $lavapipe ]]; then
   step golden 120 "${python[@]}" bench/golden.py --device-a "$gpu" --device-b llvmpipe --size 256 \
     --out "$out/golden"
