@@ -472,6 +472,16 @@ def test_without_a_display_it_says_so(job: Path) -> None:
     assert "no display" in done.stderr
 
 
+def test_without_a_vulkan_driver_it_says_so(job: Path, tmp_path: Path) -> None:
+    """A display but no Vulkan driver the loader can use: exit 3, naming what is missing."""
+    env = os.environ | {"VK_DRIVER_FILES": str(tmp_path / "no-such-icd.json")}
+    env.pop("VK_ICD_FILENAMES", None)
+    command = ["xvfb-run", "-a", "-s", "-screen 0 800x600x24", str(preview_path()), str(job)]
+    done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=WAIT_S)
+    assert done.returncode == 3, done.stderr
+    assert "no Vulkan driver" in done.stderr and "mesa-vulkan-drivers" in done.stderr
+
+
 def test_only_the_preview_links_glfw() -> None:
     def linked(binary: Path) -> str:
         return subprocess.run(["ldd", str(binary)], capture_output=True, text=True).stdout
