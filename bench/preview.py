@@ -17,6 +17,7 @@ import os
 import queue
 import random
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -82,6 +83,12 @@ class Window:
             if item[1]["event"] == name:
                 return item
 
+    def kill(self) -> None:
+        """Ends xvfb-run, its X server and the window, if still running (a failed run)."""
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+
     def quit(self) -> None:
         assert self.process.stdin is not None
         self.process.stdin.write(json.dumps({"cmd": "quit"}) + "\n")
@@ -137,18 +144,25 @@ def main() -> int:
         shutil.copy(ROOT / "scenes" / "user-volume.toml", work / "user-volume.toml")
         shutil.copytree(ROOT / "scenes" / "user", work / "user")
         glsl = work / "user" / "soft_sphere.glsl"
-        for scene, saved, edit, how in (
+        cases = [
             (work / "fireball.toml", work / "fireball.toml", comment, "a comment"),
             (work / "user-volume.toml", glsl, comment, "a comment"),
             (work / "user-volume.toml", glsl, new_code, "its code"),
-        ):
+        ]
+        for run, (scene, saved, edit, how) in enumerate(cases, 1):
             window = Window(scene, args.size, work / f"out-{scene.stem}-{edit.__name__}")
-            first, _ = window.wait_for("frame")
-            reloaded, framed = saves(window, saved, args.saves, edit)
-            window.quit()
+            try:
+                first, _ = window.wait_for("frame")
+                reloaded, framed = saves(window, saved, args.saves, edit)
+                window.quit()
+            finally:
+                window.kill()
             what = f"`{saved.name}` ({how} changed)"
             lines.append(
-                row(f"`vkvol preview {scene.name}` to its first frame", [first - window.started])
+                row(
+                    f"`vkvol preview {scene.name}` to its first frame (run {run})",
+                    [first - window.started],
+                )
             )
             lines.append(row(f"save of {what} to `reloaded`", reloaded))
             lines.append(row(f"save of {what} to the reloaded scene's frame", framed))

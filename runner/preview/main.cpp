@@ -197,6 +197,10 @@ class Viewer {
     glfwSetKeyCallback(window_, [](GLFWwindow* w, int key, int, int action, int) {
       if (action != GLFW_RELEASE) self(w)->key(key);
     });
+    glfwSetMouseButtonCallback(
+        window_, [](GLFWwindow* w, int which, int action, int) { self(w)->button(which, action); });
+    glfwSetCursorPosCallback(window_,
+                             [](GLFWwindow* w, double x, double y) { self(w)->cursor(x, y); });
     glfwSetWindowIconifyCallback(window_,
                                  [](GLFWwindow* w, int iconified) { self(w)->iconify(iconified); });
   }
@@ -210,7 +214,7 @@ class Viewer {
         glfwWaitEventsTimeout(0.25);
       }
       read_commands();
-      follow_mouse();
+      if (!failure_.empty()) return fail(failure_, 3);
       if (quit_) break;
       if (iconified_) continue;  // nothing to show: frames asked for wait for the restore
       const bool moving = Clock::now() - last_move_ < std::chrono::milliseconds(150);
@@ -252,10 +256,11 @@ class Viewer {
     moved();
   }
 
+  // Called from GLFW's callback: a Vulkan error is kept for the loop, not thrown through GLFW.
   void iconify(bool iconified) {
     iconified_ = iconified;
     if (iconified) {
-      presenter_.release();
+      if (Status ok = presenter_.release(); !ok) failure_ = ok.error().message;
     } else {
       dirty_ = true;
       played_at_ = glfwGetTime();  // time does not run on while nothing is shown
@@ -345,29 +350,29 @@ class Viewer {
     }
   }
 
-  void follow_mouse() {
-    double x = 0;
-    double y = 0;
-    glfwGetCursorPos(window_, &x, &y);
-    const bool left = glfwGetMouseButton(window_, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
-    const bool right = glfwGetMouseButton(window_, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
-    const bool shift = glfwGetKey(window_, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS;
-    if ((left || right) && dragging_) {
-      const double dx = x - mouse_x_;
-      const double dy = y - mouse_y_;
-      if (dx != 0 || dy != 0) {
-        if (right || shift) {
-          CameraControl::pan(image().camera, dx, dy,
-                             std::max<std::uint32_t>(1, presenter_.height()));
-        } else {
-          CameraControl::orbit(image().camera, dx, dy);
-        }
-        moved();
-      }
-    }
-    dragging_ = left || right;
+  // Mouse input from GLFW's callbacks, each event as it came (a press, a drag and a release
+  // between two turns of the loop are all seen): a button records where the drag starts, each
+  // move while one is down orbits or pans by the distance since the last.
+  void button(int which, int action) {
+    if (which == GLFW_MOUSE_BUTTON_LEFT) left_down_ = action == GLFW_PRESS;
+    if (which == GLFW_MOUSE_BUTTON_RIGHT) right_down_ = action == GLFW_PRESS;
+    glfwGetCursorPos(window_, &mouse_x_, &mouse_y_);
+  }
+
+  void cursor(double x, double y) {
+    const double dx = x - mouse_x_;
+    const double dy = y - mouse_y_;
     mouse_x_ = x;
     mouse_y_ = y;
+    if (!(left_down_ || right_down_) || (dx == 0 && dy == 0)) return;
+    const bool shift = glfwGetKey(window_, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS ||
+                       glfwGetKey(window_, GLFW_KEY_RIGHT_SHIFT) == GLFW_PRESS;
+    if (right_down_ || shift) {
+      CameraControl::pan(image().camera, dx, dy, std::max<std::uint32_t>(1, presenter_.height()));
+    } else {
+      CameraControl::orbit(image().camera, dx, dy);
+    }
+    moved();
   }
 
   void read_commands() {
@@ -463,7 +468,6 @@ class Viewer {
     cut_ = result.cut_invocations;
     auto shown_ok = presenter_.present(result.image, error_);
     if (!shown_ok) return shown_ok.error();
-    if (shown_ok.value()) last_image_ = result.image;
     if (presenter_.swapchains() != swapchains_) {
       swapchains_ = presenter_.swapchains();
       emit({{"event", "swapchain"},
@@ -484,6 +488,7 @@ class Viewer {
           {"samples", result.samples},
           {"cut_invocations", result.cut_invocations},
           {"invalid_samples", result.invalid_samples}});
+    if (shown_ok.value()) last_image_ = std::move(rendered.value().image);
     return ok_status();
   }
 
@@ -553,13 +558,15 @@ class Viewer {
   std::uint32_t screenshots_taken_ = 0;
   Commands commands_;
   std::string error_;
+  std::string failure_;   // a Vulkan error met in a callback: the loop ends with it
   ImageRGBA last_image_;  // the frame on screen, shown again under an error
   bool iconified_ = false;
   bool dirty_ = true;
   bool quit_ = false;
   bool playing_ = false;
   bool reduced_ = false;
-  bool dragging_ = false;
+  bool left_down_ = false;
+  bool right_down_ = false;
   double played_at_ = 0;
   double mouse_x_ = 0;
   double mouse_y_ = 0;

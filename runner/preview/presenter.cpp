@@ -43,6 +43,24 @@ constexpr ByteOrder kOrders[] = {
     {vk::Format::eR8G8B8A8Unorm, 0, 1, 2},
 };
 
+// The message as stb_easy_font can draw it: its table covers the printable ASCII characters
+// (32 to 126) only, so a tab becomes a space, another byte outside them (a UTF-8 byte, a
+// carriage return) a '?', and trailing line breaks go.
+std::string drawable(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char c : text) {
+    const auto code = static_cast<unsigned char>(c);
+    if (c == '\n' || (code >= 32 && code <= 126)) {
+      out.push_back(c);
+    } else {
+      out.push_back(c == '\t' ? ' ' : '?');
+    }
+  }
+  while (!out.empty() && out.back() == '\n') out.pop_back();
+  return out;
+}
+
 // Splits `text` into lines no wider than `width` font units (stb_easy_font's), at spaces where it
 // can and anywhere in a word longer than a line; the text's own line breaks are kept.
 std::vector<std::string> wrap(const std::string& text, int width) {
@@ -69,15 +87,15 @@ std::vector<std::string> wrap(const std::string& text, int width) {
 // Writes `message` over the top of a frame of w x h pixels in `order`: light red text
 // (stb_easy_font's quads, each scaled to whole pixels) on the frame darkened to a quarter, as many
 // lines as fit, the last ending in "..." when more were cut. The scale grows with the width so
-// the text stays readable on a large window.
+// the text stays readable on a large window, and shrinks to fit a short one.
 void draw_message(std::uint8_t* pixels, std::uint32_t w, std::uint32_t h, const ByteOrder& order,
                   const std::string& message) {
   constexpr int kLine = 12;  // stb_easy_font's line advance, in its units
   constexpr int kMargin = 4;
-  const int scale = std::clamp(int(w) / 640 + 1, 1, 3);
-  const int usable = (int(w) - 2 * kMargin) / scale;
+  const int scale = std::max(1, std::min({int(w) / 640 + 1, 3, int(h) / (kLine + 2 * kMargin)}));
+  const int usable = int(w) / scale - 2 * kMargin;  // in font units, a margin each side
   if (usable <= 0 || int(h) < (kLine + 2 * kMargin) * scale) return;
-  std::vector<std::string> lines = wrap(message, usable);
+  std::vector<std::string> lines = wrap(drawable(message), usable);
   const std::size_t fit = std::size_t((int(h) / scale - 2 * kMargin) / kLine);
   if (lines.size() > fit) {
     lines.resize(fit);
@@ -90,9 +108,12 @@ void draw_message(std::uint8_t* pixels, std::uint32_t w, std::uint32_t h, const 
   for (std::size_t i = 0; i < std::size_t(w) * box * 4; i += 4) {
     for (int c : {order.red, order.green, order.blue}) pixels[i + c] /= 4;
   }
-  std::vector<char> quads(64 * 1024);  // stb_easy_font: about 270 bytes a character
+  std::vector<char> quads;
   for (std::size_t n = 0; n < lines.size(); ++n) {
     std::string line = lines[n];
+    // Quads of 64 bytes (four vertices of 16), at most 11 a character (stb_easy_font's
+    // densest glyph); 16 leaves room.
+    quads.resize(std::max<std::size_t>(1, line.size()) * 16 * 64);
     const int count = stb_easy_font_print(float(kMargin), float(kMargin + int(n) * kLine),
                                           line.data(), nullptr, quads.data(), int(quads.size()));
     for (int q = 0; q < count; ++q) {
@@ -200,13 +221,16 @@ class VulkanPresenter final : public Presenter {
     });
   }
 
-  void release() override {
-    if (!swapchain_) return;
-    device_.waitIdle();
-    presented_.clear();
-    images_.clear();
-    swapchain_.reset();
-    made_for_ = {};
+  Status release() override {
+    return vulkan::catch_vulkan_errors("cannot let the swapchain go", [&]() -> Status {
+      if (!swapchain_) return ok_status();
+      device_.waitIdle();
+      presented_.clear();
+      images_.clear();
+      swapchain_.reset();
+      made_for_ = {};
+      return ok_status();
+    });
   }
 
   std::uint32_t swapchains() const override { return swapchains_; }

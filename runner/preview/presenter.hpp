@@ -23,7 +23,7 @@ class Presenter {
   // empty; false when the window has no area (minimised) and nothing was shown.
   virtual Result<bool> present(const ImageRGBA& image, const std::string& overlay) = 0;
   // Lets the swapchain go (a minimised window); the next present makes one again.
-  virtual void release() = 0;
+  virtual Status release() = 0;
   // Swapchains made so far (the first, then one for each resize or out-of-date surface).
   virtual std::uint32_t swapchains() const = 0;
   virtual std::uint32_t width() const = 0;  // the swapchain's extent

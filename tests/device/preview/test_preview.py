@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import select
 import shutil
 import signal
 import subprocess
@@ -48,6 +49,8 @@ class XServer:
         number = b""
         deadline = time.monotonic() + 30
         while not number.endswith(b"\n") and time.monotonic() < deadline:
+            if not select.select([read], [], [], max(0.0, deadline - time.monotonic()))[0]:
+                break
             chunk = os.read(read, 16)
             if not chunk:
                 break
@@ -85,7 +88,7 @@ class XServer:
             connection.close()
 
     def pixels(self, title: str = "vkvol preview") -> NDArray[np.uint8]:
-        """The RGB pixels of the window whose name starts with `title`, as the server has them."""
+        """The RGB pixels of the window made with the title `title`, as the server has them."""
         from Xlib import X, display
 
         connection = display.Display(self.display)
@@ -135,9 +138,10 @@ class XServer:
 
 
 def _find_window(window: Any, title: str) -> Any:
-    """The first window under `window` (itself included) whose name starts with `title`."""
-    name = window.get_wm_name()
-    if isinstance(name, str | bytes) and str(name).startswith(title):
+    """The first window under `window` (itself included) whose WM_CLASS is `title`: GLFW sets it
+    from the title the window was made with, and it stays when the title changes (the title of
+    a message with UTF-8 is not a STRING property python-xlib reads as a name)."""
+    if title in (window.get_wm_class() or ()):
         return window
     for child in window.query_tree().children:
         if (found := _find_window(child, title)) is not None:
@@ -311,13 +315,13 @@ def text_pixels(rgb: NDArray[np.uint8]) -> int:
 def shown_within(x: XServer, check: Any, seconds: float = 10.0) -> NDArray[np.uint8]:
     """The window's pixels once `check` holds of them (the X server shows a present soon after
     it is queued, not at once, and a window being mapped again cannot be read for a moment)."""
-    from Xlib.error import BadMatch
+    from Xlib.error import BadMatch, BadWindow
 
     deadline = time.monotonic() + seconds
     while True:
         try:
             rgb = x.pixels()
-        except BadMatch:
+        except (BadMatch, BadWindow):  # a window being mapped, or the manager's coming or going
             if time.monotonic() > deadline:
                 raise
         else:
@@ -329,11 +333,11 @@ def shown_within(x: XServer, check: Any, seconds: float = 10.0) -> NDArray[np.ui
 def test_an_error_is_drawn_over_the_last_good_frame_until_a_reload_succeeds(
     job: Path, x_server: XServer
 ) -> None:
-    preview = Preview(job, "--window", "240", "--window-height", "160", x=x_server)
+    preview = Preview(job, "--window", "320", "--window-height", "240", x=x_server)
     try:
         preview.wait_for("frame")
         good = shown_within(x_server, lambda rgb: rgb.max() > 0)
-        assert good.shape == (160, 240, 3) and good.max() > 0, "the fireball is not on screen"
+        assert good.shape == (240, 320, 3) and good.max() > 0, "the fireball is not on screen"
         assert text_pixels(good) == 0
 
         def broken(data: dict[str, Any]) -> None:
@@ -345,7 +349,7 @@ def test_an_error_is_drawn_over_the_last_good_frame_until_a_reload_succeeds(
         shown = shown_within(x_server, lambda rgb: text_pixels(rgb) > 100)
         assert text_pixels(shown) > 100, "the error's text is not in the window"
         rows = np.flatnonzero(np.any(shown != good, axis=(1, 2)))
-        assert rows.size and rows.max() < 160 - 24, "the message hides the whole frame"
+        assert rows.size and rows.max() < 240 - 48, "the message hides the whole frame"
         below = rows.max() + 1  # under the message: the last good frame, as it was
         assert np.array_equal(shown[below:], good[below:])
 
@@ -353,7 +357,13 @@ def test_an_error_is_drawn_over_the_last_good_frame_until_a_reload_succeeds(
         preview.send(cmd="orbit", dx=40, dy=0)  # the last good scene renders on under the message
         preview.send(cmd="frames", count=1)
         preview.wait_for("frames_done")
-        assert all(f["error_shown"] for f in preview.frames_since(start))
+        frames = preview.frames_since(start)
+        assert frames and all(f["error_shown"] for f in frames)
+        assert text_pixels(shown_within(x_server, lambda rgb: text_pixels(rgb) > 100)) > 100
+
+        # What stb_easy_font has no glyph for (a tab, UTF-8, a carriage return) is drawn too.
+        preview.send(cmd="error", message="naïve.toml:3:\tdensité\r\n\u2192 expected a number\n")
+        assert preview.wait_for("error")["shown"]
         assert text_pixels(shown_within(x_server, lambda rgb: text_pixels(rgb) > 100)) > 100
 
         preview.send(cmd="orbit", dx=-40, dy=0)
@@ -362,7 +372,8 @@ def test_an_error_is_drawn_over_the_last_good_frame_until_a_reload_succeeds(
         start = len(preview.seen)
         preview.send(cmd="frames", count=1)
         preview.wait_for("frames_done")
-        assert not any(f["error_shown"] for f in preview.frames_since(start))
+        frames = preview.frames_since(start)
+        assert frames and not any(f["error_shown"] for f in frames)
         fixed = shown_within(x_server, lambda rgb: text_pixels(rgb) == 0)
         assert text_pixels(fixed) == 0, "the message stays after the scene was fixed"
         preview.send(cmd="quit")
@@ -390,11 +401,13 @@ def test_a_minimised_window_renders_nothing_and_is_shown_again_on_restore(
 
         preview.send(cmd="reload", job=str(edited(job, "denser.json", denser)))
         preview.wait_for("reloaded")
-        time.sleep(1.0)
-        assert preview.frames_since(start) == [], "a minimised window rendered"
-
+        time.sleep(1.0)  # time to render, were it to
         preview.send(cmd="restore")
         preview.wait_for("restored")
+        minimised = [e["event"] for e in preview.seen[start:]]
+        assert "frame" not in minimised[: minimised.index("restored")], (
+            "a minimised window rendered"
+        )
         again = preview.wait_for("swapchain")
         assert (again["count"], again["width"], again["height"]) == (2, 96, 64)
         preview.wait_for("frames_done")
@@ -433,6 +446,9 @@ def test_the_mouse_and_keys_of_a_real_x_server_move_the_camera_and_change_the_sc
         offset = np.subtract(values["camera"]["eye"], camera["target"])
         was = np.subtract(camera["eye"], camera["target"])
         assert np.linalg.norm(offset) == pytest.approx(0.9 * np.linalg.norm(was), rel=1e-6)
+        # The drag of 70 pixels turns the eye about the target by 0.7 rad (0.01 a pixel).
+        cosine = np.dot(offset, was) / (np.linalg.norm(offset) * np.linalg.norm(was))
+        assert np.arccos(np.clip(cosine, -1, 1)) == pytest.approx(0.7, abs=0.02)
         assert values["render"]["steps"] == 2 * original["render"]["steps"]
         assert values["volume"]["density"] == pytest.approx(1.25 * original["volume"]["density"])
         preview.send(cmd="quit")
