@@ -45,6 +45,7 @@
 #include "permutations.hpp"
 #include "presenter.hpp"
 #include "render_request.hpp"
+#include "vec3.hpp"
 
 namespace vkvol::preview {
 
@@ -137,15 +138,6 @@ class Commands {
   std::shared_ptr<State> state_;
 };
 
-Vec3 add(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 scale(const Vec3& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-Vec3 normalize(const Vec3& a) { return scale(a, 1.0 / std::sqrt(dot(a, a))); }
-
 // Rotates `v` about the unit axis `k` by `angle` (Rodrigues' formula).
 Vec3 rotate(const Vec3& v, const Vec3& k, double angle) {
   const double c = std::cos(angle);
@@ -167,7 +159,7 @@ struct CameraControl {
   }
   static void pan(CameraSpec& camera, double dx, double dy, double pixels) {
     const Vec3 offset = sub(camera.eye, camera.target);
-    const double distance = std::sqrt(dot(offset, offset));
+    const double distance = length(offset);
     const Vec3 forward = normalize(scale(offset, -1));
     const Vec3 right = normalize(cross(forward, camera.up));
     const Vec3 up = cross(right, forward);

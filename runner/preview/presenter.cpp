@@ -21,15 +21,6 @@ namespace vkvol::preview {
 
 namespace {
 
-// The 8-bit code of a linear value in the sRGB transfer function (IEC 61966-2-1).
-std::uint8_t srgb_code(float linear) {
-  if (!(linear > 0.0f)) return 0;  // NaN too
-  if (linear >= 1.0f) return 255;
-  const float encoded =
-      linear <= 0.0031308f ? 12.92f * linear : 1.055f * std::pow(linear, 1.0f / 2.4f) - 0.055f;
-  return static_cast<std::uint8_t>(std::lround(encoded * 255.0f));
-}
-
 // The swapchain formats the presenter writes bytes into: 8 bits a channel, in either order.
 struct ByteOrder {
   vk::Format format;
@@ -354,9 +345,9 @@ class VulkanPresenter final : public Presenter {
         const std::uint32_t sx = std::min(image.width - 1, std::uint32_t(x / scale));
         const float* rgba = &image.pixels[(std::size_t(sy) * image.width + sx) * 4];
         std::uint8_t* out = row + std::size_t(x) * 4;
-        out[order_.red] = srgb_code(rgba[0]);
-        out[order_.green] = srgb_code(rgba[1]);
-        out[order_.blue] = srgb_code(rgba[2]);
+        out[order_.red] = srgb_byte(rgba[0]);
+        out[order_.green] = srgb_byte(rgba[1]);
+        out[order_.blue] = srgb_byte(rgba[2]);
       }
     }
   }

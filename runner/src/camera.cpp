@@ -4,20 +4,9 @@
 #include <cmath>
 #include <numbers>
 
+#include "vec3.hpp"
+
 namespace vkvol {
-
-namespace {
-
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 scale(const Vec3& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double length(const Vec3& a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
-
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-}  // namespace
 
 std::array<double, 16> view_projection(const CameraBasis& b, double near, double far) {
   // Rows act on q = P - eye: x = q.right / |right|^2 and y = -q.up / |up|^2 give the image

@@ -6,11 +6,10 @@
 #include <gtest/gtest.h>
 
 #include "run_job.hpp"
+#include "vec3.hpp"
 
 namespace vkvol {
 namespace {
-
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 TEST(Camera, BasisIsOrthogonalAndScaledByTheFieldOfView) {
   CameraSpec camera{{3, 2, 5}, {0, 0.5, 0}, {0, 1, 0.2}, 60};

@@ -76,7 +76,8 @@ void on_crash(int signal) {
 }  // namespace
 
 void install_crash_report() {
-  // A stack of its own: a thread whose stack could not be grown has none left for a handler.
+  // A stack of its own for the main thread (sigaltstack is per thread): a thread whose stack
+  // could not be grown has none left for a handler.
   static char alternate[64 * 1024];
   stack_t stack{};
   stack.ss_sp = alternate;

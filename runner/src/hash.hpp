@@ -8,8 +8,9 @@
 
 namespace vkvol {
 
-inline std::uint64_t fnv1a64(std::span<const std::byte> bytes,
-                             std::uint64_t hash = 0xcbf29ce484222325ull) {
+inline constexpr std::uint64_t kFnvOffset = 0xcbf29ce484222325ull;  // FNV-1a-64's offset basis
+
+inline std::uint64_t fnv1a64(std::span<const std::byte> bytes, std::uint64_t hash = kFnvOffset) {
   for (std::byte b : bytes) {
     hash ^= static_cast<std::uint64_t>(b);
     hash *= 0x100000001b3ull;

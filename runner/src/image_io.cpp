@@ -215,11 +215,6 @@ Result<ImageRGBA> read_exr_picture(const fs::path& path, std::uint32_t want_w,
     const Imath::Box2i window = header.dataWindow();
     const long long w = static_cast<long long>(window.max.x) - window.min.x + 1;
     const long long h = static_cast<long long>(window.max.y) - window.min.y + 1;
-    if (w <= 0 || h <= 0 || w > VKVOL_MAX_IMAGE_SIZE || h > VKVOL_MAX_IMAGE_SIZE) {
-      return input_error(path.string() + ": its data window is " + std::to_string(w) + "x" +
-                         std::to_string(h) + " pixels; at most " +
-                         std::to_string(VKVOL_MAX_IMAGE_SIZE) + " on a side");
-    }
     if (Status fits = picture_size_fits(path, w, h, want_w, want_h); !fits) return fits.error();
     std::vector<std::string> names;
     for (const char* name : {"R", "G", "B", "A"}) {
@@ -282,6 +277,8 @@ std::uint8_t to_byte(float x) {
 
 }  // namespace
 
+std::uint8_t srgb_byte(float linear) { return to_byte(linear_to_srgb(linear)); }
+
 std::vector<std::uint8_t> png_preview_pixels(const ImageRGBA& image, AlphaMeaning alpha) {
   std::vector<std::uint8_t> out(std::size_t(image.width) * image.height * 4);
   for (std::size_t i = 0; i < std::size_t(image.width) * image.height; ++i) {
@@ -295,7 +292,7 @@ std::vector<std::uint8_t> png_preview_pixels(const ImageRGBA& image, AlphaMeanin
     } else {
       a = 1.0f;  // already composited over the background: an opaque preview
     }
-    for (int c = 0; c < 3; ++c) out[4 * i + c] = to_byte(linear_to_srgb(p[c] * scale));
+    for (int c = 0; c < 3; ++c) out[4 * i + c] = srgb_byte(p[c] * scale);
     out[4 * i + 3] = to_byte(a);
   }
   return out;

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "result.hpp"
+#include "vkvol_interface.h"
 
 namespace vkvol {
 
@@ -36,6 +37,10 @@ enum class AlphaMeaning {
 Status write_png_preview(const std::filesystem::path& path, const ImageRGBA& image,
                          AlphaMeaning alpha);
 
+// A linear value's 8-bit sRGB code (IEC 61966-2-1), rounded to nearest; below 0 and NaN give
+// 0, above 1 gives 255.
+std::uint8_t srgb_byte(float linear);
+
 // The preview's 8-bit RGBA (sRGB-encoded, straight alpha, rounded to nearest), as it is encoded.
 std::vector<std::uint8_t> png_preview_pixels(const ImageRGBA& image, AlphaMeaning alpha);
 
@@ -48,9 +53,16 @@ Result<ImageRGBA> read_picture(const std::filesystem::path& path, std::uint32_t 
                                std::uint32_t height);
 
 // A picture whose header says it is have_w x have_h, read for an image of width x height (0 x 0:
-// any size): the error read_picture gives, checked by each reader before it decodes anything.
+// any size): refused when it is empty or over VKVOL_MAX_IMAGE_SIZE on a side, or not the image's
+// size, as read_picture says. Each reader checks it from the header, before it decodes anything.
 inline Status picture_size_fits(const std::filesystem::path& path, long long have_w,
                                 long long have_h, std::uint32_t width, std::uint32_t height) {
+  if (have_w <= 0 || have_h <= 0 || have_w > VKVOL_MAX_IMAGE_SIZE ||
+      have_h > VKVOL_MAX_IMAGE_SIZE) {
+    return input_error(path.string() + ": is " + std::to_string(have_w) + "x" +
+                       std::to_string(have_h) + " pixels; at most " +
+                       std::to_string(VKVOL_MAX_IMAGE_SIZE) + " on a side");
+  }
   if (width == 0 && height == 0) return ok_status();
   if (have_w == width && have_h == height) return ok_status();
   return input_error(path.string() + ": is " + std::to_string(have_w) + "x" +

@@ -174,5 +174,20 @@ TEST(LibraryMessage, KeepsALineShortAndPrintable) {
       std::string::npos);
 }
 
+TEST(ImageIO, APictureSizeIsRefusedFromItsHeaderWhenEmptyTooLargeOrNotTheImages) {
+  const std::filesystem::path file = "ramp.png";
+  EXPECT_TRUE(picture_size_fits(file, 64, 1, 0, 0).ok());     // any size asked for
+  EXPECT_TRUE(picture_size_fits(file, 64, 48, 64, 48).ok());  // the image's size
+  const auto message = [&](long long w, long long h, std::uint32_t want_w, std::uint32_t want_h) {
+    const Status fits = picture_size_fits(file, w, h, want_w, want_h);
+    return fits.ok() ? std::string("accepted") : fits.error().message;
+  };
+  EXPECT_EQ(message(0, 48, 0, 0), "ramp.png: is 0x48 pixels; at most " +
+                                      std::to_string(VKVOL_MAX_IMAGE_SIZE) + " on a side");
+  EXPECT_NE(message(VKVOL_MAX_IMAGE_SIZE + 1LL, 1, 0, 0).find("at most"), std::string::npos);
+  EXPECT_NE(message(1, VKVOL_MAX_IMAGE_SIZE + 1LL, 0, 0).find("at most"), std::string::npos);
+  EXPECT_EQ(message(64, 48, 32, 48), "ramp.png: is 64x48, the image is 32x48");
+}
+
 }  // namespace
 }  // namespace vkvol

@@ -69,13 +69,6 @@ Result<ImageRGBA> read_picture_with_oiio(const fs::path& path, std::uint32_t wan
   }
   const OIIO::ImageSpec& spec = input->spec();
   if (spec.depth > 1) return input_error(path.string() + ": is a volume, not a 2D image");
-  if (spec.width <= 0 || spec.height <= 0 || spec.width > VKVOL_MAX_IMAGE_SIZE ||
-      spec.height > VKVOL_MAX_IMAGE_SIZE) {
-    // Refused from the header, before a picture that size is decoded.
-    return input_error(path.string() + ": is " + std::to_string(spec.width) + "x" +
-                       std::to_string(spec.height) + " pixels; at most " +
-                       std::to_string(VKVOL_MAX_IMAGE_SIZE) + " on a side");
-  }
   if (Status fits = picture_size_fits(path, spec.width, spec.height, want_w, want_h); !fits) {
     return fits.error();
   }

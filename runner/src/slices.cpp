@@ -3,13 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "vec3.hpp"
+
 namespace vkvol {
-
-namespace {
-
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-}  // namespace
 
 SliceGeometry make_slices(const CameraBasis& basis, const Vec3& box_min, const Vec3& box_max,
                           std::uint32_t count, double near) {

@@ -4,10 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include "vec3.hpp"
+
 namespace vkvol {
 namespace {
-
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 CameraBasis camera(const Vec3& eye) {
   return make_camera_basis({eye, {0.1, 0.0, -0.2}, {0, 1, 0}, 45}, 64, 48).value();

@@ -78,7 +78,7 @@ fs::path volume_record(const TextureSpec& spec, const fs::path& cache_dir) {
   const std::string module = module_build(module_kind(spec));
   if (module.empty()) return {};
   std::ifstream file(spec.path, std::ios::binary);
-  std::uint64_t first = 0xcbf29ce484222325ull;
+  std::uint64_t first = kFnvOffset;
   std::uint64_t second = kSecondFnvOffset;
   std::vector<char> chunk(1 << 20);
   while (file) {
