@@ -16,10 +16,14 @@ from typing import Any
 __all__ = ["page_report"]
 
 _HARNESS = """<!doctype html><html><body>
-<iframe id="page" src="{page}" style="width:1600px;height:1200px"></iframe>
 <pre id="result"></pre>
 <script>
-const frame = document.getElementById("page");
+// The frame is made here with its listener in place before its source is set: a frame in the
+// markup can finish loading a small local page before a script after it listens, and then no
+// report would come.
+const frame = document.createElement("iframe");
+frame.style.width = "1600px";
+frame.style.height = "1200px";
 frame.addEventListener("load", () => {{
   const page = frame.contentDocument;
   const images = [...page.images];
@@ -36,6 +40,8 @@ frame.addEventListener("load", () => {{
       marker + ":" + JSON.stringify(report) + ":END-" + marker;
   }});
 }});
+frame.src = "{page}";
+document.body.prepend(frame);
 </script></body></html>
 """
 
